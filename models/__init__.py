@@ -1,0 +1,38 @@
+"""Lightning modules of every model family, and the checkpoint loader."""
+
+import importlib
+from pathlib import Path
+
+import torch
+
+from models.base import LatentModel
+from models.nvae import NVAE
+
+__all__ = ["LatentModel", "NVAE", "load_checkpoint"]
+
+
+class CheckpointError(ValueError):
+    """A path that is not a readable checkpoint of this project."""
+
+
+def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> tuple[LatentModel, dict]:
+    """Load a checkpoint written by ``train.py``.
+
+    Returns:
+        The model (in eval mode, on ``device``) and the hyper-parameters of the DataModule it was
+        trained with (``env``, ``image_size``, ...), so that evaluation needs only the path.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint not found: {path}")
+    try:
+        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as error:  # noqa: BLE001 - any unreadable file is the same user error
+        raise CheckpointError(f"not a readable checkpoint: {path} ({type(error).__name__})") from None
+    if not isinstance(checkpoint, dict) or "model_class" not in checkpoint:
+        raise CheckpointError(f"not a checkpoint of this project (no model class recorded): {path}")
+    module_name, class_name = checkpoint["model_class"].split(":")
+    model_class = getattr(importlib.import_module(module_name), class_name)
+    model = model_class.load_from_checkpoint(path, map_location=device)
+    model.eval()
+    return model, dict(checkpoint.get("datamodule_hyper_parameters", {}))

@@ -1,0 +1,164 @@
+"""Training windows cut from a recorded dataset, as a LightningDataModule.
+
+A window of ``seq_len`` = L transitions holds L+1 frames and the L actions between them:
+
+    pixels uint8   (L+1, H, W, 3)   frames I_s .. I_{s+L}
+    state  float32 (L+1, S)         true states at those frames (for evaluation only)
+    action float32 (L, A)           action[k] is applied between frames k and k+1
+
+Batches from the loaders add a leading batch dimension B. Every start s in 0..T-L of every
+episode is one item. Whole episodes are split: the last ceil(val_fraction * N) episodes are
+validation, so no validation frame is ever seen in training.
+"""
+
+import math
+from pathlib import Path
+
+import torch
+from lightning import LightningDataModule
+from tensordict import TensorDict
+from torch.utils.data import DataLoader, Dataset
+
+from data_gen.dataset import dataset_name, generate_dataset, load_dataset
+
+
+class WindowDataset(Dataset):
+    """All windows of ``seq_len`` transitions of a set of in-memory episodes.
+
+    Arguments:
+        episodes: TensorDict, batch [N], with pixels (N, T+1, H, W, 3), state (N, T+1, S),
+            action (N, T, A).
+        seq_len: transitions per window L, 1 <= L <= T.
+    """
+
+    def __init__(self, episodes: TensorDict, seq_len: int) -> None:
+        steps = episodes["action"].shape[1]
+        if not 1 <= seq_len <= steps:
+            raise ValueError(f"seq_len must be in 1..{steps} (the episode length), got {seq_len}")
+        self.pixels = episodes["pixels"]
+        self.state = episodes["state"]
+        self.action = episodes["action"]
+        self.seq_len = seq_len
+        self.starts_per_episode = steps - seq_len + 1
+
+    def __len__(self) -> int:
+        return len(self.action) * self.starts_per_episode
+
+    def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
+        """Window ``index``: pixels (L+1, H, W, 3), state (L+1, S), action (L, A)."""
+        episode, start = divmod(index, self.starts_per_episode)
+        frames = slice(start, start + self.seq_len + 1)
+        return {
+            "pixels": self.pixels[episode, frames],
+            "state": self.state[episode, frames],
+            "action": self.action[episode, start:start + self.seq_len],
+        }
+
+
+class SequenceDataModule(LightningDataModule):
+    """Generates (once, cached under ``root``) and serves windows of recorded episodes.
+
+    Arguments:
+        env: registry name of the environment (see ``data_gen.ENVS``).
+        episodes: number of recorded episodes N.
+        steps: actions per episode T.
+        seed: dataset seed.
+        image_size: side of the square images in pixels.
+        seq_len: transitions per training window L (a window has L+1 frames, L actions).
+        batch_size: windows per batch B.
+        val_fraction: fraction of whole episodes held out for validation (rounded up).
+        root: cache directory; the dataset lives in ``root/dataset_name(...)``.
+        workers: processes used to generate the dataset.
+        num_workers: DataLoader worker processes.
+    """
+
+    def __init__(
+        self,
+        env: str = "pointmass",
+        episodes: int = 1000,
+        steps: int = 30,
+        seed: int = 0,
+        image_size: int = 64,
+        seq_len: int = 10,
+        batch_size: int = 32,
+        val_fraction: float = 0.05,
+        root: str = "data",
+        workers: int = 2,
+        num_workers: int = 0,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        self.meta: dict | None = None
+        self._train: TensorDict | None = None
+        self._val: TensorDict | None = None
+
+    @property
+    def path(self) -> Path:
+        """Directory of the cached dataset."""
+        h = self.hparams
+        return Path(h.root) / dataset_name(h.env, h.episodes, h.steps, h.seed, h.image_size)
+
+    def prepare_data(self) -> None:
+        """Generate the dataset unless it is already cached."""
+        h = self.hparams
+        if self.path.exists():
+            print(f"Reusing dataset {self.path}")
+            return
+        print(f"Generating dataset {self.path} ({h.episodes} episodes x {h.steps} steps)")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        generate_dataset(h.env, h.episodes, h.steps, h.seed, self.path,
+                         workers=h.workers, image_size=h.image_size)
+
+    def setup(self, stage: str | None = None) -> None:
+        """Load all episodes into memory and split off the validation episodes."""
+        if self.meta is not None:
+            return
+        data, meta = load_dataset(self.path)
+        data = data.to_tensordict()  # copy out of the memory map into RAM
+        n_val = math.ceil(self.hparams.val_fraction * len(data))
+        if n_val >= len(data):
+            raise ValueError(f"val_fraction={self.hparams.val_fraction} leaves no training "
+                             f"episodes out of {len(data)}")
+        self._train, self._val = data[: len(data) - n_val], data[len(data) - n_val:]
+        self.meta = meta
+
+    @property
+    def dt(self) -> float:
+        """Seconds per action of the dataset's environment (after ``setup``)."""
+        return float(self._require_meta()["dt"])
+
+    @property
+    def action_dim(self) -> int:
+        """Action dimension A (after ``setup``)."""
+        return len(self._require_meta()["action_names"])
+
+    @property
+    def state_dim(self) -> int:
+        """True-state dimension S (after ``setup``)."""
+        return len(self._require_meta()["state_names"])
+
+    def val_episodes(self) -> TensorDict:
+        """Whole validation episodes: TensorDict, batch [N_val], pixels uint8
+        (N_val, T+1, H, W, 3), state float32 (N_val, T+1, S), action float32 (N_val, T, A)."""
+        self._require_meta()
+        return self._val
+
+    def train_dataloader(self) -> DataLoader:
+        """Shuffled training windows, batches of ``batch_size``, incomplete last batch dropped."""
+        return self._loader(self._train, shuffle=True)
+
+    def val_dataloader(self) -> DataLoader:
+        """Validation windows in order."""
+        return self._loader(self._val, shuffle=False)
+
+    def _loader(self, episodes: TensorDict | None, shuffle: bool) -> DataLoader:
+        self._require_meta()
+        h = self.hparams
+        return DataLoader(WindowDataset(episodes, h.seq_len), batch_size=h.batch_size,
+                          shuffle=shuffle, drop_last=shuffle, num_workers=h.num_workers,
+                          persistent_workers=h.num_workers > 0)
+
+    def _require_meta(self) -> dict:
+        if self.meta is None:
+            raise RuntimeError("call prepare_data() and setup() first")
+        return self.meta

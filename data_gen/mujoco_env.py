@@ -1,0 +1,224 @@
+"""A torchrl environment around an MJCF robot, observed by one fixed camera.
+
+Subclasses name their state and actions, give the box of valid states, and say how to read
+the true state from ``MjData`` and how to place the robot at a state at rest. This base does
+the rest: specs, reset to a given or sampled state, action repeat, and rendering.
+
+Keys (one environment, no batch dimension):
+    pixels  uint8   (H, W, 3)  the camera image after the reset or step
+    state   float32 (S,)       the true state read from the simulator
+    action  float32 (A,)       motor commands in [-1, 1], held for ``dt`` seconds
+    reward  float32 (1,)       always 0 (this is data generation, not RL)
+    done    bool    (1,)       always False; episodes end by length only
+"""
+
+import abc
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+
+class MujocoEnv(EnvBase):
+    """Base class for MJCF robots seen by a fixed camera.
+
+    Subclasses set the class attributes ``state_names``, ``action_names``, ``state_low``,
+    ``state_high`` and implement :meth:`read_state` and :meth:`write_state`.
+
+    Arguments:
+        xml_path: path of the MJCF model; its actuators take controls in [-1, 1].
+        image_size: side H = W of the rendered square image, in pixels.
+        camera: name of the MJCF camera that renders observations.
+        frame_skip: physics steps per action; ``dt = frame_skip * model.opt.timestep``.
+        seed: seed of the environment's numpy Generator (initial states); None = entropy.
+        device: torch device of the returned tensors.
+    """
+
+    state_names: tuple[str, ...]
+    action_names: tuple[str, ...]
+    state_low: np.ndarray
+    state_high: np.ndarray
+
+    def __init__(
+        self,
+        xml_path: str | Path,
+        *,
+        image_size: int = 64,
+        camera: str = "top",
+        frame_skip: int = 1,
+        seed: int | None = None,
+        device: str | torch.device = "cpu",
+    ) -> None:
+        super().__init__(device=device)
+        self._model = _load_model(Path(xml_path), image_size)
+        self._data = mujoco.MjData(self._model)
+        self._scratch = mujoco.MjData(self._model)  # for render_state, leaves the episode alone
+        self._renderer: mujoco.Renderer | None = None
+        self._image_size = image_size
+        self._camera = camera
+        self._frame_skip = frame_skip
+        self._rng = np.random.default_rng(seed)
+        if self._model.nu != len(self.action_names):
+            raise ValueError(
+                f"{xml_path} has {self._model.nu} actuators, expected {len(self.action_names)}"
+            )
+        self._make_specs()
+
+    # ----- what a subclass provides -------------------------------------------------------
+
+    @abc.abstractmethod
+    def read_state(self, data: mujoco.MjData) -> np.ndarray:
+        """The true state of the robot.
+
+        Arguments:
+            data: simulator data after ``mj_forward`` or ``mj_step``.
+
+        Returns:
+            float64 array (S,) in the order of ``state_names``.
+        """
+
+    @abc.abstractmethod
+    def write_state(self, data: mujoco.MjData, state: np.ndarray) -> None:
+        """Place the robot at ``state`` with zero velocity (``mj_forward`` is called after).
+
+        Arguments:
+            data: simulator data to modify in place.
+            state: array (S,) in the order of ``state_names``.
+        """
+
+    # ----- public API ---------------------------------------------------------------------
+
+    @property
+    def dt(self) -> float:
+        """Seconds of simulated time per action."""
+        return self._frame_skip * float(self._model.opt.timestep)
+
+    @property
+    def image_size(self) -> int:
+        """Side of the square image in pixels."""
+        return self._image_size
+
+    @property
+    def action_low(self) -> np.ndarray:
+        """Lower bound of every action component, float32 (A,)."""
+        return -np.ones(len(self.action_names), dtype=np.float32)
+
+    @property
+    def action_high(self) -> np.ndarray:
+        """Upper bound of every action component, float32 (A,)."""
+        return np.ones(len(self.action_names), dtype=np.float32)
+
+    def sample_state(self, rng: np.random.Generator | None = None) -> np.ndarray:
+        """A state drawn uniformly from the box [state_low, state_high].
+
+        Arguments:
+            rng: generator to draw from; default: the environment's own (see ``set_seed``).
+
+        Returns:
+            float32 array (S,).
+        """
+        rng = self._rng if rng is None else rng
+        return rng.uniform(self.state_low, self.state_high).astype(np.float32)
+
+    def render_state(self, state: np.ndarray) -> np.ndarray:
+        """Render the robot at rest at an arbitrary state, without touching the episode.
+
+        Arguments:
+            state: array (S,).
+
+        Returns:
+            uint8 image (H, W, 3).
+        """
+        self.write_state(self._scratch, np.asarray(state, dtype=np.float64))
+        mujoco.mj_forward(self._model, self._scratch)
+        return self._render(self._scratch)
+
+    # ----- torchrl hooks ------------------------------------------------------------------
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        """Start an episode at rest at ``tensordict["init_state"]`` or at a uniform sample."""
+        if tensordict is not None and "init_state" in tensordict.keys():
+            state = tensordict.get("init_state").detach().cpu().numpy()
+        else:
+            state = self.sample_state()
+        mujoco.mj_resetData(self._model, self._data)
+        self.write_state(self._data, np.asarray(state, dtype=np.float64))
+        mujoco.mj_forward(self._model, self._data)
+        return self._observation(reward=False)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Hold the clipped action for ``frame_skip`` physics steps, then observe."""
+        action = tensordict.get("action").detach().cpu().numpy()
+        self._data.ctrl[:] = np.clip(action, -1.0, 1.0)
+        mujoco.mj_step(self._model, self._data, nstep=self._frame_skip)
+        return self._observation(reward=True)
+
+    def _set_seed(self, seed: int | None) -> None:
+        self._rng = np.random.default_rng(seed)
+
+    # ----- internals ----------------------------------------------------------------------
+
+    def _observation(self, reward: bool) -> TensorDict:
+        """Pixels, state and done (plus a zero reward after a step) of the current data."""
+        out = {
+            "pixels": torch.from_numpy(self._render(self._data)),
+            "state": torch.as_tensor(self.read_state(self._data), dtype=torch.float32),
+            "done": torch.zeros(1, dtype=torch.bool),
+            "terminated": torch.zeros(1, dtype=torch.bool),
+        }
+        if reward:
+            out["reward"] = torch.zeros(1, dtype=torch.float32)
+        return TensorDict(out, batch_size=[], device=self.device)
+
+    def _render(self, data: mujoco.MjData) -> np.ndarray:
+        """Image of ``data`` from the configured camera, uint8 (H, W, 3)."""
+        if self._renderer is None:  # lazy: GL contexts cannot cross processes
+            try:
+                self._renderer = mujoco.Renderer(self._model, self._image_size, self._image_size)
+            except mujoco.FatalError as err:
+                raise RuntimeError(f"cannot create an OpenGL context ({err}); headless machines "
+                                   "need MUJOCO_GL=egl set before mujoco is imported (import "
+                                   "data_gen before torchrl.envs)") from err
+        self._renderer.update_scene(data, camera=self._camera)
+        return self._renderer.render().copy()
+
+    def _make_specs(self) -> None:
+        size, n_state, n_action = self._image_size, len(self.state_names), len(self.action_names)
+        self.observation_spec = Composite(
+            pixels=Bounded(0, 255, shape=(size, size, 3), dtype=torch.uint8, device=self.device),
+            state=Unbounded(shape=(n_state,), dtype=torch.float32, device=self.device),
+            shape=(),
+        )
+        self.action_spec = Bounded(-1.0, 1.0, shape=(n_action,), dtype=torch.float32,
+                                   device=self.device)
+        self.reward_spec = Unbounded(shape=(1,), dtype=torch.float32, device=self.device)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(1,), dtype=torch.bool, device=self.device),
+            terminated=Categorical(2, shape=(1,), dtype=torch.bool, device=self.device),
+            shape=(),
+        )
+
+    def __getstate__(self) -> dict:
+        state = super().__getstate__()
+        state["_renderer"] = None  # rebuilt lazily after unpickling
+        return state
+
+    def close(self, *, raise_if_closed: bool = True) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        super().close(raise_if_closed=raise_if_closed)
+
+
+def _load_model(xml_path: Path, image_size: int) -> mujoco.MjModel:
+    """Compile the MJCF with cheap software-rendering settings for ``image_size`` images."""
+    model = mujoco.MjModel.from_xml_path(str(xml_path))
+    model.vis.quality.shadowsize = 0
+    model.vis.quality.offsamples = 0
+    model.vis.global_.offwidth = image_size
+    model.vis.global_.offheight = image_size
+    return model

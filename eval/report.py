@@ -1,0 +1,49 @@
+"""The summary that ``train.py`` prints after ``fit``: evaluate the best checkpoint and say
+where everything is."""
+
+from pathlib import Path
+
+import lightning as L
+
+from eval.common import load_model_and_env
+from eval.control import run_control
+from eval.latent_map import run_latent_map
+
+
+def report_run(trainer: L.Trainer, control_episodes: int = 50) -> dict:
+    """Evaluate the run's best checkpoint (latent map, and P control from pixels over
+    ``control_episodes`` random start/goal pairs) into ``<run>/eval`` and print a summary.
+
+    Returns:
+        ``{"latent_map": metrics, "control": metrics}`` (control omitted for 0 episodes).
+    """
+    last = Path(trainer.checkpoint_callback.dirpath) / "last.ckpt"
+    checkpoint = trainer.checkpoint_callback.best_model_path or str(last)
+    run_dir = Path(trainer.log_dir)
+    out_dir = run_dir / "eval"
+    model, env, data_hparams = load_model_and_env(Path(checkpoint), device=str(trainer.strategy.root_device))
+    results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", env_name=data_hparams["env"])}
+    if control_episodes > 0:
+        results["control"] = run_control(
+            model, env, out_dir / "control", episodes=control_episodes, env_name=data_hparams["env"]
+        )
+    frames = trainer.global_step * data_hparams["batch_size"] * (data_hparams["seq_len"] + 1)
+    lines = [
+        "",
+        f"run directory     {run_dir}",
+        f"TensorBoard       tensorboard --logdir {run_dir.parent}",
+        f"checkpoints       best {checkpoint}",
+        f"                  last {last}",
+        f"figures, metrics  {out_dir}",
+        f"training images   {frames:,} frames encoded ({trainer.global_step} steps)",
+        f"latent map        |pearson| {[round(r, 3) for r in results['latent_map']['pearson']]}, "
+        f"affine R2 {results['latent_map']['r2']:.3f}",
+    ]
+    if "control" in results:
+        control = results["control"]
+        lines.append(
+            f"P control         success {control['success_rate']:.0%} of {control['episodes']} episodes, "
+            f"final error median {control['final_error_median']:.4f} m"
+        )
+    print("\n".join(lines), flush=True)
+    return results

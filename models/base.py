@@ -1,0 +1,107 @@
+"""The base LightningModule: one shared step, loss-term bookkeeping, optimiser, encode/decode."""
+
+from abc import abstractmethod
+
+import lightning as L
+import torch
+from torch import Tensor
+from torch.distributions import Distribution
+
+from nvae.distributions import DiagonalGaussianHead
+from nvae.images import pixels_to_tensor
+from nvae.networks import ConvDecoder, ConvEncoder
+
+
+class LatentModel(L.LightningModule):
+    """A latent-variable model of image sequences with the shared encoder, posterior head and
+    decoder.
+
+    Subclasses implement :meth:`loss_terms` (a dict of named, unweighted loss terms) and
+    :meth:`loss_weights` (a weight for each term). The shared step checks that both have the
+    same keys, so a forgotten or misspelt term fails loudly, and logs every term under
+    ``{stage}/{name}``, the weighted ``{stage}/loss`` and the unweighted sum
+    ``{stage}/neg_elbo`` (the negative ELBO, the quantity used to pick the best checkpoint).
+
+    Batches are dicts with ``pixels`` uint8 ``(B, T+1, H, W, 3)``, ``action`` ``(B, T, A)`` and
+    ``state`` ``(B, T+1, S)`` (the true state, used only for diagnostics).
+
+    Arguments:
+        image_size: H = W of the images.
+        latent_dim: size of the latent position x.
+        lr: Adam learning rate.
+        likelihood_std: σ of the Gaussian image likelihood.
+        posterior_init_std: σ of q(x | I) at initialisation.
+        encoder_channels, decoder_channels, feature_dim: network widths.
+    """
+
+    def __init__(
+        self,
+        image_size: int = 64,
+        latent_dim: int = 2,
+        lr: float = 1e-3,
+        likelihood_std: float = 0.1,
+        posterior_init_std: float = 0.01,
+        encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
+        decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
+        feature_dim: int = 256,
+    ):
+        super().__init__()
+        self.latent_dim = latent_dim
+        self.image_size = image_size
+        self.encoder = ConvEncoder(image_size, encoder_channels, feature_dim)
+        self.posterior = DiagonalGaussianHead(feature_dim, latent_dim, init_std=posterior_init_std)
+        self.decoder = ConvDecoder(latent_dim, image_size, decoder_channels)
+
+    # ----- the model's interface -----
+    def encode(self, pixels: Tensor) -> Distribution:
+        """q(x | I) for uint8 pixels ``(..., H, W, 3)`` or float images ``(..., 3, H, W)``."""
+        images = pixels_to_tensor(pixels) if pixels.dtype == torch.uint8 else pixels
+        return self.posterior(self.encoder(images))
+
+    def decode(self, x: Tensor) -> Tensor:
+        """Mean images ``(..., 3, H, W)`` of p(I | x) for latents ``(..., D)``."""
+        return self.decoder(x)
+
+    @abstractmethod
+    def loss_terms(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        """Unweighted scalar loss terms, to be minimised."""
+
+    @abstractmethod
+    def loss_weights(self) -> dict[str, float]:
+        """The weight of each term of :meth:`loss_terms` at the current step."""
+
+    def diagnostics(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        """Extra scalars logged during training; none by default."""
+        return {}
+
+    # ----- Lightning -----
+    def _shared_step(self, batch: dict[str, Tensor], stage: str) -> Tensor:
+        terms = self.loss_terms(batch)
+        weights = self.loss_weights()
+        if terms.keys() != weights.keys():
+            raise KeyError(f"loss terms {sorted(terms)} do not match loss weights {sorted(weights)}")
+        loss = sum(weights[name] * value for name, value in terms.items())
+        batch_size = batch["pixels"].shape[0]
+        logged = {f"{stage}/{name}": value.detach() for name, value in terms.items()}
+        logged[f"{stage}/loss"] = loss.detach()
+        logged[f"{stage}/neg_elbo"] = sum(terms.values()).detach()
+        self.log_dict(logged, batch_size=batch_size, prog_bar=False, sync_dist=stage != "train")
+        self.log(f"{stage}_loss", loss.detach(), batch_size=batch_size, prog_bar=True, logger=False)
+        return loss
+
+    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        loss = self._shared_step(batch, "train")
+        self.log_dict({f"weight/{k}": float(v) for k, v in self.loss_weights().items()})
+        if self.global_step % 50 == 0:
+            with torch.no_grad():
+                self.log_dict({f"diag/{k}": v for k, v in self.diagnostics(batch).items()})
+        return loss
+
+    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
+        return self._shared_step(batch, "val")
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+
+    def on_save_checkpoint(self, checkpoint: dict) -> None:
+        checkpoint["model_class"] = f"{type(self).__module__}:{type(self).__qualname__}"

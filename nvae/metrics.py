@@ -1,0 +1,130 @@
+"""How well a learned latent space matches the true state: correlation and affine fit.
+
+The latent space of an NVAE is identified only up to an axis permutation, per-axis sign and
+scale (and, for the affine metric, any invertible affine map), so every metric here factors
+those out before comparing latents ``(N, D)`` with true states ``(N, S)``.
+"""
+
+from typing import NamedTuple
+
+import torch
+from scipy.optimize import linear_sum_assignment
+from torch import Tensor
+
+
+class AxisMatch(NamedTuple):
+    """The assignment of latent axes to true-state axes, indexed by true axis ``s``.
+
+    Attributes:
+        perm: ``(S,)`` long, the latent axis matched to true axis ``s``; -1 where ``D < S``
+            leaves ``s`` without a latent axis.
+        signs: ``(S,)`` float, the sign of the matched correlation (+1 or -1; 0 if unmatched).
+        abs_r: ``(S,)`` float, the matched ``|r|`` (0 if unmatched).
+    """
+
+    perm: Tensor
+    signs: Tensor
+    abs_r: Tensor
+
+
+def correlation_matrix(latents: Tensor, states: Tensor) -> Tensor:
+    """Pearson correlation of every latent axis with every true-state axis.
+
+    r_ds = cov(z_d, s_s) / (std(z_d) std(s_s)); a constant axis gets r = 0.
+
+    Arguments:
+        latents: ``(N, D)`` latent means.
+        states: ``(N, S)`` true states.
+
+    Returns:
+        ``(D, S)`` correlations in [-1, 1].
+    """
+    z = latents.double() - latents.double().mean(0)
+    s = states.double() - states.double().mean(0)
+    cov = z.T @ s
+    norm = torch.outer(z.norm(dim=0), s.norm(dim=0))
+    corr = torch.where(norm > 0, cov / norm.clamp_min(torch.finfo(torch.float64).tiny), 0.0)
+    return corr.to(latents.dtype)
+
+
+def match_axes(corr: Tensor) -> AxisMatch:
+    """The one-to-one assignment of latent to true axes maximising Σ |r| (Hungarian algorithm).
+
+    Solves max_π Σ_s |r_{π(s), s}| over injective π with ``scipy.optimize.linear_sum_assignment``;
+    works for ``D != S`` (the smaller side is fully matched).
+
+    Arguments:
+        corr: ``(D, S)`` correlation matrix from :func:`correlation_matrix`.
+
+    Returns:
+        An :class:`AxisMatch` with ``(S,)`` fields.
+    """
+    corr = corr.detach().cpu()
+    num_states = corr.shape[1]
+    rows, cols = linear_sum_assignment(corr.abs().numpy(), maximize=True)
+    perm = torch.full((num_states,), -1, dtype=torch.long)
+    signs = torch.zeros(num_states, dtype=corr.dtype)
+    abs_r = torch.zeros(num_states, dtype=corr.dtype)
+    rows, cols = torch.as_tensor(rows), torch.as_tensor(cols)
+    matched = corr[rows, cols]
+    perm[cols] = rows
+    signs[cols] = torch.where(matched >= 0, 1.0, -1.0).to(corr.dtype)
+    abs_r[cols] = matched.abs()
+    return AxisMatch(perm, signs, abs_r)
+
+
+def pearson_per_axis(latents: Tensor, states: Tensor) -> Tensor:
+    """For each true axis, ``|r|`` with the latent axis :func:`match_axes` assigns to it.
+
+    Arguments:
+        latents: ``(N, D)`` latent means.
+        states: ``(N, S)`` true states.
+
+    Returns:
+        ``(S,)`` values in [0, 1]; 0 for a true axis left without a latent axis (``D < S``).
+    """
+    return match_axes(correlation_matrix(latents, states)).abs_r
+
+
+def affine_r2_per_axis(latents: Tensor, states: Tensor) -> Tensor:
+    """Per-axis R² of the least-squares affine map from latents to states.
+
+    Fits ŝ = W z + b by least squares, then R²_s = 1 - Σ_n (s_ns - ŝ_ns)² / Σ_n (s_ns - s̄_s)².
+
+    Arguments:
+        latents: ``(N, D)`` latent means.
+        states: ``(N, S)`` true states.
+
+    Returns:
+        ``(S,)`` R² per true axis (1 = exactly affine; ≈ 0 for unrelated latents).
+    """
+    ss_res, ss_tot = _affine_sums_of_squares(latents, states)
+    return (1.0 - ss_res / ss_tot).to(latents.dtype)
+
+
+def affine_r2(latents: Tensor, states: Tensor) -> float:
+    """R² of the least-squares affine map from latents to states, pooled over true axes.
+
+    R² = 1 - Σ_{n,s} (s_ns - ŝ_ns)² / Σ_{n,s} (s_ns - s̄_s)², with ŝ = W z + b fitted by least
+    squares: sums of squares are pooled over axes (not an average of per-axis R²), so axes
+    with a larger range weigh more.
+
+    Arguments:
+        latents: ``(N, D)`` latent means.
+        states: ``(N, S)`` true states.
+
+    Returns:
+        The pooled R² (1 = exactly affine; ≈ 0 for unrelated latents).
+    """
+    ss_res, ss_tot = _affine_sums_of_squares(latents, states)
+    return float(1.0 - ss_res.sum() / ss_tot.sum())
+
+
+def _affine_sums_of_squares(latents: Tensor, states: Tensor) -> tuple[Tensor, Tensor]:
+    """Residual and total sums of squares ``(S,)`` of the least-squares affine fit."""
+    z, s = latents.double(), states.double()
+    design = torch.cat([z, torch.ones_like(z[:, :1])], dim=1)
+    coef = torch.linalg.lstsq(design, s, driver="gelsd").solution
+    ss_res = (s - design @ coef).square().sum(0)
+    ss_tot = (s - s.mean(0)).square().sum(0)
+    return ss_res, ss_tot

@@ -1,0 +1,106 @@
+"""Convolutional encoder and decoder shared by every model.
+
+Both work at any square image size that is a power of two and at least 8: the number of
+stride-2 stages is ``log2(image_size) - 2``, so the feature map is always 4 × 4 at the bottleneck
+(four stages at 64 × 64, two at 16 × 16 for tests). Convolutions run in ``channels_last`` memory
+format, which is about three times faster on CPU than the default.
+"""
+
+import math
+
+import torch
+from torch import Tensor, nn
+
+
+def _stages(image_size: int) -> int:
+    stages = int(math.log2(image_size)) - 2
+    if image_size < 8 or 2 ** (stages + 2) != image_size:
+        raise ValueError(f"image_size must be a power of two >= 8, got {image_size}")
+    return stages
+
+
+def _fit_channels(channels: tuple[int, ...], stages: int) -> tuple[int, ...]:
+    """Keep the last ``stages`` widths (the deep end) so small images use the same bottleneck."""
+    if len(channels) < stages:
+        raise ValueError(f"need at least {stages} channel widths for this image size, got {channels}")
+    return tuple(channels[len(channels) - stages :])
+
+
+class ConvEncoder(nn.Module):
+    """Images ``(..., 3, H, W)`` → features ``(..., feature_dim)``.
+
+    Stride-2 4×4 convolutions with ELU, then a linear layer from the 4×4 map and batch
+    normalisation. Frames of one robot differ in few pixels, so raw features barely vary between
+    images; normalising them over the batch makes the latent means spread over O(1) from the
+    first step, on the scale of the transition's initial action gain, instead of collapsing it.
+
+    Arguments:
+        image_size: H = W.
+        channels: widths of the convolution stages, shallow to deep.
+        feature_dim: size of the output features.
+    """
+
+    def __init__(self, image_size: int = 64, channels: tuple[int, ...] = (16, 32, 64, 128), feature_dim: int = 256):
+        super().__init__()
+        widths = _fit_channels(tuple(channels), _stages(image_size))
+        layers: list[nn.Module] = []
+        in_ch = 3
+        for width in widths:
+            layers += [nn.Conv2d(in_ch, width, 4, stride=2, padding=1), nn.ELU()]
+            in_ch = width
+        self.convs = nn.Sequential(*layers).to(memory_format=torch.channels_last)
+        self.head = nn.Sequential(
+            nn.Flatten(), nn.Linear(in_ch * 16, feature_dim), nn.BatchNorm1d(feature_dim), nn.ELU()
+        )
+        self.feature_dim = feature_dim
+
+    def forward(self, images: Tensor) -> Tensor:
+        lead = images.shape[:-3]
+        flat = images.reshape(-1, *images.shape[-3:]).contiguous(memory_format=torch.channels_last)
+        return self.head(self.convs(flat)).reshape(*lead, self.feature_dim)
+
+
+class ConvDecoder(nn.Module):
+    """Latents ``(..., latent_dim)`` → mean images ``(..., 3, H, W)``.
+
+    A linear layer to a 4×4 map, then stride-2 4×4 transposed convolutions, mirroring
+    :class:`ConvEncoder`. The output is unbounded; it is the mean of the Gaussian image likelihood.
+
+    Arguments:
+        latent_dim: size of the latent.
+        image_size: H = W.
+        channels: widths of the transposed-convolution stages, deep to shallow; the last stage
+            outputs the 3 colour channels.
+    """
+
+    def __init__(self, latent_dim: int, image_size: int = 64, channels: tuple[int, ...] = (64, 32, 32, 16)):
+        super().__init__()
+        stages = _stages(image_size)
+        widths = tuple(channels)[: stages]
+        if len(widths) < stages:
+            raise ValueError(f"need at least {stages} channel widths for this image size, got {channels}")
+        self.stem = nn.Sequential(nn.Linear(latent_dim, widths[0] * 16), nn.ELU())
+        layers: list[nn.Module] = []
+        for in_ch, out_ch in zip(widths, widths[1:] + (3,)):
+            layers += [nn.ConvTranspose2d(in_ch, out_ch, 4, stride=2, padding=1), nn.ELU()]
+        self.deconvs = nn.Sequential(*layers[:-1]).to(memory_format=torch.channels_last)
+        self.latent_dim = latent_dim
+        self.image_size = image_size
+        self._base_channels = widths[0]
+
+    def forward(self, x: Tensor) -> Tensor:
+        lead = x.shape[:-1]
+        h = self.stem(x.reshape(-1, self.latent_dim)).reshape(-1, self._base_channels, 4, 4)
+        images = self.deconvs(h.contiguous(memory_format=torch.channels_last))
+        return images.reshape(*lead, 3, self.image_size, self.image_size)
+
+
+def mlp(in_features: int, out_features: int, hidden: int = 32, layers: int = 3) -> nn.Sequential:
+    """``layers`` hidden layers of width ``hidden`` with ELU, then a linear output layer."""
+    modules: list[nn.Module] = []
+    width = in_features
+    for _ in range(layers):
+        modules += [nn.Linear(width, hidden), nn.ELU()]
+        width = hidden
+    modules.append(nn.Linear(width, out_features))
+    return nn.Sequential(*modules)
