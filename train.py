@@ -2,10 +2,12 @@
 
     python train.py                      # NVAE on the point mass, then a short evaluation
     python train.py fit --model NVAE --data.env pointmass --trainer.max_steps 3000
-    python train.py fit --config configs/nvae_pointmass.yaml
+    python train.py fit --config configs/nvae.yaml   # also vae.yaml, vrnn.yaml, e2c.yaml
+    python train.py fit --model VRNN --model.posterior flow
     python train.py fit --help           # every option
 
-LightningCLI conventions: ``--model`` picks a class from ``models``, ``--data.*`` configures the
+LightningCLI conventions: ``--model`` picks a class from ``models`` (NVAE, VAE, VRNN, E2C; each takes
+``--model.posterior diagonal|full|flow``), ``--data.*`` configures the
 dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint is evaluated
 (latent map and closed-loop P control from pixels) and the paths of everything are printed.
 """
@@ -67,6 +69,8 @@ class TrainCLI(LightningCLI):
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
 
     def after_fit(self) -> None:
+        if self.trainer.fast_dev_run:  # a smoke test writes no checkpoint to evaluate
+            return
         from eval.report import report_run
 
         report_run(self.trainer, self.config_init[self.subcommand].eval_episodes)

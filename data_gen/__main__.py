@@ -1,7 +1,7 @@
-"""Record a dataset of random-walk episodes to a directory.
+"""Record a dataset of random-action episodes to a directory.
 
     python -m data_gen --env pointmass --episodes N --steps T --seed S --out DIR
-        [--workers W] [--image-size 64]
+        [--workers W] [--image-size 64] [--actions uniform|random_walk]
 
 The format is documented in ``data_gen.dataset``.
 """
@@ -10,6 +10,7 @@ import argparse
 import time
 from pathlib import Path
 
+from data_gen.policies import ACTION_SCHEMES
 from data_gen.registry import ENVS
 
 
@@ -24,6 +25,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, required=True, help="dataset directory to create")
     parser.add_argument("--workers", type=int, default=2, help="rendering processes")
     parser.add_argument("--image-size", type=int, default=64, help="image side in pixels")
+    parser.add_argument("--actions", choices=ACTION_SCHEMES, default="uniform",
+                        help="random action scheme (see data_gen.policies)")
     args = parser.parse_args(argv)
     if args.env not in ENVS:
         parser.error(f"unknown env {args.env!r}; valid names: {', '.join(sorted(ENVS))}")
@@ -42,7 +45,7 @@ def main(argv: list[str] | None = None) -> None:
 
     start = time.perf_counter()
     out = generate_dataset(args.env, args.episodes, args.steps, args.seed, args.out,
-                           workers=args.workers, image_size=args.image_size)
+                           workers=args.workers, image_size=args.image_size, actions=args.actions)
     seconds = time.perf_counter() - start
     frames = args.episodes * (args.steps + 1)
     print(f"wrote {out}: {frames} frames in {seconds:.1f} s ({frames / seconds:.0f} frames/s)")

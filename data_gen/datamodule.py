@@ -13,6 +13,7 @@ validation, so no validation frame is ever seen in training.
 
 import math
 from pathlib import Path
+from typing import Literal
 
 import torch
 from lightning import LightningDataModule
@@ -63,6 +64,7 @@ class SequenceDataModule(LightningDataModule):
         episodes: number of recorded episodes N.
         steps: actions per episode T.
         seed: dataset seed.
+        actions: random action scheme of the recorded episodes (see ``data_gen.policies``).
         image_size: side of the square images in pixels.
         seq_len: transitions per training window L (a window has L+1 frames, L actions).
         batch_size: windows per batch B.
@@ -78,6 +80,7 @@ class SequenceDataModule(LightningDataModule):
         episodes: int = 1000,
         steps: int = 30,
         seed: int = 0,
+        actions: Literal["uniform", "random_walk"] = "uniform",
         image_size: int = 64,
         seq_len: int = 10,
         batch_size: int = 32,
@@ -96,7 +99,7 @@ class SequenceDataModule(LightningDataModule):
     def path(self) -> Path:
         """Directory of the cached dataset."""
         h = self.hparams
-        return Path(h.root) / dataset_name(h.env, h.episodes, h.steps, h.seed, h.image_size)
+        return Path(h.root) / dataset_name(h.env, h.episodes, h.steps, h.seed, h.image_size, h.actions)
 
     def prepare_data(self) -> None:
         """Generate the dataset unless it is already cached."""
@@ -107,7 +110,7 @@ class SequenceDataModule(LightningDataModule):
         print(f"Generating dataset {self.path} ({h.episodes} episodes x {h.steps} steps)")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         generate_dataset(h.env, h.episodes, h.steps, h.seed, self.path,
-                         workers=h.workers, image_size=h.image_size)
+                         workers=h.workers, image_size=h.image_size, actions=h.actions)
 
     def setup(self, stage: str | None = None) -> None:
         """Load all episodes into memory and split off the validation episodes."""

@@ -6,16 +6,22 @@ Format (``format_version`` 1). A dataset is a directory ``DIR/`` holding
     ``format_version`` (int, 1), ``env`` (registry name), ``dt`` (seconds per action),
     ``image_size`` (H = W), ``state_names``, ``state_low``, ``state_high`` (lists, length S),
     ``action_names``, ``action_low``, ``action_high`` (lists, length A), ``episodes`` (N),
-    ``steps`` (T, actions per episode), ``seed``, ``action_scheme`` (e.g.
+    ``steps`` (T, actions per episode), ``seed``, ``actions`` (the scheme's name) and ``action_scheme`` (its description, ``"uniform"`` or
     ``"random_walk(std=0.5)"``, see ``data_gen.policies``), ``created`` (ISO 8601 UTC) and
-    ``generation_seconds``;
+    ``generation_seconds``; articulated (joint-space) environments add ``end_effectors``
+    (the E MJCF site names, usually one);
 * ``DIR/data/``: a tensordict memory map (``TensorDict.load_memmap``), batch size [N], with
     ``pixels`` uint8   (N, T+1, H, W, 3)  camera image of frame t
     ``state``  float32 (N, T+1, S)        true state at frame t
-    ``action`` float32 (N, T, A)          ``action[:, t]`` is applied between frames t and t+1.
+    ``action`` float32 (N, T, A)          ``action[:, t]`` is applied between frames t and t+1
+    and, only where ``meta.json`` has ``end_effectors``,
+    ``ee_pos`` float32 (N, T+1, 3 E)      world x, y, z (metres) of each end effector in turn
+                                          at frame t, by forward kinematics of ``state``
+                                          (``data_gen.kinematics``), for colouring latent
+                                          maps in task space.
 
 Every episode starts at rest at a state drawn uniformly from [state_low, state_high], then
-follows the random-walk actions. Episode i of a dataset with seed s draws its initial state
+follows random actions of the dataset's scheme (``data_gen.policies``). Episode i of a dataset with seed s draws its initial state
 and then its actions from ``np.random.default_rng(np.random.SeedSequence([s, i]))``, so the
 data does not depend on how episodes are split over worker processes.
 
@@ -39,16 +45,15 @@ from tensordict import TensorDict
 from tqdm import tqdm
 
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.policies import random_walk_actions, random_walk_name
+from data_gen.policies import ACTION_SCHEMES, sample_actions, scheme_description
 from data_gen.registry import make_env
 
 FORMAT_VERSION = 1
-ACTION_STD = 0.5
 
 
-def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int) -> str:
-    """Stable cache directory name, e.g. ``pointmass-e1000-t30-s0-64px``."""
-    return f"{env}-e{episodes}-t{steps}-s{seed}-{image_size}px"
+def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int, actions: str = "uniform") -> str:
+    """Stable cache directory name, e.g. ``pointmass-e1000-t30-s0-64px-uniform``."""
+    return f"{env}-e{episodes}-t{steps}-s{seed}-{image_size}px-{actions}"
 
 
 def episode_rng(seed: int, episode: int) -> np.random.Generator:
@@ -56,33 +61,42 @@ def episode_rng(seed: int, episode: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, episode]))
 
 
-def record_episode(env: MujocoEnv, seed: int, episode: int, steps: int) -> dict[str, np.ndarray]:
-    """Record one episode of random-walk actions from a uniformly drawn state at rest.
+def record_episode(
+    env: MujocoEnv, seed: int, episode: int, steps: int, actions: str = "uniform"
+) -> dict[str, np.ndarray]:
+    """Record one episode of random actions from a uniformly drawn state at rest.
 
     Arguments:
         env: the environment to run.
         seed: dataset seed.
         episode: episode index i (with ``seed``, fixes the initial state and the actions).
         steps: number of actions T.
+        actions: the action scheme, one of ``data_gen.policies.ACTION_SCHEMES``.
 
     Returns:
-        dict with ``pixels`` uint8 (T+1, H, W, 3), ``state`` float32 (T+1, S),
-        ``action`` float32 (T, A).
+        dict with ``pixels uint8 (T+1, H, W, 3), ``state`` float32 (T+1, S),
+        ``action`` float32 (T, A) and, for articulated environments, ``ee_pos`` float32
+        (T+1, 3 E).
     """
     rng = episode_rng(seed, episode)
     init_state = env.sample_state(rng)
-    actions = random_walk_actions(rng, steps, len(env.action_names), ACTION_STD)
+    action_sequence = sample_actions(actions, rng, steps, len(env.action_names))
     td = env.reset(TensorDict(init_state=torch.from_numpy(init_state)))
     pixels, states = [td["pixels"]], [td["state"]]
-    for action in actions:
+    for action in action_sequence:
         td = env.step(TensorDict(action=torch.from_numpy(action)))["next"]
         pixels.append(td["pixels"])
         states.append(td["state"])
-    return {
+    episode = {
         "pixels": torch.stack(pixels).numpy(),
         "state": torch.stack(states).numpy(),
-        "action": actions,
+        "action": action_sequence,
     }
+    if _end_effectors(env):
+        from data_gen.kinematics import forward_kinematics  # pytorch-kinematics: only here
+
+        episode["ee_pos"] = forward_kinematics(env, torch.stack(states)).numpy()
+    return episode
 
 
 def generate_dataset(
@@ -94,8 +108,9 @@ def generate_dataset(
     workers: int = 2,
     image_size: int = 64,
     progress: bool = True,
+    actions: str = "uniform",
 ) -> Path:
-    """Record ``episodes`` episodes of ``steps`` random-walk actions into ``out``.
+    """Record ``episodes`` episodes of ``steps`` random actions into ``out``.
 
     Arguments:
         env: registry name of the environment (see ``data_gen.ENVS``).
@@ -106,6 +121,7 @@ def generate_dataset(
         workers: rendering processes (spawned); 1 records in this process.
         image_size: side of the square images in pixels.
         progress: show a progress bar over episodes.
+        actions: the action scheme, one of ``data_gen.policies.ACTION_SCHEMES``.
 
     Returns:
         ``out``, holding the dataset described in this module's docstring.
@@ -117,6 +133,8 @@ def generate_dataset(
     out = Path(out)
     if min(episodes, steps, workers, image_size) < 1:
         raise ValueError("episodes, steps, workers and image_size must be positive")
+    if actions not in ACTION_SCHEMES:
+        raise ValueError(f"unknown action scheme {actions!r}; valid schemes: {', '.join(ACTION_SCHEMES)}")
     if out.exists():
         raise FileExistsError(f"{out} already exists; remove it or choose another --out")
     probe = make_env(env, image_size=image_size)  # validates the name; gives the metadata
@@ -127,13 +145,13 @@ def generate_dataset(
 
     start = time.perf_counter()
     bar = tqdm(total=episodes, unit="ep", desc=f"{env} episodes", disable=not progress)
-    for first, chunk in _record_all(env, episodes, steps, seed, workers, image_size, probe):
+    for first, chunk in _record_all(env, episodes, steps, seed, actions, workers, image_size, probe):
         n = len(chunk["action"])
         for key, value in chunk.items():
             data[key][first:first + n] = torch.from_numpy(value)
         bar.update(n)
     bar.close()
-    meta = _metadata(env, probe, episodes, steps, seed, time.perf_counter() - start)
+    meta = _metadata(env, probe, episodes, steps, seed, actions, time.perf_counter() - start)
     probe.close()
     (partial / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
     os.replace(partial, out)
@@ -193,18 +211,18 @@ def _init_worker(env: str, image_size: int) -> None:
     _WORKER_ENV = make_env(env, image_size=image_size)
 
 
-def _record_chunk(first: int, count: int, steps: int, seed: int) -> tuple[int, dict]:
+def _record_chunk(first: int, count: int, steps: int, seed: int, actions: str) -> tuple[int, dict]:
     """Record episodes ``first .. first+count-1`` with the worker's environment.
 
     Returns:
         ``(first, arrays)`` with arrays stacked over the chunk: pixels (n, T+1, H, W, 3),
         state (n, T+1, S), action (n, T, A).
     """
-    episodes = [record_episode(_WORKER_ENV, seed, i, steps) for i in range(first, first + count)]
+    episodes = [record_episode(_WORKER_ENV, seed, i, steps, actions) for i in range(first, first + count)]
     return first, {key: np.stack([ep[key] for ep in episodes]) for key in episodes[0]}
 
 
-def _record_all(env: str, episodes: int, steps: int, seed: int, workers: int,
+def _record_all(env: str, episodes: int, steps: int, seed: int, actions: str, workers: int,
                 image_size: int, probe: MujocoEnv):
     """Yield ``(first_episode, arrays)`` chunks (in any order), in process or from a spawn pool."""
     chunk = max(1, min(16, math.ceil(episodes / (4 * workers))))
@@ -213,12 +231,12 @@ def _record_all(env: str, episodes: int, steps: int, seed: int, workers: int,
         global _WORKER_ENV
         _WORKER_ENV = probe
         for first in starts:
-            yield _record_chunk(first, min(chunk, episodes - first), steps, seed)
+            yield _record_chunk(first, min(chunk, episodes - first), steps, seed, actions)
         _WORKER_ENV = None
         return
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
                              initializer=_init_worker, initargs=(env, image_size)) as pool:
-        futures = [pool.submit(_record_chunk, first, min(chunk, episodes - first), steps, seed)
+        futures = [pool.submit(_record_chunk, first, min(chunk, episodes - first), steps, seed, actions)
                    for first in starts]
         try:
             for future in as_completed(futures):
@@ -236,13 +254,21 @@ def _allocate(path: Path, env: MujocoEnv, episodes: int, steps: int) -> TensorDi
         action=torch.empty(episodes, steps, n_action, dtype=torch.float32, device="meta"),
         batch_size=[episodes],
     )
+    if _end_effectors(env):
+        layout["ee_pos"] = torch.empty(episodes, steps + 1, 3 * len(_end_effectors(env)),
+                                       dtype=torch.float32, device="meta")
     return layout.memmap_like(path)
 
 
-def _metadata(env: str, probe: MujocoEnv, episodes: int, steps: int, seed: int,
+def _end_effectors(env: MujocoEnv) -> tuple[str, ...]:
+    """Site names of an articulated environment's end effectors; () for the others."""
+    return tuple(getattr(env, "end_effectors", ()))
+
+
+def _metadata(env: str, probe: MujocoEnv, episodes: int, steps: int, seed: int, actions: str,
               seconds: float) -> dict:
     """The ``meta.json`` dict (see the module docstring)."""
-    return {
+    meta = {
         "format_version": FORMAT_VERSION,
         "env": env,
         "dt": probe.dt,
@@ -256,20 +282,27 @@ def _metadata(env: str, probe: MujocoEnv, episodes: int, steps: int, seed: int,
         "episodes": episodes,
         "steps": steps,
         "seed": seed,
-        "action_scheme": random_walk_name(ACTION_STD),
+        "actions": actions,
+        "action_scheme": scheme_description(actions),
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "generation_seconds": round(seconds, 3),
     }
+    if _end_effectors(probe):
+        meta["end_effectors"] = list(_end_effectors(probe))
+    return meta
 
 
 def _expected_layout(meta: dict) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
     """Shape and dtype of every array, as implied by ``meta``."""
     n, t, size = meta["episodes"], meta["steps"], meta["image_size"]
-    return {
+    layout = {
         "pixels": ((n, t + 1, size, size, 3), torch.uint8),
         "state": ((n, t + 1, len(meta["state_names"])), torch.float32),
         "action": ((n, t, len(meta["action_names"])), torch.float32),
     }
+    if "end_effectors" in meta:
+        layout["ee_pos"] = ((n, t + 1, 3 * len(meta["end_effectors"])), torch.float32)
+    return layout
 
 
 def _regenerate_command(meta: dict, path: Path) -> str:
@@ -277,4 +310,5 @@ def _regenerate_command(meta: dict, path: Path) -> str:
     return (f"rm -rf {path} && python -m data_gen --env {meta.get('env', 'ENV')} "
             f"--episodes {meta.get('episodes', 'N')} --steps {meta.get('steps', 'T')} "
             f"--seed {meta.get('seed', 'S')} --image-size {meta.get('image_size', 64)} "
+            f"--actions {meta.get('actions', 'uniform')} "
             f"--out {path}")

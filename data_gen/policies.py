@@ -1,18 +1,51 @@
 """Random action sequences used to record datasets.
 
-The scheme is a random walk clipped to the action box [-1, 1]^A (as in public NVAE
-reproductions): it gives smooth, persistent pushes that cover the workspace better than
-independent uniform actions, which mostly cancel out over a few steps.
+Two schemes, named in each dataset's metadata:
 
-    u_0     ~ U(-1, 1)^A
-    u_{t+1} = clip(u_t + eps_t, -1, 1),   eps_t ~ N(0, std^2 I)
+* ``uniform`` (the default): independent actions, u_t ~ U(-1, 1)^A. With the point mass's short
+  velocity time constant the motion of each step is then set by that step's action, so a model
+  can only predict the next frame by using u_t: this is what ties each latent axis to its action
+  (the NVAE's diagonal C > 0). States cover the workspace evenly.
+* ``random_walk`` (public NVAE reproductions): smooth, persistent pushes,
+
+      u_0 ~ U(-1, 1)^A,   u_{t+1} = clip(u_t + eps_t, -1, 1),   eps_t ~ N(0, std^2 I).
+
+  Consecutive actions are nearly equal, so the motion is largely predictable from the velocity
+  alone, and the ball spends much of its time against the walls.
 """
 
 import numpy as np
 
+ACTION_SCHEMES = ("uniform", "random_walk")
+RANDOM_WALK_STD = 0.5
+
+
+def sample_actions(scheme: str, rng: np.random.Generator, steps: int, action_dim: int) -> np.ndarray:
+    """Draw one episode of actions.
+
+    Arguments:
+        scheme: one of ``ACTION_SCHEMES``.
+        rng: generator to draw from (one per episode, for reproducibility).
+        steps: number of actions T.
+        action_dim: action dimension A.
+
+    Returns:
+        float32 array (T, A) with entries in [-1, 1].
+    """
+    if scheme == "uniform":
+        return rng.uniform(-1.0, 1.0, size=(steps, action_dim)).astype(np.float32)
+    if scheme == "random_walk":
+        return random_walk_actions(rng, steps, action_dim, RANDOM_WALK_STD)
+    raise ValueError(f"unknown action scheme {scheme!r}; valid schemes: {', '.join(ACTION_SCHEMES)}")
+
+
+def scheme_description(scheme: str) -> str:
+    """The scheme as recorded in dataset metadata, e.g. ``"random_walk(std=0.5)"``."""
+    return f"random_walk(std={RANDOM_WALK_STD:g})" if scheme == "random_walk" else scheme
+
 
 def random_walk_actions(
-    rng: np.random.Generator, steps: int, action_dim: int, std: float = 0.5
+    rng: np.random.Generator, steps: int, action_dim: int, std: float = RANDOM_WALK_STD
 ) -> np.ndarray:
     """Draw one episode of clipped random-walk actions.
 
@@ -31,8 +64,3 @@ def random_walk_actions(
         actions[t] = u
         u = np.clip(u + rng.normal(0.0, std, size=action_dim), -1.0, 1.0)
     return actions
-
-
-def random_walk_name(std: float = 0.5) -> str:
-    """The scheme's name as recorded in dataset metadata, e.g. ``"random_walk(std=0.5)"``."""
-    return f"random_walk(std={std:g})"

@@ -14,6 +14,16 @@ if TYPE_CHECKING:
 
 ENVS: dict[str, str] = {
     "pointmass": "data_gen.pointmass:PointMassEnv",
+    "pointmass_gravity": "data_gen.pointmass_gravity:PointMassGravityEnv",
+    "reacher2": "data_gen.reacher:Reacher2Env",
+    "reacher3": "data_gen.reacher:Reacher3Env",
+    "double_reacher": "data_gen.reacher:DoubleReacherEnv",
+    "panda": "data_gen.panda:PandaEnv",
+    "panda_planar2": "data_gen.panda:PandaPlanar2Env",
+    "panda_base3": "data_gen.panda:PandaBase3Env",
+    "panda_base45": "data_gen.panda:PandaBase45Env",
+    "panda_base_elbow": "data_gen.panda:PandaBaseElbowEnv",
+    "fetch": "data_gen.fetch:FetchEnv",
 }
 
 

@@ -6,9 +6,12 @@ from pathlib import Path
 import torch
 
 from models.base import LatentModel
+from models.e2c import E2C
 from models.nvae import NVAE
+from models.vae import VAE
+from models.vrnn import VRNN
 
-__all__ = ["LatentModel", "NVAE", "load_checkpoint"]
+__all__ = ["E2C", "LatentModel", "NVAE", "VAE", "VRNN", "load_checkpoint"]
 
 
 class CheckpointError(ValueError):

@@ -7,7 +7,7 @@ import torch
 from torch import Tensor
 from torch.distributions import Distribution
 
-from nvae.distributions import DiagonalGaussianHead
+from nvae.distributions import PosteriorKind, posterior_head
 from nvae.images import pixels_to_tensor
 from nvae.networks import ConvDecoder, ConvEncoder
 
@@ -18,7 +18,8 @@ class LatentModel(L.LightningModule):
 
     Subclasses implement :meth:`loss_terms` (a dict of named, unweighted loss terms) and
     :meth:`loss_weights` (a weight for each term). The shared step checks that both have the
-    same keys, so a forgotten or misspelt term fails loudly, and logs every term under
+    same keys, so a forgotten or misspelt term fails loudly (a KL term is named ``kl`` where it
+    is exact and ``kl_mc`` where it is a Monte-Carlo estimate, see :meth:`kl_key`), and logs every term under
     ``{stage}/{name}``, the weighted ``{stage}/loss`` and the unweighted sum
     ``{stage}/neg_elbo`` (the negative ELBO, the quantity used to pick the best checkpoint).
 
@@ -32,6 +33,10 @@ class LatentModel(L.LightningModule):
         likelihood_std: σ of the Gaussian image likelihood.
         posterior_init_std: σ of q(x | I) at initialisation.
         encoder_channels, decoder_channels, feature_dim: network widths.
+        posterior: the family of q(x | I): ``"diagonal"`` Gaussian, ``"full"``-covariance
+            Gaussian or normalising ``"flow"`` (see :func:`nvae.distributions.posterior_head`).
+        context_dim: features besides the image's that the posterior head reads (the VRNN's
+            recurrent state); set by subclasses, not a user option.
     """
 
     def __init__(
@@ -44,12 +49,15 @@ class LatentModel(L.LightningModule):
         encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
+        posterior: PosteriorKind = "diagonal",
+        *,
+        context_dim: int = 0,
     ):
         super().__init__()
         self.latent_dim = latent_dim
         self.image_size = image_size
         self.encoder = ConvEncoder(image_size, encoder_channels, feature_dim)
-        self.posterior = DiagonalGaussianHead(feature_dim, latent_dim, init_std=posterior_init_std)
+        self.posterior = posterior_head(posterior, feature_dim + context_dim, latent_dim, posterior_init_std)
         self.decoder = ConvDecoder(latent_dim, image_size, decoder_channels)
 
     # ----- the model's interface -----
@@ -61,6 +69,11 @@ class LatentModel(L.LightningModule):
     def decode(self, x: Tensor) -> Tensor:
         """Mean images ``(..., 3, H, W)`` of p(I | x) for latents ``(..., D)``."""
         return self.decoder(x)
+
+    def kl_key(self, name: str = "kl") -> str:
+        """The key of a KL term of this model's posterior to a Gaussian prior: ``name`` where the
+        KL has a closed form, ``name + "_mc"`` where it is the Monte-Carlo estimate (flows)."""
+        return name if self.posterior.closed_form_kl else f"{name}_mc"
 
     @abstractmethod
     def loss_terms(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:

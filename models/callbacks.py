@@ -8,6 +8,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from nvae.distributions import latent_mean
 from nvae.figures import latent_map_figure
 from nvae.metrics import affine_r2, pearson_per_axis
 
@@ -39,7 +40,7 @@ class LatentMapLogger(L.Callback):
         episodes = datamodule.val_episodes()
         pixels = episodes["pixels"].flatten(0, 1)[: self.max_frames]
         states = episodes["state"].flatten(0, 1)[: self.max_frames].float()
-        latents = torch.cat([pl_module.encode(chunk.to(pl_module.device)).mean.cpu() for chunk in pixels.split(256)])
+        latents = torch.cat([latent_mean(pl_module.encode(chunk.to(pl_module.device))).cpu() for chunk in pixels.split(256)])
         pearson = pearson_per_axis(latents, states)
         pl_module.log_dict({"val/pearson_min": pearson.min(), "val/affine_r2": affine_r2(latents, states)})
         experiment = _experiment(trainer)

@@ -1,11 +1,12 @@
 """The Newtonian VAE (Jaques, Burke & Hospedales, CVPR 2021)."""
 
-import torch
+from typing import Literal
+
 from torch import Tensor
 
 from models.base import LatentModel
 from nvae.annealing import LinearSchedule
-from nvae.distributions import kl_divergence
+from nvae.distributions import PosteriorKind, kl_term, latent_mean
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.images import pixels_to_tensor
 from nvae.transition import NewtonianTransition, TransitionMode
@@ -23,12 +24,19 @@ class NVAE(LatentModel):
 
     where x_{t−1}, x_t ~ q and x̂_{t+1} ~ p(x_{t+1} | x_t, u_t; v_t): the frame one step into the
     future is decoded from the transition's prediction. β follows a
-    :class:`nvae.annealing.LinearSchedule` over optimiser steps.
+    :class:`nvae.annealing.LinearSchedule` over optimiser steps. With ``reconstruction="present"``
+    (the ablation the study reports) the same frames are decoded from their own posterior
+    sample instead, −log p(I_{t+1} | x_{t+1}), x_{t+1} ~ q(x_{t+1} | I_{t+1}). With a flow
+    posterior the KL is the Monte-Carlo estimate at x_{t+1} and the term is named ``kl_mc``.
 
     Arguments:
-        action_dim: size of u_t (equal to ``latent_dim``).
+        action_dim: size of u_t (equal to ``latent_dim`` unless ``transition="full"``).
         dt: Δt of the environment, seconds per action.
-        transition: ``"diagonal"`` (learned A, B, C) or ``"fixed"`` (A = 0, B = 0, C = 1).
+        posterior: family of q(x_t | I_t), see :class:`models.base.LatentModel`.
+        transition: ``"diagonal"`` (learned A, B, C, B < 0, C > 0), ``"fixed"`` (A = 0, B = 0,
+            C = 1) or ``"full"`` (full unconstrained matrices, the "Full-NVAE" ablation).
+        acceleration_bias: learn a constant latent acceleration g ("latent gravity").
+        reconstruction: ``"future"`` (decode the prediction of I_{t+1}) or ``"present"``.
         transition_std: σ of the transition prior.
         transition_hidden, transition_layers: size of the MLP f_ψ.
         kl_start, kl_end, kl_begin_step, kl_end_step: the β schedule.
@@ -41,7 +49,10 @@ class NVAE(LatentModel):
         latent_dim: int = 2,
         action_dim: int = 2,
         dt: float = 0.5,
+        posterior: PosteriorKind = "diagonal",
         transition: TransitionMode = "diagonal",
+        acceleration_bias: bool = False,
+        reconstruction: Literal["future", "present"] = "future",
         transition_std: float = 1e-3,
         transition_hidden: int = 32,
         transition_layers: int = 3,
@@ -56,13 +67,16 @@ class NVAE(LatentModel):
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
     ):
+        if reconstruction not in ("future", "present"):
+            raise ValueError(f"unknown reconstruction {reconstruction!r}; choose 'future' or 'present'")
         super().__init__(
-            image_size, latent_dim, lr, likelihood_std, posterior_init_std, encoder_channels, decoder_channels, feature_dim
+            image_size, latent_dim, lr, likelihood_std, posterior_init_std, encoder_channels, decoder_channels, feature_dim,
+            posterior=posterior,
         )
         self.save_hyperparameters()
         self.dt = dt
         self.transition = NewtonianTransition(
-            latent_dim, action_dim, dt, transition_std, transition_hidden, transition_layers, transition
+            latent_dim, action_dim, dt, transition_std, transition_hidden, transition_layers, transition, acceleration_bias
         )
         self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
 
@@ -77,13 +91,13 @@ class NVAE(LatentModel):
 
     def loss_terms(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         images, x, q_next, p_next = self._posterior_and_prediction(batch)
-        predicted = self.decoder(p_next.rsample())
-        log_likelihood = gaussian_image_log_likelihood(images[:, 2:], predicted, self.hparams.likelihood_std)
-        kl = kl_divergence(q_next, p_next, x[:, 2:])
-        return {"reconstruction": -log_likelihood.mean(), "kl": kl.mean()}
+        x_decoded = p_next.rsample() if self.hparams.reconstruction == "future" else x[:, 2:]
+        log_likelihood = gaussian_image_log_likelihood(images[:, 2:], self.decoder(x_decoded), self.hparams.likelihood_std)
+        kl_name, kl = kl_term(q_next, p_next, x[:, 2:])
+        return {"reconstruction": -log_likelihood.mean(), kl_name: kl.mean()}
 
     def loss_weights(self) -> dict[str, float]:
-        return {"reconstruction": 1.0, "kl": self.kl_schedule(self.global_step)}
+        return {"reconstruction": 1.0, self.kl_key(): self.kl_schedule(self.global_step)}
 
     def one_step_predictions(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         """Target frames I_{t+1}, their decoded one-step predictions from the prior mean, and the
@@ -92,19 +106,17 @@ class NVAE(LatentModel):
         return {
             "target": images[:, 2:],
             "prediction": self.decoder(p_next.mean),
-            "reconstruction": self.decoder(q_next.mean),
+            "reconstruction": self.decoder(latent_mean(q_next)),
         }
 
     def diagnostics(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        """Mean A, B, C over the batch, the posterior σ, and the spread of the latent means."""
+        """Mean A, B, C over the batch (all entries, in mode ``full``), the posterior σ (not for
+        flows), and the spread of the latent means."""
         q = self.encode(batch["pixels"])
-        x = q.mean
+        x = latent_mean(q)
         v_t = (x[:, 1:] - x[:, :-1]) / self.dt
         A, B, C = self.transition.coefficients(x[:, 1:], v_t, batch["action"])
-        return {
-            "A": A.mean(),
-            "B": B.mean(),
-            "C": C.mean(),
-            "q_std": q.stddev.mean(),
-            "latent_spread": x.flatten(0, 1).std(0).min(),
-        }
+        values = {"A": A.mean(), "B": B.mean(), "C": C.mean(), "latent_spread": x.flatten(0, 1).std(0).min()}
+        if self.hparams.posterior != "flow":
+            values["q_std"] = q.stddev.mean()
+        return values

@@ -9,11 +9,12 @@ from torch.distributions import Independent
 from nvae.distributions import diagonal_gaussian
 from nvae.networks import mlp
 
-TransitionMode = Literal["diagonal", "fixed"]
+TransitionMode = Literal["diagonal", "fixed", "full"]
 
 
 class Coefficients(NamedTuple):
-    """Diagonals of A, B, C, each ``(..., D)``."""
+    """A, B, C: their diagonals, each ``(..., D)``, in modes ``diagonal`` and ``fixed``; the full
+    matrices ``(..., D, D)``, ``(..., D, D)``, ``(..., D, A)`` in mode ``full``."""
 
     A: Tensor
     B: Tensor
@@ -30,14 +31,21 @@ class NewtonianTransition(nn.Module):
     and C > 0 (each action pushes its own latent axis forward). The output layer starts at zero,
     so training starts from the damped double integrator A = 0, B = −1, C = 1.
     ``mode="fixed"``: A = 0, B = 0, C = 1, the paper's fixed-ABC ablation (a double integrator).
+    ``mode="full"``: [A, B, C] = f_ψ(x_t, v_t, u_t) as full, unconstrained D × D, D × D and D × A
+    matrices, the paper's "Full-NVAE" ablation; it starts at A = 0, B = −I, C = I (padded or cut
+    where D ≠ A) and has no sign constraints.
+    ``acceleration_bias=True`` adds a learned constant g to the acceleration,
+    v_{t+1} = v_t + Δt (A x_t + B v_t + C u_t + g), so that a constant force (gravity) has a
+    latent term of its own ("latent gravity"); it starts at zero.
 
     Arguments:
-        latent_dim: D; equal to the action size, since C is diagonal.
+        latent_dim: D; equal to the action size in modes ``diagonal`` and ``fixed``.
         action_dim: size of u_t.
         dt: Δt, seconds per action.
         std: the transition σ (public reproductions use 1e-3).
         hidden, layers: width and depth of f_ψ (paper: 3 × 32).
-        mode: ``"diagonal"`` or ``"fixed"``.
+        mode: ``"diagonal"``, ``"fixed"`` or ``"full"``.
+        acceleration_bias: learn the constant acceleration g.
     """
 
     def __init__(
@@ -49,26 +57,48 @@ class NewtonianTransition(nn.Module):
         hidden: int = 32,
         layers: int = 3,
         mode: TransitionMode = "diagonal",
+        acceleration_bias: bool = False,
     ):
         super().__init__()
-        if latent_dim != action_dim:
+        if mode not in ("diagonal", "fixed", "full"):
+            raise ValueError(f"unknown transition mode {mode!r}; choose 'diagonal', 'fixed' or 'full'")
+        if mode != "full" and latent_dim != action_dim:
             raise ValueError(f"a diagonal C needs latent_dim == action_dim, got {latent_dim} and {action_dim}")
-        if mode not in ("diagonal", "fixed"):
-            raise ValueError(f"unknown transition mode {mode!r}; choose 'diagonal' or 'fixed'")
         self.dt, self.std, self.mode = dt, std, mode
-        self.latent_dim = latent_dim
-        if mode == "diagonal":
-            self.f = mlp(2 * latent_dim + action_dim, 3 * latent_dim, hidden, layers)
+        self.latent_dim, self.action_dim = latent_dim, action_dim
+        outputs = {"diagonal": 3 * latent_dim, "full": latent_dim * (2 * latent_dim + action_dim)}
+        if mode in outputs:
+            self.f = mlp(2 * latent_dim + action_dim, outputs[mode], hidden, layers)
             nn.init.zeros_(self.f[-1].weight)
             nn.init.zeros_(self.f[-1].bias)
+        if acceleration_bias:
+            self.acceleration_bias = nn.Parameter(torch.zeros(latent_dim))
+        else:
+            self.register_parameter("acceleration_bias", None)
 
     def coefficients(self, x_t: Tensor, v_t: Tensor, u_t: Tensor) -> Coefficients:
-        """Diagonals of A, B, C at (x_t, v_t, u_t), each ``(..., D)``."""
+        """A, B, C at (x_t, v_t, u_t) (diagonals, or full matrices in mode ``full``)."""
         if self.mode == "fixed":
             zeros = torch.zeros_like(x_t)
             return Coefficients(zeros, zeros, torch.ones_like(x_t))
-        a, log_neg_b, log_c = self.f(torch.cat([x_t, v_t, u_t], dim=-1)).chunk(3, dim=-1)
+        out = self.f(torch.cat([x_t, v_t, u_t], dim=-1))
+        if self.mode == "full":
+            D, U, lead = self.latent_dim, self.action_dim, out.shape[:-1]
+            a, b, c = out.split([D * D, D * D, D * U], dim=-1)
+            eye = torch.eye(D, max(D, U), dtype=out.dtype, device=out.device)
+            return Coefficients(a.reshape(*lead, D, D), b.reshape(*lead, D, D) - eye[:, :D], c.reshape(*lead, D, U) + eye[:, :U])
+        a, log_neg_b, log_c = out.chunk(3, dim=-1)
         return Coefficients(a, -log_neg_b.exp(), log_c.exp())
+
+    def acceleration(self, x_t: Tensor, v_t: Tensor, u_t: Tensor) -> Tensor:
+        """a_t = A x_t + B v_t + C u_t (+ g), ``(..., D)``."""
+        A, B, C = self.coefficients(x_t, v_t, u_t)
+        if self.mode == "full":
+            terms = [A @ x_t.unsqueeze(-1), B @ v_t.unsqueeze(-1), C @ u_t.unsqueeze(-1)]
+            accel = sum(terms).squeeze(-1)
+        else:
+            accel = A * x_t + B * v_t + C * u_t
+        return accel if self.acceleration_bias is None else accel + self.acceleration_bias
 
     def forward(self, x_t: Tensor, v_t: Tensor, u_t: Tensor) -> tuple[Independent, Tensor]:
         """Prior over x_{t+1} and the velocity v_{t+1}.
@@ -79,7 +109,6 @@ class NewtonianTransition(nn.Module):
         Returns:
             p(x_{t+1} | x_t, u_t; v_t) with batch shape ``(...)``, and v_{t+1} ``(..., D)``.
         """
-        A, B, C = self.coefficients(x_t, v_t, u_t)
-        v_next = v_t + self.dt * (A * x_t + B * v_t + C * u_t)
+        v_next = v_t + self.dt * self.acceleration(x_t, v_t, u_t)
         loc = x_t + self.dt * v_next
         return diagonal_gaussian(loc, torch.full_like(loc, self.std)), v_next

@@ -137,7 +137,7 @@ def test_load_rejects_inconsistent_meta(tiny_dataset, tmp_path):
 def test_datamodule_batches(tiny_dataset):
     dm = SequenceDataModule(episodes=4, steps=5, seed=3, seq_len=3, batch_size=2,
                             val_fraction=0.25, root=str(tiny_dataset.parent), workers=1)
-    (tiny_dataset.parent / dataset_name("pointmass", 4, 5, 3, 64)).symlink_to(tiny_dataset)
+    dm.path.symlink_to(tiny_dataset)
     dm.prepare_data()  # reuses the symlinked dataset
     dm.setup("fit")
     assert (dm.dt, dm.action_dim, dm.state_dim) == (0.5, 2, 2)
@@ -158,7 +158,8 @@ def test_datamodule_generates_when_missing(tmp_path):
                             val_fraction=0.5, root=str(tmp_path), workers=1)
     dm.prepare_data()
     dm.setup()
-    assert (tmp_path / "pointmass-e2-t3-s0-64px" / "meta.json").exists()
+    assert dm.path == tmp_path / dataset_name("pointmass", 2, 3, 0, 64, dm.hparams.actions)
+    assert (dm.path / "meta.json").exists()
     assert len(dm.train_dataloader()) == 2  # 1 train episode x 2 starts, batches of 1
 
 

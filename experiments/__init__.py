@@ -1,0 +1,1 @@
+"""Experiment scripts: each writes a results table that the README quotes."""

@@ -1,0 +1,128 @@
+"""The end-to-end target over several seeds: `python train.py` from an empty cache, timed.
+
+    python -m experiments.pointmass_seeds --seeds 0 1 2 --out results/pointmass_seeds
+
+For each seed S this runs, in a fresh process and with an empty dataset cache,
+
+    python train.py fit --seed_everything S --data.seed S --data.root OUT/cache-S ...
+
+(the defaults of ``python train.py`` otherwise), measures the wall time from start to the final
+printed summary, and collects the latent-map and control metrics that ``train.py`` wrote. It
+writes ``OUT/results.json`` and ``OUT/results.md`` (the table in the README), with the machine
+they ran on. Runs are sequential, so each has the whole machine.
+"""
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def machine() -> str:
+    """A one-line description of this machine."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} CPU cores ({cpu}), torch {torch.__version__}, {torch.get_num_threads()} threads"
+
+
+def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
+    """Run ``train.py`` for one seed and return its timing and metrics."""
+    cache = out / f"cache-{seed}"
+    shutil.rmtree(cache, ignore_errors=True)
+    run_dir = out / "runs" / f"seed{seed}" / "version_0"
+    shutil.rmtree(run_dir.parent, ignore_errors=True)
+    command = [
+        sys.executable, "train.py", "fit",
+        "--seed_everything", str(seed),
+        "--data.seed", str(seed),
+        "--data.root", str(cache),
+        "--trainer.logger.init_args.save_dir", str(out / "runs"),
+        "--trainer.logger.init_args.name", f"seed{seed}",
+        "--trainer.enable_progress_bar", "false",
+        *extra,
+    ]
+    log = out / f"seed{seed}.log"
+    start = time.perf_counter()
+    with log.open("w") as stream:
+        subprocess.run(command, cwd=ROOT, stdout=stream, stderr=subprocess.STDOUT, check=True)
+    seconds = time.perf_counter() - start
+    latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
+    control = json.loads((run_dir / "eval" / "control" / "metrics.json").read_text())
+    steps = torch.load(sorted((run_dir / "checkpoints").glob("last.ckpt"))[0], weights_only=False)["global_step"]
+    return {
+        "seed": seed,
+        "wall_seconds": round(seconds, 1),
+        "optimizer_steps": steps,
+        "pearson": latent_map["pearson"],
+        "r2": latent_map["r2"],
+        "success_rate": control["success_rate"],
+        "final_error_median_m": control["final_error_median"],
+        "final_error_mean_m": control["final_error_mean"],
+        "episodes": control["episodes"],
+        "tolerance_m": control["tolerance_m"],
+        "gains": control["gains"],
+        "run_dir": str(run_dir.relative_to(out)),
+    }
+
+
+def table(results: list[dict], frames_per_step: int) -> str:
+    """The Markdown table of the README."""
+    lines = [
+        "| seed | wall time | steps | frames encoded | |r| x | |r| y | affine R² | P-control success | median final error |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        lines.append(
+            f"| {r['seed']} | {r['wall_seconds'] / 60:.1f} min | {r['optimizer_steps']} | "
+            f"{r['optimizer_steps'] * frames_per_step:,} | {r['pearson'][0]:.3f} | {r['pearson'][1]:.3f} | "
+            f"{r['r2']:.3f} | {r['success_rate']:.0%} of {r['episodes']} | {r['final_error_median_m'] * 1000:.1f} mm |"
+        )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "pointmass_seeds")
+    parser.add_argument("--batch-frames", type=int, default=32 * 11, help="frames encoded per step (B × (L+1))")
+    args, extra = parser.parse_known_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for seed in args.seeds:
+        print(f"seed {seed} ...", flush=True)
+        results.append(run_seed(seed, args.out.resolve(), extra))
+        print(json.dumps(results[-1]), flush=True)
+    summary = {
+        "machine": machine(),
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "command": "python -m experiments.pointmass_seeds " + " ".join(sys.argv[1:] if argv is None else argv),
+        "extra_train_args": extra,
+        "results": results,
+    }
+    (args.out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
+    text = (
+        f"Measured {summary['date']} on {summary['machine']}.\n"
+        f"Command: `{summary['command']}`\n\n{table(results, args.batch_frames)}\n"
+    )
+    (args.out / "results.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
