@@ -21,7 +21,7 @@ from data_gen.registry import env_class
 from models import LatentModel
 
 TRAINER_DEFAULTS = {
-    "max_steps": 2000,
+    "max_steps": 1000,
     "max_epochs": -1,
     "val_check_interval": 250,
     "check_val_every_n_epoch": None,

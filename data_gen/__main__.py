@@ -1,7 +1,7 @@
 """Record a dataset of random-action episodes to a directory.
 
     python -m data_gen --env pointmass --episodes N --steps T --seed S --out DIR
-        [--workers W] [--image-size 64] [--actions uniform|random_walk]
+        [--workers W] [--image-size 64] [--actions random_walk|uniform]
 
 The format is documented in ``data_gen.dataset``.
 """
@@ -25,7 +25,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--out", type=Path, required=True, help="dataset directory to create")
     parser.add_argument("--workers", type=int, default=2, help="rendering processes")
     parser.add_argument("--image-size", type=int, default=64, help="image side in pixels")
-    parser.add_argument("--actions", choices=ACTION_SCHEMES, default="uniform",
+    parser.add_argument("--actions", choices=ACTION_SCHEMES, default="random_walk",
                         help="random action scheme (see data_gen.policies)")
     args = parser.parse_args(argv)
     if args.env not in ENVS:

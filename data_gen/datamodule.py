@@ -80,7 +80,7 @@ class SequenceDataModule(LightningDataModule):
         episodes: int = 1000,
         steps: int = 30,
         seed: int = 0,
-        actions: Literal["uniform", "random_walk"] = "uniform",
+        actions: Literal["random_walk", "uniform"] = "random_walk",
         image_size: int = 64,
         seq_len: int = 10,
         batch_size: int = 32,

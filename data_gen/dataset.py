@@ -6,8 +6,9 @@ Format (``format_version`` 1). A dataset is a directory ``DIR/`` holding
     ``format_version`` (int, 1), ``env`` (registry name), ``dt`` (seconds per action),
     ``image_size`` (H = W), ``state_names``, ``state_low``, ``state_high`` (lists, length S),
     ``action_names``, ``action_low``, ``action_high`` (lists, length A), ``episodes`` (N),
-    ``steps`` (T, actions per episode), ``seed``, ``actions`` (the scheme's name) and ``action_scheme`` (its description, ``"uniform"`` or
-    ``"random_walk(std=0.5)"``, see ``data_gen.policies``), ``created`` (ISO 8601 UTC) and
+    ``steps`` (T, actions per episode), ``seed``, ``actions`` (the action scheme's name) and
+    ``action_scheme`` (its description, ``"random_walk(std=0.5)"`` or ``"uniform"``, see
+    ``data_gen.policies``), ``created`` (ISO 8601 UTC) and
     ``generation_seconds``; articulated (joint-space) environments add ``end_effectors``
     (the E MJCF site names, usually one);
 * ``DIR/data/``: a tensordict memory map (``TensorDict.load_memmap``), batch size [N], with
@@ -51,8 +52,8 @@ from data_gen.registry import make_env
 FORMAT_VERSION = 1
 
 
-def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int, actions: str = "uniform") -> str:
-    """Stable cache directory name, e.g. ``pointmass-e1000-t30-s0-64px-uniform``."""
+def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int, actions: str = "random_walk") -> str:
+    """Stable cache directory name, e.g. ``pointmass-e1000-t30-s0-64px-random_walk``."""
     return f"{env}-e{episodes}-t{steps}-s{seed}-{image_size}px-{actions}"
 
 
@@ -62,7 +63,7 @@ def episode_rng(seed: int, episode: int) -> np.random.Generator:
 
 
 def record_episode(
-    env: MujocoEnv, seed: int, episode: int, steps: int, actions: str = "uniform"
+    env: MujocoEnv, seed: int, episode: int, steps: int, actions: str = "random_walk"
 ) -> dict[str, np.ndarray]:
     """Record one episode of random actions from a uniformly drawn state at rest.
 
@@ -108,7 +109,7 @@ def generate_dataset(
     workers: int = 2,
     image_size: int = 64,
     progress: bool = True,
-    actions: str = "uniform",
+    actions: str = "random_walk",
 ) -> Path:
     """Record ``episodes`` episodes of ``steps`` random actions into ``out``.
 
@@ -310,5 +311,5 @@ def _regenerate_command(meta: dict, path: Path) -> str:
     return (f"rm -rf {path} && python -m data_gen --env {meta.get('env', 'ENV')} "
             f"--episodes {meta.get('episodes', 'N')} --steps {meta.get('steps', 'T')} "
             f"--seed {meta.get('seed', 'S')} --image-size {meta.get('image_size', 64)} "
-            f"--actions {meta.get('actions', 'uniform')} "
+            f"--actions {meta.get('actions', 'random_walk')} "
             f"--out {path}")

@@ -2,21 +2,21 @@
 
 Two schemes, named in each dataset's metadata:
 
-* ``uniform`` (the default): independent actions, u_t ~ U(-1, 1)^A. With the point mass's short
-  velocity time constant the motion of each step is then set by that step's action, so a model
-  can only predict the next frame by using u_t: this is what ties each latent axis to its action
-  (the NVAE's diagonal C > 0). States cover the workspace evenly.
-* ``random_walk`` (public NVAE reproductions): smooth, persistent pushes,
+* ``random_walk`` (the default, as in public NVAE reproductions): smooth, persistent pushes,
 
-      u_0 ~ U(-1, 1)^A,   u_{t+1} = clip(u_t + eps_t, -1, 1),   eps_t ~ N(0, std^2 I).
+      u_0 ~ U(-1, 1)^A,   u_{t+1} = clip(u_t + eps_t, -1, 1),   eps_t ~ N(0, std^2 I),
 
-  Consecutive actions are nearly equal, so the motion is largely predictable from the velocity
-  alone, and the ball spends much of its time against the walls.
+  which carry the robot across its workspace in long strokes (the point mass spends about a
+  third of its time against a wall).
+* ``uniform``: independent actions, u_t ~ U(-1, 1)^A. States cover the workspace more evenly,
+  but the motion jitters from step to step. On the point mass (2 seeds, before the NVAE's
+  transition warm-up was added) the latent map organised itself more slowly from these data:
+  worst-axis |r| ≈ 0.2 after 500 steps, against 0.89-0.95 with the random walk.
 """
 
 import numpy as np
 
-ACTION_SCHEMES = ("uniform", "random_walk")
+ACTION_SCHEMES = ("random_walk", "uniform")
 RANDOM_WALK_STD = 0.5
 
 

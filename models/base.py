@@ -28,7 +28,8 @@ class LatentModel(L.LightningModule):
 
     Arguments:
         image_size: H = W of the images.
-        latent_dim: size of the latent position x.
+        latent_dim: size of the latent position x (in every model, ``None`` means the action size,
+            which the NVAE's diagonal C requires).
         lr: Adam learning rate.
         likelihood_std: σ of the Gaussian image likelihood.
         posterior_init_std: σ of q(x | I) at initialisation.

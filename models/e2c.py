@@ -68,7 +68,7 @@ class E2C(LatentModel):
     def __init__(
         self,
         image_size: int = 64,
-        latent_dim: int = 2,
+        latent_dim: int | None = None,
         action_dim: int = 2,
         dt: float = 0.5,
         posterior: PosteriorKind = "diagonal",
@@ -86,6 +86,7 @@ class E2C(LatentModel):
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
     ):
+        latent_dim = action_dim if latent_dim is None else latent_dim
         super().__init__(
             image_size, latent_dim, lr, likelihood_std, posterior_init_std, encoder_channels, decoder_channels, feature_dim,
             posterior=posterior,

@@ -40,13 +40,15 @@ class NVAE(LatentModel):
         transition_std: σ of the transition prior.
         transition_hidden, transition_layers: size of the MLP f_ψ.
         kl_start, kl_end, kl_begin_step, kl_end_step: the β schedule.
+        transition_warmup_steps: optimiser steps during which the transition keeps its initial
+            coefficients (see :meth:`on_before_optimizer_step`).
         Other arguments: see :class:`models.base.LatentModel`.
     """
 
     def __init__(
         self,
         image_size: int = 64,
-        latent_dim: int = 2,
+        latent_dim: int | None = None,
         action_dim: int = 2,
         dt: float = 0.5,
         posterior: PosteriorKind = "diagonal",
@@ -60,6 +62,7 @@ class NVAE(LatentModel):
         kl_end: float = 1.0,
         kl_begin_step: int = 200,
         kl_end_step: int = 600,
+        transition_warmup_steps: int = 300,
         lr: float = 1e-3,
         likelihood_std: float = 0.1,
         posterior_init_std: float = 0.01,
@@ -67,6 +70,7 @@ class NVAE(LatentModel):
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
     ):
+        latent_dim = action_dim if latent_dim is None else latent_dim
         if reconstruction not in ("future", "present"):
             raise ValueError(f"unknown reconstruction {reconstruction!r}; choose 'future' or 'present'")
         super().__init__(
@@ -79,6 +83,14 @@ class NVAE(LatentModel):
             latent_dim, action_dim, dt, transition_std, transition_hidden, transition_layers, transition, acceleration_bias
         )
         self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
+
+    def on_before_optimizer_step(self, optimizer) -> None:
+        """Hold the transition at its initial A = 0, B = −1, C = 1 for the first
+        ``transition_warmup_steps`` steps: the encoder then has to lay out the latent so that
+        each action pushes its own axis forward, before A, B, C may adapt to the latent."""
+        if self.global_step < self.hparams.transition_warmup_steps:
+            for parameter in self.transition.parameters():
+                parameter.grad = None
 
     def _posterior_and_prediction(self, batch: dict[str, Tensor]):
         images = pixels_to_tensor(batch["pixels"])  # (B, T+1, 3, H, W)

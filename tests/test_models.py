@@ -254,3 +254,23 @@ def test_train_fast_dev_run_every_model(name, data_root):
 def test_train_fast_dev_run_every_config(config, data_root):
     model = _fast_dev_run(data_root, "--config", str(config))
     assert type(model).__module__ == f"models.{config.stem}"
+
+
+def test_nvae_transition_warmup_holds_the_initial_coefficients():
+    model = NVAE(transition_warmup_steps=5, **TINY)
+    trainer = L.Trainer(max_steps=3, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu")
+    batches = [_batch(seed) for seed in range(3)]
+    before_transition = [p.detach().clone() for p in model.transition.parameters()]
+    before_encoder = [p.detach().clone() for p in model.encoder.parameters()]
+    trainer.fit(model, train_dataloaders=torch.utils.data.DataLoader(batches, batch_size=None))
+    assert all(torch.equal(a, b) for a, b in zip(before_transition, model.transition.parameters()))
+    assert not all(torch.equal(a, b) for a, b in zip(before_encoder, model.encoder.parameters()))
+    A, B_, C = model.transition.coefficients(torch.randn(4, 2), torch.randn(4, 2), torch.randn(4, 2))
+    assert (A == 0).all() and (B_ == -1).all() and (C == 1).all()
+
+    model.hparams.transition_warmup_steps = 0  # after the warm-up the transition learns
+    trainer = L.Trainer(max_steps=2, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu")
+    trainer.fit(model, train_dataloaders=torch.utils.data.DataLoader(batches, batch_size=None))
+    assert not all(torch.equal(a, b) for a, b in zip(before_transition, model.transition.parameters()))

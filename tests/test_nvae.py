@@ -4,10 +4,10 @@ import math
 
 import pytest
 import torch
-from torch.distributions import Independent, Normal
+from torch.distributions import Distribution, Independent, Normal
 
 from nvae.annealing import LinearSchedule
-from nvae.distributions import DiagonalGaussianHead, diagonal_gaussian, kl_divergence
+from nvae.distributions import DiagonalGaussianHead, diagonal_gaussian, kl_divergence, kl_term
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.networks import ConvDecoder, ConvEncoder
 from nvae.transition import NewtonianTransition
@@ -90,12 +90,25 @@ def test_kl_closed_form_by_hand_and_monte_carlo_fallback():
     expected = (0 + (1 + 1) / 2 - 0.5) + (-math.log(2) + 4 / 2 - 0.5)
     assert kl_divergence(q, p).item() == pytest.approx(expected, rel=1e-6)
 
-    class NoClosedForm(Independent):
-        """The same distribution, hidden from torch's KL registry."""
+    class NoClosedForm(Distribution):
+        """The same distribution, unknown to torch's KL registry."""
 
-    q_mc, p_mc = NoClosedForm(Normal(q.mean, q.stddev), 1), NoClosedForm(Normal(p.mean, p.stddev), 1)
+        def __init__(self, inner: Independent):
+            self.inner = inner
+            super().__init__(inner.batch_shape, inner.event_shape, validate_args=False)
+
+        def rsample(self, sample_shape=torch.Size()):
+            return self.inner.rsample(sample_shape)
+
+        def log_prob(self, value):
+            return self.inner.log_prob(value)
+
+    q_mc, p_mc = NoClosedForm(q), NoClosedForm(p)
+    with pytest.raises(NotImplementedError):
+        torch.distributions.kl_divergence(q_mc, p_mc)
     torch.manual_seed(0)
-    samples = q_mc.sample((20000,))
+    samples = q_mc.rsample((20000,))
+    assert kl_term(q_mc, p_mc, samples)[0] == "kl_mc"
     assert kl_divergence(q_mc, p_mc, samples).mean().item() == pytest.approx(expected, abs=0.05)
 
 
