@@ -9,7 +9,7 @@ For each seed S this runs, in a fresh process and with an empty dataset cache,
 (the defaults of ``python train.py`` otherwise), measures the wall time from start to the final
 printed summary, and collects the latent-map and control metrics that ``train.py`` wrote. It
 writes ``OUT/results.json`` and ``OUT/results.md`` (the table in the README), with the machine
-they ran on. Runs are sequential, so each has the whole machine.
+they ran on, and copies each seed's latent map and control figures into ``OUT/figures``. Runs are sequential, so each has the whole machine.
 """
 
 import argparse
@@ -62,6 +62,10 @@ def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
     with log.open("w") as stream:
         subprocess.run(command, cwd=ROOT, stdout=stream, stderr=subprocess.STDOUT, check=True)
     seconds = time.perf_counter() - start
+    figures = out / "figures"
+    figures.mkdir(exist_ok=True)
+    for part, name in [("latent_map", "latent_map.png"), ("control", "trajectories.png"), ("control", "errors.png")]:
+        shutil.copy(run_dir / "eval" / part / name, figures / f"seed{seed}_{name}")
     latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
     control = json.loads((run_dir / "eval" / "control" / "metrics.json").read_text())
     steps = torch.load(sorted((run_dir / "checkpoints").glob("last.ckpt"))[0], weights_only=False)["global_step"]
@@ -84,7 +88,7 @@ def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
 def table(results: list[dict], frames_per_step: int) -> str:
     """The Markdown table of the README."""
     lines = [
-        "| seed | wall time | steps | frames encoded | |r| x | |r| y | affine R² | P-control success | median final error |",
+        "| seed | wall time | steps | frames encoded | \\|r\\| x | \\|r\\| y | affine R² | P-control success | median final error |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
@@ -101,8 +105,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "pointmass_seeds")
     parser.add_argument("--batch-frames", type=int, default=32 * 11, help="frames encoded per step (B × (L+1))")
+    parser.add_argument("--render-only", action="store_true", help="rewrite results.md from results.json")
     args, extra = parser.parse_known_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.render_only:
+        write_markdown(json.loads((args.out / "results.json").read_text()), args.out, args.batch_frames)
+        return
     results = []
     for seed in args.seeds:
         print(f"seed {seed} ...", flush=True)
@@ -116,11 +124,17 @@ def main(argv: list[str] | None = None) -> None:
         "results": results,
     }
     (args.out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
+    write_markdown(summary, args.out, args.batch_frames)
+
+
+def write_markdown(summary: dict, out: Path, frames_per_step: int) -> None:
+    """``results.md``: where, when and how, then the table."""
+    minutes = sum(r["wall_seconds"] for r in summary["results"]) / 60
     text = (
-        f"Measured {summary['date']} on {summary['machine']}.\n"
-        f"Command: `{summary['command']}`\n\n{table(results, args.batch_frames)}\n"
+        f"Measured {summary['date']} on {summary['machine']} ({minutes:.0f} min in all).\n"
+        f"Command: `{summary['command']}`\n\n{table(summary['results'], frames_per_step)}\n"
     )
-    (args.out / "results.md").write_text(text)
+    (out / "results.md").write_text(text)
     print(text)
 
 

@@ -1,0 +1,1 @@
+"""Benchmarks whose tables the README quotes; each writes JSON and Markdown under results/."""

@@ -1,0 +1,114 @@
+"""Dataset generation speed of every environment: 1 and 2 worker processes, against the floor.
+
+    python -m benchmarks.generation [--episodes 400] [--steps 30] [--envs NAME ...]
+
+For each environment, measured side by side in one run:
+
+* ``bare``: frames/s of a plain loop in this process over the environment's own compiled
+  model at the same render settings: ``frame_skip`` × ``mj_step``, ``Renderer.update_scene``,
+  ``Renderer.render`` — what one process can reach at best;
+* ``1 worker`` / ``2 workers``: frames/s of ``generate_dataset`` (the ``python -m data_gen``
+  pipeline: torchrl environment, random actions, memory-mapped writes, progress bar), from the
+  call to the finished dataset, so process start-up is included.
+
+Writes ``results/benchmarks/generation.json`` and ``.md``.
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from data_gen import ENVS, make_env
+from data_gen.dataset import generate_dataset
+from experiments.pointmass_seeds import machine
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def bare_loop_fps(env_name: str, frames: int, seed: int = 0) -> float:
+    """Frames/s of physics + rendering alone, on the environment's compiled model."""
+    env = make_env(env_name)
+    model, data = env._model, mujoco.MjData(env._model)
+    env.write_state(data, env.sample_state(np.random.default_rng(seed)))
+    mujoco.mj_forward(model, data)
+    renderer = mujoco.Renderer(model, env.image_size, env.image_size)
+    rng = np.random.default_rng(seed)
+    start = time.perf_counter()
+    for _ in range(frames):
+        data.ctrl[:] = rng.uniform(-1, 1, model.nu)
+        for _ in range(env._frame_skip):
+            mujoco.mj_step(model, data)
+        renderer.update_scene(data, camera=env._camera)
+        renderer.render()
+    seconds = time.perf_counter() - start
+    renderer.close()
+    return frames / seconds
+
+
+def pipeline_fps(env_name: str, episodes: int, steps: int, workers: int) -> float:
+    """Frames/s of ``generate_dataset`` with ``workers`` processes, start-up included."""
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        generate_dataset(env_name, episodes, steps, 0, Path(tmp) / "data", workers=workers, progress=False)
+        seconds = time.perf_counter() - start
+    return episodes * (steps + 1) / seconds
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=400)
+    parser.add_argument("--steps", type=int, default=30)
+    parser.add_argument("--envs", nargs="+", default=list(ENVS), choices=list(ENVS))
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    rows = []
+    for name in args.envs:
+        frames = args.episodes * (args.steps + 1)
+        row = {
+            "env": name,
+            "frames": frames,
+            "bare_fps": bare_loop_fps(name, frames // 2),
+            "one_worker_fps": pipeline_fps(name, args.episodes, args.steps, 1),
+            "two_workers_fps": pipeline_fps(name, args.episodes, args.steps, 2),
+        }
+        row["pipeline_vs_bare"] = row["one_worker_fps"] / row["bare_fps"]
+        row["two_vs_one"] = row["two_workers_fps"] / row["one_worker_fps"]
+        rows.append(row)
+        print(json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()}), flush=True)
+    summary = {
+        "machine": machine(),
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "seconds": round(time.perf_counter() - started, 1),
+        "episodes": args.episodes,
+        "steps": args.steps,
+        "rows": rows,
+    }
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "generation.json").write_text(json.dumps(summary, indent=2) + "\n")
+    lines = [
+        f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
+        f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps}` "
+        f"({args.episodes} × {args.steps + 1} frames of 64×64 per run).",
+        "",
+        "| env | bare loop | 1 worker | 2 workers | 1 worker / bare | 2 workers / 1 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['env']} | {r['bare_fps']:.0f} | {r['one_worker_fps']:.0f} | {r['two_workers_fps']:.0f} | "
+            f"{r['pipeline_vs_bare']:.0%} | {r['two_vs_one']:.2f}× |"
+        )
+    (args.out / "generation.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return rows
+
+
+if __name__ == "__main__":
+    main()
