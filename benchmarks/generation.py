@@ -21,11 +21,11 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-import mujoco
-import numpy as np
-
-from data_gen import ENVS, make_env
+from data_gen import ENVS, make_env  # first: sets MUJOCO_GL before mujoco is imported
 from data_gen.dataset import generate_dataset
+
+import mujoco  # noqa: E402  (after data_gen)
+import numpy as np
 from experiments.pointmass_seeds import machine
 
 ROOT = Path(__file__).resolve().parents[1]
