@@ -14,6 +14,7 @@ from tensordict import TensorDict
 
 from data_gen import ENVS, SequenceDataModule, make_env  # sets MUJOCO_GL before torchrl.envs
 from data_gen.dataset import dataset_name, generate_dataset, load_dataset
+from data_gen.policies import ACTION_SCHEMES, sample_actions
 from torchrl.envs.utils import check_env_specs  # noqa: I001  (imports mujoco)
 
 REPO = Path(__file__).resolve().parents[1]
@@ -102,6 +103,25 @@ def test_unknown_env_lists_valid_names():
     with pytest.raises(ValueError, match="pointmass"):
         make_env("no-such-robot")
     assert "pointmass" in ENVS
+
+
+@pytest.mark.parametrize("scheme", ACTION_SCHEMES)
+def test_action_schemes(scheme):
+    actions = sample_actions(scheme, np.random.default_rng(0), 500, 2)
+    assert actions.shape == (500, 2) and actions.dtype == np.float32
+    assert actions.min() >= -1 and actions.max() <= 1
+    again = sample_actions(scheme, np.random.default_rng(0), 500, 2)
+    assert np.array_equal(actions, again)
+    step_change = np.abs(np.diff(actions, axis=0)).mean()
+    if scheme == "random_walk":  # persistent pushes: steps of N(0, 0.5²), clipped
+        assert step_change < 0.45
+    else:  # independent U(-1, 1): E|u - u'| = 2/3
+        assert step_change == pytest.approx(2 / 3, abs=0.05)
+
+
+def test_unknown_action_scheme_lists_valid_names():
+    with pytest.raises(ValueError, match="random_walk, uniform"):
+        sample_actions("brownian", np.random.default_rng(0), 5, 2)
 
 
 def test_dataset_round_trip_and_worker_independence(tiny_dataset, tmp_path):
