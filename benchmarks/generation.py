@@ -7,6 +7,8 @@ For each environment, measured side by side in one run:
 * ``bare``: frames/s of a plain loop in this process over the environment's own compiled
   model at the same render settings: ``frame_skip`` × ``mj_step``, ``Renderer.update_scene``,
   ``Renderer.render`` — what one process can reach at best;
+* ``2 bare loops``: the summed frames/s of two such loops in two processes at the same time,
+  the ceiling for two workers on this machine;
 * ``1 worker`` / ``2 workers``: frames/s of ``generate_dataset`` (the ``python -m data_gen``
   pipeline: torchrl environment, random actions, memory-mapped writes, progress bar), from the
   call to the finished dataset, so process start-up is included.
@@ -19,6 +21,7 @@ import json
 import tempfile
 import time
 from datetime import datetime, timezone
+from multiprocessing import get_context
 from pathlib import Path
 
 from data_gen import ENVS, make_env  # first: sets MUJOCO_GL before mujoco is imported
@@ -31,14 +34,19 @@ from experiments.pointmass_seeds import machine
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def bare_loop_fps(env_name: str, frames: int, seed: int = 0) -> float:
-    """Frames/s of physics + rendering alone, on the environment's compiled model."""
+def bare_loop_fps(env_name: str, frames: int, seed: int = 0, barrier=None) -> float:
+    """Frames/s of physics + rendering alone, on the environment's compiled model; with a
+    ``barrier``, the timed loop starts when every process sharing it is ready."""
     env = make_env(env_name)
     model, data = env._model, mujoco.MjData(env._model)
     env.write_state(data, env.sample_state(np.random.default_rng(seed)))
     mujoco.mj_forward(model, data)
     renderer = mujoco.Renderer(model, env.image_size, env.image_size)
     rng = np.random.default_rng(seed)
+    renderer.update_scene(data, camera=env._camera)
+    renderer.render()
+    if barrier is not None:
+        barrier.wait()
     start = time.perf_counter()
     for _ in range(frames):
         data.ctrl[:] = rng.uniform(-1, 1, model.nu)
@@ -49,6 +57,25 @@ def bare_loop_fps(env_name: str, frames: int, seed: int = 0) -> float:
     seconds = time.perf_counter() - start
     renderer.close()
     return frames / seconds
+
+
+def _bare_loop_worker(env_name: str, frames: int, seed: int, barrier, results) -> None:
+    results.put(bare_loop_fps(env_name, frames, seed, barrier))
+
+
+def parallel_bare_loop_fps(env_name: str, frames: int, processes: int = 2) -> float:
+    """Summed frames/s of ``processes`` bare loops running at the same time (spawned, started
+    together): the ceiling for as many generation workers on this machine."""
+    context = get_context("spawn")
+    barrier, results = context.Barrier(processes), context.Queue()
+    workers = [context.Process(target=_bare_loop_worker, args=(env_name, frames, seed, barrier, results))
+               for seed in range(processes)]
+    for worker in workers:
+        worker.start()
+    total = sum(results.get() for _ in workers)
+    for worker in workers:
+        worker.join()
+    return total
 
 
 def pipeline_fps(env_name: str, episodes: int, steps: int, workers: int) -> float:
@@ -75,11 +102,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
             "env": name,
             "frames": frames,
             "bare_fps": bare_loop_fps(name, frames // 2),
+            "two_bare_fps": parallel_bare_loop_fps(name, frames // 2),
             "one_worker_fps": pipeline_fps(name, args.episodes, args.steps, 1),
             "two_workers_fps": pipeline_fps(name, args.episodes, args.steps, 2),
         }
         row["pipeline_vs_bare"] = row["one_worker_fps"] / row["bare_fps"]
         row["two_vs_one"] = row["two_workers_fps"] / row["one_worker_fps"]
+        row["two_bare_vs_bare"] = row["two_bare_fps"] / row["bare_fps"]
         rows.append(row)
         print(json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()}), flush=True)
     summary = {
@@ -97,13 +126,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
         f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps}` "
         f"({args.episodes} × {args.steps + 1} frames of 64×64 per run).",
         "",
-        "| env | bare loop | 1 worker | 2 workers | 1 worker / bare | 2 workers / 1 |",
-        "|---|---|---|---|---|---|",
+        "| env | bare loop | 2 bare loops | 1 worker | 2 workers | 1 worker / bare | 2 workers / 1 | 2 bare / 1 bare |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['env']} | {r['bare_fps']:.0f} | {r['one_worker_fps']:.0f} | {r['two_workers_fps']:.0f} | "
-            f"{r['pipeline_vs_bare']:.0%} | {r['two_vs_one']:.2f}× |"
+            f"| {r['env']} | {r['bare_fps']:.0f} | {r['two_bare_fps']:.0f} | {r['one_worker_fps']:.0f} | "
+            f"{r['two_workers_fps']:.0f} | {r['pipeline_vs_bare']:.0%} | {r['two_vs_one']:.2f}× | "
+            f"{r['two_bare_vs_bare']:.2f}× |"
         )
     (args.out / "generation.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
