@@ -11,11 +11,11 @@ import torch
 from matplotlib.figure import Figure
 from PIL import Image
 from torch import Tensor, nn
-from torch.distributions import Distribution
 
 from data_gen import make_env
 from data_gen.mujoco_env import MujocoEnv
 from models import CheckpointError, load_checkpoint
+from nvae.distributions import latent_mean
 from nvae.images import tensor_to_pixels
 
 
@@ -35,22 +35,6 @@ def load_model_and_env(checkpoint: Path, device: str = "cpu") -> tuple[nn.Module
     return model, env, data_hparams
 
 
-def posterior_mean(q: Distribution, num_samples: int = 64) -> Tensor:
-    """The mean of a posterior, by Monte Carlo where it has no closed form (flows).
-
-    Arguments:
-        q: posterior q(x | I) with batch shape ``(...)`` and event shape ``(D,)``.
-        num_samples: samples averaged when ``q.mean`` is not implemented.
-
-    Returns:
-        ``(..., D)`` mean.
-    """
-    try:
-        return q.mean
-    except NotImplementedError:
-        return q.sample((num_samples,)).mean(0)
-
-
 @torch.no_grad()
 def encode_pixels(model: nn.Module, pixels: Tensor | np.ndarray) -> Tensor:
     """Latent means of uint8 images.
@@ -63,7 +47,7 @@ def encode_pixels(model: nn.Module, pixels: Tensor | np.ndarray) -> Tensor:
         ``(..., D)`` latent means, on the CPU.
     """
     pixels = torch.as_tensor(pixels).to(model.device)
-    return posterior_mean(model.encode(pixels)).cpu()
+    return latent_mean(model.encode(pixels)).cpu()
 
 
 @torch.no_grad()

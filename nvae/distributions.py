@@ -195,12 +195,3 @@ def kl_term(q: Distribution, p: Distribution, x: Tensor | None = None, name: str
         if x is None:
             x = q.rsample()
         return f"{name}_mc", q.log_prob(x) - p.log_prob(x)
-
-
-def kl_divergence(q: Distribution, p: Distribution, x: Tensor | None = None) -> Tensor:
-    """KL(q ‖ p) as in :func:`kl_term`, without the name.
-
-    Returns:
-        Tensor of the broadcast batch shape of q and p.
-    """
-    return kl_term(q, p, x)[1]

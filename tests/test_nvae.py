@@ -7,7 +7,7 @@ import torch
 from torch.distributions import Distribution, Independent, Normal
 
 from nvae.annealing import LinearSchedule
-from nvae.distributions import DiagonalGaussianHead, diagonal_gaussian, kl_divergence, kl_term
+from nvae.distributions import DiagonalGaussianHead, diagonal_gaussian, kl_term
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.networks import ConvDecoder, ConvEncoder
 from nvae.transition import NewtonianTransition
@@ -88,7 +88,7 @@ def test_kl_closed_form_by_hand_and_monte_carlo_fallback():
     p = diagonal_gaussian(torch.zeros(2), torch.ones(2))
     # Σ_i log(σ_p/σ_q) + (σ_q² + (μ_q − μ_p)²) / (2σ_p²) − 1/2
     expected = (0 + (1 + 1) / 2 - 0.5) + (-math.log(2) + 4 / 2 - 0.5)
-    assert kl_divergence(q, p).item() == pytest.approx(expected, rel=1e-6)
+    assert kl_term(q, p)[1].item() == pytest.approx(expected, rel=1e-6)
 
     class NoClosedForm(Distribution):
         """The same distribution, unknown to torch's KL registry."""
@@ -109,7 +109,7 @@ def test_kl_closed_form_by_hand_and_monte_carlo_fallback():
     torch.manual_seed(0)
     samples = q_mc.rsample((20000,))
     assert kl_term(q_mc, p_mc, samples)[0] == "kl_mc"
-    assert kl_divergence(q_mc, p_mc, samples).mean().item() == pytest.approx(expected, abs=0.05)
+    assert kl_term(q_mc, p_mc, samples)[1].mean().item() == pytest.approx(expected, abs=0.05)
 
 
 def test_posterior_head_starts_at_its_initial_std():
