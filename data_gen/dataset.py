@@ -1,17 +1,19 @@
-"""Recorded episodes on disk: the format, the writer and the reader.
+"""Recorded episodes on disk: the format, the writer (resumable, shardable) and the reader.
 
-Format (``format_version`` 1). A dataset is a directory ``DIR/`` holding
+Format (``format_version`` 2). A finished dataset is a directory ``DIR/`` holding
 
 * ``DIR/meta.json``: a JSON object with
-    ``format_version`` (int, 1), ``env`` (registry name), ``dt`` (seconds per action),
+    ``format_version`` (int, 2), ``env`` (registry name), ``dt`` (seconds per action),
     ``image_size`` (H = W), ``state_names``, ``state_low``, ``state_high`` (lists, length S),
     ``action_names``, ``action_low``, ``action_high`` (lists, length A), ``episodes`` (N),
-    ``steps`` (T, actions per episode), ``seed``, ``actions`` (the action scheme's name) and
-    ``action_scheme`` (its description, ``"random_walk(std=0.5)"`` or ``"uniform"``, see
-    ``data_gen.policies``), ``created`` (ISO 8601 UTC) and
-    ``generation_seconds``; articulated (joint-space) environments add ``end_effectors``
-    (the E MJCF site names, usually one);
-* ``DIR/data/``: a tensordict memory map (``TensorDict.load_memmap``), batch size [N], with
+    ``steps`` (T, actions per episode), ``frames`` (N (T+1)), ``seed``, ``actions`` (the
+    action scheme's name) and ``action_scheme`` (its description, ``"random_walk(std=0.5)"``
+    or ``"uniform"``, see ``data_gen.policies``), ``chunk_episodes`` (episodes per chunk
+    while recording, C), ``arrays`` (for each array below: ``shape``, ``dtype`` and the
+    ``sha256`` of its ``.npy`` file), ``created`` (ISO 8601 UTC) and ``generation_seconds``
+    (of the run that assembled it); articulated (joint-space) environments add
+    ``end_effectors`` (the E MJCF site names, usually one);
+* ``DIR/data/KEY.npy``: one NumPy ``.npy`` file per array, read memory-mapped:
     ``pixels`` uint8   (N, T+1, H, W, 3)  camera image of frame t
     ``state``  float32 (N, T+1, S)        true state at frame t
     ``action`` float32 (N, T, A)          ``action[:, t]`` is applied between frames t and t+1
@@ -22,22 +24,46 @@ Format (``format_version`` 1). A dataset is a directory ``DIR/`` holding
                                           maps in task space.
 
 Every episode starts at rest at a state drawn uniformly from [state_low, state_high], then
-follows random actions of the dataset's scheme (``data_gen.policies``). Episode i of a dataset with seed s draws its initial state
-and then its actions from ``np.random.default_rng(np.random.SeedSequence([s, i]))``, so the
-data does not depend on how episodes are split over worker processes.
+follows random actions of the dataset's scheme (``data_gen.policies``). Episode i of a
+dataset with seed s draws its initial state and then its actions from
+``np.random.default_rng(np.random.SeedSequence([s, i]))``, so the data depend neither on how
+episodes are split over worker processes nor on how the work is split into runs or shards.
 
-A dataset is written to ``DIR.partial/`` and renamed to ``DIR/`` when complete, so a
-directory named ``DIR`` is always a finished dataset.
+Writing. Episodes are recorded in chunks of C episodes (chunk k holds episodes kC ..
+min((k+1)C, N) - 1) into ``DIR.partial/``:
+
+* ``DIR.partial/plan.json``: the arguments that fix the data (env, episodes, steps, seed,
+  image size, action scheme, C); a later run with other arguments is refused;
+* ``DIR.partial/chunks/KKKKKK/``: ``pixels.npy``, ``state.npy``, ``action.npy`` of one chunk
+  and ``chunk.json`` (its episode range and the sha256 of each file). A chunk is written to
+  a temporary directory and renamed into place, so a chunk directory is always complete.
+
+When every chunk is present the arrays are assembled into a temporary directory holding
+``data/`` and ``meta.json``, which is renamed to ``DIR/`` (then ``DIR.partial/`` is
+removed). So a directory named ``DIR`` is always a finished dataset, and a killed run
+(SIGKILL included) loses at most the chunks it was recording: running the same command
+again keeps the chunks whose checksums hold and records only the rest, giving the same
+bytes as an uninterrupted run. Shard i of n (``--shard i/n``) records the contiguous
+chunks ``floor(i K / n) .. floor((i+1) K / n) - 1`` of the K chunks; shards may run at once
+into the same ``DIR.partial/`` (a shared disk), and whichever finds all chunks present
+assembles ``DIR``. Shards recorded on machines without a shared disk are merged by copying
+their ``DIR.partial/chunks/*`` into one ``DIR.partial/chunks/`` (with one ``plan.json``) and
+running the command once more (any shard, or none), which only checks and assembles.
 """
 
+import hashlib
+import io
 import json
 import math
 import os
+import re
 import shutil
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import uuid
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from datetime import datetime, timezone
-from multiprocessing import get_context
+from multiprocessing import forkserver, get_context
 from pathlib import Path
 
 import numpy as np
@@ -47,9 +73,13 @@ from tqdm import tqdm
 
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.policies import ACTION_SCHEMES, sample_actions, scheme_description
-from data_gen.registry import make_env
+from data_gen.registry import ENVS, make_env
+from nvae.errors import UserError
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+CHUNK_EPISODES = 8
+CHUNK_KEYS = ("pixels", "state", "action")  # recorded per chunk; ee_pos is derived from state
+WORKER_MODULES = ["data_gen.dataset"]  # imported once by the worker server, before any fork
 
 
 def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int, actions: str = "random_walk") -> str:
@@ -67,6 +97,9 @@ def record_episode(
 ) -> dict[str, np.ndarray]:
     """Record one episode of random actions from a uniformly drawn state at rest.
 
+    Runs the environment's simulator core (``place``, ``advance``, ``observe``: what its
+    torchrl ``reset`` and ``step`` run) without torchrl's per-step TensorDicts.
+
     Arguments:
         env: the environment to run.
         seed: dataset seed.
@@ -75,29 +108,33 @@ def record_episode(
         actions: the action scheme, one of ``data_gen.policies.ACTION_SCHEMES``.
 
     Returns:
-        dict with ``pixels uint8 (T+1, H, W, 3), ``state`` float32 (T+1, S),
-        ``action`` float32 (T, A) and, for articulated environments, ``ee_pos`` float32
-        (T+1, 3 E).
+        dict with ``pixels`` uint8 (T+1, H, W, 3), ``state`` float32 (T+1, S) and ``action``
+        float32 (T, A).
     """
     rng = episode_rng(seed, episode)
     init_state = env.sample_state(rng)
     action_sequence = sample_actions(actions, rng, steps, len(env.action_names))
-    td = env.reset(TensorDict(init_state=torch.from_numpy(init_state)))
-    pixels, states = [td["pixels"]], [td["state"]]
-    for action in action_sequence:
-        td = env.step(TensorDict(action=torch.from_numpy(action)))["next"]
-        pixels.append(td["pixels"])
-        states.append(td["state"])
-    episode = {
-        "pixels": torch.stack(pixels).numpy(),
-        "state": torch.stack(states).numpy(),
-        "action": action_sequence,
-    }
-    if _end_effectors(env):
-        from data_gen.kinematics import forward_kinematics  # pytorch-kinematics: only here
+    size = env.image_size
+    pixels = np.empty((steps + 1, size, size, 3), dtype=np.uint8)
+    states = np.empty((steps + 1, len(env.state_names)), dtype=np.float32)
+    env.place(init_state)
+    pixels[0], states[0] = env.observe()
+    for t, action in enumerate(action_sequence, start=1):
+        env.advance(action)
+        pixels[t], states[t] = env.observe()
+    return {"pixels": pixels, "state": states, "action": action_sequence}
 
-        episode["ee_pos"] = forward_kinematics(env, torch.stack(states)).numpy()
-    return episode
+
+def start_worker_server() -> None:
+    """Start the process that forks rendering workers, importing ``WORKER_MODULES`` once.
+
+    Workers are forked from this clean server (no OpenGL context, no threads), so each starts
+    in milliseconds instead of re-importing torch and torchrl. Call it early (the CLI does,
+    before its own heavy imports) to overlap the server's imports with other work; later
+    calls do nothing.
+    """
+    forkserver.set_forkserver_preload(WORKER_MODULES)
+    forkserver.ensure_running()
 
 
 def generate_dataset(
@@ -110,8 +147,11 @@ def generate_dataset(
     image_size: int = 64,
     progress: bool = True,
     actions: str = "random_walk",
+    shard: tuple[int, int] | None = None,
+    chunk_episodes: int = CHUNK_EPISODES,
 ) -> Path:
-    """Record ``episodes`` episodes of ``steps`` random actions into ``out``.
+    """Record ``episodes`` episodes of ``steps`` random actions into ``out``, resuming the
+    chunks already in ``out.partial`` (see the module docstring).
 
     Arguments:
         env: registry name of the environment (see ``data_gen.ENVS``).
@@ -119,146 +159,301 @@ def generate_dataset(
         steps: actions per episode T (each episode has T+1 frames).
         seed: dataset seed; episode i uses ``SeedSequence([seed, i])``.
         out: dataset directory to create; must not exist yet.
-        workers: rendering processes (spawned); 1 records in this process.
+        workers: rendering processes, this one included: this process records chunks too,
+            W - 1 more are forked from the worker server (see :func:`start_worker_server`).
         image_size: side of the square images in pixels.
         progress: show a progress bar over episodes.
         actions: the action scheme, one of ``data_gen.policies.ACTION_SCHEMES``.
+        shard: ``(i, n)``: record only shard i of n (None: all chunks).
+        chunk_episodes: episodes per chunk C (part of the plan: every run and shard of one
+            dataset must use the same).
 
     Returns:
-        ``out``, holding the dataset described in this module's docstring.
+        ``out`` once the dataset is complete; ``out.partial`` when this shard is done but
+        other shards' chunks are still missing.
 
     Raises:
-        ValueError: unknown ``env`` or non-positive counts.
-        FileExistsError: ``out`` already exists.
+        UserError: unknown ``env`` or scheme, non-positive counts, a bad shard, ``out``
+        exists already, or ``out.partial`` holds a dataset with other arguments.
     """
     out = Path(out)
-    if min(episodes, steps, workers, image_size) < 1:
-        raise ValueError("episodes, steps, workers and image_size must be positive")
+    if env not in ENVS:
+        raise UserError(f"unknown env {env!r}; valid names: {', '.join(sorted(ENVS))}")
     if actions not in ACTION_SCHEMES:
-        raise ValueError(f"unknown action scheme {actions!r}; valid schemes: {', '.join(ACTION_SCHEMES)}")
+        raise UserError(f"unknown action scheme {actions!r}; valid schemes: {', '.join(ACTION_SCHEMES)}")
+    for name, value in (("episodes", episodes), ("steps", steps), ("workers", workers),
+                        ("image_size", image_size), ("chunk_episodes", chunk_episodes)):
+        if value < 1:
+            raise UserError(f"{name} must be positive, got {value}")
+    if shard is not None and not 0 <= shard[0] < shard[1]:
+        raise UserError(f"shard must be (i, n) with 0 <= i < n, got {shard}")
     if out.exists():
-        raise FileExistsError(f"{out} already exists; remove it or choose another --out")
-    probe = make_env(env, image_size=image_size)  # validates the name; gives the metadata
-    partial = out.parent / (out.name + ".partial")
-    shutil.rmtree(partial, ignore_errors=True)  # leftovers of an interrupted run
-    partial.mkdir(parents=True)
-    data = _allocate(partial / "data", probe, episodes, steps)
+        raise UserError(f"{out} already exists (a finished dataset); remove it or choose another --out")
 
     start = time.perf_counter()
-    bar = tqdm(total=episodes, unit="ep", desc=f"{env} episodes", disable=not progress)
-    for first, chunk in _record_all(env, episodes, steps, seed, actions, workers, image_size, probe):
-        n = len(chunk["action"])
-        for key, value in chunk.items():
-            data[key][first:first + n] = torch.from_numpy(value)
-        bar.update(n)
-    bar.close()
-    meta = _metadata(env, probe, episodes, steps, seed, actions, time.perf_counter() - start)
-    probe.close()
-    (partial / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
-    os.replace(partial, out)
-    return out
+    plan = {"format_version": FORMAT_VERSION, "env": env, "episodes": episodes, "steps": steps,
+            "seed": seed, "image_size": image_size, "actions": actions,
+            "chunk_episodes": chunk_episodes}
+    partial = _partial_dir(out)
+    chunks_dir = _open_partial(partial, plan, out)
+    n_chunks = math.ceil(episodes / chunk_episodes)
+    mine = range(n_chunks) if shard is None else range(shard[0] * n_chunks // shard[1],
+                                                       (shard[0] + 1) * n_chunks // shard[1])
+    done = _verified_chunks(chunks_dir, plan)
+    todo = [k for k in mine if k not in done]
+    probe = make_env(env, image_size=image_size)
+    bar = tqdm(total=sum(_chunk_range(plan, k)[1] for k in mine), unit="ep", disable=not progress,
+               desc=f"{env} episodes" + (f" (shard {shard[0]}/{shard[1]})" if shard else ""))
+    bar.update(sum(_chunk_range(plan, k)[1] for k in mine if k in done))
+    try:
+        _record_chunks(todo, plan, chunks_dir, probe, workers, bar)
+    finally:
+        bar.close()
+    missing = [k for k in range(n_chunks) if not (chunks_dir / _chunk_name(k)).is_dir()]
+    if missing:
+        probe.close()
+        print(f"{partial}: {n_chunks - len(missing)} of {n_chunks} chunks present; the dataset "
+              f"is assembled by the run that finds all of them (rerun any shard when the "
+              f"others are done)")
+        return partial
+    return _assemble(out, partial, plan, probe, time.perf_counter() - start)
 
 
-def load_dataset(path: str | Path) -> tuple[TensorDict, dict]:
+def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dict]:
     """Open a dataset written by :func:`generate_dataset` and check it against its metadata.
+
+    Checks the format version, the episode count (N > 0), every array's file size, shape and
+    dtype and, with ``verify``, the sha256 of every array file (reads the whole dataset once:
+    about a second per GB).
 
     Arguments:
         path: the dataset directory.
+        verify: also compare the checksums (else only the cheap checks: a truncated file is
+            still caught by its size, a corrupted byte is not).
 
     Returns:
-        ``(data, meta)``: the memory-mapped TensorDict (batch [N], keys as in the module
-        docstring) and the ``meta.json`` dict.
+        ``(data, meta)``: TensorDict (batch [N], keys as in the module docstring) of
+        memory-mapped, copy-on-write tensors, and the ``meta.json`` dict.
 
     Raises:
-        ValueError: missing, outdated or inconsistent dataset (one line, with the command
-        that regenerates it).
+        UserError: missing, unfinished, outdated, truncated, corrupted or empty dataset (one
+        line, with the command that regenerates it).
     """
     path = Path(path)
-    try:
-        meta = json.loads((path / "meta.json").read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise ValueError(f"cannot read {path / 'meta.json'} ({err}); regenerate with: "
-                         f"python -m data_gen --env ENV --episodes N --steps T --seed S "
-                         f"--out {path}") from None
+    meta = _read_meta(path)
     redo = _regenerate_command(meta, path)
     if meta.get("format_version") != FORMAT_VERSION:
-        raise ValueError(f"{path} has format_version {meta.get('format_version')}, "
-                         f"expected {FORMAT_VERSION}; regenerate with: {redo}")
-    try:
-        data = TensorDict.load_memmap(path / "data")
-    except Exception as err:  # noqa: BLE001 - any failure means the same: regenerate
-        raise ValueError(f"cannot load {path / 'data'} ({type(err).__name__}); "
-                         f"regenerate with: {redo}") from None
+        raise UserError(f"{path} has format_version {meta.get('format_version')}, expected "
+                        f"{FORMAT_VERSION}; regenerate with: {redo}")
     try:
         layout = _expected_layout(meta)
+        recorded = meta["arrays"]
     except KeyError as err:
-        raise ValueError(f"{path / 'meta.json'} lacks {err}; regenerate with: {redo}") from None
+        raise UserError(f"{path / 'meta.json'} lacks {err}; regenerate with: {redo}") from None
+    if meta["episodes"] < 1:
+        raise UserError(f"{path} is empty (0 episodes); regenerate with: {redo}")
+    arrays = {}
     for key, (shape, dtype) in layout.items():
-        got = (tuple(data[key].shape), data[key].dtype) if key in data.keys() else None
-        if got != (shape, dtype):
-            raise ValueError(f"{path}: {key} is {got}, meta.json says {(shape, dtype)}; "
-                             f"regenerate with: {redo}")
-    return data, meta
+        file = path / "data" / f"{key}.npy"
+        problem = _array_problem(file, shape, dtype, recorded.get(key, {}), verify)
+        if problem:
+            raise UserError(f"{path}: {problem}; regenerate with: {redo}")
+        arrays[key] = torch.from_numpy(np.load(file, mmap_mode="c"))
+    return TensorDict(arrays, batch_size=[meta["episodes"]]), meta
 
 
-# ----- internals ----------------------------------------------------------------------------
+# ----- internals: recording -----------------------------------------------------------------
 
 _WORKER_ENV: MujocoEnv | None = None  # one environment per worker process
 
 
 def _init_worker(env: str, image_size: int) -> None:
-    """Pool initializer: build this process's environment once."""
+    """Pool initializer: one thread per worker (processes are the parallelism), one env."""
     global _WORKER_ENV
+    torch.set_num_threads(1)
     _WORKER_ENV = make_env(env, image_size=image_size)
 
 
-def _record_chunk(first: int, count: int, steps: int, seed: int, actions: str) -> tuple[int, dict]:
-    """Record episodes ``first .. first+count-1`` with the worker's environment.
-
-    Returns:
-        ``(first, arrays)`` with arrays stacked over the chunk: pixels (n, T+1, H, W, 3),
-        state (n, T+1, S), action (n, T, A).
-    """
-    episodes = [record_episode(_WORKER_ENV, seed, i, steps, actions) for i in range(first, first + count)]
-    return first, {key: np.stack([ep[key] for ep in episodes]) for key in episodes[0]}
+def _worker_chunk(plan: dict, chunk: int, chunks_dir: Path) -> int:
+    """Record and write one chunk in a worker process; returns its episode count."""
+    return _write_chunk(_WORKER_ENV, plan, chunk, chunks_dir)
 
 
-def _record_all(env: str, episodes: int, steps: int, seed: int, actions: str, workers: int,
-                image_size: int, probe: MujocoEnv):
-    """Yield ``(first_episode, arrays)`` chunks (in any order), in process or from a spawn pool."""
-    chunk = max(1, min(16, math.ceil(episodes / (4 * workers))))
-    starts = range(0, episodes, chunk)
-    if workers == 1:
-        global _WORKER_ENV
-        _WORKER_ENV = probe
-        for first in starts:
-            yield _record_chunk(first, min(chunk, episodes - first), steps, seed, actions)
-        _WORKER_ENV = None
+def _write_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> int:
+    """Record chunk ``chunk`` and write it atomically to ``chunks_dir``; returns its episode count."""
+    first, count = _chunk_range(plan, chunk)
+    episodes = [record_episode(env, plan["seed"], i, plan["steps"], plan["actions"])
+                for i in range(first, first + count)]
+    tmp = chunks_dir / f".{_chunk_name(chunk)}.{os.getpid()}.{uuid.uuid4().hex[:8]}"
+    tmp.mkdir()
+    sums = {}
+    for key in CHUNK_KEYS:
+        buffer = io.BytesIO()
+        np.save(buffer, np.stack([episode[key] for episode in episodes]))
+        sums[key] = hashlib.sha256(buffer.getbuffer()).hexdigest()
+        (tmp / f"{key}.npy").write_bytes(buffer.getbuffer())
+    (tmp / "chunk.json").write_text(json.dumps({"chunk": chunk, "first": first, "count": count,
+                                                "sha256": sums}) + "\n")
+    try:
+        os.rename(tmp, chunks_dir / _chunk_name(chunk))
+    except OSError:  # written meanwhile by another run or shard: same bytes, keep theirs
+        shutil.rmtree(tmp, ignore_errors=True)
+    return count
+
+
+def _record_chunks(todo: list[int], plan: dict, chunks_dir: Path, probe: MujocoEnv,
+                   workers: int, bar: tqdm) -> None:
+    """Record the chunks ``todo``: this process takes them from the back, W - 1 forked workers
+    (at most two chunks queued each) from the front, until none is left."""
+    todo = deque(todo)
+    if workers == 1 or len(todo) < 2:
+        while todo:
+            bar.update(_write_chunk(probe, plan, todo.popleft(), chunks_dir))
         return
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn"),
-                             initializer=_init_worker, initargs=(env, image_size)) as pool:
-        futures = [pool.submit(_record_chunk, first, min(chunk, episodes - first), steps, seed, actions)
-                   for first in starts]
+    start_worker_server()
+    pool = ProcessPoolExecutor(workers - 1, mp_context=get_context("forkserver"),
+                               initializer=_init_worker, initargs=(plan["env"], plan["image_size"]))
+    running = set()
+    try:
+        while todo or running:
+            while todo and len(running) < 2 * (workers - 1):
+                running.add(pool.submit(_worker_chunk, plan, todo.popleft(), chunks_dir))
+            if todo:
+                bar.update(_write_chunk(probe, plan, todo.pop(), chunks_dir))
+                finished = {future for future in running if future.done()}
+            else:
+                finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            for future in finished:
+                bar.update(future.result())
+            running -= finished
+    finally:  # on an error or Ctrl-C, do not wait for the chunks not yet started
+        pool.shutdown(wait=not running, cancel_futures=True)
+
+
+def _partial_dir(out: Path) -> Path:
+    return out.parent / (out.name + ".partial")
+
+
+def _chunk_name(chunk: int) -> str:
+    return f"{chunk:06d}"
+
+
+def _chunk_range(plan: dict, chunk: int) -> tuple[int, int]:
+    """(first episode, episode count) of chunk ``chunk``."""
+    first = chunk * plan["chunk_episodes"]
+    return first, min(plan["chunk_episodes"], plan["episodes"] - first)
+
+
+def _open_partial(partial: Path, plan: dict, out: Path) -> Path:
+    """Create ``partial`` for ``plan``, or check that the one there has the same plan;
+    returns its chunk directory."""
+    try:
+        (partial / "chunks").mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UserError(f"cannot write {partial} ({err.strerror}); choose another --out") from None
+    plan_file = partial / "plan.json"
+    if plan_file.exists():
         try:
-            for future in as_completed(futures):
-                yield future.result()
-        finally:  # on an error or Ctrl-C, do not wait for the chunks not yet started
-            pool.shutdown(wait=False, cancel_futures=True)
+            old = json.loads(plan_file.read_text())
+        except (OSError, json.JSONDecodeError):
+            old = None
+        if old != plan:
+            differ = ", ".join(f"{k} {old.get(k)!r} here, {v!r} now" for k, v in plan.items()
+                               if old and old.get(k) != v) or "unreadable plan.json"
+            raise UserError(f"{partial} holds an unfinished dataset with other arguments "
+                            f"({differ}); rerun with those, or remove it (rm -rf {partial}) "
+                            f"and run again to start {out} anew")
+    else:
+        tmp = partial / f".plan.{os.getpid()}.json"
+        tmp.write_text(json.dumps(plan, indent=2) + "\n")
+        os.replace(tmp, plan_file)
+    return partial / "chunks"
 
 
-def _allocate(path: Path, env: MujocoEnv, episodes: int, steps: int) -> TensorDict:
-    """Empty memory-mapped arrays for the whole dataset (nothing is held in RAM)."""
-    size, n_state, n_action = env.image_size, len(env.state_names), len(env.action_names)
-    layout = TensorDict(
-        pixels=torch.empty(episodes, steps + 1, size, size, 3, dtype=torch.uint8, device="meta"),
-        state=torch.empty(episodes, steps + 1, n_state, dtype=torch.float32, device="meta"),
-        action=torch.empty(episodes, steps, n_action, dtype=torch.float32, device="meta"),
-        batch_size=[episodes],
-    )
-    if _end_effectors(env):
-        layout["ee_pos"] = torch.empty(episodes, steps + 1, 3 * len(_end_effectors(env)),
-                                       dtype=torch.float32, device="meta")
-    return layout.memmap_like(path)
+def _verified_chunks(chunks_dir: Path, plan: dict) -> set[int]:
+    """Indices of the complete chunks whose files match their recorded checksums; a chunk that
+    fails is removed (it will be recorded again)."""
+    good = set()
+    n_chunks = math.ceil(plan["episodes"] / plan["chunk_episodes"])
+    for directory in sorted(chunks_dir.iterdir()):
+        if not re.fullmatch(r"\d{6}", directory.name):
+            continue  # a temporary directory of a killed run
+        chunk = int(directory.name)
+        if chunk < n_chunks and _chunk_problem(directory, plan, chunk) is None:
+            good.add(chunk)
+        else:
+            shutil.rmtree(directory, ignore_errors=True)
+    return good
+
+
+def _chunk_problem(directory: Path, plan: dict, chunk: int) -> str | None:
+    """What is wrong with a chunk directory, or None."""
+    try:
+        info = json.loads((directory / "chunk.json").read_text())
+        if (info["first"], info["count"]) != _chunk_range(plan, chunk):
+            return "wrong episode range"
+        for key in CHUNK_KEYS:
+            if _sha256(directory / f"{key}.npy") != info["sha256"][key]:
+                return f"{key}.npy checksum mismatch"
+    except (OSError, KeyError, json.JSONDecodeError) as err:
+        return f"unreadable ({err})"
+    return None
+
+
+# ----- internals: assembling ----------------------------------------------------------------
+
+def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: float) -> Path:
+    """Concatenate the verified chunks into ``out`` (atomically) and remove ``partial``."""
+    meta = _metadata(plan, probe)
+    build = partial / f".assemble.{os.getpid()}.{uuid.uuid4().hex[:8]}"
+    (build / "data").mkdir(parents=True)
+    n_chunks = math.ceil(plan["episodes"] / plan["chunk_episodes"])
+    arrays = {}
+    for key in CHUNK_KEYS:
+        target = None
+        for chunk in range(n_chunks):
+            directory = partial / "chunks" / _chunk_name(chunk)
+            raw = (directory / f"{key}.npy").read_bytes()
+            expected = json.loads((directory / "chunk.json").read_text())["sha256"][key]
+            if hashlib.sha256(raw).hexdigest() != expected:
+                shutil.rmtree(directory, ignore_errors=True)
+                raise UserError(f"chunk {directory} changed on disk ({key}.npy checksum); it "
+                                f"was removed: run the same command again to record it anew")
+            part = np.load(io.BytesIO(raw))
+            if target is None:
+                target = np.lib.format.open_memmap(build / "data" / f"{key}.npy", mode="w+",
+                                                   dtype=part.dtype,
+                                                   shape=(plan["episodes"], *part.shape[1:]))
+            first = chunk * plan["chunk_episodes"]
+            target[first:first + len(part)] = part
+        target.flush()
+        arrays[key] = target
+    if meta.get("end_effectors"):
+        from data_gen.kinematics import forward_kinematics  # pytorch-kinematics: only here
+
+        states = torch.from_numpy(np.asarray(arrays["state"]))
+        ee_pos = forward_kinematics(probe, states.reshape(-1, states.shape[-1]))
+        np.save(build / "data" / "ee_pos.npy",
+                ee_pos.reshape(*states.shape[:2], -1).numpy().astype(np.float32))
+    probe.close()
+    del arrays, target
+    meta["arrays"] = {}
+    for file in sorted((build / "data").glob("*.npy")):
+        header = np.load(file, mmap_mode="r")
+        meta["arrays"][file.stem] = {"shape": list(header.shape), "dtype": str(header.dtype),
+                                     "sha256": _sha256(file)}
+        del header
+    meta["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    meta["generation_seconds"] = round(seconds, 3)
+    (build / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+    try:
+        os.rename(build, out)
+    except OSError:
+        if not (out / "meta.json").exists():
+            raise
+        shutil.rmtree(build, ignore_errors=True)  # a concurrent shard assembled it first
+    shutil.rmtree(partial, ignore_errors=True)
+    return out
 
 
 def _end_effectors(env: MujocoEnv) -> tuple[str, ...]:
@@ -266,12 +461,11 @@ def _end_effectors(env: MujocoEnv) -> tuple[str, ...]:
     return tuple(getattr(env, "end_effectors", ()))
 
 
-def _metadata(env: str, probe: MujocoEnv, episodes: int, steps: int, seed: int, actions: str,
-              seconds: float) -> dict:
-    """The ``meta.json`` dict (see the module docstring)."""
+def _metadata(plan: dict, probe: MujocoEnv) -> dict:
+    """The ``meta.json`` dict without ``arrays``, ``created``, ``generation_seconds``."""
     meta = {
         "format_version": FORMAT_VERSION,
-        "env": env,
+        "env": plan["env"],
         "dt": probe.dt,
         "image_size": probe.image_size,
         "state_names": list(probe.state_names),
@@ -280,36 +474,94 @@ def _metadata(env: str, probe: MujocoEnv, episodes: int, steps: int, seed: int, 
         "action_names": list(probe.action_names),
         "action_low": [float(v) for v in probe.action_low],
         "action_high": [float(v) for v in probe.action_high],
-        "episodes": episodes,
-        "steps": steps,
-        "seed": seed,
-        "actions": actions,
-        "action_scheme": scheme_description(actions),
-        "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-        "generation_seconds": round(seconds, 3),
+        "episodes": plan["episodes"],
+        "steps": plan["steps"],
+        "frames": plan["episodes"] * (plan["steps"] + 1),
+        "seed": plan["seed"],
+        "actions": plan["actions"],
+        "action_scheme": scheme_description(plan["actions"]),
+        "chunk_episodes": plan["chunk_episodes"],
     }
     if _end_effectors(probe):
         meta["end_effectors"] = list(_end_effectors(probe))
     return meta
 
 
-def _expected_layout(meta: dict) -> dict[str, tuple[tuple[int, ...], torch.dtype]]:
+# ----- internals: reading -------------------------------------------------------------------
+
+def _read_meta(path: Path) -> dict:
+    """``path/meta.json``, or a UserError saying why there is none and what to run."""
+    try:
+        return json.loads((path / "meta.json").read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        partial = _partial_dir(path)
+        if not path.exists() and (partial / "plan.json").exists():
+            plan = json.loads((partial / "plan.json").read_text())
+            n_chunks = math.ceil(plan["episodes"] / plan["chunk_episodes"])
+            present = sum(1 for d in (partial / "chunks").glob("[0-9]" * 6))
+            raise UserError(f"{path} is unfinished: {present} of {n_chunks} chunks in {partial}; "
+                            f"finish it with: {_generate_command(plan, path)}") from None
+        what = "does not exist" if not path.exists() else f"has no readable meta.json ({err})"
+        raise UserError(f"{path} {what}; generate it with: python -m data_gen --env ENV "
+                        f"--episodes N --steps T --seed S --out {path}") from None
+
+
+def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded: dict,
+                   verify: bool) -> str | None:
+    """What is wrong with one array file, or None."""
+    if not file.exists():
+        return f"{file.name} is missing"
+    try:
+        with open(file, "rb") as handle:
+            version = np.lib.format.read_magic(handle)
+            read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                           else np.lib.format.read_array_header_2_0)
+            got_shape, _, got_dtype = read_header(handle)
+            offset = handle.tell()
+    except (OSError, ValueError) as err:
+        return f"{file.name} has no valid .npy header ({err})"
+    if (tuple(got_shape), got_dtype) != (shape, dtype):
+        return f"{file.name} is {got_dtype} {tuple(got_shape)}, meta.json says {dtype} {shape}"
+    size, expected = file.stat().st_size, offset + math.prod(shape) * dtype.itemsize
+    if size != expected:
+        return f"{file.name} is truncated or padded ({size} bytes, expected {expected})"
+    if verify and _sha256(file) != recorded.get("sha256"):
+        return f"{file.name} is corrupted (sha256 differs from meta.json)"
+    return None
+
+
+def _expected_layout(meta: dict) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
     """Shape and dtype of every array, as implied by ``meta``."""
     n, t, size = meta["episodes"], meta["steps"], meta["image_size"]
     layout = {
-        "pixels": ((n, t + 1, size, size, 3), torch.uint8),
-        "state": ((n, t + 1, len(meta["state_names"])), torch.float32),
-        "action": ((n, t, len(meta["action_names"])), torch.float32),
+        "pixels": ((n, t + 1, size, size, 3), np.dtype(np.uint8)),
+        "state": ((n, t + 1, len(meta["state_names"])), np.dtype(np.float32)),
+        "action": ((n, t, len(meta["action_names"])), np.dtype(np.float32)),
     }
     if "end_effectors" in meta:
-        layout["ee_pos"] = ((n, t + 1, 3 * len(meta["end_effectors"])), torch.float32)
+        layout["ee_pos"] = ((n, t + 1, 3 * len(meta["end_effectors"])), np.dtype(np.float32))
     return layout
 
 
+def _sha256(file: Path) -> str:
+    digest = hashlib.sha256()
+    with open(file, "rb") as handle:
+        for block in iter(lambda: handle.read(1 << 22), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _generate_command(plan: dict, path: Path) -> str:
+    """The ``python -m data_gen`` command that (re)builds the dataset of ``plan`` at ``path``."""
+    chunk = plan.get("chunk_episodes", CHUNK_EPISODES)
+    return (f"python -m data_gen --env {plan.get('env', 'ENV')} "
+            f"--episodes {plan.get('episodes', 'N')} --steps {plan.get('steps', 'T')} "
+            f"--seed {plan.get('seed', 'S')} --image-size {plan.get('image_size', 64)} "
+            f"--actions {plan.get('actions', 'random_walk')}"
+            + (f" --chunk-episodes {chunk}" if chunk != CHUNK_EPISODES else "")
+            + f" --out {path}")
+
+
 def _regenerate_command(meta: dict, path: Path) -> str:
-    """The ``python -m data_gen`` command that rebuilds the dataset described by ``meta``."""
-    return (f"rm -rf {path} && python -m data_gen --env {meta.get('env', 'ENV')} "
-            f"--episodes {meta.get('episodes', 'N')} --steps {meta.get('steps', 'T')} "
-            f"--seed {meta.get('seed', 'S')} --image-size {meta.get('image_size', 64)} "
-            f"--actions {meta.get('actions', 'random_walk')} "
-            f"--out {path}")
+    """Remove the dataset described by ``meta`` and build it again."""
+    return f"rm -rf {path} && {_generate_command(meta, path)}"

@@ -22,7 +22,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import torch
-from tensordict import TensorDictBase
 
 from data_gen.mujoco_env import MujocoEnv
 
@@ -85,12 +84,10 @@ class FetchEnv(MujocoEnv):
             data.qpos[self._qpos_adr[name]] = angle
         data.qvel[:] = 0.0
 
-    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Hold the action, scaled down near the faces of the state box, for ``frame_skip``
+    def advance(self, action: np.ndarray) -> None:
+        """Hold ``action``, scaled down near the faces of the state box, for ``frame_skip``
         physics steps (the fingers' soft joint limits alone would let them press 1 cm in)."""
-        action = tensordict.get("action").detach().cpu().numpy()
         room = (np.stack([self.state_low, self.state_high]) - self.read_state(self._data))
         room /= SPEED * self.dt  # the actions that would reach each face in one step
         self._data.ctrl[:] = np.clip(np.clip(action, room[0], room[1]), -1.0, 1.0)
         mujoco.mj_step(self._model, self._data, nstep=self._frame_skip)
-        return self._observation(reward=True)

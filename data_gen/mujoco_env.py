@@ -137,6 +137,25 @@ class MujocoEnv(EnvBase):
         mujoco.mj_forward(self._model, self._scratch)
         return self._render(self._scratch)
 
+    # ----- the simulator core (numpy in and out), wrapped by the torchrl hooks below -------
+    # ``reset`` and ``step`` call these; the dataset writer calls them directly, skipping
+    # torchrl's per-step bookkeeping, so both run the same simulation.
+
+    def place(self, state: np.ndarray) -> None:
+        """Start an episode at rest at ``state``, array (S,)."""
+        mujoco.mj_resetData(self._model, self._data)
+        self.write_state(self._data, np.asarray(state, dtype=np.float64))
+        mujoco.mj_forward(self._model, self._data)
+
+    def advance(self, action: np.ndarray) -> None:
+        """Hold ``action``, array (A,) clipped to [-1, 1], for ``frame_skip`` physics steps."""
+        self._data.ctrl[:] = np.clip(action, -1.0, 1.0)
+        mujoco.mj_step(self._model, self._data, nstep=self._frame_skip)
+
+    def observe(self) -> tuple[np.ndarray, np.ndarray]:
+        """The current frame: pixels uint8 (H, W, 3) and state float32 (S,)."""
+        return self._render(self._data), self.read_state(self._data).astype(np.float32)
+
     # ----- torchrl hooks ------------------------------------------------------------------
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
@@ -145,16 +164,12 @@ class MujocoEnv(EnvBase):
             state = tensordict.get("init_state").detach().cpu().numpy()
         else:
             state = self.sample_state()
-        mujoco.mj_resetData(self._model, self._data)
-        self.write_state(self._data, np.asarray(state, dtype=np.float64))
-        mujoco.mj_forward(self._model, self._data)
+        self.place(state)
         return self._observation(reward=False)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Hold the clipped action for ``frame_skip`` physics steps, then observe."""
-        action = tensordict.get("action").detach().cpu().numpy()
-        self._data.ctrl[:] = np.clip(action, -1.0, 1.0)
-        mujoco.mj_step(self._model, self._data, nstep=self._frame_skip)
+        """Hold the action for ``frame_skip`` physics steps (see :meth:`advance`), then observe."""
+        self.advance(tensordict.get("action").detach().cpu().numpy())
         return self._observation(reward=True)
 
     def _set_seed(self, seed: int | None) -> None:
@@ -164,9 +179,10 @@ class MujocoEnv(EnvBase):
 
     def _observation(self, reward: bool) -> TensorDict:
         """Pixels, state and done (plus a zero reward after a step) of the current data."""
+        pixels, state = self.observe()
         out = {
-            "pixels": torch.from_numpy(self._render(self._data)),
-            "state": torch.as_tensor(self.read_state(self._data), dtype=torch.float32),
+            "pixels": torch.from_numpy(pixels),
+            "state": torch.from_numpy(state),
             "done": torch.zeros(1, dtype=torch.bool),
             "terminated": torch.zeros(1, dtype=torch.bool),
         }
