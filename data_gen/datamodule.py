@@ -9,6 +9,10 @@ A window of ``seq_len`` = L transitions holds L+1 frames and the L actions betwe
 Batches from the loaders add a leading batch dimension B. Every start s in 0..T-L of every
 episode is one item. Whole episodes are split: the last ceil(val_fraction * N) episodes are
 validation, so no validation frame is ever seen in training.
+
+Items are slices of the dataset's arrays (copied into RAM by ``setup``, or read straight
+from the memory-mapped ``.npy`` files with ``in_memory=False``); images are never decoded
+per item. A dataset recorded in shards reads as the one dataset it is (``data_gen.dataset``).
 """
 
 import math
@@ -21,6 +25,7 @@ from tensordict import TensorDict
 from torch.utils.data import DataLoader, Dataset
 
 from data_gen.dataset import dataset_name, generate_dataset, load_dataset
+from nvae.errors import UserError
 
 
 class WindowDataset(Dataset):
@@ -72,6 +77,10 @@ class SequenceDataModule(LightningDataModule):
         root: cache directory; the dataset lives in ``root/dataset_name(...)``.
         workers: processes used to generate the dataset.
         num_workers: DataLoader worker processes.
+        in_memory: copy the episodes into RAM in ``setup`` (else windows are read from the
+            memory-mapped files, for datasets larger than RAM).
+        verify: check the dataset's sha256 checksums in ``setup`` (one read of the whole
+            dataset); sizes, shapes, dtypes and counts are always checked.
     """
 
     def __init__(
@@ -88,6 +97,8 @@ class SequenceDataModule(LightningDataModule):
         root: str = "data",
         workers: int = 2,
         num_workers: int = 0,
+        in_memory: bool = True,
+        verify: bool = True,
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -102,7 +113,8 @@ class SequenceDataModule(LightningDataModule):
         return Path(h.root) / dataset_name(h.env, h.episodes, h.steps, h.seed, h.image_size, h.actions)
 
     def prepare_data(self) -> None:
-        """Generate the dataset unless it is already cached."""
+        """Generate the dataset unless it is already cached (an interrupted generation
+        continues from its finished chunks)."""
         h = self.hparams
         if self.path.exists():
             print(f"Reusing dataset {self.path}")
@@ -113,15 +125,17 @@ class SequenceDataModule(LightningDataModule):
                          workers=h.workers, image_size=h.image_size, actions=h.actions)
 
     def setup(self, stage: str | None = None) -> None:
-        """Load all episodes into memory and split off the validation episodes."""
+        """Open (and check) the dataset, load it into RAM unless ``in_memory=False``, and
+        split off the validation episodes."""
         if self.meta is not None:
             return
-        data, meta = load_dataset(self.path)
-        data = data.to_tensordict()  # copy out of the memory map into RAM
+        data, meta = load_dataset(self.path, verify=self.hparams.verify)
+        if self.hparams.in_memory:
+            data = data.to_tensordict()  # copy out of the memory map into RAM
         n_val = math.ceil(self.hparams.val_fraction * len(data))
         if n_val >= len(data):
-            raise ValueError(f"val_fraction={self.hparams.val_fraction} leaves no training "
-                             f"episodes out of {len(data)}")
+            raise UserError(f"val_fraction={self.hparams.val_fraction} leaves no training "
+                            f"episodes out of {len(data)}")
         self._train, self._val = data[: len(data) - n_val], data[len(data) - n_val:]
         self.meta = meta
 

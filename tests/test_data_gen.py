@@ -15,6 +15,7 @@ from tensordict import TensorDict
 from data_gen import ENVS, SequenceDataModule, make_env  # sets MUJOCO_GL before torchrl.envs
 from data_gen.dataset import dataset_name, generate_dataset, load_dataset
 from data_gen.policies import ACTION_SCHEMES, sample_actions
+from nvae.errors import UserError
 from torchrl.envs.utils import check_env_specs  # noqa: I001  (imports mujoco)
 
 REPO = Path(__file__).resolve().parents[1]
@@ -126,7 +127,7 @@ def test_unknown_action_scheme_lists_valid_names():
 
 def test_dataset_round_trip_and_worker_independence(tiny_dataset, tmp_path):
     data, meta = load_dataset(tiny_dataset)
-    assert meta["format_version"] == 1 and meta["env"] == "pointmass"
+    assert meta["format_version"] == 2 and meta["env"] == "pointmass"
     assert (meta["episodes"], meta["steps"], meta["dt"]) == (4, 5, 0.5)
     assert data["pixels"].shape == (4, 6, 64, 64, 3) and data["pixels"].dtype == torch.uint8
     assert data["state"].shape == (4, 6, 2) and data["state"].dtype == torch.float32
@@ -147,17 +148,20 @@ def test_load_rejects_inconsistent_meta(tiny_dataset, tmp_path):
     (broken / "data").symlink_to(tiny_dataset / "data")
     meta = json.loads((tiny_dataset / "meta.json").read_text())
     (broken / "meta.json").write_text(json.dumps({**meta, "episodes": 7}))
-    with pytest.raises(ValueError, match="python -m data_gen"):
+    with pytest.raises(UserError, match="python -m data_gen"):
         load_dataset(broken)
     (broken / "meta.json").write_text(json.dumps({**meta, "format_version": 0}))
-    with pytest.raises(ValueError, match="format_version"):
+    with pytest.raises(UserError, match="format_version"):
         load_dataset(broken)
 
 
-def test_datamodule_batches(tiny_dataset):
+@pytest.mark.parametrize("in_memory", [True, False])
+def test_datamodule_batches(tiny_dataset, in_memory):
     dm = SequenceDataModule(episodes=4, steps=5, seed=3, seq_len=3, batch_size=2,
-                            val_fraction=0.25, root=str(tiny_dataset.parent), workers=1)
-    dm.path.symlink_to(tiny_dataset)
+                            val_fraction=0.25, root=str(tiny_dataset.parent), workers=1,
+                            in_memory=in_memory)
+    if not dm.path.exists():
+        dm.path.symlink_to(tiny_dataset)
     dm.prepare_data()  # reuses the symlinked dataset
     dm.setup("fit")
     assert (dm.dt, dm.action_dim, dm.state_dim) == (0.5, 2, 2)
