@@ -9,8 +9,9 @@ Format (``format_version`` 2). A finished dataset is a directory ``DIR/`` holdin
     ``steps`` (T, actions per episode), ``frames`` (N (T+1)), ``seed``, ``actions`` (the
     action scheme's name) and ``action_scheme`` (its description, ``"random_walk(std=0.5)"``
     or ``"uniform"``, see ``data_gen.policies``), ``chunk_episodes`` (episodes per chunk
-    while recording, C), ``arrays`` (for each array below: ``shape``, ``dtype`` and the
-    ``sha256`` of its ``.npy`` file), ``created`` (ISO 8601 UTC) and ``generation_seconds``
+    while recording, C), ``arrays`` (for each array below: ``shape``, ``dtype`` and
+    ``sha256``, a list with one hex digest per chunk: of the raw C-order bytes of episodes
+    kC .. min((k+1)C, N) - 1), ``created`` (ISO 8601 UTC) and ``generation_seconds``
     (of the run that assembled it); articulated (joint-space) environments add
     ``end_effectors`` (the E MJCF site names, usually one);
 * ``DIR/data/KEY.npy``: one NumPy ``.npy`` file per array, read memory-mapped:
@@ -35,7 +36,8 @@ min((k+1)C, N) - 1) into ``DIR.partial/``:
 * ``DIR.partial/plan.json``: the arguments that fix the data (env, episodes, steps, seed,
   image size, action scheme, C); a later run with other arguments is refused;
 * ``DIR.partial/chunks/KKKKKK/``: ``pixels.npy``, ``state.npy``, ``action.npy`` of one chunk
-  and ``chunk.json`` (its episode range and the sha256 of each file). A chunk is written to
+  and ``chunk.json`` (its episode range and the sha256 of each array's raw bytes, the same
+  digests ``meta.json`` lists for that chunk). A chunk is written to
   a temporary directory and renamed into place, so a chunk directory is always complete.
 
 When every chunk is present the arrays are assembled into a temporary directory holding
@@ -52,7 +54,6 @@ running the command once more (any shard, or none), which only checks and assemb
 """
 
 import hashlib
-import io
 import json
 import math
 import os
@@ -223,8 +224,8 @@ def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dic
     """Open a dataset written by :func:`generate_dataset` and check it against its metadata.
 
     Checks the format version, the episode count (N > 0), every array's file size, shape and
-    dtype and, with ``verify``, the sha256 of every array file (reads the whole dataset once:
-    about a second per GB).
+    dtype and, with ``verify``, the sha256 of every chunk of every array (reads the whole
+    dataset once: about a second per GB).
 
     Arguments:
         path: the dataset directory.
@@ -247,7 +248,7 @@ def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dic
                         f"{FORMAT_VERSION}; regenerate with: {redo}")
     try:
         layout = _expected_layout(meta)
-        recorded = meta["arrays"]
+        recorded, chunk_episodes = meta["arrays"], meta["chunk_episodes"]
     except KeyError as err:
         raise UserError(f"{path / 'meta.json'} lacks {err}; regenerate with: {redo}") from None
     if meta["episodes"] < 1:
@@ -255,7 +256,8 @@ def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dic
     arrays = {}
     for key, (shape, dtype) in layout.items():
         file = path / "data" / f"{key}.npy"
-        problem = _array_problem(file, shape, dtype, recorded.get(key, {}), verify)
+        problem = _array_problem(file, shape, dtype, recorded.get(key, {}), chunk_episodes,
+                                 verify)
         if problem:
             raise UserError(f"{path}: {problem}; regenerate with: {redo}")
         arrays[key] = torch.from_numpy(np.load(file, mmap_mode="c"))
@@ -288,10 +290,9 @@ def _write_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> in
     tmp.mkdir()
     sums = {}
     for key in CHUNK_KEYS:
-        buffer = io.BytesIO()
-        np.save(buffer, np.stack([episode[key] for episode in episodes]))
-        sums[key] = hashlib.sha256(buffer.getbuffer()).hexdigest()
-        (tmp / f"{key}.npy").write_bytes(buffer.getbuffer())
+        array = np.stack([episode[key] for episode in episodes])
+        sums[key] = _digest(array)
+        np.save(tmp / f"{key}.npy", array)
     (tmp / "chunk.json").write_text(json.dumps({"chunk": chunk, "first": first, "count": count,
                                                 "sha256": sums}) + "\n")
     try:
@@ -393,9 +394,10 @@ def _chunk_problem(directory: Path, plan: dict, chunk: int) -> str | None:
         if (info["first"], info["count"]) != _chunk_range(plan, chunk):
             return "wrong episode range"
         for key in CHUNK_KEYS:
-            if _sha256(directory / f"{key}.npy") != info["sha256"][key]:
+            array = np.load(directory / f"{key}.npy", mmap_mode="r")
+            if len(array) != info["count"] or _digest(array) != info["sha256"][key]:
                 return f"{key}.npy checksum mismatch"
-    except (OSError, KeyError, json.JSONDecodeError) as err:
+    except (OSError, ValueError, KeyError, json.JSONDecodeError) as err:
         return f"unreadable ({err})"
     return None
 
@@ -403,46 +405,32 @@ def _chunk_problem(directory: Path, plan: dict, chunk: int) -> str | None:
 # ----- internals: assembling ----------------------------------------------------------------
 
 def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: float) -> Path:
-    """Concatenate the verified chunks into ``out`` (atomically) and remove ``partial``."""
-    meta = _metadata(plan, probe)
+    """Concatenate the chunks into ``out`` (atomically) and remove ``partial``. The chunks are
+    trusted: those found at the start of the run were verified, the others written by it."""
+    meta, chunk_episodes = _metadata(plan, probe), plan["chunk_episodes"]
     build = partial / f".assemble.{os.getpid()}.{uuid.uuid4().hex[:8]}"
     (build / "data").mkdir(parents=True)
-    n_chunks = math.ceil(plan["episodes"] / plan["chunk_episodes"])
-    arrays = {}
-    for key in CHUNK_KEYS:
-        target = None
-        for chunk in range(n_chunks):
-            directory = partial / "chunks" / _chunk_name(chunk)
-            raw = (directory / f"{key}.npy").read_bytes()
-            expected = json.loads((directory / "chunk.json").read_text())["sha256"][key]
-            if hashlib.sha256(raw).hexdigest() != expected:
-                shutil.rmtree(directory, ignore_errors=True)
-                raise UserError(f"chunk {directory} changed on disk ({key}.npy checksum); it "
-                                f"was removed: run the same command again to record it anew")
-            part = np.load(io.BytesIO(raw))
-            if target is None:
-                target = np.lib.format.open_memmap(build / "data" / f"{key}.npy", mode="w+",
-                                                   dtype=part.dtype,
-                                                   shape=(plan["episodes"], *part.shape[1:]))
-            first = chunk * plan["chunk_episodes"]
-            target[first:first + len(part)] = part
-        target.flush()
-        arrays[key] = target
-    if meta.get("end_effectors"):
-        from data_gen.kinematics import forward_kinematics  # pytorch-kinematics: only here
-
-        states = torch.from_numpy(np.asarray(arrays["state"]))
-        ee_pos = forward_kinematics(probe, states.reshape(-1, states.shape[-1]))
-        np.save(build / "data" / "ee_pos.npy",
-                ee_pos.reshape(*states.shape[:2], -1).numpy().astype(np.float32))
-    probe.close()
-    del arrays, target
+    chunk_dirs = [partial / "chunks" / _chunk_name(k)
+                  for k in range(math.ceil(plan["episodes"] / chunk_episodes))]
+    infos = [json.loads((directory / "chunk.json").read_text()) for directory in chunk_dirs]
     meta["arrays"] = {}
-    for file in sorted((build / "data").glob("*.npy")):
-        header = np.load(file, mmap_mode="r")
-        meta["arrays"][file.stem] = {"shape": list(header.shape), "dtype": str(header.dtype),
-                                     "sha256": _sha256(file)}
-        del header
+    for key in CHUNK_KEYS:
+        parts = [np.load(directory / f"{key}.npy", mmap_mode="r") for directory in chunk_dirs]
+        target = np.lib.format.open_memmap(build / "data" / f"{key}.npy", mode="w+",
+                                           dtype=parts[0].dtype,
+                                           shape=(plan["episodes"], *parts[0].shape[1:]))
+        for info, part in zip(infos, parts):
+            target[info["first"]:info["first"] + info["count"]] = part
+        target.flush()
+        meta["arrays"][key] = {"shape": list(target.shape), "dtype": str(target.dtype),
+                               "sha256": [info["sha256"][key] for info in infos]}
+        if key == "state" and meta.get("end_effectors"):
+            ee_pos = _ee_pos(probe, np.asarray(target))
+            np.save(build / "data" / "ee_pos.npy", ee_pos)
+            meta["arrays"]["ee_pos"] = {"shape": list(ee_pos.shape), "dtype": str(ee_pos.dtype),
+                                        "sha256": _chunk_digests(ee_pos, chunk_episodes)}
+        del target, parts
+    probe.close()
     meta["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
     meta["generation_seconds"] = round(seconds, 3)
     (build / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
@@ -454,6 +442,15 @@ def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: f
         shutil.rmtree(build, ignore_errors=True)  # a concurrent shard assembled it first
     shutil.rmtree(partial, ignore_errors=True)
     return out
+
+
+def _ee_pos(env: MujocoEnv, state: np.ndarray) -> np.ndarray:
+    """End-effector positions float32 (N, T+1, 3 E) of the states (N, T+1, S), by forward
+    kinematics (``data_gen.kinematics``)."""
+    from data_gen.kinematics import forward_kinematics  # pytorch-kinematics: only here
+
+    flat = torch.from_numpy(np.array(state.reshape(-1, state.shape[-1])))
+    return forward_kinematics(env, flat).reshape(*state.shape[:2], -1).numpy().astype(np.float32)
 
 
 def _end_effectors(env: MujocoEnv) -> tuple[str, ...]:
@@ -507,7 +504,7 @@ def _read_meta(path: Path) -> dict:
 
 
 def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded: dict,
-                   verify: bool) -> str | None:
+                   chunk_episodes: int, verify: bool) -> str | None:
     """What is wrong with one array file, or None."""
     if not file.exists():
         return f"{file.name} is missing"
@@ -525,8 +522,13 @@ def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded
     size, expected = file.stat().st_size, offset + math.prod(shape) * dtype.itemsize
     if size != expected:
         return f"{file.name} is truncated or padded ({size} bytes, expected {expected})"
-    if verify and _sha256(file) != recorded.get("sha256"):
-        return f"{file.name} is corrupted (sha256 differs from meta.json)"
+    if verify:
+        digests = _chunk_digests(np.load(file, mmap_mode="r"), chunk_episodes)
+        bad = [k for k, (got, want) in enumerate(zip(digests, recorded.get("sha256", [])))
+               if got != want]
+        if bad or len(digests) != len(recorded.get("sha256", [])):
+            where = (f" in episodes {bad[0] * chunk_episodes}.." if bad else "")
+            return f"{file.name} is corrupted (sha256{where} differs from meta.json)"
     return None
 
 
@@ -543,12 +545,15 @@ def _expected_layout(meta: dict) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
     return layout
 
 
-def _sha256(file: Path) -> str:
-    digest = hashlib.sha256()
-    with open(file, "rb") as handle:
-        for block in iter(lambda: handle.read(1 << 22), b""):
-            digest.update(block)
-    return digest.hexdigest()
+def _digest(array: np.ndarray) -> str:
+    """sha256 of an array's raw C-order bytes (read in place from a memory map)."""
+    return hashlib.sha256(np.ascontiguousarray(array).reshape(-1).view(np.uint8)).hexdigest()
+
+
+def _chunk_digests(array: np.ndarray, chunk_episodes: int) -> list[str]:
+    """``_digest`` of every chunk of episodes of ``array`` (N, ...)."""
+    return [_digest(array[first:first + chunk_episodes])
+            for first in range(0, len(array), chunk_episodes)]
 
 
 def _generate_command(plan: dict, path: Path) -> str:
