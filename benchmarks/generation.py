@@ -1,6 +1,7 @@
 """Dataset generation speed of every environment: 1 and 2 worker processes, against the floor.
 
-    python -m benchmarks.generation [--episodes 400] [--steps 30] [--envs NAME ...]
+    python -m benchmarks.generation [--episodes 400] [--steps 30] [--envs NAME ...] [--out DIR]
+    python -m benchmarks.generation --smoke     # tiny sizes, two envs, to check that it runs
 
 For each environment, measured side by side in one run:
 
@@ -10,10 +11,20 @@ For each environment, measured side by side in one run:
 * ``2 bare loops``: the summed frames/s of two such loops in two processes at the same time,
   the ceiling for two workers on this machine;
 * ``1 worker`` / ``2 workers``: frames/s of ``generate_dataset`` (the ``python -m data_gen``
-  pipeline: torchrl environment, random actions, memory-mapped writes, progress bar), from the
-  call to the finished dataset, so process start-up is included.
+  pipeline: the environment's simulator core, random actions, atomic chunk files with
+  checksums, assembly into the memory-mapped arrays), from the call to the finished dataset.
+  With 2 workers this process records chunks too and one more worker is forked from the
+  worker server (``data_gen.dataset.start_worker_server``); the fork, the worker's
+  environment and renderer are timed, the server's one-off imports are not: they happen
+  once, before any timing, as the CLI overlaps them with its own start-up (the one-off cost
+  is reported as ``worker_server_seconds``).
 
-Writes ``results/benchmarks/generation.json`` and ``.md``.
+Ratios: ``1 worker / bare`` and ``2 workers / 2 bare`` (target >= 80%: the pipeline keeps
+the frame rate of the bare loop per worker), ``2 workers / 1`` (target >= 1.7x) and
+``2 bare / 1 bare`` (what this machine allows two processes).
+
+Writes ``results/benchmarks/generation.json`` and ``.md`` (``--smoke``: under a temporary
+directory unless ``--out`` is given).
 """
 
 import argparse
@@ -25,7 +36,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from data_gen import ENVS, make_env  # first: sets MUJOCO_GL before mujoco is imported
-from data_gen.dataset import generate_dataset
+from data_gen.dataset import generate_dataset, start_worker_server
+import data_gen.kinematics  # noqa: F401  (one-off import of pytorch-kinematics, before timing)
 
 import mujoco  # noqa: E402  (after data_gen)
 import numpy as np
@@ -92,9 +104,19 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--episodes", type=int, default=400)
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--envs", nargs="+", default=list(ENVS), choices=list(ENVS))
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="output directory (default results/benchmarks)")
+    parser.add_argument("--smoke", action="store_true",
+                        help="tiny sizes (16 episodes x 5 steps, pointmass and reacher2)")
     args = parser.parse_args(argv)
+    if args.smoke:
+        args.episodes, args.steps = 16, 5
+        args.envs = args.envs if argv and "--envs" in argv else ["pointmass", "reacher2"]
+        args.out = args.out or Path(tempfile.mkdtemp(prefix="generation-benchmark-"))
+    args.out = args.out or ROOT / "results" / "benchmarks"
     started = time.perf_counter()
+    start_worker_server(wait=True)
+    server_seconds = time.perf_counter() - started
     rows = []
     for name in args.envs:
         frames = args.episodes * (args.steps + 1)
@@ -107,6 +129,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
             "two_workers_fps": pipeline_fps(name, args.episodes, args.steps, 2),
         }
         row["pipeline_vs_bare"] = row["one_worker_fps"] / row["bare_fps"]
+        row["two_workers_vs_two_bare"] = row["two_workers_fps"] / row["two_bare_fps"]
         row["two_vs_one"] = row["two_workers_fps"] / row["one_worker_fps"]
         row["two_bare_vs_bare"] = row["two_bare_fps"] / row["bare_fps"]
         rows.append(row)
@@ -115,6 +138,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         "machine": machine(),
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "seconds": round(time.perf_counter() - started, 1),
+        "worker_server_seconds": round(server_seconds, 2),
         "episodes": args.episodes,
         "steps": args.steps,
         "rows": rows,
@@ -124,15 +148,19 @@ def main(argv: list[str] | None = None) -> list[dict]:
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
         f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps}` "
-        f"({args.episodes} × {args.steps + 1} frames of 64×64 per run).",
+        f"({args.episodes} × {args.steps + 1} frames of 64×64 per run). Frames/s; the worker "
+        f"server's one-off imports ({summary['worker_server_seconds']:.1f} s) are not in the "
+        f"pipeline figures (see the module docstring).",
         "",
-        "| env | bare loop | 2 bare loops | 1 worker | 2 workers | 1 worker / bare | 2 workers / 1 | 2 bare / 1 bare |",
-        "|---|---|---|---|---|---|---|---|",
+        "| env | bare loop | 2 bare loops | 1 worker | 2 workers | 1 worker / bare | "
+        "2 workers / 2 bare | 2 workers / 1 | 2 bare / 1 bare |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['env']} | {r['bare_fps']:.0f} | {r['two_bare_fps']:.0f} | {r['one_worker_fps']:.0f} | "
-            f"{r['two_workers_fps']:.0f} | {r['pipeline_vs_bare']:.0%} | {r['two_vs_one']:.2f}× | "
+            f"{r['two_workers_fps']:.0f} | {r['pipeline_vs_bare']:.0%} | "
+            f"{r['two_workers_vs_two_bare']:.0%} | {r['two_vs_one']:.2f}× | "
             f"{r['two_bare_vs_bare']:.2f}× |"
         )
     (args.out / "generation.md").write_text("\n".join(lines) + "\n")

@@ -53,16 +53,17 @@ their ``DIR.partial/chunks/*`` into one ``DIR.partial/chunks/`` (with one ``plan
 running the command once more (any shard, or none), which only checks and assembles.
 """
 
+import errno
 import hashlib
 import json
 import math
+import multiprocessing
 import os
+import queue
 import re
 import shutil
 import time
 import uuid
-from collections import deque
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from datetime import datetime, timezone
 from multiprocessing import forkserver, get_context
 from pathlib import Path
@@ -126,16 +127,23 @@ def record_episode(
     return {"pixels": pixels, "state": states, "action": action_sequence}
 
 
-def start_worker_server() -> None:
+def start_worker_server(wait: bool = False) -> None:
     """Start the process that forks rendering workers, importing ``WORKER_MODULES`` once.
 
     Workers are forked from this clean server (no OpenGL context, no threads), so each starts
     in milliseconds instead of re-importing torch and torchrl. Call it early (the CLI does,
     before its own heavy imports) to overlap the server's imports with other work; later
     calls do nothing.
+
+    Arguments:
+        wait: return only once the server has finished its imports (forks a no-op process).
     """
     forkserver.set_forkserver_preload(WORKER_MODULES)
     forkserver.ensure_running()
+    if wait:
+        process = get_context("forkserver").Process(target=os.getpid)
+        process.start()
+        process.join()
 
 
 def generate_dataset(
@@ -266,19 +274,33 @@ def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dic
 
 # ----- internals: recording -----------------------------------------------------------------
 
-_WORKER_ENV: MujocoEnv | None = None  # one environment per worker process
+def _worker(plan: dict, chunks_dir: Path, todo: list[int], taken, results) -> None:
+    """A rendering worker: takes the next chunk of ``todo`` (shared counter ``taken``) until
+    none is left or the parent died; puts each chunk's episode count, or an error line, on
+    ``results``."""
+    torch.set_num_threads(1)  # processes are the parallelism
+    parent = multiprocessing.parent_process()
+    env = None
+    try:
+        env = make_env(plan["env"], image_size=plan["image_size"])
+        while parent is None or parent.is_alive():
+            chunk = _take(todo, taken)
+            if chunk is None:
+                break
+            results.put(_write_chunk(env, plan, chunk, chunks_dir))
+    except BaseException as err:  # noqa: BLE001 - reported to the parent, which raises
+        results.put(f"{type(err).__name__}: {err}")
+    finally:
+        if env is not None:
+            env.close()
 
 
-def _init_worker(env: str, image_size: int) -> None:
-    """Pool initializer: one thread per worker (processes are the parallelism), one env."""
-    global _WORKER_ENV
-    torch.set_num_threads(1)
-    _WORKER_ENV = make_env(env, image_size=image_size)
-
-
-def _worker_chunk(plan: dict, chunk: int, chunks_dir: Path) -> int:
-    """Record and write one chunk in a worker process; returns its episode count."""
-    return _write_chunk(_WORKER_ENV, plan, chunk, chunks_dir)
+def _take(todo: list[int], taken) -> int | None:
+    """The next chunk of ``todo`` no process has taken yet (None: all taken)."""
+    with taken.get_lock():
+        index = taken.value
+        taken.value += 1
+    return todo[index] if index < len(todo) else None
 
 
 def _write_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> int:
@@ -304,31 +326,51 @@ def _write_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> in
 
 def _record_chunks(todo: list[int], plan: dict, chunks_dir: Path, probe: MujocoEnv,
                    workers: int, bar: tqdm) -> None:
-    """Record the chunks ``todo``: this process takes them from the back, W - 1 forked workers
-    (at most two chunks queued each) from the front, until none is left."""
-    todo = deque(todo)
+    """Record the chunks ``todo`` in this process and W - 1 workers forked from the worker
+    server, each taking the next chunk when it is free."""
     if workers == 1 or len(todo) < 2:
-        while todo:
-            bar.update(_write_chunk(probe, plan, todo.popleft(), chunks_dir))
+        for chunk in todo:
+            bar.update(_write_chunk(probe, plan, chunk, chunks_dir))
         return
     start_worker_server()
-    pool = ProcessPoolExecutor(workers - 1, mp_context=get_context("forkserver"),
-                               initializer=_init_worker, initargs=(plan["env"], plan["image_size"]))
-    running = set()
+    context = get_context("forkserver")
+    taken, results = context.Value("q", 0), context.Queue()
+    processes = [context.Process(target=_worker, args=(plan, chunks_dir, todo, taken, results),
+                                 daemon=True)
+                 for _ in range(min(workers, len(todo)) - 1)]
+    for process in processes:
+        process.start()
+    remaining = len(todo)
     try:
-        while todo or running:
-            while todo and len(running) < 2 * (workers - 1):
-                running.add(pool.submit(_worker_chunk, plan, todo.popleft(), chunks_dir))
-            if todo:
-                bar.update(_write_chunk(probe, plan, todo.pop(), chunks_dir))
-                finished = {future for future in running if future.done()}
-            else:
-                finished, _ = wait(running, return_when=FIRST_COMPLETED)
-            for future in finished:
-                bar.update(future.result())
-            running -= finished
-    finally:  # on an error or Ctrl-C, do not wait for the chunks not yet started
-        pool.shutdown(wait=not running, cancel_futures=True)
+        while (chunk := _take(todo, taken)) is not None:
+            bar.update(_write_chunk(probe, plan, chunk, chunks_dir))
+            remaining -= 1
+            remaining -= _drain(results, bar, block=False)
+        while remaining > 0:
+            if not any(process.is_alive() for process in processes) and results.empty():
+                raise RuntimeError(f"rendering workers exited with {remaining} chunks unfinished "
+                                   f"(exit codes {[p.exitcode for p in processes]})")
+            remaining -= _drain(results, bar, block=True)
+        for process in processes:
+            process.join()
+    finally:  # on an error or Ctrl-C, stop the workers this call started
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+
+
+def _drain(results, bar: tqdm, block: bool) -> int:
+    """Count the chunks the workers reported (waiting up to a second for one if ``block``)."""
+    count = 0
+    while True:
+        try:
+            message = results.get(timeout=1.0) if block and count == 0 else results.get_nowait()
+        except queue.Empty:
+            return count
+        if isinstance(message, str):
+            raise RuntimeError(f"a rendering worker failed: {message}")
+        bar.update(message)
+        count += 1
 
 
 def _partial_dir(out: Path) -> Path:
@@ -415,21 +457,15 @@ def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: f
     infos = [json.loads((directory / "chunk.json").read_text()) for directory in chunk_dirs]
     meta["arrays"] = {}
     for key in CHUNK_KEYS:
-        parts = [np.load(directory / f"{key}.npy", mmap_mode="r") for directory in chunk_dirs]
-        target = np.lib.format.open_memmap(build / "data" / f"{key}.npy", mode="w+",
-                                           dtype=parts[0].dtype,
-                                           shape=(plan["episodes"], *parts[0].shape[1:]))
-        for info, part in zip(infos, parts):
-            target[info["first"]:info["first"] + info["count"]] = part
-        target.flush()
-        meta["arrays"][key] = {"shape": list(target.shape), "dtype": str(target.dtype),
+        shape, dtype = _concatenate([directory / f"{key}.npy" for directory in chunk_dirs],
+                                    build / "data" / f"{key}.npy")
+        meta["arrays"][key] = {"shape": list(shape), "dtype": str(dtype),
                                "sha256": [info["sha256"][key] for info in infos]}
-        if key == "state" and meta.get("end_effectors"):
-            ee_pos = _ee_pos(probe, np.asarray(target))
-            np.save(build / "data" / "ee_pos.npy", ee_pos)
-            meta["arrays"]["ee_pos"] = {"shape": list(ee_pos.shape), "dtype": str(ee_pos.dtype),
-                                        "sha256": _chunk_digests(ee_pos, chunk_episodes)}
-        del target, parts
+    if meta.get("end_effectors"):
+        ee_pos = _ee_pos(probe, np.load(build / "data" / "state.npy", mmap_mode="r"))
+        np.save(build / "data" / "ee_pos.npy", ee_pos)
+        meta["arrays"]["ee_pos"] = {"shape": list(ee_pos.shape), "dtype": str(ee_pos.dtype),
+                                    "sha256": _chunk_digests(ee_pos, chunk_episodes)}
     probe.close()
     meta["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
     meta["generation_seconds"] = round(seconds, 3)
@@ -442,6 +478,56 @@ def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: f
         shutil.rmtree(build, ignore_errors=True)  # a concurrent shard assembled it first
     shutil.rmtree(partial, ignore_errors=True)
     return out
+
+
+def _concatenate(parts: list[Path], target: Path) -> tuple[tuple[int, ...], np.dtype]:
+    """Write the ``.npy`` file of the ``parts`` concatenated along axis 0, copying their raw
+    bytes in the kernel (``copy_file_range``); returns its shape and dtype."""
+    headers = [_npy_header(part) for part in parts]
+    (_, shape, dtype), offsets = headers[0][:3], [header[3] for header in headers]
+    shape = (sum(header[1][0] for header in headers), *shape[1:])
+    with open(target, "wb") as out:
+        np.lib.format.write_array_header_1_0(
+            out, {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False,
+                  "shape": shape})
+        out.flush()
+        for part, offset in zip(parts, offsets):
+            with open(part, "rb") as src:
+                _copy_tail(src, out, offset)
+    return shape, dtype
+
+
+def _copy_tail(src, out, offset: int) -> None:
+    """Append the bytes of file ``src`` from ``offset`` on to file ``out``: in the kernel
+    where the file system allows, else through a buffer."""
+    length = os.fstat(src.fileno()).st_size - offset
+    try:
+        while length > 0:
+            copied = os.copy_file_range(src.fileno(), out.fileno(), length, offset)
+            if copied == 0:
+                raise OSError(errno.EIO, f"{src.name} ended early")
+            offset, length = offset + copied, length - copied
+    except OSError as err:
+        if err.errno not in (errno.EXDEV, errno.ENOSYS, errno.EOPNOTSUPP, errno.EINVAL):
+            raise
+        src.seek(offset)
+        shutil.copyfileobj(src, out)
+
+
+def _npy_header(file: Path) -> tuple[str, tuple[int, ...], np.dtype, int]:
+    """(file name, shape, dtype, offset of the data) of a ``.npy`` file.
+
+    Raises:
+        ValueError: not a ``.npy`` file, or a Fortran-ordered one.
+    """
+    with open(file, "rb") as handle:
+        version = np.lib.format.read_magic(handle)
+        read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                       else np.lib.format.read_array_header_2_0)
+        shape, fortran_order, dtype = read_header(handle)
+        if fortran_order:
+            raise ValueError("Fortran-ordered array")
+        return file.name, tuple(shape), dtype, handle.tell()
 
 
 def _ee_pos(env: MujocoEnv, state: np.ndarray) -> np.ndarray:
@@ -509,12 +595,7 @@ def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded
     if not file.exists():
         return f"{file.name} is missing"
     try:
-        with open(file, "rb") as handle:
-            version = np.lib.format.read_magic(handle)
-            read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                           else np.lib.format.read_array_header_2_0)
-            got_shape, _, got_dtype = read_header(handle)
-            offset = handle.tell()
+        _, got_shape, got_dtype, offset = _npy_header(file)
     except (OSError, ValueError) as err:
         return f"{file.name} has no valid .npy header ({err})"
     if (tuple(got_shape), got_dtype) != (shape, dtype):

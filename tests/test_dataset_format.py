@@ -46,7 +46,7 @@ def test_killed_generation_resumes_to_the_same_data(tmp_path):
     args = dict(env="pointmass", episodes=200, steps=10, seed=1, image_size=16, chunk_episodes=2)
     out = tmp_path / "killed"
     cli = [f"--{k.replace('_', '-')}={v}" for k, v in args.items()]
-    run = _python("-m", "data_gen", *cli, f"--out={out}", "--workers=1")
+    run = _python("-m", "data_gen", *cli, f"--out={out}", "--workers=2")
     chunks, deadline = out.with_name("killed.partial") / "chunks", time.monotonic() + 90
     while not (chunks.is_dir() and len(list(chunks.glob("[0-9]" * 6))) >= 3):
         assert run.poll() is None and time.monotonic() < deadline, run.stderr.read()
