@@ -219,13 +219,22 @@ def generate_dataset(
     finally:
         bar.close()
     missing = [k for k in range(n_chunks) if not (chunks_dir / _chunk_name(k)).is_dir()]
+    if missing and (out / "meta.json").exists():  # a concurrent shard assembled it meanwhile
+        probe.close()
+        return out
     if missing:
         probe.close()
-        print(f"{partial}: {n_chunks - len(missing)} of {n_chunks} chunks present; the dataset "
-              f"is assembled by the run that finds all of them (rerun any shard when the "
-              f"others are done)")
+        if progress:
+            print(f"{partial}: {n_chunks - len(missing)} of {n_chunks} chunks present; the "
+                  f"dataset is assembled by the run that finds all of them (rerun any shard "
+                  f"when the others are done)")
         return partial
-    return _assemble(out, partial, plan, probe, time.perf_counter() - start)
+    try:
+        return _assemble(out, partial, plan, probe, time.perf_counter() - start)
+    except OSError:
+        if (out / "meta.json").exists():  # a concurrent shard assembled it (and took the chunks)
+            return out
+        raise
 
 
 def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dict]:
