@@ -36,8 +36,8 @@ min((k+1)C, N) - 1) into ``DIR.partial/``:
 * ``DIR.partial/plan.json``: the arguments that fix the data (env, episodes, steps, seed,
   image size, action scheme, C); a later run with other arguments is refused;
 * ``DIR.partial/chunks/KKKKKK/``: ``pixels.npy``, ``state.npy``, ``action.npy`` of one chunk
-  and ``chunk.json`` (its episode range and the sha256 of each array's raw bytes, the same
-  digests ``meta.json`` lists for that chunk). A chunk is written to
+  and ``chunk.json`` (its episode range, the sha256 of each array's raw bytes, the same
+  digests ``meta.json`` lists for that chunk, and the id of the process that recorded it). A chunk is written to
   a temporary directory and renamed into place, so a chunk directory is always complete.
 
 When every chunk is present the arrays are assembled into a temporary directory holding
@@ -325,7 +325,7 @@ def _write_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> in
         sums[key] = _digest(array)
         np.save(tmp / f"{key}.npy", array)
     (tmp / "chunk.json").write_text(json.dumps({"chunk": chunk, "first": first, "count": count,
-                                                "sha256": sums}) + "\n")
+                                                "sha256": sums, "pid": os.getpid()}) + "\n")
     try:
         os.rename(tmp, chunks_dir / _chunk_name(chunk))
     except OSError:  # written meanwhile by another run or shard: same bytes, keep theirs

@@ -14,7 +14,7 @@ import pytest
 import torch
 
 import data_gen  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-from data_gen.dataset import generate_dataset, load_dataset
+from data_gen.dataset import generate_dataset, load_dataset, start_worker_server
 from nvae.errors import UserError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -24,8 +24,8 @@ SMALL = dict(env="pointmass", episodes=12, steps=3, seed=7, image_size=16, chunk
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory) -> Path:
-    """An uninterrupted, unsharded dataset recorded by two workers."""
-    return generate_dataset(**SMALL, out=tmp_path_factory.mktemp("ref") / "ref", workers=2)
+    """An uninterrupted, unsharded dataset recorded in this process."""
+    return generate_dataset(**SMALL, out=tmp_path_factory.mktemp("ref") / "ref", workers=1)
 
 
 def assert_same_data(a: Path, b: Path) -> None:
@@ -66,6 +66,18 @@ def test_killed_generation_resumes_to_the_same_data(tmp_path):
     assert not out.with_name("killed.partial").exists()
     reference = generate_dataset(**args, out=tmp_path / "uninterrupted", progress=False, workers=1)
     assert_same_data(out, reference)
+
+
+def test_forked_workers_record_the_same_bytes(tmp_path):
+    args = dict(env="pointmass", episodes=400, steps=5, seed=2, image_size=16, chunk_episodes=4,
+                progress=False)
+    start_worker_server(wait=True)  # so that the worker starts at once and takes its share
+    out = tmp_path / "parallel"
+    partial = generate_dataset(**args, out=out, workers=2, shard=(0, 2))
+    recorders = {json.loads(info.read_text())["pid"] for info in partial.glob("chunks/*/chunk.json")}
+    assert os.getpid() in recorders and len(recorders) == 2  # this process and one worker
+    assert generate_dataset(**args, out=out, workers=2, shard=(1, 2)) == out
+    assert_same_data(out, generate_dataset(**args, out=tmp_path / "serial", workers=1))
 
 
 def test_shards_read_as_one_dataset(reference, tmp_path):
