@@ -617,7 +617,8 @@ def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded
         bad = [k for k, (got, want) in enumerate(zip(digests, recorded.get("sha256", [])))
                if got != want]
         if bad or len(digests) != len(recorded.get("sha256", [])):
-            where = (f" in episodes {bad[0] * chunk_episodes}.." if bad else "")
+            where = (f" of episodes {bad[0] * chunk_episodes}..{(bad[0] + 1) * chunk_episodes - 1}"
+                     if bad else "")
             return f"{file.name} is corrupted (sha256{where} differs from meta.json)"
     return None
 
