@@ -613,7 +613,8 @@ def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded
     if size != expected:
         return f"{file.name} is truncated or padded ({size} bytes, expected {expected})"
     if verify:
-        digests = _chunk_digests(np.load(file, mmap_mode="r"), chunk_episodes)
+        digests = _chunk_digests(np.load(file, mmap_mode="r"), chunk_episodes,
+                                 desc=f"checking {file.name}")
         bad = [k for k, (got, want) in enumerate(zip(digests, recorded.get("sha256", [])))
                if got != want]
         if bad or len(digests) != len(recorded.get("sha256", [])):
@@ -641,10 +642,13 @@ def _digest(array: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(array).reshape(-1).view(np.uint8)).hexdigest()
 
 
-def _chunk_digests(array: np.ndarray, chunk_episodes: int) -> list[str]:
-    """``_digest`` of every chunk of episodes of ``array`` (N, ...)."""
+def _chunk_digests(array: np.ndarray, chunk_episodes: int, desc: str | None = None) -> list[str]:
+    """``_digest`` of every chunk of episodes of ``array`` (N, ...); with ``desc``, a progress
+    bar for arrays over a GiB."""
+    firsts = range(0, len(array), chunk_episodes)
+    quiet = desc is None or array.nbytes < 2 ** 30
     return [_digest(array[first:first + chunk_episodes])
-            for first in range(0, len(array), chunk_episodes)]
+            for first in tqdm(firsts, desc=desc, unit="chunk", disable=quiet)]
 
 
 def _generate_command(plan: dict, path: Path) -> str:
