@@ -29,6 +29,7 @@ directory unless ``--out`` is given).
 
 import argparse
 import json
+import os
 import tempfile
 import time
 from datetime import datetime, timezone
@@ -103,7 +104,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=400)
     parser.add_argument("--steps", type=int, default=30)
-    parser.add_argument("--envs", nargs="+", default=list(ENVS), choices=list(ENVS))
+    parser.add_argument("--envs", nargs="+", default=None, choices=list(ENVS),
+                        help="default: all (--smoke: pointmass and reacher2)")
     parser.add_argument("--out", type=Path, default=None,
                         help="output directory (default results/benchmarks)")
     parser.add_argument("--smoke", action="store_true",
@@ -111,10 +113,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parser.parse_args(argv)
     if args.smoke:
         args.episodes, args.steps = 16, 5
-        args.envs = args.envs if argv and "--envs" in argv else ["pointmass", "reacher2"]
+        args.envs = args.envs or ["pointmass", "reacher2"]
         args.out = args.out or Path(tempfile.mkdtemp(prefix="generation-benchmark-"))
+    args.envs = args.envs or list(ENVS)
     args.out = args.out or ROOT / "results" / "benchmarks"
-    started = time.perf_counter()
+    started, load_before = time.perf_counter(), os.getloadavg()[0]
     start_worker_server(wait=True)
     server_seconds = time.perf_counter() - started
     rows = []
@@ -139,6 +142,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "seconds": round(time.perf_counter() - started, 1),
         "worker_server_seconds": round(server_seconds, 2),
+        # 1-minute load averages: well above 0 means other work shared the cores (ratios unsafe)
+        "load_average_before_after": [round(load_before, 2), round(os.getloadavg()[0], 2)],
         "episodes": args.episodes,
         "steps": args.steps,
         "rows": rows,
@@ -147,10 +152,13 @@ def main(argv: list[str] | None = None) -> list[dict]:
     (args.out / "generation.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
-        f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps}` "
+        f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps}"
+        f"{'' if args.envs == list(ENVS) else ' --envs ' + ' '.join(args.envs)}` "
         f"({args.episodes} × {args.steps + 1} frames of 64×64 per run). Frames/s; the worker "
         f"server's one-off imports ({summary['worker_server_seconds']:.1f} s) are not in the "
-        f"pipeline figures (see the module docstring).",
+        f"pipeline figures (see the module docstring). Load average before / after: "
+        f"{summary['load_average_before_after'][0]} / {summary['load_average_before_after'][1]} "
+        f"(other work on the machine makes the ratios unreliable).",
         "",
         "| env | bare loop | 2 bare loops | 1 worker | 2 workers | 1 worker / bare | "
         "2 workers / 2 bare | 2 workers / 1 | 2 bare / 1 bare |",
