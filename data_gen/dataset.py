@@ -66,6 +66,8 @@ import time
 import uuid
 from datetime import datetime, timezone
 from multiprocessing import forkserver, get_context
+from multiprocessing.queues import Queue
+from multiprocessing.sharedctypes import Synchronized
 from pathlib import Path
 
 import numpy as np
@@ -186,19 +188,8 @@ def generate_dataset(
         exists already, or ``out.partial`` holds a dataset with other arguments.
     """
     out = Path(out)
-    if env not in ENVS:
-        raise UserError(f"unknown env {env!r}; valid names: {', '.join(sorted(ENVS))}")
-    if actions not in ACTION_SCHEMES:
-        raise UserError(f"unknown action scheme {actions!r}; valid schemes: {', '.join(ACTION_SCHEMES)}")
-    for name, value in (("episodes", episodes), ("steps", steps), ("workers", workers),
-                        ("image_size", image_size), ("chunk_episodes", chunk_episodes)):
-        if value < 1:
-            raise UserError(f"{name} must be positive, got {value}")
-    if shard is not None and not 0 <= shard[0] < shard[1]:
-        raise UserError(f"shard must be (i, n) with 0 <= i < n, got {shard}")
-    if out.exists():
-        raise UserError(f"{out} already exists (a finished dataset); remove it or choose another --out")
-
+    _check_arguments(env, actions, shard, out, episodes=episodes, steps=steps, workers=workers,
+                     image_size=image_size, chunk_episodes=chunk_episodes)
     start = time.perf_counter()
     plan = {"format_version": FORMAT_VERSION, "env": env, "episodes": episodes, "steps": steps,
             "seed": seed, "image_size": image_size, "actions": actions,
@@ -283,7 +274,24 @@ def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dic
 
 # ----- internals: recording -----------------------------------------------------------------
 
-def _worker(plan: dict, chunks_dir: Path, todo: list[int], taken, results) -> None:
+def _check_arguments(env: str, actions: str, shard: tuple[int, int] | None, out: Path,
+                     **counts: int) -> None:
+    """Raise a UserError naming the first bad argument of :func:`generate_dataset`."""
+    if env not in ENVS:
+        raise UserError(f"unknown env {env!r}; valid names: {', '.join(sorted(ENVS))}")
+    if actions not in ACTION_SCHEMES:
+        raise UserError(f"unknown action scheme {actions!r}; valid schemes: {', '.join(ACTION_SCHEMES)}")
+    for name, value in counts.items():
+        if value < 1:
+            raise UserError(f"{name} must be positive, got {value}")
+    if shard is not None and not 0 <= shard[0] < shard[1]:
+        raise UserError(f"shard must be (i, n) with 0 <= i < n, got {shard}")
+    if out.exists():
+        raise UserError(f"{out} already exists (a finished dataset); remove it or choose another --out")
+
+
+def _worker(plan: dict, chunks_dir: Path, todo: list[int], taken: Synchronized,
+            results: Queue) -> None:
     """A rendering worker: takes the next chunk of ``todo`` (shared counter ``taken``) until
     none is left or the parent died; puts each chunk's episode count, or an error line, on
     ``results``."""
@@ -304,7 +312,7 @@ def _worker(plan: dict, chunks_dir: Path, todo: list[int], taken, results) -> No
             env.close()
 
 
-def _take(todo: list[int], taken) -> int | None:
+def _take(todo: list[int], taken: Synchronized) -> int | None:
     """The next chunk of ``todo`` no process has taken yet (None: all taken)."""
     with taken.get_lock():
         index = taken.value
@@ -368,7 +376,7 @@ def _record_chunks(todo: list[int], plan: dict, chunks_dir: Path, probe: MujocoE
                 process.terminate()
 
 
-def _drain(results, bar: tqdm, block: bool) -> int:
+def _drain(results: Queue, bar: tqdm, block: bool) -> int:
     """Count the chunks the workers reported (waiting up to a second for one if ``block``)."""
     count = 0
     while True:
