@@ -7,7 +7,9 @@ import torch
 from torch import Tensor
 from torch.distributions import Distribution
 
+from models.guards import check_finite_loss
 from nvae.distributions import PosteriorKind, posterior_head
+from nvae.errors import UserError
 from nvae.images import pixels_to_tensor
 from nvae.networks import ConvDecoder, ConvEncoder
 
@@ -95,11 +97,12 @@ class LatentModel(L.LightningModule):
         if terms.keys() != weights.keys():
             raise KeyError(f"loss terms {sorted(terms)} do not match loss weights {sorted(weights)}")
         loss = sum(weights[name] * value for name, value in terms.items())
+        check_finite_loss(loss, terms, self.global_step, stage)
         batch_size = batch["pixels"].shape[0]
         logged = {f"{stage}/{name}": value.detach() for name, value in terms.items()}
         logged[f"{stage}/loss"] = loss.detach()
         logged[f"{stage}/neg_elbo"] = sum(terms.values()).detach()
-        self.log_dict(logged, batch_size=batch_size, prog_bar=False, sync_dist=stage != "train")
+        self.log_dict(logged, batch_size=batch_size, prog_bar=False, sync_dist=True)
         self.log(f"{stage}_loss", loss.detach(), batch_size=batch_size, prog_bar=True, logger=False)
         return loss
 
@@ -108,11 +111,28 @@ class LatentModel(L.LightningModule):
         self.log_dict({f"weight/{k}": float(v) for k, v in self.loss_weights().items()})
         if self.global_step % 50 == 0:
             with torch.no_grad():
-                self.log_dict({f"diag/{k}": v for k, v in self.diagnostics(batch).items()})
+                self.log_dict({f"diag/{k}": v for k, v in self.diagnostics(batch).items()}, sync_dist=True)
         return loss
 
     def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
         return self._shared_step(batch, "val")
+
+    def setup(self, stage: str) -> None:
+        """Check that the dataset (loaded by the DataModule's ``setup``, which runs first) has the
+        image size and action size this model was built for."""
+        datamodule = self.trainer.datamodule
+        meta = getattr(datamodule, "meta", None)
+        if meta is None:
+            return
+        where = f"the dataset {getattr(datamodule, 'path', '')}"
+        if meta["image_size"] != self.image_size:
+            raise UserError(
+                f"{where} has {meta['image_size']} px images but the model takes {self.image_size} px; "
+                "regenerate the dataset or delete it, or pass the matching --data.image_size"
+            )
+        action_dim = self.hparams.get("action_dim")
+        if action_dim is not None and len(meta["action_names"]) != action_dim:
+            raise UserError(f"{where} has {len(meta['action_names'])} action dimensions but the model takes {action_dim}")
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
