@@ -30,6 +30,7 @@ import re
 import sys
 from pathlib import Path
 
+import torch
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 
 from data_gen import SequenceDataModule
@@ -216,7 +217,14 @@ class TrainCLI(LightningCLI):
             prepare_fit(self.config.fit)
 
     def after_fit(self) -> None:
+        """Evaluate the best checkpoint, in one process: after multi-process training the others
+        leave the process group and exit, so that rank 0 evaluates alone."""
         if self.trainer.fast_dev_run:  # a smoke test writes no checkpoint to evaluate
+            return
+        if torch.distributed.is_available() and torch.distributed.is_initialized():
+            self.trainer.strategy.barrier("evaluation")
+            torch.distributed.destroy_process_group()
+        if not self.trainer.is_global_zero:
             return
         from eval.report import report_run
 
