@@ -32,6 +32,7 @@ from pathlib import Path
 
 import torch
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
+from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
 from data_gen import SequenceDataModule
 from data_gen.dataset import dataset_name
@@ -215,6 +216,15 @@ class TrainCLI(LightningCLI):
         super().parse_arguments(parser, args)
         if self.config.get("subcommand") == "fit":
             prepare_fit(self.config.fit)
+
+    def instantiate_classes(self) -> None:
+        """Build the model, data and trainer; a constructor's rejection of its arguments (a
+        ``ValueError`` or Lightning's ``MisconfigurationException``) is a one-line user error."""
+        try:
+            super().instantiate_classes()
+        except (ValueError, MisconfigurationException) as error:
+            cause = error.__cause__ if isinstance(error.__cause__, Exception) else error
+            raise UserError(f"invalid arguments: {' '.join(str(cause).split())}") from error
 
     def after_fit(self) -> None:
         """Evaluate the best checkpoint, in one process: after multi-process training the others

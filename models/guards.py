@@ -78,7 +78,7 @@ def latent_information(samples: Tensor) -> Tensor:
         ``(D,)``.
     """
     within = samples.var(0).mean(0)
-    between = samples.mean(0).var(0)
+    between = (samples.mean(0).var(0) - within / len(samples)).clamp_min(0)  # less the K-sample mean's own noise
     return 0.5 * torch.log1p(between / within.clamp_min(1e-12))
 
 

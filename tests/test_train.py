@@ -37,3 +37,160 @@ def test_tensorboard_has_every_loss_term_and_figures(tiny_run):
         assert name in scalars, f"{name} not logged; have {sorted(scalars)}"
     images = set(events.Tags()["images"])
     assert {"latent_map", "one_step_predictions"} <= images, images
+
+
+# ----- bad input: one line, exit status 2 -----
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+
+import pytest  # noqa: E402
+from conftest import ROOT, tiny_train_args  # noqa: E402
+
+from models.guards import CollapseMonitor, NumericalGuard, latent_information  # noqa: E402
+from nvae.errors import UserError  # noqa: E402
+from train import main  # noqa: E402
+
+
+def one_line_error(capsys, args: list[str]) -> str:
+    """The one-line stderr message of ``train.py ARGS``, which must exit with status 2."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(args)
+    assert exit_info.value.code == 2
+    lines = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error: ")]
+    assert len(lines) == 1, lines
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "extra, expected",
+    [
+        (["--data.env", "nope"], ["unknown env 'nope'", "pointmass", "reacher2"]),
+        (["--model", "Foo"], ["unknown model 'Foo'", "E2C, NVAE, VAE, VRNN"]),
+        (["--model", "models.Foo"], ["unknown model 'models.Foo'", "NVAE"]),
+        (["--model.posterior", "bad"], ["--model.posterior: 'bad'", "'diagonal', 'full', 'flow'"]),
+        (["--data.image_size", "abc"], ["data.image_size", "abc"]),
+        (["--data.image_size", "24"], ["image_size must be a power of two", "24"]),
+        (["--trainer.strategy", "nope"], ["invalid arguments", "nope"]),
+    ],
+)
+def test_bad_names_are_one_line_errors(tmp_path, capsys, extra, expected):
+    message = one_line_error(capsys, [*tiny_train_args(tmp_path), *extra])
+    for part in expected:
+        assert part in message, message
+
+
+def test_bad_checkpoints_and_directories_are_one_line_errors(tmp_path, capsys, tiny_checkpoint):
+    args = tiny_train_args(tmp_path)
+    assert "checkpoint not found" in one_line_error(capsys, [*args, "--ckpt_path", str(tmp_path / "missing.ckpt")])
+    foreign = tmp_path / "foreign.ckpt"
+    torch.save({"state_dict": {}}, foreign)
+    assert "not a checkpoint of this project" in one_line_error(capsys, [*args, "--ckpt_path", str(foreign)])
+    message = one_line_error(capsys, [*args, "--ckpt_path", str(tiny_checkpoint), "--data.image_size", "24"])
+    assert "trained on 16 px images" in message and "24 px" in message
+    message = one_line_error(capsys, [*args, "--ckpt_path", str(tiny_checkpoint), "--model", "VAE"])
+    assert "checkpoint of NVAE, not VAE" in message
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    message = one_line_error(capsys, [*args, "--trainer.logger.init_args.save_dir", str(blocker / "runs")])
+    assert "cannot create the run directory" in message and "--trainer.logger.init_args.save_dir" in message
+
+
+def test_dataset_image_size_must_match_the_model(tmp_path, capsys, tiny_run):
+    (dataset,) = (tiny_run.parents[2] / "data").glob("pointmass-*-16px-*")
+    shutil.copytree(dataset, tmp_path / "data" / dataset.name.replace("16px", "32px"))
+    widths = ["--model.encoder_channels", "[8, 8, 16]", "--model.decoder_channels", "[16, 8, 8]"]
+    message = one_line_error(capsys, [*tiny_train_args(tmp_path), "--data.image_size", "32", *widths])
+    assert "has 16 px images but the model takes 32 px" in message
+
+
+def test_traceback_on_request(tmp_path, monkeypatch):
+    monkeypatch.setenv("NVAE_TRACEBACK", "1")
+    with pytest.raises(UserError, match="unknown env"):
+        main([*tiny_train_args(tmp_path), "--data.env", "nope"])
+
+
+def test_command_line_error_has_no_traceback(tmp_path):
+    result = subprocess.run([sys.executable, "train.py", *tiny_train_args(tmp_path), "--model", "Foo"],
+                            cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr and "usage:" not in result.stderr
+    assert result.stderr.strip().splitlines()[-1].startswith("error: unknown model 'Foo'")
+
+
+# ----- numerical guards -----
+def fast_args(tmp_path, *extra: str) -> list[str]:
+    """The tiny run with last.ckpt every 2 steps, no validation and no evaluation."""
+    return [*tiny_train_args(tmp_path), "--checkpoint.every_n_train_steps", "2", "--trainer.val_check_interval", "1000",
+            "--eval_episodes", "0", "--trainer.max_steps", "6", *extra]
+
+
+def poison_from_step_3(monkeypatch, poison) -> None:
+    original = NVAE.loss_terms
+
+    def loss_terms(self, batch):
+        terms = original(self, batch)
+        return poison(self, terms) if self.training and self.global_step >= 3 else terms
+
+    monkeypatch.setattr(NVAE, "loss_terms", loss_terms)
+
+
+def assert_last_good_checkpoint(tmp_path, step: int) -> None:
+    (last,) = (tmp_path / "runs").glob("nvae/version_0/checkpoints/last.ckpt")
+    checkpoint = torch.load(last, weights_only=True)
+    assert checkpoint["global_step"] == step
+    assert all(torch.isfinite(value).all() for value in checkpoint["state_dict"].values())
+
+
+def test_nan_loss_stops_training_and_keeps_the_last_good_checkpoint(tmp_path, capsys, monkeypatch):
+    poison_from_step_3(monkeypatch, lambda model, terms: {**terms, "kl": terms["kl"] * float("nan")})
+    message = one_line_error(capsys, fast_args(tmp_path))
+    assert "non-finite train loss at step 3" in message and "loss term 'kl'" in message, message
+    assert_last_good_checkpoint(tmp_path, 2)
+
+
+def test_nan_gradient_stops_training_before_the_update(tmp_path, capsys, monkeypatch):
+    def poison(model, terms):  # finite loss, NaN gradient: d sqrt(0 · w) / dw = 0 · ∞
+        weight = next(model.encoder.parameters())
+        return {**terms, "reconstruction": terms["reconstruction"] + (weight * 0).sqrt().sum()}
+
+    poison_from_step_3(monkeypatch, poison)
+    message = one_line_error(capsys, fast_args(tmp_path))
+    assert "non-finite gradient at step 3" in message and "encoder." in message, message
+    assert_last_good_checkpoint(tmp_path, 2)
+
+
+def test_no_checkpoint_of_non_finite_parameters():
+    model = NVAE(image_size=16, encoder_channels=(8, 8), decoder_channels=(8, 8), feature_dim=8)
+    with torch.no_grad():
+        next(model.decoder.parameters()).fill_(float("inf"))
+    with pytest.raises(UserError, match="refusing to write a checkpoint"):
+        NumericalGuard().on_save_checkpoint(type("T", (), {"global_step": 7})(), model, {})
+
+
+def test_latent_information_is_zero_for_a_collapsed_dimension():
+    generator = torch.Generator().manual_seed(0)
+    means = torch.stack([torch.randn(256, generator=generator), torch.zeros(256)], dim=-1)  # dim 1 ignores the image
+    samples = means + 0.1 * torch.randn(16, 256, 2, generator=generator)
+    information = latent_information(samples)
+    assert information[0] > 2.0 and information[1] < 0.01
+
+
+def test_posterior_collapse_is_warned_in_console_and_tensorboard(tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    args = fast_args(tmp_path, "--trainer.max_steps", "3", "--collapse.every_n_steps", "1",
+                     "--collapse.patience_steps", "1", "--collapse.threshold", "1e9")
+    with pytest.warns(UserWarning, match="posterior collapse"):
+        cli = main(args)
+    assert any(isinstance(c, CollapseMonitor) and c.warned for c in cli.trainer.callbacks)
+    events = EventAccumulator(cli.trainer.log_dir, size_guidance={"tensors": 0, "scalars": 0})
+    events.Reload()
+    assert "collapse/min_information" in events.Tags()["scalars"]
+    assert any("posterior_collapse" in tag for tag in events.Tags()["tensors"]), events.Tags()
+
+
+def test_bf16_mixed_precision_trains_on_cpu(tmp_path):
+    cli = main(fast_args(tmp_path, "--trainer.max_steps", "2", "--trainer.precision", "bf16-mixed"))
+    assert cli.trainer.global_step == 2
+    assert_last_good_checkpoint(tmp_path, 2)
