@@ -1,0 +1,197 @@
+"""Training speed of the default NVAE: the Lightning pipeline against a bare PyTorch loop.
+
+    python -m benchmarks.training [--episodes 200] [--timed-steps 100] [--repeats 2]
+
+Measured side by side in one run, in this process, alternating ``--repeats`` times (the best of
+each is reported):
+
+* ``bare``: a plain loop over the same network, batch and loss on in-memory tensors: windows cut
+  once from the episodes in RAM, then ``loss_terms`` → weighted sum → ``backward`` → Adam step;
+  the floor the pipeline can reach;
+* ``pipeline``: ``Trainer.fit`` of the same model on the :class:`data_gen.SequenceDataModule`
+  (shuffled ``DataLoader`` with ``--num-workers`` workers, data loading included), with the
+  callbacks ``train.py`` always adds (numerical guard, RNG state, collapse monitor, ``last.ckpt``
+  every 100 steps), no logger and no validation;
+* ``loader``: the ``DataLoader`` alone, iterated as training would, to show whether data loading
+  can keep up.
+
+Each rate is training images/s, frames of the windows (B · (L+1) per step), over
+``--timed-steps`` steps after ``--warmup`` untimed ones. Writes
+``results/benchmarks/training.json`` and ``.md``.
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from datetime import datetime, timezone
+from itertools import cycle, islice
+from pathlib import Path
+
+import lightning as L
+import torch
+
+from data_gen import SequenceDataModule
+from experiments.pointmass_seeds import machine
+from models import NVAE
+from models.guards import CollapseMonitor, NumericalGuard
+from models.resume import LastCheckpoint, RNGState
+from train import env_action_dim, env_dt
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def build_model(args: argparse.Namespace) -> NVAE:
+    """The default NVAE for the benchmark's environment and image size, seeded identically."""
+    torch.manual_seed(0)
+    return NVAE(image_size=args.image_size, dt=env_dt(args.env), action_dim=env_action_dim(args.env))
+
+
+def in_memory_batches(datamodule: SequenceDataModule, count: int, seed: int = 0) -> list[dict[str, torch.Tensor]]:
+    """``count`` batches of random training windows, cut once with batched indexing."""
+    h = datamodule.hparams
+    episodes = datamodule._train  # noqa: SLF001 - the loaded training episodes, as the loader sees them
+    generator = torch.Generator().manual_seed(seed)
+    starts_per_episode = episodes["action"].shape[1] - h.seq_len + 1
+    batches = []
+    for _ in range(count):
+        episode = torch.randint(len(episodes), (h.batch_size, 1), generator=generator)
+        frames = torch.randint(starts_per_episode, (h.batch_size, 1), generator=generator) + torch.arange(h.seq_len + 1)
+        batches.append({
+            "pixels": episodes["pixels"][episode, frames],
+            "state": episodes["state"][episode, frames],
+            "action": episodes["action"][episode, frames[:, :-1]],
+        })
+    return batches
+
+
+def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]]) -> float:
+    """Images/s of the plain loop: loss, backward, Adam step on in-memory batches."""
+    model = build_model(args).train()
+    optimizer = torch.optim.Adam(model.parameters(), lr=model.hparams.lr)
+    start = None
+    for step, batch in enumerate(islice(cycle(batches), args.warmup + args.timed_steps)):
+        if step == args.warmup:
+            start = time.perf_counter()
+        terms, weights = model.loss_terms(batch), model.loss_weights()
+        loss = sum(weights[name] * value for name, value in terms.items())
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        optimizer.step()
+    return images(args) * args.timed_steps / (time.perf_counter() - start)
+
+
+class StepTimer(L.Callback):
+    """Wall time from the end of step ``warmup`` to the end of the last step."""
+
+    def __init__(self, warmup: int):
+        self.warmup = warmup
+        self.start = self.end = 0.0
+
+    def on_train_batch_end(self, trainer: L.Trainer, *args) -> None:
+        self.end = time.perf_counter()
+        if trainer.global_step == self.warmup:
+            self.start = self.end
+
+
+def pipeline_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> float:
+    """Images/s of ``Trainer.fit`` on the DataModule, with train.py's permanent callbacks."""
+    timer = StepTimer(args.warmup)
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = L.Trainer(
+            max_steps=args.warmup + args.timed_steps, limit_val_batches=0, logger=False, default_root_dir=tmp,
+            callbacks=[NumericalGuard(), RNGState(), CollapseMonitor(), LastCheckpoint(), timer],
+            enable_progress_bar=False, enable_model_summary=False, accelerator="cpu", devices=1,
+        )
+        trainer.fit(build_model(args), datamodule=datamodule)
+    return images(args) * args.timed_steps / (timer.end - timer.start)
+
+
+def loader_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> float:
+    """Images/s of iterating the training DataLoader alone (epochs restarted as needed)."""
+    batches = (batch for _ in cycle([None]) for batch in datamodule.train_dataloader())
+    for _ in range(args.warmup):
+        next(batches)
+    start = time.perf_counter()
+    for _ in range(args.timed_steps):
+        next(batches)
+    return images(args) * args.timed_steps / (time.perf_counter() - start)
+
+
+def images(args: argparse.Namespace) -> int:
+    """Frames per training step, B · (L+1)."""
+    return args.batch_size * (args.seq_len + 1)
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="pointmass")
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--steps", type=int, default=30, help="actions per recorded episode")
+    parser.add_argument("--image-size", type=int, default=64)
+    parser.add_argument("--seq-len", type=int, default=10)
+    parser.add_argument("--batch-size", type=int, default=32)
+    parser.add_argument("--num-workers", type=int, default=0, help="DataLoader workers of the pipeline")
+    parser.add_argument("--warmup", type=int, default=10)
+    parser.add_argument("--timed-steps", type=int, default=100)
+    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--root", default="data", help="dataset cache")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parse_args(argv)
+    started = time.perf_counter()
+    datamodule = SequenceDataModule(
+        env=args.env, episodes=args.episodes, steps=args.steps, image_size=args.image_size, seq_len=args.seq_len,
+        batch_size=args.batch_size, root=args.root, num_workers=args.num_workers, val_fraction=0.05,
+    )
+    datamodule.prepare_data()
+    datamodule.setup("fit")
+    batches = in_memory_batches(datamodule, count=16)
+    rates = {"bare": [], "pipeline": [], "loader": []}
+    for _ in range(args.repeats):
+        rates["bare"].append(bare_rate(args, batches))
+        rates["pipeline"].append(pipeline_rate(args, datamodule))
+        rates["loader"].append(loader_rate(args, datamodule))
+    best = {name: max(values) for name, values in rates.items()}
+    summary = {
+        "machine": machine(),
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "seconds": round(time.perf_counter() - started, 1),
+        "config": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
+        "images_per_step": images(args),
+        "images_per_s": best,
+        "all_images_per_s": rates,
+        "pipeline_vs_bare": best["pipeline"] / best["bare"],
+        "loader_vs_bare": best["loader"] / best["bare"],
+    }
+    write_results(summary, args)
+    return summary
+
+
+def write_results(summary: dict, args: argparse.Namespace) -> None:
+    """``training.json`` and the ``training.md`` table under ``args.out``."""
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "training.json").write_text(json.dumps(summary, indent=2) + "\n")
+    best = summary["images_per_s"]
+    command = (f"python -m benchmarks.training --episodes {args.episodes} --image-size {args.image_size} "
+               f"--batch-size {args.batch_size} --seq-len {args.seq_len} --timed-steps {args.timed_steps} "
+               f"--num-workers {args.num_workers}")
+    lines = [
+        f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: `{command}` "
+        f"(default NVAE, {args.env}, {args.image_size}×{args.image_size}, B = {args.batch_size}, "
+        f"L + 1 = {args.seq_len + 1} frames; best of {args.repeats}).",
+        "",
+        "| training images/s | bare loop | Lightning pipeline | pipeline / bare | DataLoader alone | loader / bare |",
+        "|---|---|---|---|---|---|",
+        f"| {args.env} | {best['bare']:.0f} | {best['pipeline']:.0f} | {summary['pipeline_vs_bare']:.0%} | "
+        f"{best['loader']:.0f} | {summary['loader_vs_bare']:.1f}× |",
+    ]
+    (args.out / "training.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines), flush=True)
+
+
+if __name__ == "__main__":
+    main()
