@@ -10,7 +10,8 @@ from conftest import ROOT, tiny_train_args
 
 def test_two_process_ddp_trains_and_checkpoints_every_rank_rng(tmp_path):
     command = [sys.executable, "train.py", *tiny_train_args(tmp_path), "--eval_episodes", "0",
-               "--trainer.accelerator", "cpu", "--trainer.devices", "2", "--trainer.strategy", "ddp"]
+               "--trainer.accelerator", "cpu", "--trainer.devices", "2", "--trainer.strategy", "ddp",
+               "--collapse.every_n_steps", "2"]  # the collapse check all-reduces across ranks
     result = subprocess.run(command, cwd=ROOT, env={**os.environ, "MUJOCO_GL": "egl"},
                             capture_output=True, text=True, timeout=180)
     assert result.returncode == 0, result.stderr[-3000:]

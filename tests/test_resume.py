@@ -94,3 +94,18 @@ def test_last_checkpoint_lookup(tmp_path):
     assert version_of(newest, root) == "version_1"
     assert version_of(tmp_path / "elsewhere.ckpt", root) is None
     assert newest_last_checkpoint(tmp_path / "nothing") is None
+
+
+def test_checkpoint_frequency_in_steps_or_minutes():
+    from datetime import timedelta
+
+    import pytest
+
+    from models.resume import LastCheckpoint
+    from nvae.errors import UserError
+
+    by_steps, by_time = LastCheckpoint(every_n_train_steps=25), LastCheckpoint(every_n_minutes=10)
+    assert by_steps._every_n_train_steps == 25 and by_steps._train_time_interval is None
+    assert by_time._train_time_interval == timedelta(minutes=10) and not by_time._every_n_train_steps
+    with pytest.raises(UserError, match="must be positive"):
+        LastCheckpoint(every_n_minutes=0)
