@@ -24,22 +24,18 @@ gradient; ``--collapse.*`` tunes the posterior-collapse warning. Bad input gives
 ``error: ...`` and exit status 2 (``NVAE_TRACEBACK=1`` for the traceback).
 """
 
-import importlib
-import os
 import re
 import sys
-from pathlib import Path
 
 import torch
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
 from data_gen import SequenceDataModule
-from data_gen.dataset import dataset_name
 from data_gen.registry import env_class
-from models import CheckpointError, LatentModel, load_checkpoint
+from models import LatentModel
 from models.guards import CollapseMonitor, NumericalGuard
-from models.resume import LastCheckpoint, RNGState, newest_last_checkpoint, run_root, version_of
+from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
 
 TRAINER_DEFAULTS = {
@@ -112,87 +108,6 @@ class OneLineParser(LightningArgumentParser):
         if traceback_requested():
             raise UserError(message) from ex
         fail(one_line(message))
-
-
-def require_writable(directory: Path, what: str, flag: str) -> None:
-    """Create ``directory`` if needed; raise :class:`UserError` if that fails or it is not writable."""
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as error:
-        raise UserError(f"cannot create the {what} {directory} ({error.strerror}); choose another with {flag}") from None
-    if not os.access(directory, os.W_OK | os.X_OK):
-        raise UserError(f"cannot write to the {what} {directory} (permission denied); choose another with {flag}")
-
-
-def model_class(class_path: str) -> type:
-    """The class named by a ``--model`` class path such as ``models.NVAE``."""
-    module, _, name = class_path.rpartition(".")
-    return getattr(importlib.import_module(module), name)
-
-
-def check_resumable(path: Path, config) -> None:
-    """Raise :class:`UserError` unless ``path`` is a checkpoint of this project of the configured
-    model class, image size and action size (``config``: the ``fit`` namespace)."""
-    try:
-        model, _ = load_checkpoint(path)
-    except CheckpointError as error:
-        raise UserError(f"{error}; pass a .ckpt file written by train.py, or --ckpt_path last") from None
-    expected = model_class(config.model.class_path)
-    if type(model) is not expected:
-        raise UserError(f"{path} is a checkpoint of {type(model).__name__}, not {expected.__name__}; "
-                        f"resume it with --model {type(model).__name__}")
-    if model.image_size != config.data.image_size:
-        raise UserError(f"{path} was trained on {model.image_size} px images, this run's data are "
-                        f"{config.data.image_size} px; resume with --data.image_size {model.image_size}")
-    action_dim = env_action_dim(config.data.env)
-    if model.hparams.get("action_dim", action_dim) != action_dim:
-        raise UserError(f"{path} was trained with {model.hparams.action_dim} action dimensions, "
-                        f"env {config.data.env!r} has {action_dim}")
-
-
-def logger_init_args(config):
-    """The init arguments of the TensorBoard logger of a ``fit`` namespace, or None."""
-    logger = config.trainer.logger
-    if isinstance(logger, list):
-        logger = logger[0] if logger else None
-    if logger is None or isinstance(logger, bool) or "TensorBoardLogger" not in str(logger.get("class_path")):
-        return None
-    return logger.init_args
-
-
-def prepare_fit(config) -> None:
-    """Check the output directories and resolve ``--ckpt_path`` before anything is built.
-
-    ``last`` becomes the newest ``last.ckpt`` of the run family (``save_dir/name/version_*``; none:
-    a fresh run). A checkpoint inside a version directory makes the run log into that directory,
-    so that its TensorBoard curves continue the interrupted run's.
-    """
-    tensorboard = logger_init_args(config)
-    if tensorboard is not None:
-        require_writable(Path(tensorboard.save_dir), "run directory", "--trainer.logger.init_args.save_dir")
-        root = run_root(tensorboard)
-    else:
-        root = Path(config.trainer.default_root_dir or os.getcwd())
-        require_writable(root, "output directory", "--trainer.default_root_dir")
-    data = config.data
-    dataset = Path(data.root) / dataset_name(data.env, data.episodes, data.steps, data.seed, data.image_size, data.actions)
-    if not dataset.exists():
-        require_writable(Path(data.root), "dataset directory", "--data.root")
-    if config.ckpt_path is None:
-        return
-    if config.ckpt_path == "last":
-        last = newest_last_checkpoint(root) if tensorboard is not None else root / "checkpoints" / "last.ckpt"
-        if last is None or not last.is_file():
-            print(f"--ckpt_path last: no last.ckpt under {root} yet, starting a new run", flush=True)
-            config.ckpt_path = None
-            return
-        config.ckpt_path = str(last)
-    path = Path(config.ckpt_path)
-    check_resumable(path, config)
-    version = version_of(path, root)
-    if tensorboard is not None and tensorboard.version is None and version is not None:
-        tensorboard.version = version
-    print(f"Resuming from {path}", flush=True)
 
 
 class TrainCLI(LightningCLI):

@@ -1,5 +1,6 @@
-"""Resuming an interrupted run: what a checkpoint must hold, how it is written, and which run
-directory a resumed run continues.
+"""Resuming an interrupted run: what a checkpoint must hold, how it is written, which checkpoint
+``--ckpt_path`` names and which run directory a resumed run continues; and the checks of a fit's
+output directories before anything is built.
 
 A run killed at any moment (SIGKILL included) resumes with ``train.py fit ... --ckpt_path last``
 from its latest ``last.ckpt``, which holds the weights, the optimiser, the loop counters (epoch,
@@ -7,6 +8,7 @@ global step: the KL and warm-up schedules are functions of the step), the state 
 callback and, through :class:`RNGState`, the random generators of every process.
 """
 
+import importlib
 import os
 import random
 from datetime import timedelta
@@ -20,6 +22,9 @@ from lightning.fabric.utilities.seed import seed_everything
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
+from data_gen.dataset import dataset_name
+from data_gen.registry import env_class
+from models import CheckpointError, load_checkpoint
 from nvae.errors import UserError
 
 LAST = "last"
@@ -144,3 +149,84 @@ def version_of(checkpoint: Path, root: Path) -> str | None:
     if checkpoint.parent.name == "checkpoints" and run_dir.parent == root.resolve():
         return run_dir.name
     return None
+
+
+def require_writable(directory: Path, what: str, flag: str) -> None:
+    """Create ``directory`` if needed; raise :class:`UserError` if that fails or it is not writable."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise UserError(f"cannot create the {what} {directory} ({error.strerror}); choose another with {flag}") from None
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise UserError(f"cannot write to the {what} {directory} (permission denied); choose another with {flag}")
+
+
+def model_class(class_path: str) -> type:
+    """The class named by a ``--model`` class path such as ``models.NVAE``."""
+    module, _, name = class_path.rpartition(".")
+    return getattr(importlib.import_module(module), name)
+
+
+def check_resumable(path: Path, config) -> None:
+    """Raise :class:`UserError` unless ``path`` is a checkpoint of this project of the configured
+    model class, image size and action size (``config``: the ``fit`` namespace)."""
+    try:
+        model, _ = load_checkpoint(path)
+    except CheckpointError as error:
+        raise UserError(f"{error}; pass a .ckpt file written by train.py, or --ckpt_path last") from None
+    expected = model_class(config.model.class_path)
+    if type(model) is not expected:
+        raise UserError(f"{path} is a checkpoint of {type(model).__name__}, not {expected.__name__}; "
+                        f"resume it with --model {type(model).__name__}")
+    if model.image_size != config.data.image_size:
+        raise UserError(f"{path} was trained on {model.image_size} px images, this run's data are "
+                        f"{config.data.image_size} px; resume with --data.image_size {model.image_size}")
+    action_dim = len(env_class(config.data.env).action_names)
+    if model.hparams.get("action_dim", action_dim) != action_dim:
+        raise UserError(f"{path} was trained with {model.hparams.action_dim} action dimensions, "
+                        f"env {config.data.env!r} has {action_dim}")
+
+
+def logger_init_args(config):
+    """The init arguments of the TensorBoard logger of a ``fit`` namespace, or None."""
+    logger = config.trainer.logger
+    if isinstance(logger, list):
+        logger = logger[0] if logger else None
+    if logger is None or isinstance(logger, bool) or "TensorBoardLogger" not in str(logger.get("class_path")):
+        return None
+    return logger.init_args
+
+
+def prepare_fit(config) -> None:
+    """Check the output directories and resolve ``--ckpt_path`` before anything is built.
+
+    ``last`` becomes the newest ``last.ckpt`` of the run family (``save_dir/name/version_*``; none:
+    a fresh run). A checkpoint inside a version directory makes the run log into that directory,
+    so that its TensorBoard curves continue the interrupted run's.
+    """
+    tensorboard = logger_init_args(config)
+    if tensorboard is not None:
+        require_writable(Path(tensorboard.save_dir), "run directory", "--trainer.logger.init_args.save_dir")
+        root = run_root(tensorboard)
+    else:
+        root = Path(config.trainer.default_root_dir or os.getcwd())
+        require_writable(root, "output directory", "--trainer.default_root_dir")
+    data = config.data
+    dataset = Path(data.root) / dataset_name(data.env, data.episodes, data.steps, data.seed, data.image_size, data.actions)
+    if not dataset.exists():
+        require_writable(Path(data.root), "dataset directory", "--data.root")
+    if config.ckpt_path is None:
+        return
+    if config.ckpt_path == "last":
+        last = newest_last_checkpoint(root) if tensorboard is not None else root / "checkpoints" / "last.ckpt"
+        if last is None or not last.is_file():
+            print(f"--ckpt_path last: no last.ckpt under {root} yet, starting a new run", flush=True)
+            config.ckpt_path = None
+            return
+        config.ckpt_path = str(last)
+    path = Path(config.ckpt_path)
+    check_resumable(path, config)
+    version = version_of(path, root)
+    if tensorboard is not None and tensorboard.version is None and version is not None:
+        tensorboard.version = version
+    print(f"Resuming from {path}", flush=True)

@@ -1,10 +1,19 @@
-"""`train.py` end to end on the shrunk default configuration."""
+"""`train.py` end to end on the shrunk default configuration: outputs, bad input, numerical guards,
+mixed precision."""
 
 import json
+import shutil
+import subprocess
+import sys
 
+import pytest
 import torch
+from conftest import ROOT, tiny_train_args
 
 from models import NVAE, load_checkpoint
+from models.guards import CollapseMonitor, NumericalGuard, latent_information
+from nvae.errors import UserError
+from train import main
 
 
 def test_tiny_run_writes_checkpoints_logs_and_eval(tiny_run):
@@ -40,16 +49,6 @@ def test_tensorboard_has_every_loss_term_and_figures(tiny_run):
 
 
 # ----- bad input: one line, exit status 2 -----
-import shutil  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-
-import pytest  # noqa: E402
-from conftest import ROOT, tiny_train_args  # noqa: E402
-
-from models.guards import CollapseMonitor, NumericalGuard, latent_information  # noqa: E402
-from nvae.errors import UserError  # noqa: E402
-from train import main  # noqa: E402
 
 
 def one_line_error(capsys, args: list[str]) -> str:
