@@ -109,9 +109,7 @@ class CollapseMonitor(L.Callback):
         step = trainer.global_step
         if step % self.every_n_steps:
             return
-        q = pl_module.encode(batch["pixels"])
-        samples = q.sample((self.samples,)).flatten(1, -2)  # (K, N, D)
-        information = trainer.strategy.reduce(latent_information(samples.float()), reduce_op="mean")
+        information = trainer.strategy.reduce(self.information(pl_module, batch["pixels"]), reduce_op="mean")
         collapsed = information < self.threshold
         pl_module.log_dict({"collapse/min_information": information.min(), "collapse/dims": collapsed.sum().float()})
         if not collapsed.any():
@@ -121,6 +119,11 @@ class CollapseMonitor(L.Callback):
         if step - self.collapsed_since >= self.patience_steps and not self.warned:
             self.warned = True
             self._warn(trainer, collapsed, information, step)
+
+    def information(self, pl_module: L.LightningModule, pixels: Tensor) -> Tensor:
+        """:func:`latent_information` ``(D,)`` of the model's posterior over the frames ``pixels``."""
+        samples = pl_module.encode(pixels).sample((self.samples,))
+        return latent_information(samples.flatten(1, -2).float())  # (K, N, D)
 
     def _warn(self, trainer: L.Trainer, collapsed: Tensor, information: Tensor, step: int) -> None:
         dims = collapsed.nonzero().flatten().tolist()

@@ -13,6 +13,9 @@ from conftest import ROOT, tiny_train_args
 from models import NVAE, load_checkpoint
 from models.guards import CollapseMonitor, NumericalGuard, latent_information
 from nvae.errors import UserError
+from test_models import MODELS, POSTERIORS
+from test_models import _batch as make_batch
+from test_models import _model as make_model
 from train import main
 
 
@@ -173,6 +176,14 @@ def test_latent_information_is_zero_for_a_collapsed_dimension():
     samples = means + 0.1 * torch.randn(16, 256, 2, generator=generator)
     information = latent_information(samples)
     assert information[0] > 2.0 and information[1] < 0.01
+
+
+@pytest.mark.parametrize("posterior", POSTERIORS)
+@pytest.mark.parametrize("name", list(MODELS))
+def test_collapse_information_of_every_model(name, posterior):
+    model = make_model(name, posterior)
+    information = CollapseMonitor().information(model, make_batch()["pixels"])
+    assert information.shape == (model.latent_dim,) and torch.isfinite(information).all()
 
 
 def test_posterior_collapse_is_warned_in_console_and_tensorboard(tmp_path):
