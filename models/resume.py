@@ -197,6 +197,18 @@ def logger_init_args(config):
     return logger.init_args
 
 
+def _last_checkpoint(root: Path, tensorboard) -> Path | None:
+    """The ``last.ckpt`` that ``--ckpt_path last`` names: the newest of the run family, or that of
+    the version the logger is pinned to; without a TensorBoard logger, ``root/checkpoints``'s."""
+    if tensorboard is None:
+        return root / "checkpoints" / f"{LAST}.ckpt"
+    version = tensorboard.version
+    if version is None:
+        return newest_last_checkpoint(root)
+    version_dir = version if isinstance(version, str) else f"version_{version}"
+    return root / version_dir / "checkpoints" / f"{LAST}.ckpt"
+
+
 def prepare_fit(config) -> None:
     """Check the output directories and resolve ``--ckpt_path`` before anything is built.
 
@@ -218,7 +230,7 @@ def prepare_fit(config) -> None:
     if config.ckpt_path is None:
         return
     if config.ckpt_path == "last":
-        last = newest_last_checkpoint(root) if tensorboard is not None else root / "checkpoints" / "last.ckpt"
+        last = _last_checkpoint(root, tensorboard)
         if last is None or not last.is_file():
             print(f"--ckpt_path last: no last.ckpt under {root} yet, starting a new run", flush=True)
             config.ckpt_path = None

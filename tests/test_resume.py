@@ -7,12 +7,13 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
 from conftest import ROOT, tiny_train_args
 
-from models.resume import newest_last_checkpoint, rng_states, set_rng_states, version_of
+from models.resume import _last_checkpoint, newest_last_checkpoint, rng_states, set_rng_states, version_of
 
 
 def train_command(tmp: Path, *extra: str) -> list[str]:
@@ -94,6 +95,9 @@ def test_last_checkpoint_lookup(tmp_path):
     assert version_of(newest, root) == "version_1"
     assert version_of(tmp_path / "elsewhere.ckpt", root) is None
     assert newest_last_checkpoint(tmp_path / "nothing") is None
+    pinned = SimpleNamespace(version=0)  # --trainer.logger.init_args.version 0
+    assert _last_checkpoint(root, pinned) == root / "version_0" / "checkpoints" / "last.ckpt"
+    assert _last_checkpoint(root, SimpleNamespace(version=None)) == newest
 
 
 def test_checkpoint_frequency_in_steps_or_minutes():
