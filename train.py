@@ -10,15 +10,33 @@ LightningCLI conventions: ``--model`` picks a class from ``models`` (NVAE, VAE, 
 ``--model.posterior diagonal|full|flow``), ``--data.*`` configures the
 dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint is evaluated
 (latent map and closed-loop P control from pixels) and the paths of everything are printed.
+
+Interrupted runs (SIGKILL included) resume where their ``last.ckpt`` was written, logging into the
+same run directory so that the TensorBoard curves continue:
+
+    python train.py fit ... --ckpt_path last          # the newest runs/nvae/version_*/checkpoints/last.ckpt
+    python train.py fit ... --checkpoint.every_n_train_steps 100   # rewrite last.ckpt every 100 steps (default)
+    python train.py fit ... --checkpoint.every_n_minutes 10        # or every 10 minutes of training
+
+Multi-process training is Lightning's: ``--trainer.devices N --trainer.num_nodes M --trainer.strategy
+ddp``; ``--trainer.precision bf16-mixed`` for mixed precision. Training stops on a non-finite loss or
+gradient; ``--collapse.*`` tunes the posterior-collapse warning. Bad input gives a one-line
+``error: ...`` and exit status 2 (``NVAE_TRACEBACK=1`` for the traceback).
 """
 
+import re
 import sys
 
-from lightning.pytorch.cli import LightningCLI
+import torch
+from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
+from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
 from data_gen import SequenceDataModule
 from data_gen.registry import env_class
 from models import LatentModel
+from models.guards import CollapseMonitor, NumericalGuard
+from models.resume import LastCheckpoint, RNGState, prepare_fit
+from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
 
 TRAINER_DEFAULTS = {
     "max_steps": 1000,
@@ -37,13 +55,12 @@ CALLBACK_DEFAULTS = [
         "class_path": "lightning.pytorch.callbacks.ModelCheckpoint",
         "init_args": {"monitor": "val/neg_elbo", "mode": "min", "filename": "best-{step}"},
     },
-    {  # the latest state, rewritten at every validation (Lightning's save_last follows top-k saves only)
-        "class_path": "lightning.pytorch.callbacks.ModelCheckpoint",
-        "init_args": {"filename": "last", "enable_version_counter": False},
-    },
     {"class_path": "models.callbacks.LatentMapLogger"},
     {"class_path": "models.callbacks.PredictionLogger"},
 ]
+
+
+PLUGINS_DEFAULT = [{"class_path": "models.resume.AtomicCheckpointIO"}]
 
 
 def env_dt(env: str) -> float:
@@ -54,6 +71,45 @@ def env_action_dim(env: str) -> int:
     return len(env_class(env).action_names)
 
 
+def model_names() -> list[str]:
+    """The names ``--model`` accepts: every concrete subclass of :class:`LatentModel`."""
+    found, stack = set(), [LatentModel]
+    while stack:
+        cls = stack.pop()
+        stack.extend(cls.__subclasses__())
+        if cls is not LatentModel:
+            found.add(cls.__name__)
+    return sorted(found)
+
+
+def one_line(message: str) -> str:
+    """A jsonargparse error message, shortened to the line that names the problem (and the choices)."""
+    link = re.search(r"Call to compute_fn of link .*? failed: (.*)", message, re.S)
+    if link:
+        return link.group(1)
+    literal = re.search(r"Expected a typing\.Literal\[(.*?)\]\. Got value: (.*)", message)
+    if literal:
+        key = ".".join(k for k in re.findall(r'Parser key "([^"]+)"', message) if k != "init_args")
+        return f"--{key}: {literal.group(2).strip()!r} is not a valid choice; choose one of {literal.group(1)}"
+    model = re.match(r'Parser key "model"', message)
+    given = re.search(r"Given value: (.*)", message)
+    if model and given and re.search(r"import path|subclass of|no attribute|No module named", message, re.I):
+        return f"unknown model {given.group(1).strip()!r}; valid models: {', '.join(model_names())} (--model NAME)"
+    return " ".join(message.split())
+
+
+class OneLineParser(LightningArgumentParser):
+    """The LightningCLI parser, with one-line errors (no usage block) and exit status 2; a
+    traceback with ``NVAE_TRACEBACK=1``."""
+
+    def error(self, message: str, ex: Exception | None = None):  # noqa: D102 - jsonargparse API
+        if not self.exit_on_error:  # jsonargparse parsing a nested value: keep its control flow
+            return super().error(message, ex)
+        if traceback_requested():
+            raise UserError(message) from ex
+        fail(one_line(message))
+
+
 class TrainCLI(LightningCLI):
     def add_arguments_to_parser(self, parser) -> None:
         parser.set_defaults(
@@ -61,21 +117,46 @@ class TrainCLI(LightningCLI):
                 "model": {"class_path": "models.NVAE"},
                 "trainer.logger": LOGGER_DEFAULT,
                 "trainer.callbacks": CALLBACK_DEFAULTS,
+                "trainer.plugins": PLUGINS_DEFAULT,
             }
         )
         parser.link_arguments("data.image_size", "model.init_args.image_size")
         parser.link_arguments("data.env", "model.init_args.dt", compute_fn=env_dt)
         parser.link_arguments("data.env", "model.init_args.action_dim", compute_fn=env_action_dim)
+        parser.add_lightning_class_args(LastCheckpoint, "checkpoint")
+        parser.add_lightning_class_args(CollapseMonitor, "collapse")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
 
+    def parse_arguments(self, parser, args) -> None:
+        super().parse_arguments(parser, args)
+        if self.config.get("subcommand") == "fit":
+            prepare_fit(self.config.fit)
+
+    def instantiate_classes(self) -> None:
+        """Build the model, data and trainer; a constructor's rejection of its arguments (a
+        ``ValueError`` or Lightning's ``MisconfigurationException``) is a one-line user error."""
+        try:
+            super().instantiate_classes()
+        except (ValueError, MisconfigurationException) as error:
+            cause = error.__cause__ if isinstance(error.__cause__, Exception) else error
+            raise UserError(f"invalid arguments: {' '.join(str(cause).split())}") from error
+
     def after_fit(self) -> None:
+        """Evaluate the best checkpoint, in one process: after multi-process training the others
+        leave the process group and exit, so that rank 0 evaluates alone."""
         if self.trainer.fast_dev_run:  # a smoke test writes no checkpoint to evaluate
+            return
+        if torch.distributed.is_available() and torch.distributed.is_initialized():
+            self.trainer.strategy.barrier("evaluation")
+            torch.distributed.destroy_process_group()
+        if not self.trainer.is_global_zero:
             return
         from eval.report import report_run
 
         report_run(self.trainer, self.config_init[self.subcommand].eval_episodes)
 
 
+@exit_on_user_error
 def main(args: list[str] | None = None) -> TrainCLI:
     if args is None and len(sys.argv) == 1:
         args = ["fit"]
@@ -84,7 +165,8 @@ def main(args: list[str] | None = None) -> TrainCLI:
         SequenceDataModule,
         subclass_mode_model=True,
         seed_everything_default=0,
-        trainer_defaults=TRAINER_DEFAULTS,
+        trainer_defaults={**TRAINER_DEFAULTS, "callbacks": [NumericalGuard(), RNGState()]},
+        parser_class=OneLineParser,
         save_config_kwargs={"overwrite": True},
         args=args,
     )
