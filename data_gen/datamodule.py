@@ -60,6 +60,24 @@ class WindowDataset(Dataset):
             "action": self.action[episode, start:start + self.seq_len],
         }
 
+    def __getitems__(self, indices: list[int]) -> dict[str, torch.Tensor]:
+        """A whole batch of windows, one gather per array (no per-item stacking):
+        pixels (B, L+1, H, W, 3), state (B, L+1, S), action (B, L, A)."""
+        index = torch.as_tensor(indices, dtype=torch.long)
+        episode, start = index // self.starts_per_episode, index % self.starts_per_episode
+        frames = start[:, None] + torch.arange(self.seq_len + 1)
+        episode = episode[:, None]
+        return {
+            "pixels": self.pixels[episode, frames],
+            "state": self.state[episode, frames],
+            "action": self.action[episode, frames[:, :-1]],
+        }
+
+
+def batch_as_is(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """DataLoader ``collate_fn`` for :meth:`WindowDataset.__getitems__`, which already returns a batch."""
+    return batch
+
 
 class SequenceDataModule(LightningDataModule):
     """Generates (once, cached under ``root``) and serves windows of recorded episodes.
@@ -101,6 +119,14 @@ class SequenceDataModule(LightningDataModule):
         verify: bool = True,
     ) -> None:
         super().__init__()
+        for name, value in {"episodes": episodes, "steps": steps, "seq_len": seq_len,
+                            "batch_size": batch_size, "image_size": image_size, "workers": workers}.items():
+            if value < 1:
+                raise UserError(f"--data.{name} must be a positive integer, got {value}")
+        if num_workers < 0:
+            raise UserError(f"--data.num_workers must be >= 0, got {num_workers}")
+        if not 0 <= val_fraction < 1:
+            raise UserError(f"--data.val_fraction must be in [0, 1), got {val_fraction}")
         self.save_hyperparameters()
         self.meta: dict | None = None
         self._train: TensorDict | None = None
@@ -172,7 +198,7 @@ class SequenceDataModule(LightningDataModule):
         self._require_meta()
         h = self.hparams
         return DataLoader(WindowDataset(episodes, h.seq_len), batch_size=h.batch_size,
-                          shuffle=shuffle, drop_last=shuffle, num_workers=h.num_workers,
+                          shuffle=shuffle, drop_last=shuffle, num_workers=h.num_workers, collate_fn=batch_as_is,
                           persistent_workers=h.num_workers > 0)
 
     def _require_meta(self) -> dict:

@@ -13,6 +13,7 @@ import torch
 from tensordict import TensorDict
 
 from data_gen import ENVS, SequenceDataModule, make_env  # sets MUJOCO_GL before torchrl.envs
+from data_gen.datamodule import WindowDataset
 from data_gen.dataset import dataset_name, generate_dataset, load_dataset
 from data_gen.policies import ACTION_SCHEMES, sample_actions
 from nvae.errors import UserError
@@ -175,6 +176,22 @@ def test_datamodule_batches(tiny_dataset, in_memory):
     first = next(iter(dm.val_dataloader()))  # in order: episode 3, start 0
     assert torch.equal(first["pixels"][0], val["pixels"][0, :4])
     assert torch.equal(first["action"][0], val["action"][0, :3])
+
+
+def test_batched_windows_equal_stacked_items(tiny_dataset):
+    data, _ = load_dataset(tiny_dataset)
+    windows = WindowDataset(data, seq_len=3)
+    indices = [5, 0, 11, 7]
+    batch = windows.__getitems__(indices)
+    for key in ("pixels", "state", "action"):
+        assert torch.equal(batch[key], torch.stack([windows[i][key] for i in indices]))
+
+
+@pytest.mark.parametrize("bad", [{"episodes": 0}, {"seq_len": -1}, {"batch_size": 0}, {"val_fraction": 1.0}])
+def test_datamodule_rejects_bad_counts(bad):
+    name = next(iter(bad))
+    with pytest.raises(UserError, match=name):
+        SequenceDataModule(**bad)
 
 
 def test_datamodule_generates_when_missing(tmp_path):
