@@ -2,7 +2,7 @@
 
 import argparse
 import json
-import sys
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +16,7 @@ from data_gen import make_env
 from data_gen.mujoco_env import MujocoEnv
 from models import CheckpointError, load_checkpoint
 from nvae.distributions import latent_mean
+from nvae.errors import OneLineArgumentParser, UserError
 from nvae.images import tensor_to_pixels
 
 
@@ -31,7 +32,12 @@ def load_model_and_env(checkpoint: Path, device: str = "cpu") -> tuple[nn.Module
         ``data_hparams`` are the DataModule's hyper-parameters (``data_hparams["env"]`` names it).
     """
     model, data_hparams = load_checkpoint(checkpoint, device=device)
-    env = make_env(data_hparams["env"], image_size=data_hparams["image_size"])
+    if "env" not in data_hparams:
+        raise CheckpointError(f"checkpoint {checkpoint} records no environment (not written by train.py)")
+    try:
+        env = make_env(data_hparams["env"], image_size=data_hparams.get("image_size", model.image_size))
+    except ValueError as error:
+        raise CheckpointError(f"checkpoint {checkpoint}: {error}") from None
     return model, env, data_hparams
 
 
@@ -113,6 +119,57 @@ def save_gif(frames: list[np.ndarray], path: Path, frame_ms: int = 200) -> Path:
     return path
 
 
+# ----- held-out data ----------------------------------------------------------------------
+
+HELDOUT_SEED = 987_654_321  # dataset seeds are small integers; this one is used by no dataset
+
+
+def heldout_episodes(env: MujocoEnv, episodes: int, steps: int, actions: str = "random_walk",
+                     seed: int = HELDOUT_SEED) -> dict[str, Tensor]:
+    """Fresh random-action episodes, recorded like a dataset but from a seed no dataset uses.
+
+    Start states are continuous uniform samples, so none is a training state.
+
+    Returns:
+        A batch: ``pixels`` uint8 ``(B, T+1, H, W, 3)``, ``state`` ``(B, T+1, S)``, ``action`` ``(B, T, A)``.
+    """
+    from data_gen.dataset import record_episode
+
+    recorded = [record_episode(env, seed, k, steps, actions) for k in range(episodes)]
+    return {key: torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state", "action")}
+
+
+def end_effector_positions(env: MujocoEnv, states: np.ndarray) -> np.ndarray | None:
+    """``(N, 3 E)`` world positions of the end effectors (pytorch-kinematics forward kinematics),
+    or None for an environment without a kinematic chain (point mass, fetch)."""
+    if not getattr(env, "end_effectors", ()):
+        return None
+    from data_gen.kinematics import forward_kinematics
+
+    return forward_kinematics(env, torch.as_tensor(states, dtype=torch.float64)).numpy()
+
+
+# ----- TensorBoard ----------------------------------------------------------------------
+
+
+def log_to_tensorboard(log_dir: Path | None, tag: str, figures: dict[str, Figure], scalars: dict[str, float],
+                       step: int = 0) -> None:
+    """Add figures and scalars under ``tag/`` to the TensorBoard event files in ``log_dir``
+    (e.g. an existing run's ``runs/nvae/version_0``); nothing if ``log_dir`` is None."""
+    if log_dir is None:
+        return
+    from torch.utils.tensorboard import SummaryWriter
+
+    writer = SummaryWriter(log_dir=str(log_dir))
+    try:
+        for name, fig in figures.items():
+            writer.add_figure(f"{tag}/{name}", fig, global_step=step)
+        for name, value in scalars.items():
+            writer.add_scalar(f"{tag}/{name}", value, global_step=step)
+    finally:
+        writer.close()
+
+
 # ----- command line ---------------------------------------------------------------------
 
 
@@ -125,35 +182,60 @@ def positive_int(text: str) -> int:
 
 
 def non_negative_float(text: str) -> float:
-    """argparse type: a float ≥ 0."""
+    """argparse type: a finite float ≥ 0."""
     value = float(text)
-    if not value >= 0:
-        raise argparse.ArgumentTypeError(f"must be non-negative, got {text}")
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a non-negative number, got {text}")
     return value
 
 
 def positive_float(text: str) -> float:
-    """argparse type: a float > 0."""
+    """argparse type: a finite float > 0."""
     value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be positive, got {text}")
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
     return value
 
 
+def device_name(text: str) -> str:
+    """argparse type: ``cpu``, ``cuda`` or ``cuda:N``."""
+    if text != "cpu" and not (text == "cuda" or (text.startswith("cuda:") and text[5:].isdigit())):
+        raise argparse.ArgumentTypeError(f"unknown device {text!r}; valid: cpu, cuda, cuda:N")
+    return text
+
+
 def base_parser(prog: str, description: str) -> argparse.ArgumentParser:
-    """Parser with the arguments every evaluation takes: CKPT, ``--out``, ``--device``."""
-    parser = argparse.ArgumentParser(prog=prog, description=description)
+    """Parser with the arguments every evaluation takes: CKPT, ``--out``, ``--device``,
+    ``--tensorboard``; its errors are one line (exit status 2)."""
+    parser = OneLineArgumentParser(prog=prog, description=description)
     parser.add_argument("checkpoint", type=Path, metavar="CKPT", help="Lightning checkpoint from train.py")
     parser.add_argument("--out", type=Path, required=True, help="output directory (created)")
-    parser.add_argument("--device", default="cpu", help="torch device of the model (default: cpu)")
+    parser.add_argument("--device", type=device_name, default="cpu", help="torch device of the model: cpu, cuda, "
+                        "cuda:N (default: cpu)")
+    parser.add_argument("--tensorboard", type=Path, default=None, metavar="DIR",
+                        help="also add the figures and headline numbers to the TensorBoard event files in DIR "
+                             "(e.g. the run's runs/nvae/version_0)")
     return parser
 
 
-def load_for_cli(checkpoint: Path, device: str) -> tuple[nn.Module, MujocoEnv, dict]:
-    """:func:`load_model_and_env`, but a missing or unreadable checkpoint exits with one line."""
-    if not checkpoint.is_file():
-        sys.exit(f"error: checkpoint not found: {checkpoint}")
+def writable_dir(path: Path) -> Path:
+    """Create ``path`` if needed and check that files can be written in it.
+
+    Raises:
+        UserError: it cannot be created or written.
+    """
     try:
-        return load_model_and_env(checkpoint, device)
-    except CheckpointError as error:
-        sys.exit(f"error: {error}")
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path):
+            pass
+    except OSError as error:
+        raise UserError(f"cannot write to output directory {path}: {error.strerror or error}") from None
+    return path
+
+
+def load_for_cli(checkpoint: Path, device: str) -> tuple[nn.Module, MujocoEnv, dict]:
+    """:func:`load_model_and_env` for an entry point: a missing, unreadable or foreign
+    checkpoint, or an unavailable device, raises a one-line :class:`UserError`."""
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise UserError(f"--device {device}: CUDA is not available on this machine; valid: cpu")
+    return load_model_and_env(checkpoint, device)

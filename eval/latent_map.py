@@ -1,29 +1,48 @@
-"""Latent map of a trained model: encode a grid of held-out states, draw it, score it.
+"""Latent map of a trained model: encode held-out states, draw them, score the map.
 
-    python -m eval.latent_map CKPT --out DIR [--grid 20] [--device cpu]
+    python -m eval.latent_map CKPT --out DIR [--grid 20] [--max-states 4096] [--neighbours 10]
+        [--kl-sequences 16] [--kl-steps 10] [--seed 0] [--device cpu] [--tensorboard RUN_DIR]
 
-writes ``DIR/latent_map.png`` (true states | latent means, coloured by true state) and
-``DIR/metrics.json`` (per-axis |Pearson r| after axis matching, affine R², the full
-correlation matrix and the matching).
+States: the cell centres of a regular grid over the state box when ``grid**S ≤ max-states``,
+else ``max-states`` uniform samples from ``--seed``; training states are continuous uniform
+samples, so neither set holds a training state. Every state is rendered at rest and encoded,
+x = E[q(x | I)]. Writes to DIR:
+
+* ``latent_map.png``: pairwise panels of the true space (joint space, and end-effector space
+  for arms), and of the latent means, all coloured by a smooth gradient over the true space;
+* ``metrics.json``:
+  ``correlation_matrix`` (D × S Pearson r), ``axis_matching`` (latent axis and sign per true
+  axis, Hungarian method on |r|) with ``pearson`` (per-axis |r| under it) and ``pearson_mean``,
+  ``r2`` / ``r2_per_axis`` (affine R² of the least-squares map latent → state),
+  ``local_smoothness`` (k-nearest-neighbour overlap, see :func:`nvae.metrics.local_smoothness`),
+  ``heldout_terms`` (every loss term, unweighted, on fresh random-action sequences) and
+  ``transition_prior_kl`` (the mean KL(q(x_{t+1}|I_{t+1}) ‖ p(x_{t+1}|x_t,u_t,…)) per step of
+  those sequences; null for the VAE, whose prior is N(0, I)), ``latent_std``, counts and files.
 """
 
 from pathlib import Path
 
 import numpy as np
+import torch
 from torch import nn
 
 from data_gen.mujoco_env import MujocoEnv
 from eval.common import (
     base_parser,
     encode_states,
+    end_effector_positions,
+    heldout_episodes,
     load_for_cli,
+    log_to_tensorboard,
     positive_int,
     save_figure,
     to_jsonable,
+    writable_dir,
     write_json,
 )
+from nvae.errors import exit_on_user_error
 from nvae.figures import latent_map_figure
-from nvae.metrics import affine_r2, affine_r2_per_axis, correlation_matrix, match_axes
+from nvae.metrics import affine_r2, affine_r2_per_axis, correlation_matrix, local_smoothness, match_axes
 
 
 def grid_states(low: np.ndarray, high: np.ndarray, grid: int) -> np.ndarray:
@@ -44,30 +63,83 @@ def grid_states(low: np.ndarray, high: np.ndarray, grid: int) -> np.ndarray:
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes)).astype(np.float32)
 
 
+def heldout_states(env: MujocoEnv, grid: int, max_states: int, seed: int = 0) -> tuple[np.ndarray, str]:
+    """The grid of :func:`grid_states` if it has at most ``max_states`` points, else
+    ``max_states`` uniform samples; returns ``(states (N, S), "grid" | "uniform")``."""
+    if grid ** len(env.state_names) <= max_states:
+        return grid_states(env.state_low, env.state_high, grid), "grid"
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))
+    return np.stack([env.sample_state(rng) for _ in range(max_states)]), "uniform"
+
+
+@torch.no_grad()
+def heldout_loss_terms(model: nn.Module, env: MujocoEnv, sequences: int, steps: int, seed: int = 0) -> dict:
+    """The model's unweighted loss terms on fresh random-action sequences (see
+    :func:`eval.common.heldout_episodes`), and its transition-prior KL among them.
+
+    For the NVAE the KL term is KL(q(x_{t+1} | I_{t+1}) ‖ p(x_{t+1} | x_t, u_t; v_t)) (Jaques et
+    al. 2021, eq. 7), for the VRNN KL(q(x_t | I_t, h_{t-1}) ‖ p(x_t | h_{t-1}, u_{t-1})), for E2C
+    its ``transition_kl``; each averaged over steps and sequences (nats per step; ``_mc`` keys are
+    one-sample Monte-Carlo estimates). The VAE has no transition prior.
+
+    Returns:
+        ``{"heldout_terms": {name: value}, "transition_prior_kl": value or None,
+        "transition_prior_kl_key": name or None}``.
+    """
+    batch = heldout_episodes(env, sequences, steps)
+    batch = {key: value.to(model.device) for key, value in batch.items()}
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        terms = {name: float(value) for name, value in model.loss_terms(batch).items()}
+    key = next((k for k in ("transition_kl", "transition_kl_mc") if k in terms), None)
+    if key is None and (hasattr(model, "transition") or hasattr(model, "prior")):
+        key = next((k for k in ("kl", "kl_mc") if k in terms), None)
+    return {"heldout_terms": terms, "transition_prior_kl": None if key is None else terms[key],
+            "transition_prior_kl_key": key}
+
+
 def run_latent_map(
-    model: nn.Module, env: MujocoEnv, out_dir: Path, grid: int = 20, env_name: str | None = None
+    model: nn.Module,
+    env: MujocoEnv,
+    out_dir: Path,
+    grid: int = 20,
+    env_name: str | None = None,
+    max_states: int = 4096,
+    neighbours: int = 10,
+    kl_sequences: int = 16,
+    kl_steps: int = 10,
+    seed: int = 0,
+    tensorboard: Path | None = None,
 ) -> dict:
-    """Encode a grid of held-out states, write ``latent_map.png`` and ``metrics.json``.
+    """Encode held-out states, write ``latent_map.png`` and ``metrics.json`` (see the module doc).
 
     Arguments:
-        model: trained model in eval mode (``encode``, ``latent_dim``).
+        model: trained model in eval mode (``encode``, ``latent_dim``, ``loss_terms``).
         env: environment the model was trained on (renders the states).
         out_dir: output directory, created if missing.
-        grid: states per axis (``grid**S`` images in all).
+        grid: states per axis of the grid.
         env_name: name recorded in the JSON (default: the env's class name).
+        max_states: largest grid; above it, this many uniform samples instead.
+        neighbours: k of the local-smoothness score.
+        kl_sequences: fresh sequences for the held-out loss terms (0: skip them).
+        kl_steps: transitions per sequence (≥ 2: the NVAE needs x_{t-1}, x_t, x_{t+1}).
+        seed: seed of the uniform states and of the loss terms' samples.
+        tensorboard: TensorBoard log directory to add the figure and numbers to, or None.
 
     Returns:
         The metrics written to ``metrics.json``, as plain Python (lists, floats).
     """
-    out_dir.mkdir(parents=True, exist_ok=True)
-    states = grid_states(env.state_low, env.state_high, grid)
+    writable_dir(out_dir)
+    states, sampling = heldout_states(env, grid, max_states, seed)
     latents = encode_states(model, env, states)
     states_t = latents.new_tensor(states)
     corr = correlation_matrix(latents, states_t)
     match = match_axes(corr)
     metrics = {
         "env": env_name or type(env).__name__,
-        "grid": grid,
+        "model": type(model).__name__,
+        "sampling": sampling,
+        "grid": grid if sampling == "grid" else None,
         "num_states": len(states),
         "state_names": list(env.state_names),
         "latent_dim": latents.shape[1],
@@ -77,34 +149,55 @@ def run_latent_map(
         "r2_per_axis": affine_r2_per_axis(latents, states_t),
         "correlation_matrix": corr,
         "axis_matching": {"latent_axis_per_state_axis": match.perm, "signs": match.signs},
+        "local_smoothness": local_smoothness(latents, states_t, min(neighbours, len(states) - 1)),
+        "local_smoothness_k": min(neighbours, len(states) - 1),
         "latent_std": latents.std(0),
     }
-    shown = _shown_latent_axes(match.perm, latents.shape[1])
-    fig = latent_map_figure(states, latents.numpy(), env.state_low, env.state_high, env.state_names, shown)
+    ee_pos = end_effector_positions(env, states)
+    if ee_pos is not None:
+        ee_t = latents.new_tensor(ee_pos)
+        metrics["ee_r2"] = affine_r2(latents, ee_t)
+        metrics["ee_local_smoothness"] = local_smoothness(latents, ee_t, metrics["local_smoothness_k"])
+    if kl_sequences > 0:
+        metrics.update(heldout_loss_terms(model, env, kl_sequences, kl_steps, seed))
+    order = [int(p) for p in match.perm if p >= 0]
+    order += [d for d in range(latents.shape[1]) if d not in order]
+    fig = latent_map_figure(states, latents.numpy(), env.state_low, env.state_high, env.state_names, order, ee_pos)
     metrics["files"] = {"figure": save_figure(fig, out_dir / "latent_map.png").name}
     metrics = to_jsonable(metrics)
     write_json(metrics, out_dir / "metrics.json")
+    scalars = {"pearson_mean": metrics["pearson_mean"], "pearson_min": min(metrics["pearson"]),
+               "affine_r2": metrics["r2"], "local_smoothness": metrics["local_smoothness"]}
+    if metrics.get("transition_prior_kl") is not None:
+        scalars["transition_prior_kl"] = metrics["transition_prior_kl"]
+    log_to_tensorboard(tensorboard, "eval_latent_map", {"latent_map": fig}, scalars)
     return metrics
 
 
-def _shown_latent_axes(perm, latent_dim: int) -> tuple[int, int]:
-    """The latent axes matched to true axes 0 and 1, filled up with unused axes."""
-    matched = [int(p) for p in perm[:2] if p >= 0]
-    rest = [d for d in range(latent_dim) if d not in matched]
-    return tuple((matched + rest)[:2])
-
-
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = base_parser("python -m eval.latent_map",
-                         "Latent map and latent/true-state correlation of a trained model.")
-    parser.add_argument("--grid", type=positive_int, default=20,
-                        help="held-out states per axis (default: 20)")
+                         "Latent map, latent/true-state correlation, smoothness and held-out KL of a trained model.")
+    add = parser.add_argument
+    add("--grid", type=positive_int, default=20, help="held-out grid states per axis (default: 20)")
+    add("--max-states", type=positive_int, default=4096,
+        help="largest grid; above it, this many uniform held-out states (default: 4096)")
+    add("--neighbours", type=positive_int, default=10, help="k of the local-smoothness score (default: 10)")
+    add("--kl-sequences", type=int, default=16, help="fresh sequences for the held-out KL (0: skip; default: 16)")
+    add("--kl-steps", type=positive_int, default=10, help="transitions per held-out sequence (default: 10)")
+    add("--seed", type=int, default=0, help="seed of the uniform states and the KL samples (default: 0)")
     args = parser.parse_args(argv)
+    if args.kl_sequences < 0 or args.kl_steps < 2:
+        parser.error("--kl-sequences must be >= 0 and --kl-steps >= 2")
+    writable_dir(args.out)
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
-    metrics = run_latent_map(model, env, args.out, args.grid, env_name=data_hparams["env"])
+    metrics = run_latent_map(model, env, args.out, args.grid, data_hparams["env"], args.max_states, args.neighbours,
+                             args.kl_sequences, args.kl_steps, args.seed, args.tensorboard)
     pearson = ", ".join(f"{name}={r:.3f}" for name, r in zip(metrics["state_names"], metrics["pearson"]))
-    print(f"latent map of {metrics['num_states']} held-out states: |r| {pearson}; "
-          f"affine R² {metrics['r2']:.3f}")
+    kl = metrics.get("transition_prior_kl")
+    print(f"latent map of {metrics['num_states']} held-out states: |r| {pearson}; affine R² {metrics['r2']:.3f}; "
+          f"local smoothness {metrics['local_smoothness']:.3f}"
+          + ("" if kl is None else f"; held-out transition KL {kl:.3g} nats/step"))
     print(f"wrote {args.out / metrics['files']['figure']} and {args.out / 'metrics.json'}")
     return metrics
 

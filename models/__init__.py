@@ -5,6 +5,7 @@ from pathlib import Path
 
 import torch
 
+from nvae.errors import UserError
 from models.base import LatentModel
 from models.e2c import E2C
 from models.nvae import NVAE
@@ -14,8 +15,9 @@ from models.vrnn import VRNN
 __all__ = ["E2C", "LatentModel", "NVAE", "VAE", "VRNN", "load_checkpoint"]
 
 
-class CheckpointError(ValueError):
-    """A path that is not a readable checkpoint of this project."""
+class CheckpointError(UserError, ValueError):
+    """A path that is not a readable checkpoint of this project (a :class:`nvae.errors.UserError`,
+    so entry points report it on one line)."""
 
 
 def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> tuple[LatentModel, dict]:
@@ -34,8 +36,14 @@ def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> tup
         raise CheckpointError(f"not a readable checkpoint: {path} ({type(error).__name__})") from None
     if not isinstance(checkpoint, dict) or "model_class" not in checkpoint:
         raise CheckpointError(f"not a checkpoint of this project (no model class recorded): {path}")
-    module_name, class_name = checkpoint["model_class"].split(":")
-    model_class = getattr(importlib.import_module(module_name), class_name)
+    module_name, _, class_name = str(checkpoint["model_class"]).partition(":")
+    try:
+        model_class = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError, ValueError):
+        raise CheckpointError(f"checkpoint {path} names an unknown model class {checkpoint['model_class']!r}; "
+                              f"valid: {', '.join(f'models.{name}' for name in ('NVAE', 'VAE', 'VRNN', 'E2C'))}") from None
+    if not (isinstance(model_class, type) and issubclass(model_class, LatentModel)):
+        raise CheckpointError(f"checkpoint {path}: {checkpoint['model_class']!r} is not a model of this project")
     model = model_class.load_from_checkpoint(path, map_location=device)
     model.eval()
     return model, dict(checkpoint.get("datamodule_hyper_parameters", {}))

@@ -63,3 +63,33 @@ class PIDController:
         self._prev_error = error
         u = self.kp * error + self.ki * self._integral + self.kd * derivative
         return u.clamp(-self.u_max, self.u_max)
+
+
+def resolved_motion_rate(
+    jacobian: Tensor, task_velocity: Tensor, cost_gradient: Tensor, alpha: float = 1.0, damping: float = 1e-3
+) -> Tensor:
+    """Joint velocities of resolved motion rate control with null-space optimisation.
+
+        θ̇ = J⁺ ẋ − α (I − J⁺ J) ∂g/∂θ          (Liégeois 1977; study seed 003),
+
+    J⁺ the damped least-squares pseudo-inverse Jᵀ (J Jᵀ + λ² I)⁻¹ (λ = ``damping``; λ → 0 gives the
+    Moore-Penrose J⁺, λ > 0 keeps θ̇ bounded at singular configurations such as a stretched arm).
+    The second term descends a secondary cost g (e.g. distance to the middle of the joint ranges)
+    without disturbing the task motion, in the null space of J.
+
+    Arguments:
+        jacobian: ``(..., M, S)`` task Jacobian J = ∂x/∂θ.
+        task_velocity: ``(..., M)`` desired task-space velocity ẋ.
+        cost_gradient: ``(..., S)`` ∂g/∂θ.
+        alpha: step size α of the null-space term.
+        damping: λ.
+
+    Returns:
+        ``(..., S)`` joint velocities θ̇.
+    """
+    eye_m = torch.eye(jacobian.shape[-2], dtype=jacobian.dtype, device=jacobian.device)
+    eye_s = torch.eye(jacobian.shape[-1], dtype=jacobian.dtype, device=jacobian.device)
+    jt = jacobian.transpose(-1, -2)
+    pinv = jt @ torch.linalg.inv(jacobian @ jt + damping**2 * eye_m)
+    null = eye_s - pinv @ jacobian
+    return (pinv @ task_velocity[..., None] - alpha * null @ cost_gradient[..., None])[..., 0]

@@ -22,15 +22,17 @@ def _figure(ncols: int, width: float = 5.0, height: float = 4.6) -> tuple[Figure
 
 
 def state_colors(states: ArrayLike, low: ArrayLike, high: ArrayLike) -> np.ndarray:
-    """A smooth, one-to-one colour for every state of a box-shaped state space.
+    """A smooth colour for every state of a box-shaped state space, one-to-one for S ≤ 3.
 
     With n = (s - low) / (high - low) ∈ [0, 1]^S: for S = 2, RGB = (n_0, n_1, 1 - (n_0 + n_1) / 2)
     (red grows along axis 0, green along axis 1, blue fades towards the far corner); for S = 1,
     RGB = (n_0, 1 - n_0, 0.5); for S = 3, RGB = n. Distinct states get distinct colours because
-    (R, G) determine the state (S ≤ 2) or RGB is the state itself (S = 3).
+    (R, G) determine the state (S ≤ 2) or RGB is the state itself (S = 3). For S > 3 the colour
+    is RGB = (n_0, n_1, mean(n_2 … n_{S-1})): still smooth, but no longer one-to-one (three
+    channels cannot tell more than three axes apart), so pairwise panels carry the rest.
 
     Arguments:
-        states: ``(N, S)`` states, ``S`` in {1, 2, 3}.
+        states: ``(N, S)`` states, any ``S ≥ 1``.
         low: ``(S,)`` lower limits of the state box.
         high: ``(S,)`` upper limits.
 
@@ -38,14 +40,25 @@ def state_colors(states: ArrayLike, low: ArrayLike, high: ArrayLike) -> np.ndarr
         ``(N, 3)`` RGB colours in [0, 1].
     """
     low, high = np.asarray(low, float), np.asarray(high, float)
-    n = np.clip((np.asarray(states, float) - low) / (high - low), 0, 1)
+    span = np.where(high > low, high - low, 1.0)
+    n = np.clip((np.asarray(states, float) - low) / span, 0, 1)
     if n.shape[1] == 1:
         return np.stack([n[:, 0], 1 - n[:, 0], np.full(len(n), 0.5)], axis=1)
     if n.shape[1] == 2:
         return np.stack([n[:, 0], n[:, 1], 1 - n.mean(1)], axis=1)
     if n.shape[1] == 3:
         return n
-    raise ValueError(f"state_colors supports 1 to 3 state axes, got {n.shape[1]}")
+    return np.stack([n[:, 0], n[:, 1], n[:, 2:].mean(1)], axis=1)
+
+
+def axis_pairs(order: Sequence[int], max_pairs: int = 6) -> list[tuple[int, int]]:
+    """Pairs (i, j), i before j in ``order``, for pairwise panels: all pairs of the first axes
+    of ``order``, at most ``max_pairs``; a single axis is paired with itself."""
+    order = list(order)
+    if len(order) == 1:
+        return [(order[0], order[0])]
+    pairs = [(order[a], order[b]) for a in range(len(order)) for b in range(a + 1, len(order))]
+    return pairs[:max_pairs]
 
 
 def latent_map_figure(
@@ -54,32 +67,101 @@ def latent_map_figure(
     low: ArrayLike,
     high: ArrayLike,
     state_names: Sequence[str],
-    latent_axes: tuple[int, int] = (0, 1),
+    latent_order: Sequence[int] | None = None,
+    ee_pos: ArrayLike | None = None,
+    max_pairs: int = 6,
 ) -> Figure:
-    """True state space (left) and latent means (right), both coloured by the true state.
+    """Latent map: the true space and the latent means, both coloured by the true state.
+
+    One row of pairwise scatter panels per space (as the study draws 3+ dimensions): the true
+    joint/state space, the end-effector space (x-y, x-z, y-z of the first end effector) if
+    ``ee_pos`` is given, and the latent space. Two axes give one panel per row.
 
     Arguments:
-        states: ``(N, S)`` true states (the first two axes are drawn).
-        latents: ``(N, D)`` latent means of the images of those states, ``D ≥ 2``.
-        low: ``(S,)`` lower state limits, for the colours and the left panel's range.
+        states: ``(N, S)`` true states.
+        latents: ``(N, D)`` latent means of the images of those states.
+        low: ``(S,)`` lower state limits, for the colours and the ranges.
         high: ``(S,)`` upper state limits.
         state_names: ``S`` axis names.
-        latent_axes: the two latent axes drawn on the right.
+        latent_order: latent axes in the order to pair them (e.g. matched to true axes 0, 1, …);
+            default 0 … D-1.
+        ee_pos: ``(N, 3 E)`` end-effector positions, or None.
+        max_pairs: at most this many panels per row.
 
     Returns:
-        A two-panel figure.
+        The figure.
     """
     states, latents = np.asarray(states), np.asarray(latents)
-    colors = state_colors(states[:, :3], np.asarray(low)[:3], np.asarray(high)[:3])
-    fig, (ax_true, ax_latent) = _figure(2)
-    ax_true.scatter(states[:, 0], states[:, 1], c=colors, s=14)
-    ax_true.set(title="true state", xlabel=state_names[0], ylabel=state_names[1], aspect="equal")
-    i, j = latent_axes
-    ax_latent.scatter(latents[:, i], latents[:, j], c=colors, s=14)
-    ax_latent.set(title="latent mean (coloured by true state)", xlabel=f"$x_{i}$", ylabel=f"$x_{j}$",
-                  aspect="equal")
-    ax_latent.set_adjustable("datalim")
-    ax_latent.locator_params(nbins=5)
+    colors = state_colors(states, low, high)
+    order = list(range(latents.shape[1])) if latent_order is None else list(latent_order)
+    rows = [("true state", states, axis_pairs(range(states.shape[1]), max_pairs), list(state_names))]
+    if ee_pos is not None:
+        rows.append(("end effector", np.asarray(ee_pos)[:, :3], [(0, 1), (0, 2), (1, 2)], ["ee x", "ee y", "ee z"]))
+    rows.append(("latent mean", latents, axis_pairs(order, max_pairs),
+                 [f"$x_{d}$" for d in range(latents.shape[1])]))
+    ncols = max(len(pairs) for _, _, pairs, _ in rows)
+    fig = Figure(figsize=(4.2 * ncols, 4.0 * len(rows)), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.asarray(fig.subplots(len(rows), ncols, squeeze=False))
+    for r, (title, points, pairs, names) in enumerate(rows):
+        for c in range(ncols):
+            ax = axes[r, c]
+            if c >= len(pairs):
+                ax.set_axis_off()
+                continue
+            i, j = pairs[c]
+            ys = points[:, j] if i != j else np.asarray(states)[:, 0]
+            ax.scatter(points[:, i], ys, c=colors, s=10)
+            ax.set(title=f"{title} ({names[i]}, {names[j] if i != j else state_names[0]})",
+                   xlabel=names[i], ylabel=names[j] if i != j else state_names[0])
+            ax.locator_params(nbins=5)
+    return fig
+
+
+def heatmap_figure(
+    states: ArrayLike,
+    values: dict[str, ArrayLike],
+    low: ArrayLike,
+    high: ArrayLike,
+    state_names: Sequence[str],
+    bins: int = 20,
+) -> Figure:
+    """Heatmaps of per-state quantities over the first two true-state axes.
+
+    Each quantity is averaged within the cells of a ``bins`` × ``bins`` grid over axes 0 and 1
+    (exactly one state per cell for a 2-D grid of that size; with more axes, the mean over the
+    others). A one-axis state space gives line plots.
+
+    Arguments:
+        states: ``(N, S)`` true states.
+        values: name → ``(N,)`` values (e.g. the smallest singular value of ∂I/∂x).
+        low: ``(S,)`` lower state limits.
+        high: ``(S,)`` upper state limits.
+        state_names: ``S`` axis names.
+        bins: cells per axis.
+
+    Returns:
+        One panel per quantity.
+    """
+    states = np.asarray(states, float)
+    low, high = np.asarray(low, float), np.asarray(high, float)
+    fig, axes = _figure(len(values), width=4.6, height=4.0)
+    for ax, (name, value) in zip(axes, values.items()):
+        value = np.asarray(value, float)
+        if states.shape[1] == 1:
+            order = np.argsort(states[:, 0])
+            ax.plot(states[order, 0], value[order])
+            ax.set(title=name, xlabel=state_names[0])
+            continue
+        box = [[low[0], high[0]], [low[1], high[1]]]
+        total, xe, ye = np.histogram2d(states[:, 0], states[:, 1], bins=bins, range=box, weights=value)
+        count, _, _ = np.histogram2d(states[:, 0], states[:, 1], bins=bins, range=box)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = total / count
+        image = ax.imshow(mean.T, origin="lower", extent=(xe[0], xe[-1], ye[0], ye[-1]), aspect="auto",
+                          cmap="viridis")
+        fig.colorbar(image, ax=ax, shrink=0.8)
+        ax.set(title=name, xlabel=state_names[0], ylabel=state_names[1])
     return fig
 
 

@@ -128,3 +128,83 @@ def _affine_sums_of_squares(latents: Tensor, states: Tensor) -> tuple[Tensor, Te
     ss_res = (s - design @ coef).square().sum(0)
     ss_tot = (s - s.mean(0)).square().sum(0)
     return ss_res, ss_tot
+
+
+def local_smoothness(latents: Tensor, states: Tensor, k: int = 10) -> float:
+    """Fraction of each state's true neighbours that stay its neighbours in latent space.
+
+    With N_k^s(i) the k nearest neighbours of state i in the true space and N_k^z(i) those of
+    its latent mean in latent space (Euclidean, each space standardised per axis so that no
+    axis dominates by its units),
+
+        smoothness = 1/N Σ_i |N_k^s(i) ∩ N_k^z(i)| / k.
+
+    1 means the encoder keeps every neighbourhood (a smooth, untangled map, up to any monotone
+    warping); a random map scores about k / (N - 1). Local patches of smoothness that are
+    glued together in the wrong order score high inside the patches and low at their seams.
+
+    Arguments:
+        latents: ``(N, D)`` latent means.
+        states: ``(N, S)`` true states.
+        k: neighbourhood size, ``1 ≤ k < N``.
+
+    Returns:
+        The score in [0, 1].
+    """
+    if not 1 <= k < len(states):
+        raise ValueError(f"k must be in 1..{len(states) - 1}, got {k}")
+    true_nn, latent_nn = (_neighbours(_standardise(a.double()), k) for a in (states, latents))
+    shared = (true_nn[:, :, None] == latent_nn[:, None, :]).any(-1).sum(-1)
+    return float(shared.double().mean() / k)
+
+
+def _standardise(a: Tensor) -> Tensor:
+    """Zero-mean, unit-std columns (a constant column stays 0)."""
+    centred = a - a.mean(0)
+    return centred / centred.std(0).clamp_min(torch.finfo(a.dtype).tiny)
+
+
+def _neighbours(a: Tensor, k: int) -> Tensor:
+    """``(N, k)`` indices of the k nearest other rows of ``a`` (Euclidean)."""
+    distances = torch.cdist(a, a)
+    distances.fill_diagonal_(float("inf"))
+    return distances.topk(k, largest=False).indices
+
+
+class Spectrum(NamedTuple):
+    """Singular values of a batch of Jacobians and what they say about observability.
+
+    Attributes:
+        singular_values: ``(N, D)`` in descending order.
+        rank: ``(N,)`` long, numerical rank: #{σ_i > rtol · σ_max(all)}.
+        condition: ``(N,)`` σ_1 / σ_D (inf where σ_D = 0).
+    """
+
+    singular_values: Tensor
+    rank: Tensor
+    condition: Tensor
+
+
+def jacobian_spectrum(jacobians: Tensor, rtol: float = 1e-3) -> Spectrum:
+    """Singular values, numerical rank and condition number of output matrices ∂I/∂x.
+
+    The decoder Jacobian C(x) = ∂ vec(I) / ∂x ``(P, D)`` plays the part of the output matrix of
+    a linear(ised) system y = C x: a latent direction in its null space changes no pixel and
+    cannot be observed (study seed 001, future work). rank = #{i : σ_i > rtol · σ_ref}, with
+    σ_ref the largest singular value over the whole batch, so that a region where the decoder
+    is flat in every direction counts as rank 0 instead of being judged against its own tiny
+    σ_1. condition = σ_1 / σ_D.
+
+    Arguments:
+        jacobians: ``(N, P, D)``, one Jacobian per state.
+        rtol: relative threshold for the rank.
+
+    Returns:
+        A :class:`Spectrum`.
+    """
+    sv = torch.linalg.svdvals(jacobians.double())
+    reference = sv.max().clamp_min(torch.finfo(torch.float64).tiny)
+    rank = (sv > rtol * reference).sum(-1)
+    condition = torch.where(sv[:, -1] > 0, sv[:, 0] / sv[:, -1].clamp_min(torch.finfo(torch.float64).tiny),
+                            torch.full_like(sv[:, 0], float("inf")))
+    return Spectrum(sv, rank, condition)
