@@ -35,7 +35,11 @@ the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state 
   θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ, see :func:`nvae.control.resolved_motion_rate`, with J the
   pytorch-kinematics Jacobian of the end effectors, ẋ = (x_goal − x_t) / (2 Δt) (half the task
   error per step), g = ½ Σ ((θ − θ_mid) / (θ_high − θ_low))² (stay mid-range) and α = 1;
-  θ̇ is turned into actions by the joints' measured speed per unit action and clipped.
+  θ̇ is turned into actions by the joints' measured speed per unit action and clipped. It is
+  a local method: a goal behind a joint limit (reacher shoulder ±160°) can leave it pinned
+  at the limit (2 of 10 reacher2 episodes), and on redundant arms (reacher3, Panda) it
+  reaches the goal's end-effector position but not its joint angles (see ``ee_final_error_*``);
+  ``--oracle-space joint`` uses the joint-space PID on arms as well.
 
 Success of an episode: ‖s_T − s_goal‖₂ < tolerance × the largest side of the state box (point
 mass: 0.05 × 0.6 m = 3 cm). Writes ``metrics.json`` (``success_rate``, ``final_error_mean`` /
@@ -298,6 +302,7 @@ def run_control(
     oracle: bool = True,
     oracle_terms: str | None = None,
     tensorboard: Path | None = None,
+    oracle_space: str = "auto",
 ) -> dict:
     """Closed-loop control over random start/goal pairs; writes metrics, figures and a GIF.
 
@@ -321,6 +326,8 @@ def run_control(
         oracle: also run the oracle on the same pairs (recorded under ``"oracle"``).
         oracle_terms: PID terms of a state-space oracle (default: those of ``controller``, or
             ``"p"`` for ``controller="oracle"``).
+        oracle_space: ``"auto"`` (task space for arms, else state space), ``"task"`` or
+            ``"joint"`` (PID on the true state error, arms included).
         tensorboard: TensorBoard log directory to add figures and numbers to, or None.
 
     Returns:
@@ -343,7 +350,9 @@ def run_control(
     tolerance_m = tolerance * float(np.max(env.state_high - env.state_low))
 
     def make_oracle():
-        if getattr(env, "end_effectors", ()):
+        if oracle_space == "task" or (oracle_space == "auto" and getattr(env, "end_effectors", ())):
+            if not getattr(env, "end_effectors", ()):
+                raise UserError(f"{type(env).__name__} has no kinematic chain; use the joint-space oracle")
             return ResolvedMotionRateOracle(env, u_max), "resolved_motion_rate"
         terms = check_gains(oracle_terms, kp, ki if "i" in oracle_terms else 0.0, kd if "d" in oracle_terms else 0.0)
         return StatePID(env, PIDController(**terms, dt=env.dt, u_max=u_max)), f"state_{oracle_terms}"
@@ -453,6 +462,8 @@ def main(argv: list[str] | None = None) -> dict:
     add("--no-oracle", dest="oracle", action="store_false", help="skip the oracle run beside the model's")
     add("--oracle-terms", choices=PID_TERMS, default=None,
         help="PID terms of the state-space oracle (point mass, fetch; default: the controller's, or p)")
+    add("--oracle-space", choices=("auto", "task", "joint"), default="auto",
+        help="oracle in task space (resolved motion rate; default for arms) or joint/state space (PID)")
     add("--no-gif", dest="gif", action="store_false", help="skip rollout.gif")
     args = parser.parse_args(argv)
     terms = args.oracle_terms or "p" if args.controller == "oracle" else args.controller
@@ -462,7 +473,7 @@ def main(argv: list[str] | None = None) -> dict:
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
     metrics = run_control(model, env, args.out, args.controller, args.episodes, args.horizon, args.kp, ki, kd,
                           args.tolerance, args.seed, args.gif, data_hparams["env"], args.u_max, args.oracle,
-                          args.oracle_terms, args.tensorboard)
+                          args.oracle_terms, args.tensorboard, args.oracle_space)
     line = (f"{args.controller.upper()} control, {args.episodes} episodes x {args.horizon} steps: success "
             f"{metrics['success_rate']:.0%} (< {metrics['tolerance_m']:.3g}); final error "
             f"mean {metrics['final_error_mean']:.4f}, median {metrics['final_error_median']:.4f}, "
