@@ -266,6 +266,26 @@ def summarise(env: MujocoEnv, starts: np.ndarray, goals: np.ndarray, states: np.
     return summary, errors
 
 
+def quick_control(
+    model: nn.Module, env: MujocoEnv, episodes: int = 4, horizon: int = 30, kp: float = PAPER_GAINS["kp"],
+    tolerance: float = 0.05, seed: int = 0,
+) -> dict:
+    """P control from pixels over a few random start/goal pairs, no files: the training-time
+    check of :class:`models.callbacks.ControlLogger`. Same law, units and success criterion as
+    :func:`run_control`.
+
+    Returns:
+        ``{"success_rate", "final_error_median", "steady_state_error", ...}`` (see :func:`summarise`).
+    """
+    width_rng, episode_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+    policy = LatentPID(model, PIDController(kp, dt=env.dt), latent_width(model, env, width_rng, num_states=64))
+    pairs = [(env.sample_state(episode_rng), env.sample_state(episode_rng)) for _ in range(episodes)]
+    states = np.stack([run_episode(model, env, policy, start, goal, horizon)["states"] for start, goal in pairs])
+    tolerance_m = tolerance * float(np.max(env.state_high - env.state_low))
+    summary, _ = summarise(env, np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs]), states, tolerance_m)
+    return summary
+
+
 def check_gains(controller: str, kp: float, ki: float, kd: float) -> dict[str, float]:
     """Validate the PID terms against their gains; returns the gains.
 

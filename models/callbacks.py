@@ -1,4 +1,5 @@
-"""Training-time pictures for TensorBoard: latent maps and one-step predictions.
+"""Training-time pictures and checks for TensorBoard: latent maps, one-step predictions and
+closed-loop control success.
 
 Drawn in callbacks, not inside the models, and only at validation.
 """
@@ -10,7 +11,7 @@ from torch import Tensor
 
 from nvae.distributions import latent_mean
 from nvae.figures import latent_map_figure
-from nvae.metrics import affine_r2, pearson_per_axis
+from nvae.metrics import affine_r2, correlation_matrix, local_smoothness, match_axes
 
 
 def _experiment(trainer: L.Trainer):
@@ -22,8 +23,9 @@ def _experiment(trainer: L.Trainer):
 
 class LatentMapLogger(L.Callback):
     """At each validation, encode frames of the held-out episodes, log the latent map as a
-    figure, and log ``val/pearson_min`` (the worst true axis's |r| with its matched latent
-    axis) and ``val/affine_r2``.
+    figure (pairwise panels; end-effector space too where the dataset records ``ee_pos``), and
+    log ``val/pearson_min`` (the worst true axis's |r| with its matched latent axis),
+    ``val/affine_r2`` and ``val/local_smoothness`` (:func:`nvae.metrics.local_smoothness`, k = 10).
 
     Arguments:
         max_frames: frames of the validation episodes to encode.
@@ -41,15 +43,65 @@ class LatentMapLogger(L.Callback):
         pixels = episodes["pixels"].flatten(0, 1)[: self.max_frames]
         states = episodes["state"].flatten(0, 1)[: self.max_frames].float()
         latents = torch.cat([latent_mean(pl_module.encode(chunk.to(pl_module.device))).cpu() for chunk in pixels.split(256)])
-        pearson = pearson_per_axis(latents, states)
-        pl_module.log_dict({"val/pearson_min": pearson.min(), "val/affine_r2": affine_r2(latents, states)})
+        match = match_axes(correlation_matrix(latents, states))
+        logged = {"val/pearson_min": match.abs_r.min(), "val/affine_r2": affine_r2(latents, states)}
+        if len(states) > 10:
+            logged["val/local_smoothness"] = local_smoothness(latents, states, k=10)
+        pl_module.log_dict(logged)
         experiment = _experiment(trainer)
         if experiment is not None:
             meta = datamodule.meta
-            figure = latent_map_figure(
-                states.numpy(), latents.numpy(), meta["state_low"], meta["state_high"], meta["state_names"]
-            )
+            ee_pos = episodes["ee_pos"].flatten(0, 1)[: self.max_frames].numpy() if "ee_pos" in episodes.keys() else None
+            order = [int(p) for p in match.perm if p >= 0]
+            order += [d for d in range(latents.shape[1]) if d not in order]
+            figure = latent_map_figure(states.numpy(), latents.numpy(), meta["state_low"], meta["state_high"],
+                                       meta["state_names"], order, ee_pos)
             experiment.add_figure("latent_map", figure, global_step=trainer.global_step)
+
+
+class ControlLogger(L.Callback):
+    """At each validation, run a few short P-control episodes from pixels in the training
+    environment (:func:`eval.control.quick_control`: u = clip(Kp (x_goal − x_t) / w_x), the
+    paper's Kp = 8 per latent workspace width) and log ``val/control_success`` and
+    ``val/control_final_error`` (median final true-state distance), so that training progress
+    shows as controllability, not only as loss. Skipped for models whose latent size differs
+    from the action size (latent axis i drives action i).
+
+    Arguments:
+        episodes: random start/goal pairs per validation (the same pairs every time).
+        horizon: control steps per episode.
+        kp: P gain, action per latent width.
+        tolerance: success radius, fraction of the largest side of the state box.
+        seed: seed of the pairs.
+    """
+
+    def __init__(self, episodes: int = 4, horizon: int = 30, kp: float = 8.0, tolerance: float = 0.05, seed: int = 0):
+        self.episodes, self.horizon, self.kp, self.tolerance, self.seed = episodes, horizon, kp, tolerance, seed
+        self._env = None
+
+    @torch.no_grad()
+    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if trainer.sanity_checking or self.episodes < 1:
+            return
+        from data_gen import make_env
+        from eval.control import quick_control  # eval imports models: import at call time
+
+        hparams = trainer.datamodule.hparams
+        if self._env is None:
+            self._env = make_env(hparams.env, image_size=hparams.image_size)
+        if pl_module.latent_dim != len(self._env.action_names):
+            return
+        was_training = pl_module.training
+        pl_module.eval()
+        summary = quick_control(pl_module, self._env, self.episodes, self.horizon, self.kp, self.tolerance, self.seed)
+        pl_module.train(was_training)
+        pl_module.log_dict({"val/control_success": summary["success_rate"],
+                            "val/control_final_error": summary["final_error_median"]})
+
+    def teardown(self, trainer: L.Trainer, pl_module: L.LightningModule, stage: str) -> None:
+        if self._env is not None:
+            self._env.close()
+            self._env = None
 
 
 class PredictionLogger(L.Callback):
