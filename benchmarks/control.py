@@ -9,6 +9,8 @@ run on the same model and the same states:
 
 * ``pipeline``: steps/s of :func:`eval.control.run_episode` as ``eval.control`` runs it
   (torchrl environment, P control from pixels; no GIF);
+* each with every ``--threads`` count of torch threads (one image per encoder call: on a busy
+  2-core machine one thread was much faster than two);
 * ``parts``: a plain loop that times each part separately (``Renderer.render``, the encoder
   call, the PID update, ``frame_skip`` × ``mj_step``), with its steps/s and each part's share.
 
@@ -29,7 +31,7 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from eval.common import encode_pixels, load_for_cli, writable_dir  # noqa: E402
+from eval.common import encode_pixels, load_for_cli, torch_threads, writable_dir  # noqa: E402
 from eval.control import PAPER_GAINS, LatentPID, latent_width, run_episode  # noqa: E402
 from experiments.pointmass_seeds import machine  # noqa: E402
 from nvae.control import PIDController  # noqa: E402
@@ -119,6 +121,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser.add_argument("--image-size", type=int, default=64, help="image side (no checkpoint; default: 64)")
     parser.add_argument("--checkpoint", type=Path, default=None, help="time this trained model (and its env)")
     parser.add_argument("--device", default="cpu", help="torch device of the model (default: cpu)")
+    parser.add_argument("--threads", type=int, nargs="+", default=[1, 2],
+                        help="torch thread counts to measure each env with (default: 1 2)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks", help="output directory")
     args = parser.parse_args(argv)
     if args.steps < 1 or args.image_size < 8:
@@ -128,8 +132,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
     names = [None] if args.checkpoint else args.envs
     rows = []
     for name in names:
-        rows.append(benchmark(name, args.steps, args.image_size, args.device, args.checkpoint))
-        print(json.dumps({k: v for k, v in rows[-1].items() if k not in ("ms_per_step", "share")}), flush=True)
+        for threads in args.threads:
+            with torch_threads(threads):
+                rows.append({**benchmark(name, args.steps, args.image_size, args.device, args.checkpoint),
+                             "torch_threads": threads})
+            print(json.dumps({k: v for k, v in rows[-1].items() if k not in ("ms_per_step", "share")}), flush=True)
     minutes = (time.perf_counter() - started) / 60
     command = "python -m benchmarks.control " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
     summary = {"measured": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
@@ -138,12 +145,12 @@ def main(argv: list[str] | None = None) -> list[dict]:
     lines = [
         f"Measured {summary['measured']} on {summary['machine']}, in {minutes:.1f} min: `{summary['command']}`.",
         "",
-        "| env | model | image | device | pipeline steps/s | plain loop steps/s | render | encode | control | physics |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| env | model | image | device | threads | pipeline steps/s | plain loop steps/s | render | encode | control | physics |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         parts = " | ".join(f"{r['ms_per_step'][p]:.2f} ms ({r['share'][p]:.0%})" for p in PARTS)
-        lines.append(f"| {r['env']} | {r['model']} | {r['image_size']}px | {r['device']} | "
+        lines.append(f"| {r['env']} | {r['model']} | {r['image_size']}px | {r['device']} | {r['torch_threads']} | "
                      f"{r['pipeline_steps_per_s']:.0f} | {r['loop_steps_per_s']:.0f} | {parts} |")
     (args.out / "control.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out / 'control.json'} and {args.out / 'control.md'}")

@@ -1,6 +1,7 @@
 """What the evaluation entry points share: loading, encoding rendered states, writing results."""
 
 import argparse
+import contextlib
 import json
 import tempfile
 from pathlib import Path
@@ -87,6 +88,23 @@ def encode_states(model: nn.Module, env: MujocoEnv, states: np.ndarray, batch_si
         pixels = np.stack([env.render_state(s) for s in states[start:start + batch_size]])
         chunks.append(encode_pixels(model, pixels))
     return torch.cat(chunks)
+
+
+@contextlib.contextmanager
+def torch_threads(num_threads: int):
+    """Run the block with ``torch.set_num_threads(num_threads)``, then restore the old count.
+
+    Closed-loop control encodes one image at a time, too little work to share between threads:
+    on this 2-core machine, busy with other jobs, two threads once made each 16×16 convolution
+    take 14 ms instead of < 1 ms (cProfile); on an idle machine the two are about equal
+    (``benchmarks.control`` measures both).
+    """
+    previous = torch.get_num_threads()
+    torch.set_num_threads(num_threads)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def to_jsonable(value: Any) -> Any:

@@ -74,6 +74,7 @@ from eval.common import (
     save_figure,
     save_gif,
     to_jsonable,
+    torch_threads,
     writable_dir,
     write_json,
 )
@@ -280,7 +281,8 @@ def quick_control(
     width_rng, episode_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
     policy = LatentPID(model, PIDController(kp, dt=env.dt), latent_width(model, env, width_rng, num_states=64))
     pairs = [(env.sample_state(episode_rng), env.sample_state(episode_rng)) for _ in range(episodes)]
-    states = np.stack([run_episode(model, env, policy, start, goal, horizon)["states"] for start, goal in pairs])
+    with torch_threads(1):
+        states = np.stack([run_episode(model, env, policy, start, goal, horizon)["states"] for start, goal in pairs])
     tolerance_m = tolerance * float(np.max(env.state_high - env.state_low))
     summary, _ = summarise(env, np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs]), states, tolerance_m)
     return summary
@@ -378,8 +380,9 @@ def run_control(
         return StatePID(env, PIDController(**terms, dt=env.dt, u_max=u_max)), f"state_{oracle_terms}"
 
     def evaluate(policy, name: str, prefix: str, with_gif: bool) -> tuple[dict, dict]:
-        runs = [run_episode(model, env, policy, start, goal, horizon, record_frames=with_gif and k == 0)
-                for k, (start, goal) in enumerate(tqdm(pairs, desc=f"{name} episodes", unit="ep"))]
+        with torch_threads(1):
+            runs = [run_episode(model, env, policy, start, goal, horizon, record_frames=with_gif and k == 0)
+                    for k, (start, goal) in enumerate(tqdm(pairs, desc=f"{name} episodes", unit="ep"))]
         starts, goals = np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
         states, latents = np.stack([r["states"] for r in runs]), np.stack([r["latents"] for r in runs])
         latent_goals = np.stack([r["latent_goal"] for r in runs])
