@@ -33,13 +33,14 @@ the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state 
   of the state box, e_t = (s_goal − s_t) / (high − low), terms from ``--oracle-terms``;
 * arms (reachers, Pandas): task-space resolved motion rate control (Liégeois; study seed 003),
   θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ, see :func:`nvae.control.resolved_motion_rate`, with J the
-  pytorch-kinematics Jacobian of the end effectors, ẋ = (x_goal − x_t) / (2 Δt) (half the task
-  error per step), g = ½ Σ ((θ − θ_mid) / (θ_high − θ_low))² (stay mid-range) and α = 1;
-  θ̇ is turned into actions by the joints' measured speed per unit action and clipped. It is
-  a local method: a goal behind a joint limit (reacher shoulder ±160°) can leave it pinned
-  at the limit (2 of 10 reacher2 episodes), and on redundant arms (reacher3, Panda) it
-  reaches the goal's end-effector position but not its joint angles (see ``ee_final_error_*``);
-  ``--oracle-space joint`` uses the joint-space PID on arms as well.
+  pytorch-kinematics Jacobian of the end effectors, g = ½ Σ ((θ − θ_mid) / (θ_high − θ_low))²
+  (stay mid-range) and α = 1, tracking the end-effector path of the joint-space line from start
+  to goal (:class:`ResolvedMotionRateOracle`; regulating straight at the goal, ẋ ∝ x_goal − x,
+  pinned reacher2 at its joint limits in 2 of 10 episodes); θ̇ is turned into actions by the
+  joints' measured speed per unit action and clipped. On redundant arms (reacher3, Panda) it
+  reaches the goal's end-effector position but not necessarily its joint angles (compare
+  ``ee_final_error_*`` with ``final_error_*``); ``--oracle-space joint`` uses the joint-space
+  PID on arms as well.
 
 Success of an episode: ‖s_T − s_goal‖₂ < tolerance × the largest side of the state box (point
 mass: 0.05 × 0.6 m = 3 cm). Writes ``metrics.json`` (``success_rate``, ``final_error_mean`` /
@@ -89,7 +90,6 @@ WIDTH_PER_STD = 2.0 * math.sqrt(3.0)  # width of a uniform distribution in stand
 SHOWN_EPISODES = 5
 STEADY_STATE_FRACTION = 0.1
 RMRC_ALPHA = 1.0
-RMRC_TASK_RATE = 0.5  # fraction of the task error commanded per step: ẋ = 0.5 (x_goal − x) / Δt
 
 
 def latent_width(model: nn.Module, env: MujocoEnv, rng: np.random.Generator, num_states: int = 256) -> Tensor:
@@ -139,7 +139,18 @@ class StatePID:
 
 
 class ResolvedMotionRateOracle:
-    """Oracle for arms: task-space resolved motion rate control (see the module doc)."""
+    """Oracle for arms: task-space resolved motion rate control along a reference path.
+
+    The end effector follows x_ref,k = FK(θ_ref,k), the forward kinematics of the straight line
+    θ_ref,k = θ_0 + min(1, k / K) (θ_goal − θ_0) in joint space, which stays inside the joint box
+    (a pure task-space straight line can cross the unreachable region round the base and pin the
+    arm at its joint limits); K is the number of steps the largest joint move needs at 80% of
+    its speed. Each step, ẋ = (x_ref,k+1 − x_k) / Δt (feed-forward plus feedback),
+    θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ with g = ½ Σ ((θ − θ_mid) / (θ_high − θ_low))², and the action
+    is θ̇ over the joints' measured speed per unit action, clipped (see the module doc).
+    """
+
+    SPEED_MARGIN = 0.8
 
     def __init__(self, env: MujocoEnv, u_max: float = 1.0, alpha: float = RMRC_ALPHA):
         from data_gen import kinematics
@@ -148,15 +159,27 @@ class ResolvedMotionRateOracle:
         self.mid = torch.as_tensor((env.state_low + env.state_high) / 2, dtype=torch.float64)
         self.range = torch.as_tensor(env.state_high - env.state_low, dtype=torch.float64)
         self.speed = joint_speed_per_action(env)
-        self.ee_goal: Tensor | None = None
+        self.goal: Tensor | None = None
+        self.start: Tensor | None = None
+        self.k = 0
 
     def reset(self, goal: np.ndarray, x_goal: Tensor) -> None:
-        self.ee_goal = self.kin.forward_kinematics(self.env, torch.as_tensor(goal, dtype=torch.float64)[None])[0]
+        self.goal, self.start, self.k = torch.as_tensor(goal, dtype=torch.float64), None, 0
+
+    def _reference(self, k: int) -> Tensor:
+        """x_ref,k, the end-effector positions on the joint-space line at step k."""
+        step = self.u_max * self.SPEED_MARGIN * self.speed.abs() * self.env.dt
+        steps = max(1, math.ceil(float(((self.goal - self.start).abs() / step).max())))
+        theta = self.start + min(1.0, k / steps) * (self.goal - self.start)
+        return self.kin.forward_kinematics(self.env, theta[None])[0]
 
     def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
         q = state.to(torch.float64)[None]
+        if self.start is None:
+            self.start = q[0].clone()
         ee, jac = self.kin.forward_kinematics(self.env, q)[0], self.kin.jacobian(self.env, q)[0]
-        task_velocity = RMRC_TASK_RATE * (self.ee_goal - ee) / self.env.dt
+        self.k += 1
+        task_velocity = (self._reference(self.k) - ee) / self.env.dt
         cost_gradient = (q[0] - self.mid) / self.range**2  # ∂/∂θ of ½ Σ ((θ − θ_mid) / range)²
         qdot = resolved_motion_rate(jac, task_velocity, cost_gradient, self.alpha)
         return (qdot / self.speed).clamp(-self.u_max, self.u_max).float()

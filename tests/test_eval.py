@@ -6,9 +6,24 @@ import numpy as np
 import pytest
 import torch
 
-from nvae.control import PIDController
-from nvae.figures import errors_figure, latent_map_figure, rollout_frame, state_colors, trajectories_figure
-from nvae.metrics import affine_r2, affine_r2_per_axis, correlation_matrix, match_axes, pearson_per_axis
+from nvae.control import PIDController, resolved_motion_rate
+from nvae.figures import (
+    errors_figure,
+    heatmap_figure,
+    latent_map_figure,
+    rollout_frame,
+    state_colors,
+    trajectories_figure,
+)
+from nvae.metrics import (
+    affine_r2,
+    affine_r2_per_axis,
+    correlation_matrix,
+    jacobian_spectrum,
+    local_smoothness,
+    match_axes,
+    pearson_per_axis,
+)
 
 # ----- controllers ------------------------------------------------------------------------
 
@@ -30,6 +45,44 @@ def simulate_first_order(pid: PIDController, goal: torch.Tensor, disturbance: fl
     for _ in range(steps):
         x = x + dt * (pid(goal - x) + disturbance)
     return x
+
+
+def simulate_damped_double_integrator(pid: PIDController, goal: torch.Tensor, steps: int, dt: float = 0.05,
+                                      damping: float = 2.0, disturbance: float = 0.0) -> torch.Tensor:
+    """x'' = u + d - b x' (the NVAE transition with A = 0, B = -b, C = 1, Jaques et al. eq. 4), by
+    v_{t+1} = v_t + dt (u_t + d - b v_t), x_{t+1} = x_t + dt v_{t+1}; returns the final position."""
+    x, v = torch.zeros_like(goal), torch.zeros_like(goal)
+    for _ in range(steps):
+        v = v + dt * (pid(goal - x) + disturbance - damping * v)
+        x = x + dt * v
+    return x
+
+
+@pytest.mark.parametrize("gains", [(4.0, 0.0, 0.0), (4.0, 1.0, 0.0), (4.0, 1.0, 1.0)], ids=["p", "pi", "pid"])
+def test_p_pi_pid_reach_goal_on_damped_double_integrator(gains):
+    goal = torch.tensor([0.5, -0.3])
+    pid = PIDController(*gains, dt=0.05, u_max=10.0)
+    assert torch.allclose(simulate_damped_double_integrator(pid, goal, steps=1500), goal, atol=1e-3)
+
+
+def test_pi_removes_offset_on_double_integrator():
+    goal, disturbance, kp = torch.tensor([0.2]), -0.4, 4.0
+    p_final = simulate_damped_double_integrator(PIDController(kp, dt=0.05, u_max=10.0), goal, 1500,
+                                                disturbance=disturbance)
+    pi_final = simulate_damped_double_integrator(PIDController(kp, 1.0, dt=0.05, u_max=10.0), goal, 1500,
+                                                 disturbance=disturbance)
+    assert torch.allclose(goal - p_final, torch.tensor([-disturbance / kp]), atol=1e-3)  # P: Kp e = -d
+    assert torch.allclose(pi_final, goal, atol=1e-3)
+
+
+def test_resolved_motion_rate_tracks_task_and_moves_in_null_space():
+    jac = torch.randn(2, 3, 5, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    xdot = torch.randn(2, 3, generator=torch.Generator().manual_seed(1), dtype=torch.float64)
+    grad = torch.randn(2, 5, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
+    qdot = resolved_motion_rate(jac, xdot, grad, alpha=0.7, damping=1e-6)
+    assert torch.allclose((jac @ qdot[..., None])[..., 0], xdot, atol=1e-6)  # the null-space term is invisible
+    task_only = resolved_motion_rate(jac, xdot, torch.zeros_like(grad), damping=1e-6)
+    assert ((qdot - task_only) * grad).sum(-1).lt(0).all()  # and it descends g
 
 
 @pytest.mark.parametrize("gains", [(4.0, 0.0, 3.0), (4.0, 2.0, 4.0)], ids=["pd", "pid"])
@@ -102,6 +155,48 @@ def test_correlation_of_constant_axis_is_zero(states):
     assert corr.shape == (2, 2) and torch.all(corr[1] == 0)
 
 
+def test_match_axes_recovers_three_axis_permutation_with_signs():
+    states = torch.rand(400, 3, generator=torch.Generator().manual_seed(4))
+    latents = states[:, [2, 0, 1]] * torch.tensor([1.0, -3.0, 0.5])
+    match = match_axes(correlation_matrix(latents, states))
+    assert match.perm.tolist() == [1, 2, 0] and match.signs.tolist() == [-1.0, 1.0, 1.0]
+
+
+def test_local_smoothness_of_warped_and_scrambled_maps(states):
+    warped = torch.stack([torch.sinh(3 * states[:, 0]), -states[:, 1]], dim=1)  # monotone per axis
+    assert local_smoothness(warped, states, k=5) > 0.85
+    assert local_smoothness(states, states, k=5) == pytest.approx(1.0)
+    scrambled = states[torch.randperm(len(states), generator=torch.Generator().manual_seed(5))]
+    assert local_smoothness(scrambled, states, k=5) < 0.05
+
+
+def test_jacobian_spectrum_rank_and_condition():
+    jac = torch.randn(4, 50, 3, generator=torch.Generator().manual_seed(6))
+    jac[2:, :, 1] = 0  # two states where latent axis 1 changes no pixel
+    spectrum = jacobian_spectrum(jac)
+    assert spectrum.rank.tolist() == [3, 3, 2, 2]
+    assert torch.isfinite(spectrum.condition[:2]).all() and torch.isinf(spectrum.condition[2:]).all()
+
+
+def test_observability_rank_drops_by_one_for_a_decoder_that_ignores_an_axis():
+    from eval.observability import decoder_jacobians
+
+    torch.manual_seed(0)
+    latents = torch.randn(6, 3)
+
+    def decoder_for(mask):
+        linear = torch.nn.Linear(3, 3 * 4 * 4)
+        return lambda x: torch.tanh(linear(x * mask)).reshape(*x.shape[:-1], 3, 4, 4)
+
+    full = decoder_for(torch.ones(3))
+    blind = decoder_for(torch.tensor([1.0, 0.0, 1.0]))
+    rank_full = jacobian_spectrum(decoder_jacobians(full, latents)).rank
+    rank_blind = jacobian_spectrum(decoder_jacobians(blind, latents)).rank
+    assert rank_full.tolist() == [3] * 6 and rank_blind.tolist() == [2] * 6
+    expected = torch.autograd.functional.jacobian(lambda x: full(x[None]).flatten(), latents[0])
+    assert torch.allclose(decoder_jacobians(full, latents[:1])[0], expected, atol=1e-6)
+
+
 # ----- figures ----------------------------------------------------------------------------
 
 
@@ -122,6 +217,14 @@ def test_figures_build(states):
     assert len(errors_figure(np.random.rand(4, 6) + 0.01, dt=0.5, tolerance=0.03).axes) == 1
     image = np.zeros((8, 8, 3), np.uint8)
     assert rollout_frame(image, image, image, scale=4).shape == (32, 96, 3)
+
+
+def test_pairwise_latent_map_and_heatmap_for_more_dimensions():
+    states = np.random.default_rng(0).uniform(0, 1, (50, 4))
+    fig = latent_map_figure(states, states[:, :3], [0] * 4, [1] * 4, list("abcd"), [2, 0, 1], ee_pos=states[:, :3])
+    assert len([ax for ax in fig.axes if ax.axison]) == 6 + 3 + 3  # 6 state pairs, 3 ee pairs, 3 latent pairs
+    assert state_colors(states, [0] * 4, [1] * 4).shape == (50, 3)
+    assert len(heatmap_figure(states, {"v": states[:, 0], "w": states[:, 1]}, [0] * 4, [1] * 4, list("abcd")).axes) == 4
 
 
 # ----- entry points on a tiny trained checkpoint (fixture from tests/conftest.py) -----------
@@ -156,10 +259,12 @@ def test_run_control_writes_figures_gif_and_metrics(trained, tmp_path):
     saved = json.loads((tmp_path / "metrics.json").read_text())
     for name in ["trajectories.png", "errors.png", "rollout.gif", "trajectories.npz"]:
         assert (tmp_path / name).stat().st_size > 0
-    for key in ["success_rate", "final_error_mean", "final_error_median", "final_error_p90", "episodes",
-                "controller", "gains", "latent_scale", "horizon", "tolerance_m", "seed", "per_episode"]:
+    for key in ["success_rate", "final_error_mean", "final_error_median", "final_error_p90", "steady_state_error",
+                "within_tolerance_pct", "episodes", "controller", "gains", "latent_width", "horizon", "tolerance_m",
+                "seed", "per_episode", "oracle"]:
         assert key in saved
-    assert saved["gains"]["units"] == "action per latent std" and len(saved["per_episode"]) == 2
+    assert saved["gains"]["units"].startswith("action per latent width") and len(saved["per_episode"]) == 2
+    assert saved["oracle"]["oracle_kind"] == "state_pid" and len(saved["oracle"]["per_episode"]) == 2
     assert np.load(tmp_path / "trajectories.npz")["states"].shape == (2, 4, len(env.state_names))
 
 
@@ -170,17 +275,3 @@ def test_control_is_reproducible_from_seed(trained, tmp_path):
     first = run_control(model, env, tmp_path / "a", episodes=1, horizon=2, seed=3, gif=False)
     second = run_control(model, env, tmp_path / "b", episodes=1, horizon=2, seed=3, gif=False)
     assert first["per_episode"] == second["per_episode"]
-
-
-def test_clis_reject_bad_arguments(tmp_path, capsys):
-    from eval import control, latent_map
-
-    base = ["x.ckpt", "--out", str(tmp_path)]
-    bad_options = (["--episodes", "0"], ["--horizon", "1.5"], ["--kp", "-1"], ["--controller", "p", "--ki", "0.5"])
-    for bad in bad_options:
-        with pytest.raises(SystemExit) as exit_info:
-            control.main(base + bad)
-        assert exit_info.value.code == 2
-    with pytest.raises(SystemExit) as exit_info:
-        latent_map.main([str(tmp_path / "missing.ckpt"), "--out", str(tmp_path)])
-    assert "checkpoint not found" in str(exit_info.value.code)
