@@ -33,14 +33,15 @@ the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state 
   of the state box, e_t = (s_goal − s_t) / (high − low), terms from ``--oracle-terms``;
 * arms (reachers, Pandas): task-space resolved motion rate control (Liégeois; study seed 003),
   θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ, see :func:`nvae.control.resolved_motion_rate`, with J the
-  pytorch-kinematics Jacobian of the end effectors, g = ½ Σ ((θ − θ_mid) / (θ_high − θ_low))²
-  (stay mid-range) and α = 1, tracking the end-effector path of the joint-space line from start
-  to goal (:class:`ResolvedMotionRateOracle`; regulating straight at the goal, ẋ ∝ x_goal − x,
+  pytorch-kinematics Jacobian of the end effectors, tracking the end-effector path of the
+  joint-space line from start to goal, with g = ½ ‖θ − θ_ref‖² the distance to that line's
+  current point and α = 0.5 / Δt (:class:`ResolvedMotionRateOracle`; regulating straight at the goal, ẋ ∝ x_goal − x,
   pinned reacher2 at its joint limits in 2 of 10 episodes); θ̇ is turned into actions by the
-  joints' measured speed per unit action and clipped. On redundant arms (reacher3, Panda) it
-  reaches the goal's end-effector position but not necessarily its joint angles (compare
-  ``ee_final_error_*`` with ``final_error_*``); ``--oracle-space joint`` uses the joint-space
-  PID on arms as well.
+  joints' measured speed per unit action and clipped. With g = distance to mid-range instead,
+  redundant arms (reacher3, Panda) reached the goal's end-effector position but not its joint
+  angles (reacher3 40%, Panda 0% of 10); ``ee_final_error_*`` reports the end-effector error
+  beside the joint-state ``final_error_*``. ``--oracle-space joint`` uses the joint-space PID
+  on arms as well.
 
 Success of an episode: ‖s_T − s_goal‖₂ < tolerance × the largest side of the state box (point
 mass: 0.05 × 0.6 m = 3 cm). Writes ``metrics.json`` (``success_rate``, ``final_error_mean`` /
@@ -89,7 +90,7 @@ PAPER_GAINS = {"kp": 8.0, "ki": 2.0, "kd": 0.5}  # Jaques et al. 2021, here per 
 WIDTH_PER_STD = 2.0 * math.sqrt(3.0)  # width of a uniform distribution in standard deviations
 SHOWN_EPISODES = 5
 STEADY_STATE_FRACTION = 0.1
-RMRC_ALPHA = 1.0
+RMRC_NULL_RATE = 0.5  # α Δt: share of the null-space joint error removed per step
 
 
 def latent_width(model: nn.Module, env: MujocoEnv, rng: np.random.Generator, num_states: int = 256) -> Tensor:
@@ -146,18 +147,19 @@ class ResolvedMotionRateOracle:
     (a pure task-space straight line can cross the unreachable region round the base and pin the
     arm at its joint limits); K is the number of steps the largest joint move needs at 80% of
     its speed. Each step, ẋ = (x_ref,k+1 − x_k) / Δt (feed-forward plus feedback),
-    θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ with g = ½ Σ ((θ − θ_mid) / (θ_high − θ_low))², and the action
-    is θ̇ over the joints' measured speed per unit action, clipped (see the module doc).
+    θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ with g = ½ ‖θ − θ_ref,k+1‖² and α = 0.5 / Δt (the redundant
+    joints close half their distance to the reference per step, so a redundant arm ends at the
+    goal's joint angles, not only at its end-effector position), and the action is θ̇ over the
+    joints' measured speed per unit action, clipped (see the module doc).
     """
 
     SPEED_MARGIN = 0.8
 
-    def __init__(self, env: MujocoEnv, u_max: float = 1.0, alpha: float = RMRC_ALPHA):
+    def __init__(self, env: MujocoEnv, u_max: float = 1.0, alpha: float | None = None):
         from data_gen import kinematics
 
-        self.env, self.kin, self.u_max, self.alpha = env, kinematics, u_max, alpha
-        self.mid = torch.as_tensor((env.state_low + env.state_high) / 2, dtype=torch.float64)
-        self.range = torch.as_tensor(env.state_high - env.state_low, dtype=torch.float64)
+        self.env, self.kin, self.u_max = env, kinematics, u_max
+        self.alpha = RMRC_NULL_RATE / env.dt if alpha is None else alpha
         self.speed = joint_speed_per_action(env)
         self.goal: Tensor | None = None
         self.start: Tensor | None = None
@@ -166,12 +168,12 @@ class ResolvedMotionRateOracle:
     def reset(self, goal: np.ndarray, x_goal: Tensor) -> None:
         self.goal, self.start, self.k = torch.as_tensor(goal, dtype=torch.float64), None, 0
 
-    def _reference(self, k: int) -> Tensor:
-        """x_ref,k, the end-effector positions on the joint-space line at step k."""
+    def _reference(self, k: int) -> tuple[Tensor, Tensor]:
+        """(θ_ref,k, x_ref,k): the joint-space line at step k and its end-effector positions."""
         step = self.u_max * self.SPEED_MARGIN * self.speed.abs() * self.env.dt
         steps = max(1, math.ceil(float(((self.goal - self.start).abs() / step).max())))
         theta = self.start + min(1.0, k / steps) * (self.goal - self.start)
-        return self.kin.forward_kinematics(self.env, theta[None])[0]
+        return theta, self.kin.forward_kinematics(self.env, theta[None])[0]
 
     def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
         q = state.to(torch.float64)[None]
@@ -179,8 +181,9 @@ class ResolvedMotionRateOracle:
             self.start = q[0].clone()
         ee, jac = self.kin.forward_kinematics(self.env, q)[0], self.kin.jacobian(self.env, q)[0]
         self.k += 1
-        task_velocity = (self._reference(self.k) - ee) / self.env.dt
-        cost_gradient = (q[0] - self.mid) / self.range**2  # ∂/∂θ of ½ Σ ((θ − θ_mid) / range)²
+        theta_ref, ee_ref = self._reference(self.k)
+        task_velocity = (ee_ref - ee) / self.env.dt
+        cost_gradient = q[0] - theta_ref  # ∂/∂θ of ½ ‖θ − θ_ref‖²
         qdot = resolved_motion_rate(jac, task_velocity, cost_gradient, self.alpha)
         return (qdot / self.speed).clamp(-self.u_max, self.u_max).float()
 

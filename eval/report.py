@@ -11,8 +11,9 @@ from eval.latent_map import run_latent_map
 
 
 def report_run(trainer: L.Trainer, control_episodes: int = 50) -> dict:
-    """Evaluate the run's best checkpoint (latent map, and P control from pixels over
-    ``control_episodes`` random start/goal pairs) into ``<run>/eval`` and print a summary.
+    """Evaluate the run's best checkpoint (latent map, and P control from pixels with the paper's
+    Kp = 8 per latent width over ``control_episodes`` random start/goal pairs; no oracle, run
+    ``python -m eval.control`` for it) into ``<run>/eval`` and print a summary.
 
     Returns:
         ``{"latent_map": metrics, "control": metrics}`` (control omitted for 0 episodes).
@@ -25,7 +26,7 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50) -> dict:
     results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", env_name=data_hparams["env"])}
     if control_episodes > 0:
         results["control"] = run_control(
-            model, env, out_dir / "control", episodes=control_episodes, env_name=data_hparams["env"]
+            model, env, out_dir / "control", episodes=control_episodes, env_name=data_hparams["env"], oracle=False
         )
     frames = trainer.global_step * data_hparams["batch_size"] * (data_hparams["seq_len"] + 1)
     lines = [
