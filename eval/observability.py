@@ -103,7 +103,8 @@ def run_observability(
         "log10 condition": np.log10(np.where(np.isfinite(cond), cond, np.nan)),
     }
     fig = heatmap_figure(states, values, env.state_low, env.state_high, env.state_names,
-                         bins=grid if sampling == "grid" else 15)
+                         bins=grid if sampling == "grid" else 15,
+                         limits={f"numerical rank (rtol {rtol:g})": (0, latent_dim)})
     finite = cond[np.isfinite(cond)]
     metrics = {
         "env": env_name or type(env).__name__,

@@ -125,6 +125,7 @@ def heatmap_figure(
     high: ArrayLike,
     state_names: Sequence[str],
     bins: int = 20,
+    limits: dict[str, tuple[float, float]] | None = None,
 ) -> Figure:
     """Heatmaps of per-state quantities over the first two true-state axes.
 
@@ -139,6 +140,8 @@ def heatmap_figure(
         high: ``(S,)`` upper state limits.
         state_names: ``S`` axis names.
         bins: cells per axis.
+        limits: name → (vmin, vmax) of the colour scale where it should not follow the data
+            (e.g. a rank, 0 … D).
 
     Returns:
         One panel per quantity.
@@ -158,8 +161,9 @@ def heatmap_figure(
         count, _, _ = np.histogram2d(states[:, 0], states[:, 1], bins=bins, range=box)
         with np.errstate(invalid="ignore", divide="ignore"):
             mean = total / count
+        vmin, vmax = (limits or {}).get(name, (None, None))
         image = ax.imshow(mean.T, origin="lower", extent=(xe[0], xe[-1], ye[0], ye[-1]), aspect="auto",
-                          cmap="viridis")
+                          cmap="viridis", vmin=vmin, vmax=vmax)
         fig.colorbar(image, ax=ax, shrink=0.8)
         ax.set(title=name, xlabel=state_names[0], ylabel=state_names[1])
     return fig
