@@ -2,7 +2,8 @@
 
     python -m eval.control CKPT --out DIR [--controller p|pi|pd|pid|oracle] [--episodes 50]
         [--horizon 100] [--kp 8] [--ki 2] [--kd 0.5] [--u-max 1] [--tolerance 0.05] [--seed 0]
-        [--no-oracle] [--oracle-terms p|pi|pd|pid] [--device cpu] [--tensorboard RUN_DIR] [--no-gif]
+        [--no-oracle] [--oracle-terms p|pi|pd|pid] [--oracle-space auto|task|joint] [--device cpu]
+        [--tensorboard RUN_DIR] [--no-gif]
 
 Per episode: a uniform random start and goal (reproducible from the seed); the goal image is
 rendered and encoded once, x_goal = E[q(x | I_goal)]; then every step the current frame is
@@ -253,7 +254,9 @@ def run_episode(
     return out
 
 
-def summarise(env: MujocoEnv, starts: np.ndarray, goals: np.ndarray, states: np.ndarray, tolerance_m: float) -> dict:
+def summarise(
+    env: MujocoEnv, starts: np.ndarray, goals: np.ndarray, states: np.ndarray, tolerance_m: float
+) -> tuple[dict, np.ndarray]:
     """Success rate, final / steady-state error, time inside the tolerance, per episode.
 
     Arguments:
@@ -262,7 +265,7 @@ def summarise(env: MujocoEnv, starts: np.ndarray, goals: np.ndarray, states: np.
         tolerance_m: success radius in state units.
 
     Returns:
-        The summary dict (numpy values).
+        The summary dict (numpy values) and the distances ``(E, T+1)`` ‖s_t − s_goal‖₂.
     """
     errors = np.linalg.norm(states - goals[:, None], axis=-1)  # (E, T+1)
     horizon = errors.shape[1] - 1
