@@ -5,12 +5,12 @@ from pathlib import Path
 
 import torch
 
-from nvae.errors import UserError
 from models.base import LatentModel
 from models.e2c import E2C
 from models.nvae import NVAE
 from models.vae import VAE
 from models.vrnn import VRNN
+from nvae.errors import UserError
 
 __all__ = ["E2C", "LatentModel", "NVAE", "VAE", "VRNN", "load_checkpoint"]
 

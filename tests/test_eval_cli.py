@@ -151,3 +151,18 @@ def test_subprocess_error_is_one_line_without_traceback(tmp_path):
                             cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [f"error: checkpoint not found: {tmp_path / 'none.ckpt'}"]
+
+
+def test_pi_oracle_reduces_the_gravity_offset_that_p_leaves(tmp_path):
+    from data_gen import make_env
+    from eval.control import run_control
+
+    env = make_env("pointmass_gravity", image_size=16)
+    model = untrained_model(env)
+    bias = {}
+    for terms, ki in (("p", 0.0), ("pi", 2.0)):
+        metrics = run_control(model, env, tmp_path / terms, controller="oracle", oracle_terms=terms, ki=ki, episodes=2,
+                              horizon=100, seed=0, gif=False)
+        bias[terms] = metrics["final_bias"][1]  # y, the axis gravity pulls along
+    assert bias["p"] < -0.005  # P settles below the goal, where Kp e balances gravity
+    assert abs(bias["pi"]) < 0.5 * abs(bias["p"])
