@@ -59,7 +59,7 @@ CALLBACK_DEFAULTS = [
     {"class_path": "models.callbacks.PredictionLogger"},
     {  # controllability during training: P control from pixels on a few short rollouts
         "class_path": "models.callbacks.ControlLogger",
-        "init_args": {"episodes": 4, "horizon": 30, "kp": 8.0, "tolerance": 0.05, "seed": 0},
+        "init_args": {"episodes": 10, "horizon": 30, "kp": 8.0, "tolerance": 0.05, "seed": 0},
     },
 ]
 

@@ -69,6 +69,7 @@ def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
     latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
     control = json.loads((run_dir / "eval" / "control" / "metrics.json").read_text())
     steps = torch.load(sorted((run_dir / "checkpoints").glob("last.ckpt"))[0], weights_only=False)["global_step"]
+    curve = scalar_curve(run_dir, "val/control_success")
     return {
         "seed": seed,
         "wall_seconds": round(seconds, 1),
@@ -81,23 +82,50 @@ def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
         "episodes": control["episodes"],
         "tolerance_m": control["tolerance_m"],
         "gains": control["gains"],
+        "control_success_curve": curve,
+        "first_controllable_step": first_step_at_least(curve, CONTROLLABLE),
         "run_dir": str(run_dir.relative_to(out)),
     }
+
+
+CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
+
+
+def scalar_curve(run_dir: Path, tag: str) -> list[tuple[int, float]]:
+    """``(step, value)`` of one scalar from a run's TensorBoard event files, in step order."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run_dir), size_guidance={"scalars": 0}).Reload()
+    if tag not in events.Tags()["scalars"]:
+        return []
+    return [(e.step, round(e.value, 4)) for e in sorted(events.Scalars(tag), key=lambda e: e.step)]
+
+
+def first_step_at_least(curve: list[tuple[int, float]], threshold: float) -> int | None:
+    """The first step of ``curve`` whose value reaches ``threshold`` (None if none does)."""
+    return next((step for step, value in curve if value >= threshold), None)
 
 
 def table(results: list[dict], frames_per_step: int) -> str:
     """The Markdown table of the README."""
     lines = [
-        "| seed | wall time | steps | frames encoded | \\|r\\| x | \\|r\\| y | affine R² | P-control success | median final error |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| seed | wall time | steps | frames encoded | P-controllable at (frames) | \\|r\\| x | \\|r\\| y | affine R² "
+        "| P-control success | median final error |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         lines.append(
             f"| {r['seed']} | {r['wall_seconds'] / 60:.1f} min | {r['optimizer_steps']} | "
-            f"{r['optimizer_steps'] * frames_per_step:,} | {r['pearson'][0]:.3f} | {r['pearson'][1]:.3f} | "
+            f"{r['optimizer_steps'] * frames_per_step:,} | {controllable(r, frames_per_step)} | {r['pearson'][0]:.3f} | {r['pearson'][1]:.3f} | "
             f"{r['r2']:.3f} | {r['success_rate']:.0%} of {r['episodes']} | {r['final_error_median_m'] * 1000:.1f} mm |"
         )
     return "\n".join(lines)
+
+
+def controllable(result: dict, frames_per_step: int) -> str:
+    """``step K (N frames)`` where validation P control first reached :data:`CONTROLLABLE`."""
+    step = result.get("first_controllable_step")
+    return "not reached" if step is None else f"step {step} ({step * frames_per_step:,})"
 
 
 def main(argv: list[str] | None = None) -> None:
