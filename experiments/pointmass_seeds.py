@@ -84,6 +84,7 @@ def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
         "gains": control["gains"],
         "control_success_curve": curve,
         "first_controllable_step": first_step_at_least(curve, CONTROLLABLE),
+        "controllable_from_step": controllable_from(curve, CONTROLLABLE),
         "run_dir": str(run_dir.relative_to(out)),
     }
 
@@ -106,10 +107,17 @@ def first_step_at_least(curve: list[tuple[int, float]], threshold: float) -> int
     return next((step for step, value in curve if value >= threshold), None)
 
 
+def controllable_from(curve: list[tuple[int, float]], threshold: float) -> int | None:
+    """The first step of ``curve`` from which every value reaches ``threshold`` (None if the
+    last one does not): where the latent became P-controllable and stayed so."""
+    steps = [step for k, (step, _) in enumerate(curve) if all(v >= threshold for _, v in curve[k:])]
+    return steps[0] if steps else None
+
+
 def table(results: list[dict], frames_per_step: int) -> str:
     """The Markdown table of the README."""
     lines = [
-        "| seed | wall time | steps | frames encoded | P-controllable at (frames) | \\|r\\| x | \\|r\\| y | affine R² "
+        "| seed | wall time | steps | frames encoded | P-controllable from (frames) | \\|r\\| x | \\|r\\| y | affine R² "
         "| P-control success | median final error |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
@@ -123,8 +131,8 @@ def table(results: list[dict], frames_per_step: int) -> str:
 
 
 def controllable(result: dict, frames_per_step: int) -> str:
-    """``step K (N frames)`` where validation P control first reached :data:`CONTROLLABLE`."""
-    step = result.get("first_controllable_step")
+    """``step K (N frames)`` from which validation P control stayed at :data:`CONTROLLABLE` or above."""
+    step = controllable_from(result.get("control_success_curve", []), CONTROLLABLE)
     return "not reached" if step is None else f"step {step} ({step * frames_per_step:,})"
 
 
@@ -160,7 +168,10 @@ def write_markdown(summary: dict, out: Path, frames_per_step: int) -> None:
     minutes = sum(r["wall_seconds"] for r in summary["results"]) / 60
     text = (
         f"Measured {summary['date']} on {summary['machine']} ({minutes:.0f} min in all).\n"
-        f"Command: `{summary['command']}`\n\n{table(summary['results'], frames_per_step)}\n"
+        f"Command: `{summary['command']}`\n\n{table(summary['results'], frames_per_step)}\n\n"
+        f"P-controllable from: the first validation step from which the P-control success of the "
+        f"validation rollouts (`val/control_success` of `models.callbacks.ControlLogger`) stayed at "
+        f"{CONTROLLABLE:.0%} or above at every later validation; frames = steps x {frames_per_step}.\n"
     )
     (out / "results.md").write_text(text)
     print(text)
