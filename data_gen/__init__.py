@@ -1,6 +1,6 @@
 """MuJoCo environments, the random action scheme and the on-disk sequence datasets.
 
-``make_env`` / ``ENVS`` pick an environment by name; ``generate_dataset`` / ``load_dataset``
+``make_env`` / ``ENVS`` pick an environment by name; ``generate_dataset`` (``data_gen.recording``) / ``load_dataset``
 write and read the format documented in ``data_gen.dataset``; ``SequenceDataModule`` serves
 training windows from it. Everything but the registry is imported on first use, so the CLI
 answers bad arguments at once and rendering workers never import Lightning.
@@ -25,7 +25,7 @@ from data_gen.registry import ENVS, make_env  # noqa: E402  (cheap: imports noth
 _LAZY = {
     "MujocoEnv": "data_gen.mujoco_env",
     "SequenceDataModule": "data_gen.datamodule",
-    "generate_dataset": "data_gen.dataset",
+    "generate_dataset": "data_gen.recording",
     "load_dataset": "data_gen.dataset",
     "dataset_name": "data_gen.dataset",
 }

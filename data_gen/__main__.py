@@ -66,9 +66,9 @@ def main(argv: list[str] | None = None) -> None:
     if args.workers > 1:  # the worker server imports torch while this process does
         from multiprocessing import forkserver
 
-        forkserver.set_forkserver_preload(["data_gen.dataset"])  # = dataset.WORKER_MODULES
+        forkserver.set_forkserver_preload(["data_gen.recording"])  # = recording.WORKER_MODULES
         forkserver.ensure_running()
-    from data_gen.dataset import generate_dataset  # heavy (torch, torchrl): after the checks
+    from data_gen.recording import generate_dataset  # heavy (torch, torchrl): after the checks
 
     out = generate_dataset(args.env, args.episodes, args.steps, args.seed, args.out,
                            workers=args.workers, image_size=args.image_size, actions=args.actions,

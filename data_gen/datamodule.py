@@ -24,7 +24,8 @@ from lightning import LightningDataModule
 from tensordict import TensorDict
 from torch.utils.data import DataLoader, Dataset
 
-from data_gen.dataset import dataset_name, generate_dataset, load_dataset
+from data_gen.dataset import dataset_name, load_dataset
+from data_gen.recording import generate_dataset
 from nvae.errors import UserError
 
 

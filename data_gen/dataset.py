@@ -1,4 +1,4 @@
-"""Recorded episodes on disk: the format, the writer (resumable, shardable) and the reader.
+"""Recorded episodes on disk: the format and its reader (the writer is ``data_gen.recording``).
 
 Format (``format_version`` 2). A finished dataset is a directory ``DIR/`` holding
 
@@ -30,7 +30,7 @@ dataset with seed s draws its initial state and then its actions from
 ``np.random.default_rng(np.random.SeedSequence([s, i]))``, so the data depend neither on how
 episodes are split over worker processes nor on how the work is split into runs or shards.
 
-Writing. Episodes are recorded in chunks of C episodes (chunk k holds episodes kC ..
+Writing (``data_gen.recording``). Episodes are recorded in chunks of C episodes (chunk k holds episodes kC ..
 min((k+1)C, N) - 1) into ``DIR.partial/``:
 
 * ``DIR.partial/plan.json``: the arguments that fix the data (env, episodes, steps, seed,
@@ -53,21 +53,9 @@ their ``DIR.partial/chunks/*`` into one ``DIR.partial/chunks/`` (with one ``plan
 running the command once more (any shard, or none), which only checks and assembles.
 """
 
-import errno
 import hashlib
 import json
 import math
-import multiprocessing
-import os
-import queue
-import re
-import shutil
-import time
-import uuid
-from datetime import datetime, timezone
-from multiprocessing import forkserver, get_context
-from multiprocessing.queues import Queue
-from multiprocessing.sharedctypes import Synchronized
 from pathlib import Path
 
 import numpy as np
@@ -75,157 +63,16 @@ import torch
 from tensordict import TensorDict
 from tqdm import tqdm
 
-from data_gen.mujoco_env import MujocoEnv
-from data_gen.policies import ACTION_SCHEMES, sample_actions, scheme_description
-from data_gen.registry import ENVS, make_env
 from nvae.errors import UserError
 
 FORMAT_VERSION = 2
 CHUNK_EPISODES = 8
 CHUNK_KEYS = ("pixels", "state", "action")  # recorded per chunk; ee_pos is derived from state
-WORKER_MODULES = ["data_gen.dataset"]  # imported once by the worker server, before any fork
 
 
 def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int, actions: str = "random_walk") -> str:
     """Stable cache directory name, e.g. ``pointmass-e1000-t30-s0-64px-random_walk``."""
     return f"{env}-e{episodes}-t{steps}-s{seed}-{image_size}px-{actions}"
-
-
-def episode_rng(seed: int, episode: int) -> np.random.Generator:
-    """The generator of episode ``episode`` in a dataset with seed ``seed``."""
-    return np.random.default_rng(np.random.SeedSequence([seed, episode]))
-
-
-def record_episode(
-    env: MujocoEnv, seed: int, episode: int, steps: int, actions: str = "random_walk"
-) -> dict[str, np.ndarray]:
-    """Record one episode of random actions from a uniformly drawn state at rest.
-
-    Runs the environment's simulator core (``place``, ``advance``, ``observe``: what its
-    torchrl ``reset`` and ``step`` run) without torchrl's per-step TensorDicts.
-
-    Arguments:
-        env: the environment to run.
-        seed: dataset seed.
-        episode: episode index i (with ``seed``, fixes the initial state and the actions).
-        steps: number of actions T.
-        actions: the action scheme, one of ``data_gen.policies.ACTION_SCHEMES``.
-
-    Returns:
-        dict with ``pixels`` uint8 (T+1, H, W, 3), ``state`` float32 (T+1, S) and ``action``
-        float32 (T, A).
-    """
-    rng = episode_rng(seed, episode)
-    init_state = env.sample_state(rng)
-    action_sequence = sample_actions(actions, rng, steps, len(env.action_names))
-    size = env.image_size
-    pixels = np.empty((steps + 1, size, size, 3), dtype=np.uint8)
-    states = np.empty((steps + 1, len(env.state_names)), dtype=np.float32)
-    env.place(init_state)
-    pixels[0], states[0] = env.observe()
-    for t, action in enumerate(action_sequence, start=1):
-        env.advance(action)
-        pixels[t], states[t] = env.observe()
-    return {"pixels": pixels, "state": states, "action": action_sequence}
-
-
-def start_worker_server(wait: bool = False) -> None:
-    """Start the process that forks rendering workers, importing ``WORKER_MODULES`` once.
-
-    Workers are forked from this clean server (no OpenGL context, no threads), so each starts
-    in milliseconds instead of re-importing torch and torchrl. Call it early (the CLI does,
-    before its own heavy imports) to overlap the server's imports with other work; later
-    calls do nothing.
-
-    Arguments:
-        wait: return only once the server has finished its imports (forks a no-op process).
-    """
-    forkserver.set_forkserver_preload(WORKER_MODULES)
-    forkserver.ensure_running()
-    if wait:
-        process = get_context("forkserver").Process(target=os.getpid)
-        process.start()
-        process.join()
-
-
-def generate_dataset(
-    env: str,
-    episodes: int,
-    steps: int,
-    seed: int,
-    out: Path,
-    workers: int = 2,
-    image_size: int = 64,
-    progress: bool = True,
-    actions: str = "random_walk",
-    shard: tuple[int, int] | None = None,
-    chunk_episodes: int = CHUNK_EPISODES,
-) -> Path:
-    """Record ``episodes`` episodes of ``steps`` random actions into ``out``, resuming the
-    chunks already in ``out.partial`` (see the module docstring).
-
-    Arguments:
-        env: registry name of the environment (see ``data_gen.ENVS``).
-        episodes: number of episodes N.
-        steps: actions per episode T (each episode has T+1 frames).
-        seed: dataset seed; episode i uses ``SeedSequence([seed, i])``.
-        out: dataset directory to create; must not exist yet.
-        workers: rendering processes, this one included: this process records chunks too,
-            W - 1 more are forked from the worker server (see :func:`start_worker_server`).
-        image_size: side of the square images in pixels.
-        progress: show a progress bar over episodes.
-        actions: the action scheme, one of ``data_gen.policies.ACTION_SCHEMES``.
-        shard: ``(i, n)``: record only shard i of n (None: all chunks).
-        chunk_episodes: episodes per chunk C (part of the plan: every run and shard of one
-            dataset must use the same).
-
-    Returns:
-        ``out`` once the dataset is complete; ``out.partial`` when this shard is done but
-        other shards' chunks are still missing.
-
-    Raises:
-        UserError: unknown ``env`` or scheme, non-positive counts, a bad shard, ``out``
-        exists already, or ``out.partial`` holds a dataset with other arguments.
-    """
-    out = Path(out)
-    _check_arguments(env, actions, shard, out, episodes=episodes, steps=steps, workers=workers,
-                     image_size=image_size, chunk_episodes=chunk_episodes)
-    start = time.perf_counter()
-    plan = {"format_version": FORMAT_VERSION, "env": env, "episodes": episodes, "steps": steps,
-            "seed": seed, "image_size": image_size, "actions": actions,
-            "chunk_episodes": chunk_episodes}
-    partial = _partial_dir(out)
-    chunks_dir = _open_partial(partial, plan, out)
-    n_chunks = math.ceil(episodes / chunk_episodes)
-    mine = range(n_chunks) if shard is None else range(shard[0] * n_chunks // shard[1],
-                                                       (shard[0] + 1) * n_chunks // shard[1])
-    done = _verified_chunks(chunks_dir, plan)
-    todo = [k for k in mine if k not in done]
-    probe = make_env(env, image_size=image_size)
-    bar = tqdm(total=sum(_chunk_range(plan, k)[1] for k in mine), unit="ep", disable=not progress,
-               desc=f"{env} episodes" + (f" (shard {shard[0]}/{shard[1]})" if shard else ""))
-    bar.update(sum(_chunk_range(plan, k)[1] for k in mine if k in done))
-    try:
-        _record_chunks(todo, plan, chunks_dir, probe, workers, bar)
-    finally:
-        bar.close()
-    missing = [k for k in range(n_chunks) if not (chunks_dir / _chunk_name(k)).is_dir()]
-    if missing and (out / "meta.json").exists():  # a concurrent shard assembled it meanwhile
-        probe.close()
-        return out
-    if missing:
-        probe.close()
-        if progress:
-            print(f"{partial}: {n_chunks - len(missing)} of {n_chunks} chunks present; the "
-                  f"dataset is assembled by the run that finds all of them (rerun any shard "
-                  f"when the others are done)")
-        return partial
-    try:
-        return _assemble(out, partial, plan, probe, time.perf_counter() - start)
-    except OSError:
-        if (out / "meta.json").exists():  # a concurrent shard assembled it (and took the chunks)
-            return out
-        raise
 
 
 def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dict]:
@@ -272,335 +119,18 @@ def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dic
     return TensorDict(arrays, batch_size=[meta["episodes"]]), meta
 
 
-# ----- internals: recording -----------------------------------------------------------------
-
-def _check_arguments(env: str, actions: str, shard: tuple[int, int] | None, out: Path,
-                     **counts: int) -> None:
-    """Raise a UserError naming the first bad argument of :func:`generate_dataset`."""
-    if env not in ENVS:
-        raise UserError(f"unknown env {env!r}; valid names: {', '.join(sorted(ENVS))}")
-    if actions not in ACTION_SCHEMES:
-        raise UserError(f"unknown action scheme {actions!r}; valid schemes: {', '.join(ACTION_SCHEMES)}")
-    for name, value in counts.items():
-        if value < 1:
-            raise UserError(f"{name} must be positive, got {value}")
-    if shard is not None and not 0 <= shard[0] < shard[1]:
-        raise UserError(f"shard must be (i, n) with 0 <= i < n, got {shard}")
-    if out.exists():
-        raise UserError(f"{out} already exists (a finished dataset); remove it or choose another --out")
-
-
-def _worker(plan: dict, chunks_dir: Path, todo: list[int], taken: Synchronized,
-            results: Queue) -> None:
-    """A rendering worker: takes the next chunk of ``todo`` (shared counter ``taken``) until
-    none is left or the parent died; puts each chunk's episode count, or an error line, on
-    ``results``."""
-    torch.set_num_threads(1)  # processes are the parallelism
-    parent = multiprocessing.parent_process()
-    env = None
-    try:
-        env = make_env(plan["env"], image_size=plan["image_size"])
-        while parent is None or parent.is_alive():
-            chunk = _take(todo, taken)
-            if chunk is None:
-                break
-            results.put(_write_chunk(env, plan, chunk, chunks_dir))
-    except BaseException as err:  # noqa: BLE001 - reported to the parent, which raises
-        results.put(f"{type(err).__name__}: {err}")
-    finally:
-        if env is not None:
-            env.close()
-
-
-def _take(todo: list[int], taken: Synchronized) -> int | None:
-    """The next chunk of ``todo`` no process has taken yet (None: all taken)."""
-    with taken.get_lock():
-        index = taken.value
-        taken.value += 1
-    return todo[index] if index < len(todo) else None
-
-
-def _write_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> int:
-    """Record chunk ``chunk`` and write it atomically to ``chunks_dir``; returns its episode count."""
-    first, count = _chunk_range(plan, chunk)
-    episodes = [record_episode(env, plan["seed"], i, plan["steps"], plan["actions"])
-                for i in range(first, first + count)]
-    tmp = chunks_dir / f".{_chunk_name(chunk)}.{os.getpid()}.{uuid.uuid4().hex[:8]}"
-    tmp.mkdir()
-    sums = {}
-    for key in CHUNK_KEYS:
-        array = np.stack([episode[key] for episode in episodes])
-        sums[key] = _digest(array)
-        np.save(tmp / f"{key}.npy", array)
-    (tmp / "chunk.json").write_text(json.dumps({"chunk": chunk, "first": first, "count": count,
-                                                "sha256": sums, "pid": os.getpid()}) + "\n")
-    try:
-        os.rename(tmp, chunks_dir / _chunk_name(chunk))
-    except OSError:  # written meanwhile by another run or shard: same bytes, keep theirs
-        shutil.rmtree(tmp, ignore_errors=True)
-    return count
-
-
-def _record_chunks(todo: list[int], plan: dict, chunks_dir: Path, probe: MujocoEnv,
-                   workers: int, bar: tqdm) -> None:
-    """Record the chunks ``todo`` in this process and W - 1 workers forked from the worker
-    server, each taking the next chunk when it is free."""
-    if workers == 1 or len(todo) < 2:
-        for chunk in todo:
-            bar.update(_write_chunk(probe, plan, chunk, chunks_dir))
-        return
-    start_worker_server()
-    context = get_context("forkserver")
-    taken, results = context.Value("q", 0), context.Queue()
-    processes = [context.Process(target=_worker, args=(plan, chunks_dir, todo, taken, results),
-                                 daemon=True)
-                 for _ in range(min(workers, len(todo)) - 1)]
-    for process in processes:
-        process.start()
-    remaining = len(todo)
-    try:
-        while (chunk := _take(todo, taken)) is not None:
-            bar.update(_write_chunk(probe, plan, chunk, chunks_dir))
-            remaining -= 1
-            remaining -= _drain(results, bar, block=False)
-        while remaining > 0:
-            if not any(process.is_alive() for process in processes) and results.empty():
-                raise RuntimeError(f"rendering workers exited with {remaining} chunks unfinished "
-                                   f"(exit codes {[p.exitcode for p in processes]})")
-            remaining -= _drain(results, bar, block=True)
-        for process in processes:
-            process.join()
-    finally:  # on an error or Ctrl-C, stop the workers this call started
-        for process in processes:
-            if process.is_alive():
-                process.terminate()
-
-
-def _drain(results: Queue, bar: tqdm, block: bool) -> int:
-    """Count the chunks the workers reported (waiting up to a second for one if ``block``)."""
-    count = 0
-    while True:
-        try:
-            message = results.get(timeout=1.0) if block and count == 0 else results.get_nowait()
-        except queue.Empty:
-            return count
-        if isinstance(message, str):
-            raise RuntimeError(f"a rendering worker failed: {message}")
-        bar.update(message)
-        count += 1
-
-
-def _partial_dir(out: Path) -> Path:
-    return out.parent / (out.name + ".partial")
-
-
-def _chunk_name(chunk: int) -> str:
-    return f"{chunk:06d}"
-
-
-def _chunk_range(plan: dict, chunk: int) -> tuple[int, int]:
-    """(first episode, episode count) of chunk ``chunk``."""
-    first = chunk * plan["chunk_episodes"]
-    return first, min(plan["chunk_episodes"], plan["episodes"] - first)
-
-
-def _open_partial(partial: Path, plan: dict, out: Path) -> Path:
-    """Create ``partial`` for ``plan``, or check that the one there has the same plan;
-    returns its chunk directory."""
-    try:
-        (partial / "chunks").mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise UserError(f"cannot write {partial} ({err.strerror}); choose another --out") from None
-    plan_file = partial / "plan.json"
-    if plan_file.exists():
-        try:
-            old = json.loads(plan_file.read_text())
-        except (OSError, json.JSONDecodeError):
-            old = None
-        if old != plan:
-            differ = ", ".join(f"{k} {old.get(k)!r} here, {v!r} now" for k, v in plan.items()
-                               if old and old.get(k) != v) or "unreadable plan.json"
-            raise UserError(f"{partial} holds an unfinished dataset with other arguments "
-                            f"({differ}); rerun with those, or remove it (rm -rf {partial}) "
-                            f"and run again to start {out} anew")
-    else:
-        tmp = partial / f".plan.{os.getpid()}.json"
-        tmp.write_text(json.dumps(plan, indent=2) + "\n")
-        os.replace(tmp, plan_file)
-    return partial / "chunks"
-
-
-def _verified_chunks(chunks_dir: Path, plan: dict) -> set[int]:
-    """Indices of the complete chunks whose files match their recorded checksums; a chunk that
-    fails is removed (it will be recorded again)."""
-    good = set()
-    n_chunks = math.ceil(plan["episodes"] / plan["chunk_episodes"])
-    for directory in sorted(chunks_dir.iterdir()):
-        if not re.fullmatch(r"\d{6}", directory.name):
-            continue  # a temporary directory of a killed run
-        chunk = int(directory.name)
-        if chunk < n_chunks and _chunk_problem(directory, plan, chunk) is None:
-            good.add(chunk)
-        else:
-            shutil.rmtree(directory, ignore_errors=True)
-    return good
-
-
-def _chunk_problem(directory: Path, plan: dict, chunk: int) -> str | None:
-    """What is wrong with a chunk directory, or None."""
-    try:
-        info = json.loads((directory / "chunk.json").read_text())
-        if (info["first"], info["count"]) != _chunk_range(plan, chunk):
-            return "wrong episode range"
-        for key in CHUNK_KEYS:
-            array = np.load(directory / f"{key}.npy", mmap_mode="r")
-            if len(array) != info["count"] or _digest(array) != info["sha256"][key]:
-                return f"{key}.npy checksum mismatch"
-    except (OSError, ValueError, KeyError, json.JSONDecodeError) as err:
-        return f"unreadable ({err})"
-    return None
-
-
-# ----- internals: assembling ----------------------------------------------------------------
-
-def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: float) -> Path:
-    """Concatenate the chunks into ``out`` (atomically) and remove ``partial``. The chunks are
-    trusted: those found at the start of the run were verified, the others written by it."""
-    meta, chunk_episodes = _metadata(plan, probe), plan["chunk_episodes"]
-    build = partial / f".assemble.{os.getpid()}.{uuid.uuid4().hex[:8]}"
-    (build / "data").mkdir(parents=True)
-    chunk_dirs = [partial / "chunks" / _chunk_name(k)
-                  for k in range(math.ceil(plan["episodes"] / chunk_episodes))]
-    infos = [json.loads((directory / "chunk.json").read_text()) for directory in chunk_dirs]
-    meta["arrays"] = {}
-    for key in CHUNK_KEYS:
-        shape, dtype = _concatenate([directory / f"{key}.npy" for directory in chunk_dirs],
-                                    build / "data" / f"{key}.npy")
-        meta["arrays"][key] = {"shape": list(shape), "dtype": str(dtype),
-                               "sha256": [info["sha256"][key] for info in infos]}
-    if meta.get("end_effectors"):
-        ee_pos = _ee_pos(probe, np.load(build / "data" / "state.npy", mmap_mode="r"))
-        np.save(build / "data" / "ee_pos.npy", ee_pos)
-        meta["arrays"]["ee_pos"] = {"shape": list(ee_pos.shape), "dtype": str(ee_pos.dtype),
-                                    "sha256": _chunk_digests(ee_pos, chunk_episodes)}
-    probe.close()
-    meta["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    meta["generation_seconds"] = round(seconds, 3)
-    (build / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
-    try:
-        os.rename(build, out)
-    except OSError:
-        if not (out / "meta.json").exists():
-            raise
-        shutil.rmtree(build, ignore_errors=True)  # a concurrent shard assembled it first
-    shutil.rmtree(partial, ignore_errors=True)
-    return out
-
-
-def _concatenate(parts: list[Path], target: Path) -> tuple[tuple[int, ...], np.dtype]:
-    """Write the ``.npy`` file of the ``parts`` concatenated along axis 0, copying their raw
-    bytes in the kernel (``copy_file_range``); returns its shape and dtype."""
-    headers = [_npy_header(part) for part in parts]
-    (_, shape, dtype), offsets = headers[0][:3], [header[3] for header in headers]
-    shape = (sum(header[1][0] for header in headers), *shape[1:])
-    with open(target, "wb") as out:
-        np.lib.format.write_array_header_1_0(
-            out, {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False,
-                  "shape": shape})
-        out.flush()
-        for part, offset in zip(parts, offsets):
-            with open(part, "rb") as src:
-                _copy_tail(src, out, offset)
-    return shape, dtype
-
-
-def _copy_tail(src, out, offset: int) -> None:
-    """Append the bytes of file ``src`` from ``offset`` on to file ``out``: in the kernel
-    where the file system allows, else through a buffer."""
-    length = os.fstat(src.fileno()).st_size - offset
-    try:
-        while length > 0:
-            copied = os.copy_file_range(src.fileno(), out.fileno(), length, offset)
-            if copied == 0:
-                raise OSError(errno.EIO, f"{src.name} ended early")
-            offset, length = offset + copied, length - copied
-    except OSError as err:
-        if err.errno not in (errno.EXDEV, errno.ENOSYS, errno.EOPNOTSUPP, errno.EINVAL):
-            raise
-        src.seek(offset)
-        shutil.copyfileobj(src, out)
-
-
-def _npy_header(file: Path) -> tuple[str, tuple[int, ...], np.dtype, int]:
-    """(file name, shape, dtype, offset of the data) of a ``.npy`` file.
-
-    Raises:
-        ValueError: not a ``.npy`` file, or a Fortran-ordered one.
-    """
-    with open(file, "rb") as handle:
-        version = np.lib.format.read_magic(handle)
-        read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                       else np.lib.format.read_array_header_2_0)
-        shape, fortran_order, dtype = read_header(handle)
-        if fortran_order:
-            raise ValueError("Fortran-ordered array")
-        return file.name, tuple(shape), dtype, handle.tell()
-
-
-def _ee_pos(env: MujocoEnv, state: np.ndarray) -> np.ndarray:
-    """End-effector positions float32 (N, T+1, 3 E) of the states (N, T+1, S), by forward
-    kinematics (``data_gen.kinematics``)."""
-    from data_gen.kinematics import forward_kinematics  # pytorch-kinematics: only here
-
-    flat = torch.from_numpy(np.array(state.reshape(-1, state.shape[-1])))
-    return forward_kinematics(env, flat).reshape(*state.shape[:2], -1).numpy().astype(np.float32)
-
-
-def _end_effectors(env: MujocoEnv) -> tuple[str, ...]:
-    """Site names of an articulated environment's end effectors; () for the others."""
-    return tuple(getattr(env, "end_effectors", ()))
-
-
-def _metadata(plan: dict, probe: MujocoEnv) -> dict:
-    """The ``meta.json`` dict without ``arrays``, ``created``, ``generation_seconds``."""
-    meta = {
-        "format_version": FORMAT_VERSION,
-        "env": plan["env"],
-        "dt": probe.dt,
-        "image_size": probe.image_size,
-        "state_names": list(probe.state_names),
-        "state_low": [float(v) for v in probe.state_low],
-        "state_high": [float(v) for v in probe.state_high],
-        "action_names": list(probe.action_names),
-        "action_low": [float(v) for v in probe.action_low],
-        "action_high": [float(v) for v in probe.action_high],
-        "episodes": plan["episodes"],
-        "steps": plan["steps"],
-        "frames": plan["episodes"] * (plan["steps"] + 1),
-        "seed": plan["seed"],
-        "actions": plan["actions"],
-        "action_scheme": scheme_description(plan["actions"]),
-        "chunk_episodes": plan["chunk_episodes"],
-    }
-    if _end_effectors(probe):
-        meta["end_effectors"] = list(_end_effectors(probe))
-    return meta
-
-
-# ----- internals: reading -------------------------------------------------------------------
-
 def _read_meta(path: Path) -> dict:
     """``path/meta.json``, or a UserError saying why there is none and what to run."""
     try:
         return json.loads((path / "meta.json").read_text())
     except (OSError, json.JSONDecodeError) as err:
-        partial = _partial_dir(path)
+        partial = partial_dir(path)
         if not path.exists() and (partial / "plan.json").exists():
             plan = json.loads((partial / "plan.json").read_text())
             n_chunks = math.ceil(plan["episodes"] / plan["chunk_episodes"])
             present = sum(1 for d in (partial / "chunks").glob("[0-9]" * 6))
             raise UserError(f"{path} is unfinished: {present} of {n_chunks} chunks in {partial}; "
-                            f"finish it with: {_generate_command(plan, path)}") from None
+                            f"finish it with: {generate_command(plan, path)}") from None
         what = "does not exist" if not path.exists() else f"has no readable meta.json ({err})"
         raise UserError(f"{path} {what}; generate it with: python -m data_gen --env ENV "
                         f"--episodes N --steps T --seed S --out {path}") from None
@@ -612,7 +142,7 @@ def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded
     if not file.exists():
         return f"{file.name} is missing"
     try:
-        _, got_shape, got_dtype, offset = _npy_header(file)
+        _, got_shape, got_dtype, offset = npy_header(file)
     except (OSError, ValueError) as err:
         return f"{file.name} has no valid .npy header ({err})"
     if (tuple(got_shape), got_dtype) != (shape, dtype):
@@ -621,7 +151,7 @@ def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded
     if size != expected:
         return f"{file.name} is truncated or padded ({size} bytes, expected {expected})"
     if verify:
-        digests = _chunk_digests(np.load(file, mmap_mode="r"), chunk_episodes,
+        digests = chunk_digests(np.load(file, mmap_mode="r"), chunk_episodes,
                                  desc=f"checking {file.name}")
         bad = [k for k, (got, want) in enumerate(zip(digests, recorded.get("sha256", [])))
                if got != want]
@@ -645,21 +175,53 @@ def _expected_layout(meta: dict) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
     return layout
 
 
-def _digest(array: np.ndarray) -> str:
+def partial_dir(out: Path) -> Path:
+    """``DIR.partial``, where the dataset ``DIR`` is recorded until it is complete."""
+    return out.parent / (out.name + ".partial")
+
+
+def chunk_name(chunk: int) -> str:
+    """Directory name of chunk ``chunk`` under ``DIR.partial/chunks/``."""
+    return f"{chunk:06d}"
+
+
+def chunk_range(plan: dict, chunk: int) -> tuple[int, int]:
+    """(first episode, episode count) of chunk ``chunk``."""
+    first = chunk * plan["chunk_episodes"]
+    return first, min(plan["chunk_episodes"], plan["episodes"] - first)
+
+
+def npy_header(file: Path) -> tuple[str, tuple[int, ...], np.dtype, int]:
+    """(file name, shape, dtype, offset of the data) of a ``.npy`` file.
+
+    Raises:
+        ValueError: not a ``.npy`` file, or a Fortran-ordered one.
+    """
+    with open(file, "rb") as handle:
+        version = np.lib.format.read_magic(handle)
+        read_header = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                       else np.lib.format.read_array_header_2_0)
+        shape, fortran_order, dtype = read_header(handle)
+        if fortran_order:
+            raise ValueError("Fortran-ordered array")
+        return file.name, tuple(shape), dtype, handle.tell()
+
+
+def digest(array: np.ndarray) -> str:
     """sha256 of an array's raw C-order bytes (read in place from a memory map)."""
     return hashlib.sha256(np.ascontiguousarray(array).reshape(-1).view(np.uint8)).hexdigest()
 
 
-def _chunk_digests(array: np.ndarray, chunk_episodes: int, desc: str | None = None) -> list[str]:
-    """``_digest`` of every chunk of episodes of ``array`` (N, ...); with ``desc``, a progress
+def chunk_digests(array: np.ndarray, chunk_episodes: int, desc: str | None = None) -> list[str]:
+    """``digest`` of every chunk of episodes of ``array`` (N, ...); with ``desc``, a progress
     bar for arrays over a GiB."""
     firsts = range(0, len(array), chunk_episodes)
     quiet = desc is None or array.nbytes < 2 ** 30
-    return [_digest(array[first:first + chunk_episodes])
+    return [digest(array[first:first + chunk_episodes])
             for first in tqdm(firsts, desc=desc, unit="chunk", disable=quiet)]
 
 
-def _generate_command(plan: dict, path: Path) -> str:
+def generate_command(plan: dict, path: Path) -> str:
     """The ``python -m data_gen`` command that (re)builds the dataset of ``plan`` at ``path``."""
     chunk = plan.get("chunk_episodes", CHUNK_EPISODES)
     return (f"python -m data_gen --env {plan.get('env', 'ENV')} "
@@ -672,4 +234,4 @@ def _generate_command(plan: dict, path: Path) -> str:
 
 def _regenerate_command(meta: dict, path: Path) -> str:
     """Remove the dataset described by ``meta`` and build it again."""
-    return f"rm -rf {path} && {_generate_command(meta, path)}"
+    return f"rm -rf {path} && {generate_command(meta, path)}"

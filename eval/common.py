@@ -151,7 +151,7 @@ def heldout_episodes(env: MujocoEnv, episodes: int, steps: int, actions: str = "
     Returns:
         A batch: ``pixels`` uint8 ``(B, T+1, H, W, 3)``, ``state`` ``(B, T+1, S)``, ``action`` ``(B, T, A)``.
     """
-    from data_gen.dataset import record_episode
+    from data_gen.recording import record_episode
 
     recorded = [record_episode(env, seed, k, steps, actions) for k in range(episodes)]
     return {key: torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state", "action")}

@@ -14,7 +14,8 @@ from tensordict import TensorDict
 
 from data_gen import ENVS, SequenceDataModule, make_env  # sets MUJOCO_GL before torchrl.envs
 from data_gen.datamodule import WindowDataset
-from data_gen.dataset import dataset_name, generate_dataset, load_dataset
+from data_gen.dataset import dataset_name, load_dataset
+from data_gen.recording import generate_dataset
 from data_gen.policies import ACTION_SCHEMES, sample_actions
 from nvae.errors import UserError
 from torchrl.envs.utils import check_env_specs  # noqa: I001  (imports mujoco)

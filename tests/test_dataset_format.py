@@ -14,7 +14,8 @@ import pytest
 import torch
 
 import data_gen  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
-from data_gen.dataset import generate_dataset, load_dataset, start_worker_server
+from data_gen.dataset import load_dataset
+from data_gen.recording import generate_dataset, start_worker_server
 from nvae.errors import UserError
 
 REPO = Path(__file__).resolve().parents[1]

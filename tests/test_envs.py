@@ -7,7 +7,8 @@ import torch
 from tensordict import TensorDict
 
 from data_gen import ENVS, make_env  # sets MUJOCO_GL before torchrl.envs
-from data_gen.dataset import generate_dataset, load_dataset
+from data_gen.dataset import load_dataset
+from data_gen.recording import generate_dataset
 from data_gen.registry import env_class
 from torchrl.envs.utils import check_env_specs  # noqa: I001  (imports mujoco)
 
