@@ -36,7 +36,7 @@ the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state 
   θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ, see :func:`nvae.control.resolved_motion_rate`, with J the
   pytorch-kinematics Jacobian of the end effectors, tracking the end-effector path of the
   joint-space line from start to goal, with g = ½ ‖θ − θ_ref‖² the distance to that line's
-  current point and α = 0.5 / Δt (:class:`ResolvedMotionRateOracle`; regulating straight at the goal, ẋ ∝ x_goal − x,
+  current point and α = 0.5 / Δt (:class:`eval.oracle.ResolvedMotionRateOracle`; regulating straight at the goal, ẋ ∝ x_goal − x,
   pinned reacher2 at its joint limits in 2 of 10 episodes); θ̇ is turned into actions by the
   joints' measured speed per unit action and clipped. With g = distance to mid-range instead,
   redundant arms (reacher3, Panda) reached the goal's end-effector position but not its joint
@@ -81,7 +81,8 @@ from eval.common import (
     writable_dir,
     write_json,
 )
-from nvae.control import PIDController, resolved_motion_rate
+from eval.oracle import make_oracle
+from nvae.control import PIDController
 from nvae.errors import UserError, exit_on_user_error
 from nvae.figures import errors_figure, rollout_frame, trajectories_figure
 
@@ -91,7 +92,6 @@ PAPER_GAINS = {"kp": 8.0, "ki": 2.0, "kd": 0.5}  # Jaques et al. 2021, here per 
 WIDTH_PER_STD = 2.0 * math.sqrt(3.0)  # width of a uniform distribution in standard deviations
 SHOWN_EPISODES = 5
 STEADY_STATE_FRACTION = 0.1
-RMRC_NULL_RATE = 0.5  # α Δt: share of the null-space joint error removed per step
 
 
 def latent_width(model: nn.Module, env: MujocoEnv, rng: np.random.Generator, num_states: int = 256) -> Tensor:
@@ -122,84 +122,6 @@ class LatentPID:
 
     def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
         return self.pid((self.x_goal - x_t) / self.width)
-
-
-class StatePID:
-    """Oracle for state spaces without a chain: PID on e_t = (s_goal − s_t) / (high − low)."""
-
-    def __init__(self, env: MujocoEnv, pid: PIDController):
-        self.pid = pid
-        self.width = torch.as_tensor(env.state_high - env.state_low, dtype=torch.float32)
-        self.goal: Tensor | None = None
-
-    def reset(self, goal: np.ndarray, x_goal: Tensor) -> None:
-        self.goal = torch.as_tensor(goal, dtype=torch.float32)
-        self.pid.reset()
-
-    def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
-        return self.pid((self.goal - state) / self.width)
-
-
-class ResolvedMotionRateOracle:
-    """Oracle for arms: task-space resolved motion rate control along a reference path.
-
-    The end effector follows x_ref,k = FK(θ_ref,k), the forward kinematics of the straight line
-    θ_ref,k = θ_0 + min(1, k / K) (θ_goal − θ_0) in joint space, which stays inside the joint box
-    (a pure task-space straight line can cross the unreachable region round the base and pin the
-    arm at its joint limits); K is the number of steps the largest joint move needs at 80% of
-    its speed. Each step, ẋ = (x_ref,k+1 − x_k) / Δt (feed-forward plus feedback),
-    θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ with g = ½ ‖θ − θ_ref,k+1‖² and α = 0.5 / Δt (the redundant
-    joints close half their distance to the reference per step, so a redundant arm ends at the
-    goal's joint angles, not only at its end-effector position), and the action is θ̇ over the
-    joints' measured speed per unit action, clipped (see the module doc).
-    """
-
-    SPEED_MARGIN = 0.8
-
-    def __init__(self, env: MujocoEnv, u_max: float = 1.0, alpha: float | None = None):
-        from data_gen import kinematics
-
-        self.env, self.kin, self.u_max = env, kinematics, u_max
-        self.alpha = RMRC_NULL_RATE / env.dt if alpha is None else alpha
-        self.speed = joint_speed_per_action(env)
-        self.goal: Tensor | None = None
-        self.start: Tensor | None = None
-        self.k = 0
-
-    def reset(self, goal: np.ndarray, x_goal: Tensor) -> None:
-        self.goal, self.start, self.k = torch.as_tensor(goal, dtype=torch.float64), None, 0
-
-    def _reference(self, k: int) -> tuple[Tensor, Tensor]:
-        """(θ_ref,k, x_ref,k): the joint-space line at step k and its end-effector positions."""
-        step = self.u_max * self.SPEED_MARGIN * self.speed.abs() * self.env.dt
-        steps = max(1, math.ceil(float(((self.goal - self.start).abs() / step).max())))
-        theta = self.start + min(1.0, k / steps) * (self.goal - self.start)
-        return theta, self.kin.forward_kinematics(self.env, theta[None])[0]
-
-    def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
-        q = state.to(torch.float64)[None]
-        if self.start is None:
-            self.start = q[0].clone()
-        ee, jac = self.kin.forward_kinematics(self.env, q)[0], self.kin.jacobian(self.env, q)[0]
-        self.k += 1
-        theta_ref, ee_ref = self._reference(self.k)
-        task_velocity = (ee_ref - ee) / self.env.dt
-        cost_gradient = q[0] - theta_ref  # ∂/∂θ of ½ ‖θ − θ_ref‖²
-        qdot = resolved_motion_rate(jac, task_velocity, cost_gradient, self.alpha)
-        return (qdot / self.speed).clamp(-self.u_max, self.u_max).float()
-
-
-def joint_speed_per_action(env: MujocoEnv, probe: float = 0.5) -> Tensor:
-    """Joint speed per unit of action (rad/s), measured: one step of u = probe on every joint from
-    the middle of the state box, minus the drift of one step of u = 0, over probe · Δt."""
-    middle = torch.as_tensor((env.state_low + env.state_high) / 2, dtype=torch.float32)
-    moved = []
-    for u in (probe, 0.0):
-        td = env.reset(TensorDict({"init_state": middle}, batch_size=[]))
-        td["action"] = torch.full((len(env.action_names),), u)
-        moved.append(env.step(td)["next"]["state"].double() - middle.double())
-    speed = (moved[0] - moved[1]) / (probe * env.dt)
-    return torch.where(speed.abs() > 1e-6, speed, torch.ones_like(speed))
 
 
 def run_episode(
@@ -400,14 +322,6 @@ def run_control(
     pairs = [(env.sample_state(episode_rng), env.sample_state(episode_rng)) for _ in range(episodes)]
     tolerance_m = tolerance * float(np.max(env.state_high - env.state_low))
 
-    def make_oracle():
-        if oracle_space == "task" or (oracle_space == "auto" and getattr(env, "end_effectors", ())):
-            if not getattr(env, "end_effectors", ()):
-                raise UserError(f"{type(env).__name__} has no kinematic chain; use the joint-space oracle")
-            return ResolvedMotionRateOracle(env, u_max), "resolved_motion_rate"
-        terms = check_gains(oracle_terms, kp, ki if "i" in oracle_terms else 0.0, kd if "d" in oracle_terms else 0.0)
-        return StatePID(env, PIDController(**terms, dt=env.dt, u_max=u_max)), f"state_{oracle_terms}"
-
     def evaluate(policy, name: str, prefix: str, with_gif: bool) -> tuple[dict, dict]:
         with torch_threads(1):
             runs = [run_episode(model, env, policy, start, goal, horizon, record_frames=with_gif and k == 0)
@@ -424,7 +338,7 @@ def run_control(
         return summary, figures
 
     if controller == "oracle":
-        policy, kind = make_oracle()
+        policy, kind = make_oracle(env, oracle_space, oracle_terms, kp, ki, kd, u_max)
         metrics, figures = evaluate(policy, "oracle", "", gif)
         metrics = {"controller": "oracle", "oracle_kind": kind, **metrics}
     else:
@@ -432,7 +346,7 @@ def run_control(
         metrics, figures = evaluate(LatentPID(model, pid, width), controller.upper(), "", gif)
         metrics = {"controller": controller, **metrics}
         if oracle:
-            policy, kind = make_oracle()
+            policy, kind = make_oracle(env, oracle_space, oracle_terms, kp, ki, kd, u_max)
             oracle_metrics, _ = evaluate(policy, "oracle", "oracle_", False)
             metrics["oracle"] = {"oracle_kind": kind, **oracle_metrics}
     metrics = {
