@@ -236,6 +236,15 @@ def base_parser(prog: str, description: str) -> argparse.ArgumentParser:
     return parser
 
 
+def add_heldout_state_args(parser: argparse.ArgumentParser, grid: int, max_states: int) -> None:
+    """``--grid``, ``--max-states`` and ``--seed``: the held-out true states an evaluation encodes
+    (see :func:`eval.latent_map.heldout_states`)."""
+    parser.add_argument("--grid", type=positive_int, default=grid, help=f"held-out grid states per axis (default: {grid})")
+    parser.add_argument("--max-states", type=positive_int, default=max_states,
+                        help=f"largest grid; above it, this many uniform held-out states (default: {max_states})")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the uniform states (and of any other sampling; default: 0)")
+
+
 def writable_dir(path: Path) -> Path:
     """Create ``path`` if needed and check that files can be written in it.
 

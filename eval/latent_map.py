@@ -28,6 +28,7 @@ from torch import nn
 
 from data_gen.mujoco_env import MujocoEnv
 from eval.common import (
+    add_heldout_state_args,
     base_parser,
     encode_states,
     end_effector_positions,
@@ -179,13 +180,10 @@ def main(argv: list[str] | None = None) -> dict:
     parser = base_parser("python -m eval.latent_map",
                          "Latent map, latent/true-state correlation, smoothness and held-out KL of a trained model.")
     add = parser.add_argument
-    add("--grid", type=positive_int, default=20, help="held-out grid states per axis (default: 20)")
-    add("--max-states", type=positive_int, default=4096,
-        help="largest grid; above it, this many uniform held-out states (default: 4096)")
+    add_heldout_state_args(parser, grid=20, max_states=4096)
     add("--neighbours", type=positive_int, default=10, help="k of the local-smoothness score (default: 10)")
     add("--kl-sequences", type=int, default=16, help="fresh sequences for the held-out KL (0: skip; default: 16)")
     add("--kl-steps", type=positive_int, default=10, help="transitions per held-out sequence (default: 10)")
-    add("--seed", type=int, default=0, help="seed of the uniform states and the KL samples (default: 0)")
     args = parser.parse_args(argv)
     if args.kl_sequences < 0 or args.kl_steps < 2:
         parser.error("--kl-sequences must be >= 0 and --kl-steps >= 2")

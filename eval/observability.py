@@ -31,12 +31,12 @@ from torch.func import jvp
 
 from data_gen.mujoco_env import MujocoEnv
 from eval.common import (
+    add_heldout_state_args,
     base_parser,
     encode_states,
     load_for_cli,
     log_to_tensorboard,
     positive_float,
-    positive_int,
     save_figure,
     to_jsonable,
     writable_dir,
@@ -141,11 +141,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser = base_parser("python -m eval.observability",
                          "Decoder-Jacobian singular values, numerical rank and condition number over the true space.")
     add = parser.add_argument
-    add("--grid", type=positive_int, default=15, help="held-out grid states per axis (default: 15)")
-    add("--max-states", type=positive_int, default=1024,
-        help="largest grid; above it, this many uniform held-out states (default: 1024)")
+    add_heldout_state_args(parser, grid=15, max_states=1024)
     add("--rtol", type=positive_float, default=1e-3, help="rank threshold relative to the largest σ (default: 1e-3)")
-    add("--seed", type=int, default=0, help="seed of the uniform states (default: 0)")
     args = parser.parse_args(argv)
     writable_dir(args.out)
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
