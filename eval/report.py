@@ -28,7 +28,7 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50) -> dict:
         results["control"] = run_control(
             model, env, out_dir / "control", episodes=control_episodes, env_name=data_hparams["env"], oracle=False
         )
-    frames = trainer.global_step * data_hparams["batch_size"] * (data_hparams["seq_len"] + 1)
+    frames = trainer.global_step * trainer.world_size * data_hparams["batch_size"] * (data_hparams["seq_len"] + 1)
     lines = [
         "",
         f"run directory     {run_dir}",
