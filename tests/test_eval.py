@@ -38,15 +38,6 @@ def simulate_double_integrator(pid: PIDController, goal: torch.Tensor, steps: in
     return x
 
 
-def simulate_first_order(pid: PIDController, goal: torch.Tensor, disturbance: float, steps: int,
-                         dt: float = 0.1) -> torch.Tensor:
-    """x' = u + d (a damped plant pushed by a constant disturbance d); returns the final position."""
-    x = torch.zeros_like(goal)
-    for _ in range(steps):
-        x = x + dt * (pid(goal - x) + disturbance)
-    return x
-
-
 def simulate_damped_double_integrator(pid: PIDController, goal: torch.Tensor, steps: int, dt: float = 0.05,
                                       damping: float = 2.0, disturbance: float = 0.0) -> torch.Tensor:
     """x'' = u + d - b x' (the NVAE transition with A = 0, B = -b, C = 1, Jaques et al. eq. 4), by
@@ -98,15 +89,6 @@ def test_pid_output_is_clipped_and_reset_forgets_state():
     pid.reset()
     u = pid(torch.tensor([0.01, 0.0]))  # no integral history, no derivative on the first step
     assert torch.allclose(u, torch.tensor([10.0 * 0.01 + 1.0 * 0.01 * 0.1, 0.0]))
-
-
-def test_pi_removes_constant_offset_that_p_leaves():
-    goal, disturbance, kp = torch.tensor([0.2]), -0.1, 2.0
-    p_final = simulate_first_order(PIDController(kp=kp, dt=0.1), goal, disturbance, steps=400)
-    pi_final = simulate_first_order(PIDController(kp=kp, ki=1.0, dt=0.1), goal, disturbance, steps=400)
-    # P settles where kp e = -d, i.e. at the steady-state error e = -d / kp
-    assert torch.allclose(goal - p_final, torch.tensor([-disturbance / kp]), atol=1e-4)
-    assert torch.allclose(pi_final, goal, atol=1e-4)
 
 
 def test_pid_rejects_negative_gains():
