@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 from typing import TYPE_CHECKING
 
+import numpy as np
 import pytorch_kinematics as pk
 import pytorch_kinematics.mjcf as pk_mjcf
 import torch
@@ -69,6 +70,24 @@ def forward_kinematics(env: ArticulatedEnv, q: torch.Tensor) -> torch.Tensor:
     positions = [chain.forward_kinematics(q64[:, cols]).get_matrix()[:, :3, 3]
                  for chain, cols in _chains_and_columns(env)]
     return torch.cat(positions, dim=-1).to(q.dtype)
+
+
+def end_effector_positions(env, states: np.ndarray) -> np.ndarray | None:
+    """World positions of the end effectors at joint states, by :func:`forward_kinematics`.
+
+    Arguments:
+        env: any environment.
+        states: (..., S) joint angles in the order of ``env.state_names``.
+
+    Returns:
+        (..., 3 E) float64, or None for an environment without a kinematic chain (point mass,
+        fetch: no ``end_effectors``).
+    """
+    if not getattr(env, "end_effectors", ()):
+        return None
+    states = np.asarray(states)
+    q = torch.as_tensor(states.reshape(-1, states.shape[-1]), dtype=DTYPE)
+    return forward_kinematics(env, q).numpy().reshape(*states.shape[:-1], -1)
 
 
 def jacobian(env: ArticulatedEnv, q: torch.Tensor) -> torch.Tensor:

@@ -375,7 +375,9 @@ def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: f
         meta["arrays"][key] = {"shape": list(shape), "dtype": str(dtype),
                                "sha256": [info["sha256"][key] for info in infos]}
     if meta.get("end_effectors"):
-        ee_pos = _ee_pos(probe, np.load(build / "data" / "state.npy", mmap_mode="r"))
+        from data_gen.kinematics import end_effector_positions  # pytorch-kinematics: only here
+
+        ee_pos = end_effector_positions(probe, np.load(build / "data" / "state.npy")).astype(np.float32)
         np.save(build / "data" / "ee_pos.npy", ee_pos)
         meta["arrays"]["ee_pos"] = {"shape": list(ee_pos.shape), "dtype": str(ee_pos.dtype),
                                     "sha256": chunk_digests(ee_pos, chunk_episodes)}
@@ -425,15 +427,6 @@ def _copy_tail(src, out, offset: int) -> None:
             raise
         src.seek(offset)
         shutil.copyfileobj(src, out)
-
-
-def _ee_pos(env: MujocoEnv, state: np.ndarray) -> np.ndarray:
-    """End-effector positions float32 (N, T+1, 3 E) of the states (N, T+1, S), by forward
-    kinematics (``data_gen.kinematics``)."""
-    from data_gen.kinematics import forward_kinematics  # pytorch-kinematics: only here
-
-    flat = torch.from_numpy(np.array(state.reshape(-1, state.shape[-1])))
-    return forward_kinematics(env, flat).reshape(*state.shape[:2], -1).numpy().astype(np.float32)
 
 
 def _end_effectors(env: MujocoEnv) -> tuple[str, ...]:

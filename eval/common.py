@@ -157,16 +157,6 @@ def heldout_episodes(env: MujocoEnv, episodes: int, steps: int, actions: str = "
     return {key: torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state", "action")}
 
 
-def end_effector_positions(env: MujocoEnv, states: np.ndarray) -> np.ndarray | None:
-    """``(N, 3 E)`` world positions of the end effectors (pytorch-kinematics forward kinematics),
-    or None for an environment without a kinematic chain (point mass, fetch)."""
-    if not getattr(env, "end_effectors", ()):
-        return None
-    from data_gen.kinematics import forward_kinematics
-
-    return forward_kinematics(env, torch.as_tensor(states, dtype=torch.float64)).numpy()
-
-
 # ----- TensorBoard ----------------------------------------------------------------------
 
 

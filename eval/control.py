@@ -62,13 +62,13 @@ from tensordict import TensorDict
 from torch import Tensor, nn
 from tqdm import tqdm
 
+from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
 from eval.common import (
     base_parser,
     decode_latent,
     encode_pixels,
     encode_states,
-    end_effector_positions,
     load_for_cli,
     log_to_tensorboard,
     non_negative_float,

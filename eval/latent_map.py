@@ -26,12 +26,12 @@ import numpy as np
 import torch
 from torch import nn
 
+from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
 from eval.common import (
     add_heldout_state_args,
     base_parser,
     encode_states,
-    end_effector_positions,
     heldout_episodes,
     load_for_cli,
     log_to_tensorboard,
