@@ -43,7 +43,14 @@ from eval.common import (
 )
 from nvae.errors import exit_on_user_error
 from nvae.figures import latent_map_figure
-from nvae.metrics import affine_r2, affine_r2_per_axis, correlation_matrix, local_smoothness, match_axes
+from nvae.metrics import (
+    affine_r2,
+    affine_r2_per_axis,
+    correlation_matrix,
+    latent_axis_order,
+    local_smoothness,
+    match_axes,
+)
 
 
 def grid_states(low: np.ndarray, high: np.ndarray, grid: int) -> np.ndarray:
@@ -161,8 +168,7 @@ def run_latent_map(
         metrics["ee_local_smoothness"] = local_smoothness(latents, ee_t, metrics["local_smoothness_k"])
     if kl_sequences > 0:
         metrics.update(heldout_loss_terms(model, env, kl_sequences, kl_steps, seed))
-    order = [int(p) for p in match.perm if p >= 0]
-    order += [d for d in range(latents.shape[1]) if d not in order]
+    order = latent_axis_order(match, latents.shape[1])
     fig = latent_map_figure(states, latents.numpy(), env.state_low, env.state_high, env.state_names, order, ee_pos)
     metrics["files"] = {"figure": save_figure(fig, out_dir / "latent_map.png").name}
     metrics = to_jsonable(metrics)

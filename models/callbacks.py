@@ -11,7 +11,7 @@ from torch import Tensor
 
 from nvae.distributions import latent_mean
 from nvae.figures import latent_map_figure
-from nvae.metrics import affine_r2, correlation_matrix, local_smoothness, match_axes
+from nvae.metrics import affine_r2, correlation_matrix, latent_axis_order, local_smoothness, match_axes
 
 
 def _experiment(trainer: L.Trainer):
@@ -52,8 +52,7 @@ class LatentMapLogger(L.Callback):
         if experiment is not None:
             meta = datamodule.meta
             ee_pos = episodes["ee_pos"].flatten(0, 1)[: self.max_frames].numpy() if "ee_pos" in episodes.keys() else None
-            order = [int(p) for p in match.perm if p >= 0]
-            order += [d for d in range(latents.shape[1]) if d not in order]
+            order = latent_axis_order(match, latents.shape[1])
             figure = latent_map_figure(states.numpy(), latents.numpy(), meta["state_low"], meta["state_high"],
                                        meta["state_names"], order, ee_pos)
             experiment.add_figure("latent_map", figure, global_step=trainer.global_step)

@@ -73,6 +73,18 @@ def match_axes(corr: Tensor) -> AxisMatch:
     return AxisMatch(perm, signs, abs_r)
 
 
+def latent_axis_order(match: AxisMatch, latent_dim: int) -> list[int]:
+    """Latent axes in the order of the true axes they are matched to, then the unmatched ones
+    (the panel order of latent maps).
+
+    Arguments:
+        match: from :func:`match_axes`.
+        latent_dim: D.
+    """
+    order = [int(p) for p in match.perm if p >= 0]
+    return order + [d for d in range(latent_dim) if d not in order]
+
+
 def pearson_per_axis(latents: Tensor, states: Tensor) -> Tensor:
     """For each true axis, ``|r|`` with the latent axis :func:`match_axes` assigns to it.
 

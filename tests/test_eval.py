@@ -20,6 +20,7 @@ from nvae.metrics import (
     affine_r2_per_axis,
     correlation_matrix,
     jacobian_spectrum,
+    latent_axis_order,
     local_smoothness,
     match_axes,
     pearson_per_axis,
@@ -135,6 +136,11 @@ def test_correlation_of_constant_axis_is_zero(states):
     latents = torch.cat([states[:, :1], torch.ones(500, 1)], dim=1)
     corr = correlation_matrix(latents, states)
     assert corr.shape == (2, 2) and torch.all(corr[1] == 0)
+
+
+def test_latent_axis_order_follows_the_true_axes_then_the_rest():
+    match = match_axes(torch.tensor([[0.1, 0.9], [0.0, 0.1], [0.8, 0.2]]))  # D = 3 latents, S = 2 states
+    assert latent_axis_order(match, 3) == [2, 0, 1]
 
 
 def test_match_axes_recovers_three_axis_permutation_with_signs():
