@@ -218,6 +218,22 @@ def summarise(
     return summary, errors
 
 
+def control_task(
+    model: nn.Module, env: MujocoEnv, episodes: int, tolerance: float, seed: int, width_states: int = 256
+) -> tuple[Tensor, list[tuple[np.ndarray, np.ndarray]], float]:
+    """What a control evaluation fixes from its seed: the latent width, the start/goal pairs and
+    the success radius.
+
+    Returns:
+        ``(w_x (D,), [(start (S,), goal (S,))] * episodes, tolerance × the largest side of the
+        state box)``; the widths and the pairs come from independent streams of ``seed``.
+    """
+    width_rng, episode_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+    width = latent_width(model, env, width_rng, num_states=width_states)
+    pairs = [(env.sample_state(episode_rng), env.sample_state(episode_rng)) for _ in range(episodes)]
+    return width, pairs, tolerance * float(np.max(env.state_high - env.state_low))
+
+
 def quick_control(
     model: nn.Module, env: MujocoEnv, episodes: int = 4, horizon: int = 30, kp: float = PAPER_GAINS["kp"],
     tolerance: float = 0.05, seed: int = 0,
@@ -229,12 +245,10 @@ def quick_control(
     Returns:
         ``{"success_rate", "final_error_median", "steady_state_error", ...}`` (see :func:`summarise`).
     """
-    width_rng, episode_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    policy = LatentPID(model, PIDController(kp, dt=env.dt), latent_width(model, env, width_rng, num_states=64))
-    pairs = [(env.sample_state(episode_rng), env.sample_state(episode_rng)) for _ in range(episodes)]
+    width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed, width_states=64)
+    policy = LatentPID(model, PIDController(kp, dt=env.dt), width)
     with torch_threads(1):
         states = np.stack([run_episode(model, env, policy, start, goal, horizon)["states"] for start, goal in pairs])
-    tolerance_m = tolerance * float(np.max(env.state_high - env.state_low))
     summary, _ = summarise(env, np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs]), states, tolerance_m)
     return summary
 
@@ -317,10 +331,7 @@ def run_control(
         raise UserError(f"latent axis i drives action i: need latent_dim {model.latent_dim} == "
                         f"{len(env.action_names)} actions (use --controller oracle)")
     writable_dir(out_dir)
-    width_rng, episode_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    width = latent_width(model, env, width_rng)
-    pairs = [(env.sample_state(episode_rng), env.sample_state(episode_rng)) for _ in range(episodes)]
-    tolerance_m = tolerance * float(np.max(env.state_high - env.state_low))
+    width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed)
 
     def evaluate(policy, name: str, prefix: str, with_gif: bool) -> tuple[dict, dict]:
         with torch_threads(1):
