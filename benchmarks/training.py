@@ -32,6 +32,7 @@ import lightning as L
 import torch
 
 from data_gen import SequenceDataModule
+from data_gen.datamodule import WindowDataset
 from experiments.pointmass_seeds import machine
 from models import NVAE
 from models.guards import CollapseMonitor, NumericalGuard
@@ -48,21 +49,13 @@ def build_model(args: argparse.Namespace) -> NVAE:
 
 
 def in_memory_batches(datamodule: SequenceDataModule, count: int, seed: int = 0) -> list[dict[str, torch.Tensor]]:
-    """``count`` batches of random training windows, cut once with batched indexing."""
-    h = datamodule.hparams
-    episodes = datamodule._train  # noqa: SLF001 - the loaded training episodes, as the loader sees them
+    """``count`` batches of random training windows, cut once (by the loader's own batched
+    gather, :meth:`data_gen.datamodule.WindowDataset.__getitems__`)."""
+    windows = WindowDataset(datamodule._train, datamodule.hparams.seq_len)  # noqa: SLF001 - the loaded episodes
     generator = torch.Generator().manual_seed(seed)
-    starts_per_episode = episodes["action"].shape[1] - h.seq_len + 1
-    batches = []
-    for _ in range(count):
-        episode = torch.randint(len(episodes), (h.batch_size, 1), generator=generator)
-        frames = torch.randint(starts_per_episode, (h.batch_size, 1), generator=generator) + torch.arange(h.seq_len + 1)
-        batches.append({
-            "pixels": episodes["pixels"][episode, frames],
-            "state": episodes["state"][episode, frames],
-            "action": episodes["action"][episode, frames[:, :-1]],
-        })
-    return batches
+    return [windows.__getitems__(torch.randint(len(windows), (datamodule.hparams.batch_size,),
+                                               generator=generator).tolist())
+            for _ in range(count)]
 
 
 def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]]) -> float:
