@@ -33,7 +33,7 @@ import torch  # noqa: E402
 
 from eval.common import encode_pixels, load_for_cli, torch_threads, writable_dir  # noqa: E402
 from eval.control import PAPER_GAINS, LatentPID, latent_width, run_episode  # noqa: E402
-from experiments.pointmass_seeds import machine  # noqa: E402
+from benchmarks.machine import machine  # noqa: E402
 from nvae.control import PIDController  # noqa: E402
 from nvae.errors import OneLineArgumentParser, exit_on_user_error  # noqa: E402
 

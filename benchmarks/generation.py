@@ -1,6 +1,6 @@
 """Dataset generation speed of every environment: 1 and 2 worker processes, against the floor.
 
-    python -m benchmarks.generation [--episodes 400] [--steps 30] [--envs NAME ...] [--out DIR]
+    python -m benchmarks.generation [--episodes 400] [--steps 30] [--repeats 2] [--envs NAME ...] [--out DIR]
     python -m benchmarks.generation --smoke     # tiny sizes, two envs, to check that it runs
 
 For each environment, measured side by side in one run:
@@ -19,6 +19,8 @@ For each environment, measured side by side in one run:
   once, before any timing, as the CLI overlaps them with its own start-up (the one-off cost
   is reported as ``worker_server_seconds``).
 
+Each environment's four measurements run ``--repeats`` times in turn, and each figure is the
+best of its repeats (the least disturbed by other work; every repeat is kept in the JSON).
 Ratios: ``1 worker / bare`` and ``2 workers / 2 bare`` (target >= 80%: the pipeline keeps
 the frame rate of the bare loop per worker), ``2 workers / 1`` (target >= 1.7x) and
 ``2 bare / 1 bare`` (what this machine allows two processes).
@@ -42,7 +44,7 @@ import data_gen.kinematics  # noqa: F401  (one-off import of pytorch-kinematics,
 
 import mujoco  # noqa: E402  (after data_gen)
 import numpy as np
-from experiments.pointmass_seeds import machine
+from benchmarks.machine import StealMeter, machine, steal_text
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -104,6 +106,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=400)
     parser.add_argument("--steps", type=int, default=30)
+    parser.add_argument("--repeats", type=int, default=2, help="measurements of each figure; the best is kept")
     parser.add_argument("--envs", nargs="+", default=None, choices=list(ENVS),
                         help="default: all (--smoke: pointmass and reacher2)")
     parser.add_argument("--out", type=Path, default=None,
@@ -121,22 +124,11 @@ def main(argv: list[str] | None = None) -> list[dict]:
     start_worker_server(wait=True)
     server_seconds = time.perf_counter() - started
     rows = []
-    for name in args.envs:
-        frames = args.episodes * (args.steps + 1)
-        row = {
-            "env": name,
-            "frames": frames,
-            "bare_fps": bare_loop_fps(name, frames // 2),
-            "two_bare_fps": parallel_bare_loop_fps(name, frames // 2),
-            "one_worker_fps": pipeline_fps(name, args.episodes, args.steps, 1),
-            "two_workers_fps": pipeline_fps(name, args.episodes, args.steps, 2),
-        }
-        row["pipeline_vs_bare"] = row["one_worker_fps"] / row["bare_fps"]
-        row["two_workers_vs_two_bare"] = row["two_workers_fps"] / row["two_bare_fps"]
-        row["two_vs_one"] = row["two_workers_fps"] / row["one_worker_fps"]
-        row["two_bare_vs_bare"] = row["two_bare_fps"] / row["bare_fps"]
-        rows.append(row)
-        print(json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()}), flush=True)
+    with StealMeter() as steal:
+        for name in args.envs:
+            rows.append(measure_env(name, args))
+            print(json.dumps({k: round(v, 3) if isinstance(v, float) else v for k, v in rows[-1].items()
+                              if k != "repeats"}), flush=True)
     summary = {
         "machine": machine(),
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -144,21 +136,50 @@ def main(argv: list[str] | None = None) -> list[dict]:
         "worker_server_seconds": round(server_seconds, 2),
         # 1-minute load averages: well above 0 means other work shared the cores (ratios unsafe)
         "load_average_before_after": [round(load_before, 2), round(os.getloadavg()[0], 2)],
+        "steal_share": steal.share,
         "episodes": args.episodes,
         "steps": args.steps,
+        "repeats": args.repeats,
         "rows": rows,
     }
+    write_results(summary, args)
+    return rows
+
+
+def measure_env(name: str, args: argparse.Namespace) -> dict:
+    """One table row: the four frame rates of ``name`` (best of ``args.repeats``, each repeat
+    measuring all four in turn), every repeat's figures, and the ratios."""
+    frames = args.episodes * (args.steps + 1)
+    repeats = {"bare_fps": [], "two_bare_fps": [], "one_worker_fps": [], "two_workers_fps": []}
+    for _ in range(args.repeats):
+        repeats["bare_fps"].append(bare_loop_fps(name, frames // 2))
+        repeats["two_bare_fps"].append(parallel_bare_loop_fps(name, frames // 2))
+        repeats["one_worker_fps"].append(pipeline_fps(name, args.episodes, args.steps, 1))
+        repeats["two_workers_fps"].append(pipeline_fps(name, args.episodes, args.steps, 2))
+    row = {"env": name, "frames": frames, **{key: max(values) for key, values in repeats.items()}}
+    row["pipeline_vs_bare"] = row["one_worker_fps"] / row["bare_fps"]
+    row["two_workers_vs_two_bare"] = row["two_workers_fps"] / row["two_bare_fps"]
+    row["two_vs_one"] = row["two_workers_fps"] / row["one_worker_fps"]
+    row["two_bare_vs_bare"] = row["two_bare_fps"] / row["bare_fps"]
+    row["repeats"] = repeats
+    return row
+
+
+def write_results(summary: dict, args: argparse.Namespace) -> None:
+    """``generation.json`` and the ``generation.md`` table under ``args.out``."""
+    rows = summary["rows"]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "generation.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
         f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps}"
         f"{'' if args.envs == list(ENVS) else ' --envs ' + ' '.join(args.envs)}` "
-        f"({args.episodes} × {args.steps + 1} frames of 64×64 per run). Frames/s; the worker "
+        f"({args.episodes} × {args.steps + 1} frames of 64×64 per run; best of {args.repeats} repeats). "
+        f"Frames/s; the worker "
         f"server's one-off imports ({summary['worker_server_seconds']:.1f} s) are not in the "
         f"pipeline figures (see the module docstring). Load average before / after: "
         f"{summary['load_average_before_after'][0]} / {summary['load_average_before_after'][1]} "
-        f"(other work on the machine makes the ratios unreliable).",
+        f"(other work on the machine makes the ratios unreliable); {steal_text(summary['steal_share'])}.",
         "",
         "| env | bare loop | 2 bare loops | 1 worker | 2 workers | 1 worker / bare | "
         "2 workers / 2 bare | 2 workers / 1 | 2 bare / 1 bare |",
@@ -173,7 +194,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
         )
     (args.out / "generation.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    return rows
 
 
 if __name__ == "__main__":

@@ -2,8 +2,7 @@
 
     python -m benchmarks.training [--episodes 200] [--timed-steps 100] [--repeats 2]
 
-Measured side by side in one run, in this process, alternating ``--repeats`` times (the best of
-each is reported):
+Measured side by side in one run, in this process, alternating ``--repeats`` times:
 
 * ``bare``: a plain loop over the same network, batch and loss on in-memory tensors: windows cut
   once from the episodes in RAM, then ``loss_terms`` → weighted sum → ``backward`` → Adam step;
@@ -16,12 +15,18 @@ each is reported):
   can keep up.
 
 Each rate is training images/s, frames of the windows (B · (L+1) per step), over
-``--timed-steps`` steps after ``--warmup`` untimed ones. Writes
+``--timed-steps`` steps after ``--warmup`` untimed ones. Two figures of pipeline / bare are
+reported: the ratio of the best rates, and the median of the ratios of each repeat's pair, which
+ran next to each other (a burst of other work on the machine slows one pair, not the median).
+Beside wall time, each rate is also taken in this process's CPU time, which time taken by other
+virtual machines on the host (steal) does not count; its ratio says how much more work the
+pipeline does. The host's steal share over the run is reported too. Writes
 ``results/benchmarks/training.json`` and ``.md``.
 """
 
 import argparse
 import json
+import statistics
 import tempfile
 import time
 from datetime import datetime, timezone
@@ -33,7 +38,7 @@ import torch
 
 from data_gen import SequenceDataModule
 from data_gen.datamodule import WindowDataset
-from experiments.pointmass_seeds import machine
+from benchmarks.machine import StealMeter, machine, steal_text
 from models import NVAE
 from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState
@@ -58,36 +63,47 @@ def in_memory_batches(datamodule: SequenceDataModule, count: int, seed: int = 0)
             for _ in range(count)]
 
 
-def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]]) -> float:
+def now() -> tuple[float, float]:
+    """(wall time, this process's CPU time over all its threads), in seconds."""
+    return time.perf_counter(), time.process_time()
+
+
+def rates(args: argparse.Namespace, start: tuple[float, float], end: tuple[float, float]) -> dict[str, float]:
+    """Images/s of ``--timed-steps`` steps between two :func:`now` readings, in wall and CPU time."""
+    frames = images(args) * args.timed_steps
+    return {"wall": frames / (end[0] - start[0]), "cpu": frames / (end[1] - start[1])}
+
+
+def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]]) -> dict[str, float]:
     """Images/s of the plain loop: loss, backward, Adam step on in-memory batches."""
     model = build_model(args).train()
     optimizer = torch.optim.Adam(model.parameters(), lr=model.hparams.lr)
     start = None
     for step, batch in enumerate(islice(cycle(batches), args.warmup + args.timed_steps)):
         if step == args.warmup:
-            start = time.perf_counter()
+            start = now()
         terms, weights = model.loss_terms(batch), model.loss_weights()
         loss = sum(weights[name] * value for name, value in terms.items())
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
-    return images(args) * args.timed_steps / (time.perf_counter() - start)
+    return rates(args, start, now())
 
 
 class StepTimer(L.Callback):
-    """Wall time from the end of step ``warmup`` to the end of the last step."""
+    """:func:`now` at the end of step ``warmup`` and at the end of the last step."""
 
     def __init__(self, warmup: int):
         self.warmup = warmup
-        self.start = self.end = 0.0
+        self.start = self.end = (0.0, 0.0)
 
     def on_train_batch_end(self, trainer: L.Trainer, *args) -> None:
-        self.end = time.perf_counter()
+        self.end = now()
         if trainer.global_step == self.warmup:
             self.start = self.end
 
 
-def pipeline_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> float:
+def pipeline_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> dict[str, float]:
     """Images/s of ``Trainer.fit`` on the DataModule, with train.py's permanent callbacks."""
     timer = StepTimer(args.warmup)
     with tempfile.TemporaryDirectory() as tmp:
@@ -97,18 +113,18 @@ def pipeline_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> f
             enable_progress_bar=False, enable_model_summary=False, accelerator="cpu", devices=1,
         )
         trainer.fit(build_model(args), datamodule=datamodule)
-    return images(args) * args.timed_steps / (timer.end - timer.start)
+    return rates(args, timer.start, timer.end)
 
 
-def loader_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> float:
+def loader_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> dict[str, float]:
     """Images/s of iterating the training DataLoader alone (epochs restarted as needed)."""
     batches = (batch for _ in cycle([None]) for batch in datamodule.train_dataloader())
     for _ in range(args.warmup):
         next(batches)
-    start = time.perf_counter()
+    start = now()
     for _ in range(args.timed_steps):
         next(batches)
-    return images(args) * args.timed_steps / (time.perf_counter() - start)
+    return rates(args, start, now())
 
 
 def images(args: argparse.Namespace) -> int:
@@ -127,7 +143,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--num-workers", type=int, default=0, help="DataLoader workers of the pipeline")
     parser.add_argument("--warmup", type=int, default=10)
     parser.add_argument("--timed-steps", type=int, default=100)
-    parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--root", default="data", help="dataset cache")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
     return parser.parse_args(argv)
@@ -143,21 +159,30 @@ def main(argv: list[str] | None = None) -> dict:
     datamodule.prepare_data()
     datamodule.setup("fit")
     batches = in_memory_batches(datamodule, count=16)
-    rates = {"bare": [], "pipeline": [], "loader": []}
-    for _ in range(args.repeats):
-        rates["bare"].append(bare_rate(args, batches))
-        rates["pipeline"].append(pipeline_rate(args, datamodule))
-        rates["loader"].append(loader_rate(args, datamodule))
-    best = {name: max(values) for name, values in rates.items()}
+    measured = {"bare": [], "pipeline": [], "loader": []}
+    with StealMeter() as steal:
+        for _ in range(args.repeats):
+            measured["bare"].append(bare_rate(args, batches))
+            measured["pipeline"].append(pipeline_rate(args, datamodule))
+            measured["loader"].append(loader_rate(args, datamodule))
+    best = {name: max(r["wall"] for r in values) for name, values in measured.items()}
+
+    def pair_ratios(clock: str) -> list[float]:
+        return [p[clock] / b[clock] for p, b in zip(measured["pipeline"], measured["bare"])]
+
     summary = {
         "machine": machine(),
         "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "seconds": round(time.perf_counter() - started, 1),
+        "steal_share": steal.share,
         "config": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
         "images_per_step": images(args),
         "images_per_s": best,
-        "all_images_per_s": rates,
+        "all_images_per_s": measured,
         "pipeline_vs_bare": best["pipeline"] / best["bare"],
+        "pipeline_vs_bare_pairs": pair_ratios("wall"),
+        "pipeline_vs_bare_median": statistics.median(pair_ratios("wall")),
+        "pipeline_vs_bare_cpu_median": statistics.median(pair_ratios("cpu")),
         "loader_vs_bare": best["loader"] / best["bare"],
     }
     write_results(summary, args)
@@ -175,12 +200,18 @@ def write_results(summary: dict, args: argparse.Namespace) -> None:
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: `{command}` "
         f"(default NVAE, {args.env}, {args.image_size}×{args.image_size}, B = {args.batch_size}, "
-        f"L + 1 = {args.seq_len + 1} frames; best of {args.repeats}).",
+        f"L + 1 = {args.seq_len + 1} frames; {args.repeats} alternating repeats; rates are the best "
+        f"repeat); {steal_text(summary['steal_share'])}.",
         "",
-        "| training images/s | bare loop | Lightning pipeline | pipeline / bare | DataLoader alone | loader / bare |",
-        "|---|---|---|---|---|---|",
+        "| training images/s | bare loop | Lightning pipeline | pipeline / bare (best) | "
+        "pipeline / bare (median of pairs) | same, CPU time | DataLoader alone | loader / bare |",
+        "|---|---|---|---|---|---|---|---|",
         f"| {args.env} | {best['bare']:.0f} | {best['pipeline']:.0f} | {summary['pipeline_vs_bare']:.0%} | "
+        f"{summary['pipeline_vs_bare_median']:.0%} | {summary['pipeline_vs_bare_cpu_median']:.0%} | "
         f"{best['loader']:.0f} | {summary['loader_vs_bare']:.1f}× |",
+        "",
+        "Pipeline / bare of each repeat, in order: "
+        + ", ".join(f"{r:.0%}" for r in summary["pipeline_vs_bare_pairs"]) + ".",
     ]
     (args.out / "training.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines), flush=True)

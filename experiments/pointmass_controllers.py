@@ -19,7 +19,7 @@ from pathlib import Path
 
 from eval.common import load_model_and_env
 from eval.control import run_control
-from experiments.pointmass_seeds import machine
+from benchmarks.machine import machine
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("p", "pi", "pid")

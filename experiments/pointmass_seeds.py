@@ -14,8 +14,6 @@ they ran on, and copies each seed's latent map and control figures into ``OUT/fi
 
 import argparse
 import json
-import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -25,20 +23,9 @@ from pathlib import Path
 
 import torch
 
+from benchmarks.machine import machine
+
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def machine() -> str:
-    """A one-line description of this machine."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} CPU cores ({cpu}), torch {torch.__version__}, {torch.get_num_threads()} threads"
 
 
 def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
