@@ -39,7 +39,7 @@ from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
 
 TRAINER_DEFAULTS = {
-    "max_steps": 1000,
+    "max_steps": 500,
     "max_epochs": -1,
     "val_check_interval": 250,
     "check_val_every_n_epoch": None,

@@ -230,11 +230,21 @@ class MujocoEnv(EnvBase):
         super().close(raise_if_closed=raise_if_closed)
 
 
+# Tessellation of capsules, cylinders and spheres (MuJoCo's defaults: 28 slices, 16 stacks).
+# At 64 × 64 a link is a few pixels wide, and software rendering is vertex-bound: 12 × 6 renders
+# the 15-geom Panda 3.1× and reacher2 2.1× as fast, with a mean difference of 0.26 / 255 per pixel
+# (0.16% of pixels differ by more than 16 levels, all on silhouette edges).
+RENDER_SLICES, RENDER_STACKS = 12, 6
+
+
 def _load_model(xml_path: Path, image_size: int) -> mujoco.MjModel:
-    """Compile the MJCF with cheap software-rendering settings for ``image_size`` images."""
+    """Compile the MJCF with cheap software-rendering settings for ``image_size`` images: no
+    shadows, no multisampling, an offscreen buffer of the image size, coarse tessellation."""
     model = mujoco.MjModel.from_xml_path(str(xml_path))
     model.vis.quality.shadowsize = 0
     model.vis.quality.offsamples = 0
+    model.vis.quality.numslices = RENDER_SLICES
+    model.vis.quality.numstacks = RENDER_STACKS
     model.vis.global_.offwidth = image_size
     model.vis.global_.offheight = image_size
     return model
