@@ -2,8 +2,8 @@
 
     python -m benchmarks [--generation-episodes 400]
 
-Runs :mod:`benchmarks.generation`, :mod:`benchmarks.training` and :mod:`benchmarks.control` one
-after the other with their defaults (each measures its own figures side by side, so that the
+Runs :mod:`benchmarks.tessellation`, :mod:`benchmarks.generation`, :mod:`benchmarks.training` and
+:mod:`benchmarks.control` one after the other with their defaults (each measures its own figures side by side, so that the
 ratios hold on a noisy machine), each writing its JSON and Markdown table under
 ``results/benchmarks/``, then joins the three tables into ``results/benchmarks/README.md`` (the
 performance section of the top-level README quotes them). Keep the machine otherwise idle.
@@ -15,7 +15,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "results" / "benchmarks"
-PARTS = (("generation", "Dataset generation, frames/s"), ("training", "Training, images/s"),
+PARTS = (("tessellation", "Render settings: tessellation, frames/s"), ("generation", "Dataset generation, frames/s"),
+         ("training", "Training, images/s"),
          ("control", "Closed-loop control from pixels, steps/s"))
 
 
@@ -24,9 +25,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--generation-episodes", type=int, default=400,
                         help="episodes per generation measurement (default: 400)")
     args = parser.parse_args(argv)
-    from benchmarks import control, generation, training  # heavy imports after --help
+    from benchmarks import control, generation, tessellation, training  # heavy imports after --help
 
     start = time.perf_counter()
+    tessellation.main([])
     generation.main(["--episodes", str(args.generation_episodes)])
     training.main([])
     control.main([])

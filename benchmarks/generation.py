@@ -21,6 +21,9 @@ For each environment, measured side by side in one run:
 
 Each environment's four measurements run ``--repeats`` times in turn, and each figure is the
 best of its repeats (the least disturbed by other work; every repeat is kept in the JSON).
+The host's steal share (``benchmarks.machine``) is measured over each two-process run: on a
+virtual machine, a second busy process can find its CPU taken by other guests, which caps both
+``2 bare loops`` and ``2 workers`` below 2× whatever the pipeline does.
 Ratios: ``1 worker / bare`` and ``2 workers / 2 bare`` (target >= 80%: the pipeline keeps
 the frame rate of the bare loop per worker), ``2 workers / 1`` (target >= 1.7x) and
 ``2 bare / 1 bare`` (what this machine allows two processes).
@@ -151,18 +154,29 @@ def measure_env(name: str, args: argparse.Namespace) -> dict:
     measuring all four in turn), every repeat's figures, and the ratios."""
     frames = args.episodes * (args.steps + 1)
     repeats = {"bare_fps": [], "two_bare_fps": [], "one_worker_fps": [], "two_workers_fps": []}
+    steal = []  # the host's steal share during each two-process measurement
     for _ in range(args.repeats):
         repeats["bare_fps"].append(bare_loop_fps(name, frames // 2))
-        repeats["two_bare_fps"].append(parallel_bare_loop_fps(name, frames // 2))
+        with StealMeter() as meter:
+            repeats["two_bare_fps"].append(parallel_bare_loop_fps(name, frames // 2))
+        steal.append(meter.share)
         repeats["one_worker_fps"].append(pipeline_fps(name, args.episodes, args.steps, 1))
-        repeats["two_workers_fps"].append(pipeline_fps(name, args.episodes, args.steps, 2))
+        with StealMeter() as meter:
+            repeats["two_workers_fps"].append(pipeline_fps(name, args.episodes, args.steps, 2))
+        steal.append(meter.share)
     row = {"env": name, "frames": frames, **{key: max(values) for key, values in repeats.items()}}
+    known = [share for share in steal if share is not None]
+    row["two_process_steal"] = sum(known) / len(known) if known else None
     row["pipeline_vs_bare"] = row["one_worker_fps"] / row["bare_fps"]
     row["two_workers_vs_two_bare"] = row["two_workers_fps"] / row["two_bare_fps"]
     row["two_vs_one"] = row["two_workers_fps"] / row["one_worker_fps"]
     row["two_bare_vs_bare"] = row["two_bare_fps"] / row["bare_fps"]
     row["repeats"] = repeats
     return row
+
+
+def _percent(share: float | None) -> str:
+    return "n/a" if share is None else f"{share:.0%}"
 
 
 def write_results(summary: dict, args: argparse.Namespace) -> None:
@@ -182,15 +196,15 @@ def write_results(summary: dict, args: argparse.Namespace) -> None:
         f"(other work on the machine makes the ratios unreliable); {steal_text(summary['steal_share'])}.",
         "",
         "| env | bare loop | 2 bare loops | 1 worker | 2 workers | 1 worker / bare | "
-        "2 workers / 2 bare | 2 workers / 1 | 2 bare / 1 bare |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "2 workers / 2 bare | 2 workers / 1 | 2 bare / 1 bare | steal, 2 processes |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
             f"| {r['env']} | {r['bare_fps']:.0f} | {r['two_bare_fps']:.0f} | {r['one_worker_fps']:.0f} | "
             f"{r['two_workers_fps']:.0f} | {r['pipeline_vs_bare']:.0%} | "
             f"{r['two_workers_vs_two_bare']:.0%} | {r['two_vs_one']:.2f}× | "
-            f"{r['two_bare_vs_bare']:.2f}× |"
+            f"{r['two_bare_vs_bare']:.2f}× | {_percent(r['two_process_steal'])} |"
         )
     (args.out / "generation.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))

@@ -42,3 +42,15 @@ def test_training_benchmark_smoke(tmp_path):
     assert summary["pipeline_vs_bare"] == pytest.approx(best["pipeline"] / best["bare"])
     assert all(rate["cpu"] > 0 for rate in summary["all_images_per_s"]["bare"])
     assert "median of pairs" in (tmp_path / "training.md").read_text()
+
+
+def test_tessellation_benchmark_compares_against_the_default(tmp_path):
+    from benchmarks import tessellation
+
+    rows = tessellation.main(["--envs", "reacher2", "--frames", "5", "--out", str(tmp_path)])
+    assert [(r["slices"], r["stacks"]) for r in rows] == list(tessellation.SETTINGS)
+    default = rows[0]
+    assert default["speedup"] == 1.0 and default["mean_abs_difference"] == 0.0
+    coarsest = rows[-1]
+    assert 0.0 < coarsest["mean_abs_difference"] < 5.0  # a different, still faithful image
+    assert (tmp_path / "tessellation.json").exists()

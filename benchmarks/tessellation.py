@@ -1,0 +1,104 @@
+"""Render speed and image difference of coarser capsule/sphere tessellation, per environment.
+
+    python -m benchmarks.tessellation [--envs panda reacher2 pointmass] [--frames 600]
+
+Software rendering of 64×64 frames is bound by vertices, so the number of slices and stacks
+MuJoCo tessellates capsules, cylinders and spheres into sets most of a frame's cost. For each
+environment and each setting this renders the same random-action trajectory (bare loop:
+``frame_skip`` × ``mj_step``, ``update_scene``, ``render``) and reports frames/s, the speed-up
+over MuJoCo's default 28 × 16, and how far the frames are from the default's: mean absolute
+difference per pixel value (of 255) and the share of pixels off by more than 16 levels in
+some channel. ``data_gen.mujoco_env.RENDER_SLICES`` / ``RENDER_STACKS`` is the setting in use.
+Writes ``tessellation.json`` and ``tessellation.md`` to ``--out``.
+"""
+
+import argparse
+import json
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from data_gen import make_env  # first: sets MUJOCO_GL before mujoco is imported
+from data_gen.mujoco_env import RENDER_SLICES, RENDER_STACKS
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+
+from benchmarks.machine import StealMeter, machine, steal_text  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SETTINGS = ((28, 16), (16, 8), (RENDER_SLICES, RENDER_STACKS), (8, 4))
+
+
+def render_trajectory(env_name: str, slices: int, stacks: int, frames: int, seed: int = 0) -> tuple[float, np.ndarray]:
+    """Frames/s and the frames (N, H, W, 3) of one random-action trajectory at a tessellation."""
+    env = make_env(env_name)
+    model = env._model  # noqa: SLF001 - the compiled model at the environment's render settings
+    model.vis.quality.numslices, model.vis.quality.numstacks = slices, stacks
+    data, rng = mujoco.MjData(model), np.random.default_rng(seed)
+    env.write_state(data, env.sample_state(rng))
+    mujoco.mj_forward(model, data)
+    renderer = mujoco.Renderer(model, env.image_size, env.image_size)
+    renderer.update_scene(data, camera=env._camera)  # noqa: SLF001
+    renderer.render()
+    images = np.empty((frames, env.image_size, env.image_size, 3), dtype=np.uint8)
+    start = time.perf_counter()
+    for i in range(frames):
+        data.ctrl[:] = rng.uniform(-1, 1, model.nu)
+        mujoco.mj_step(model, data, nstep=env._frame_skip)  # noqa: SLF001
+        renderer.update_scene(data, camera=env._camera)  # noqa: SLF001
+        images[i] = renderer.render()
+    seconds = time.perf_counter() - start
+    renderer.close()
+    return frames / seconds, images
+
+
+def compare(env_name: str, frames: int) -> list[dict]:
+    """One row per setting: frames/s, speed-up and difference from the first (default) setting."""
+    reference_fps, reference = render_trajectory(env_name, *SETTINGS[0], frames)
+    rows = []
+    for slices, stacks in SETTINGS:
+        fps, images = (reference_fps, reference) if (slices, stacks) == SETTINGS[0] else \
+            render_trajectory(env_name, slices, stacks, frames)
+        difference = np.abs(images.astype(np.int16) - reference.astype(np.int16))
+        rows.append({
+            "env": env_name, "slices": slices, "stacks": stacks, "fps": fps, "speedup": fps / reference_fps,
+            "mean_abs_difference": float(difference.mean()),
+            "pixels_off_by_more_than_16": float((difference.max(axis=-1) > 16).mean()),
+        })
+    return rows
+
+
+def main(argv: list[str] | None = None) -> list[dict]:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--envs", nargs="+", default=["panda", "reacher2", "pointmass"])
+    parser.add_argument("--frames", type=int, default=600)
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    with StealMeter() as steal:
+        rows = [row for name in args.envs for row in compare(name, args.frames)]
+    summary = {"machine": machine(), "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+               "seconds": round(time.perf_counter() - started, 1), "steal_share": steal.share,
+               "frames": args.frames, "in_use": [RENDER_SLICES, RENDER_STACKS], "rows": rows}
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "tessellation.json").write_text(json.dumps(summary, indent=2) + "\n")
+    lines = [
+        f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
+        f"`python -m benchmarks.tessellation --envs {' '.join(args.envs)} --frames {args.frames}` "
+        f"({args.frames} frames of one random-action trajectory per setting; {steal_text(steal.share)}). "
+        f"In use: {RENDER_SLICES} slices × {RENDER_STACKS} stacks.",
+        "",
+        "| env | slices × stacks | frames/s | speed-up | mean \\|difference\\| (of 255) | pixels off by > 16 |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(f"| {r['env']} | {r['slices']} × {r['stacks']} | {r['fps']:.0f} | {r['speedup']:.2f}× | "
+                     f"{r['mean_abs_difference']:.3f} | {r['pixels_off_by_more_than_16']:.2%} |")
+    (args.out / "tessellation.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return rows
+
+
+if __name__ == "__main__":
+    main()
