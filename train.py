@@ -39,9 +39,9 @@ from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
 
 TRAINER_DEFAULTS = {
-    "max_steps": 500,
+    "max_steps": 1000,
     "max_epochs": -1,
-    "val_check_interval": 250,
+    "val_check_interval": 100,
     "check_val_every_n_epoch": None,
     "limit_val_batches": 8,
     "log_every_n_steps": 10,

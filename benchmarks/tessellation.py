@@ -8,7 +8,8 @@ environment and each setting this renders the same random-action trajectory (bar
 ``frame_skip`` × ``mj_step``, ``update_scene``, ``render``) and reports frames/s, the speed-up
 over MuJoCo's default 28 × 16, and how far the frames are from the default's: mean absolute
 difference per pixel value (of 255) and the share of pixels off by more than 16 levels in
-some channel. ``data_gen.mujoco_env.RENDER_SLICES`` / ``RENDER_STACKS`` is the setting in use.
+some channel. ``data_gen.mujoco_env.COARSE_TESSELLATION`` is the setting the arms use (each
+environment's ``tessellation``; the point masses keep MuJoCo's default).
 Writes ``tessellation.json`` and ``tessellation.md`` to ``--out``.
 """
 
@@ -19,7 +20,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from data_gen import make_env  # first: sets MUJOCO_GL before mujoco is imported
-from data_gen.mujoco_env import RENDER_SLICES, RENDER_STACKS
+from data_gen.mujoco_env import COARSE_TESSELLATION
 
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
@@ -27,7 +28,7 @@ import numpy as np  # noqa: E402
 from benchmarks.machine import StealMeter, machine, steal_text  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-SETTINGS = ((28, 16), (16, 8), (RENDER_SLICES, RENDER_STACKS), (8, 4))
+SETTINGS = ((28, 16), (16, 8), COARSE_TESSELLATION, (8, 4))
 
 
 def render_trajectory(env_name: str, slices: int, stacks: int, frames: int, seed: int = 0) -> tuple[float, np.ndarray]:
@@ -80,14 +81,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
         rows = [row for name in args.envs for row in compare(name, args.frames)]
     summary = {"machine": machine(), "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                "seconds": round(time.perf_counter() - started, 1), "steal_share": steal.share,
-               "frames": args.frames, "in_use": [RENDER_SLICES, RENDER_STACKS], "rows": rows}
+               "frames": args.frames, "arms_use": list(COARSE_TESSELLATION), "rows": rows}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tessellation.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
         f"`python -m benchmarks.tessellation --envs {' '.join(args.envs)} --frames {args.frames}` "
         f"({args.frames} frames of one random-action trajectory per setting; {steal_text(steal.share)}). "
-        f"In use: {RENDER_SLICES} slices × {RENDER_STACKS} stacks.",
+        f"The arms render at {COARSE_TESSELLATION[0]} × {COARSE_TESSELLATION[1]}, the point masses at MuJoCo's 28 × 16.",
         "",
         "| env | slices × stacks | frames/s | speed-up | mean \\|difference\\| (of 255) | pixels off by > 16 |",
         "|---|---|---|---|---|---|",

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 import torch
 
-from data_gen.mujoco_env import MujocoEnv
+from data_gen.mujoco_env import COARSE_TESSELLATION, MujocoEnv
 
 
 class ArticulatedEnv(MujocoEnv):
@@ -38,9 +38,12 @@ class ArticulatedEnv(MujocoEnv):
     Raises:
         ValueError: the state box differs from the MJCF hinge ranges, or a joint or site is
         missing.
+
+    Links render with ``COARSE_TESSELLATION`` (see ``data_gen.mujoco_env``).
     """
 
     end_effectors: tuple[str, ...]
+    tessellation = COARSE_TESSELLATION
 
     def __init__(
         self,

@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 import torch
 
-from data_gen.mujoco_env import MujocoEnv
+from data_gen.mujoco_env import COARSE_TESSELLATION, MujocoEnv
 
 XML_PATH = Path(__file__).with_name("fetch.xml")
 SHOULDER = np.array([0.0, 0.0, 0.5])  # m, world position of the yaw and shoulder joints
@@ -45,6 +45,7 @@ class FetchEnv(MujocoEnv):
 
     state_names = ("x", "y", "z", "grip")
     action_names = ("x", "y", "z", "grip")
+    tessellation = COARSE_TESSELLATION
     state_low = np.array([0.3, -0.25, 0.1, 0.0])
     state_high = np.array([0.65, 0.25, 0.4, 0.08])
 

@@ -42,6 +42,8 @@ class MujocoEnv(EnvBase):
     action_names: tuple[str, ...]
     state_low: np.ndarray
     state_high: np.ndarray
+    #: (slices, stacks) of capsule/sphere tessellation; None keeps the MJCF's (MuJoCo: 28 × 16)
+    tessellation: tuple[int, int] | None = None
 
     def __init__(
         self,
@@ -54,7 +56,7 @@ class MujocoEnv(EnvBase):
         device: str | torch.device = "cpu",
     ) -> None:
         super().__init__(device=device)
-        self._model = _load_model(Path(xml_path), image_size)
+        self._model = _load_model(Path(xml_path), image_size, self.tessellation)
         self._data = mujoco.MjData(self._model)
         self._scratch = mujoco.MjData(self._model)  # for render_state, leaves the episode alone
         self._renderer: mujoco.Renderer | None = None
@@ -230,21 +232,23 @@ class MujocoEnv(EnvBase):
         super().close(raise_if_closed=raise_if_closed)
 
 
-# Tessellation of capsules, cylinders and spheres (MuJoCo's defaults: 28 slices, 16 stacks).
-# At 64 × 64 a link is a few pixels wide, and software rendering is vertex-bound: 12 × 6 renders
-# the 15-geom Panda 3.1× and reacher2 2.1× as fast, with a mean difference of 0.26 / 255 per pixel
-# (0.16% of pixels differ by more than 16 levels, all on silhouette edges).
-RENDER_SLICES, RENDER_STACKS = 12, 6
+# Coarse tessellation for the arms (``tessellation = COARSE_TESSELLATION``). At 64 × 64 a link is
+# a few pixels wide, and software rendering of many capsules is bound by vertices: 12 slices ×
+# 6 stacks renders the 15-geom Panda 3.1× and reacher2 2.1× as fast as MuJoCo's 28 × 16, with
+# a mean difference of 0.26 / 255 per pixel, on silhouette edges (``benchmarks.tessellation``).
+# The point mass keeps the default: its one sphere is the whole signal, and it would gain 1.2×.
+COARSE_TESSELLATION = (12, 6)
 
 
-def _load_model(xml_path: Path, image_size: int) -> mujoco.MjModel:
+def _load_model(xml_path: Path, image_size: int, tessellation: tuple[int, int] | None) -> mujoco.MjModel:
     """Compile the MJCF with cheap software-rendering settings for ``image_size`` images: no
-    shadows, no multisampling, an offscreen buffer of the image size, coarse tessellation."""
+    shadows, no multisampling, an offscreen buffer of the image size, and ``tessellation``
+    (slices, stacks) where given."""
     model = mujoco.MjModel.from_xml_path(str(xml_path))
     model.vis.quality.shadowsize = 0
     model.vis.quality.offsamples = 0
-    model.vis.quality.numslices = RENDER_SLICES
-    model.vis.quality.numstacks = RENDER_STACKS
+    if tessellation is not None:
+        model.vis.quality.numslices, model.vis.quality.numstacks = tessellation
     model.vis.global_.offwidth = image_size
     model.vis.global_.offheight = image_size
     return model
