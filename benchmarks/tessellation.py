@@ -1,11 +1,12 @@
 """Render speed and image difference of coarser capsule/sphere tessellation, per environment.
 
-    python -m benchmarks.tessellation [--envs panda reacher2 pointmass] [--frames 600]
+    python -m benchmarks.tessellation [--envs panda reacher2 pointmass] [--frames 2000] [--repeats 3]
 
 Software rendering of 64×64 frames is bound by vertices, so the number of slices and stacks
 MuJoCo tessellates capsules, cylinders and spheres into sets most of a frame's cost. For each
 environment and each setting this renders the same random-action trajectory (bare loop:
-``frame_skip`` × ``mj_step``, ``update_scene``, ``render``) and reports frames/s, the speed-up
+``frame_skip`` × ``mj_step``, ``update_scene``, ``render``; ``--repeats`` times in turn, the best
+rate kept) and reports frames/s, the speed-up
 over MuJoCo's default 28 × 16, and how far the frames are from the default's: mean absolute
 difference per pixel value (of 255) and the share of pixels off by more than 16 levels in
 some channel. ``data_gen.mujoco_env.COARSE_TESSELLATION`` is the setting the arms use (each
@@ -54,14 +55,20 @@ def render_trajectory(env_name: str, slices: int, stacks: int, frames: int, seed
     return frames / seconds, images
 
 
-def compare(env_name: str, frames: int) -> list[dict]:
-    """One row per setting: frames/s, speed-up and difference from the first (default) setting."""
-    reference_fps, reference = render_trajectory(env_name, *SETTINGS[0], frames)
+def compare(env_name: str, frames: int, repeats: int) -> list[dict]:
+    """One row per setting: frames/s (best of ``repeats``, the settings taking turns), speed-up
+    and difference from the first (MuJoCo's default) setting."""
+    rates = {setting: [] for setting in SETTINGS}
+    images = {}
+    for _ in range(repeats):
+        for setting in SETTINGS:
+            fps, images[setting] = render_trajectory(env_name, *setting, frames)
+            rates[setting].append(fps)
+    reference, reference_fps = images[SETTINGS[0]], max(rates[SETTINGS[0]])
     rows = []
     for slices, stacks in SETTINGS:
-        fps, images = (reference_fps, reference) if (slices, stacks) == SETTINGS[0] else \
-            render_trajectory(env_name, slices, stacks, frames)
-        difference = np.abs(images.astype(np.int16) - reference.astype(np.int16))
+        fps = max(rates[(slices, stacks)])
+        difference = np.abs(images[(slices, stacks)].astype(np.int16) - reference.astype(np.int16))
         rows.append({
             "env": env_name, "slices": slices, "stacks": stacks, "fps": fps, "speedup": fps / reference_fps,
             "mean_abs_difference": float(difference.mean()),
@@ -73,21 +80,23 @@ def compare(env_name: str, frames: int) -> list[dict]:
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", nargs="+", default=["panda", "reacher2", "pointmass"])
-    parser.add_argument("--frames", type=int, default=600)
+    parser.add_argument("--frames", type=int, default=2000)
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
     args = parser.parse_args(argv)
     started = time.perf_counter()
     with StealMeter() as steal:
-        rows = [row for name in args.envs for row in compare(name, args.frames)]
+        rows = [row for name in args.envs for row in compare(name, args.frames, args.repeats)]
     summary = {"machine": machine(), "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                "seconds": round(time.perf_counter() - started, 1), "steal_share": steal.share,
-               "frames": args.frames, "arms_use": list(COARSE_TESSELLATION), "rows": rows}
+               "frames": args.frames, "repeats": args.repeats, "arms_use": list(COARSE_TESSELLATION), "rows": rows}
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tessellation.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
-        f"`python -m benchmarks.tessellation --envs {' '.join(args.envs)} --frames {args.frames}` "
-        f"({args.frames} frames of one random-action trajectory per setting; {steal_text(steal.share)}). "
+        f"`python -m benchmarks.tessellation --envs {' '.join(args.envs)} --frames {args.frames} "
+        f"--repeats {args.repeats}` ({args.frames} frames of one random-action trajectory per setting, "
+        f"best of {args.repeats}; {steal_text(steal.share)}). "
         f"The arms render at {COARSE_TESSELLATION[0]} × {COARSE_TESSELLATION[1]}, the point masses at MuJoCo's 28 × 16.",
         "",
         "| env | slices × stacks | frames/s | speed-up | mean \\|difference\\| (of 255) | pixels off by > 16 |",

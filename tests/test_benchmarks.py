@@ -47,7 +47,7 @@ def test_training_benchmark_smoke(tmp_path):
 def test_tessellation_benchmark_compares_against_the_default(tmp_path):
     from benchmarks import tessellation
 
-    rows = tessellation.main(["--envs", "reacher2", "--frames", "5", "--out", str(tmp_path)])
+    rows = tessellation.main(["--envs", "reacher2", "--frames", "5", "--repeats", "2", "--out", str(tmp_path)])
     assert [(r["slices"], r["stacks"]) for r in rows] == list(tessellation.SETTINGS)
     default = rows[0]
     assert default["speedup"] == 1.0 and default["mean_abs_difference"] == 0.0
