@@ -1,12 +1,13 @@
-"""Every benchmark in one command: dataset generation, training, closed-loop control.
+"""Every benchmark in one command: render settings, dataset generation, training, closed-loop control.
 
     python -m benchmarks [--generation-episodes 400]
 
 Runs :mod:`benchmarks.tessellation`, :mod:`benchmarks.generation`, :mod:`benchmarks.training` and
-:mod:`benchmarks.control` one after the other with their defaults (each measures its own figures side by side, so that the
-ratios hold on a noisy machine), each writing its JSON and Markdown table under
-``results/benchmarks/``, then joins the three tables into ``results/benchmarks/README.md`` (the
-performance section of the top-level README quotes them). Keep the machine otherwise idle.
+:mod:`benchmarks.control` one after the other with their defaults (each measures its own figures
+side by side, so that the ratios hold on a noisy machine), each writing its JSON and Markdown
+table under ``results/benchmarks/``, then joins the four tables into
+``results/benchmarks/README.md`` (the performance section of the top-level README quotes them).
+Keep the machine otherwise idle.
 """
 
 import argparse

@@ -22,8 +22,8 @@ For each environment, measured side by side in one run:
 Each environment's four measurements run ``--repeats`` times in turn, and each figure is the
 best of its repeats (the least disturbed by other work; every repeat is kept in the JSON).
 The host's steal share (``benchmarks.machine``) is measured over each two-process run: on a
-virtual machine, a second busy process can find its CPU taken by other guests, which caps both
-``2 bare loops`` and ``2 workers`` below 2× whatever the pipeline does.
+virtual machine, a second busy process can find its CPU taken by other guests, which can cap
+both ``2 bare loops`` and ``2 workers`` below 2× whatever the pipeline does.
 Ratios: ``1 worker / bare`` and ``2 workers / 2 bare`` (target >= 80%: the pipeline keeps
 the frame rate of the bare loop per worker), ``2 workers / 1`` (target >= 1.7x) and
 ``2 bare / 1 bare`` (what this machine allows two processes).

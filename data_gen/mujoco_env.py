@@ -234,9 +234,10 @@ class MujocoEnv(EnvBase):
 
 # Coarse tessellation for the arms (``tessellation = COARSE_TESSELLATION``). At 64 × 64 a link is
 # a few pixels wide, and software rendering of many capsules is bound by vertices: 12 slices ×
-# 6 stacks renders the 15-geom Panda 3.1× and reacher2 2.1× as fast as MuJoCo's 28 × 16, with
-# a mean difference of 0.26 / 255 per pixel, on silhouette edges (``benchmarks.tessellation``).
-# The point mass keeps the default: its one sphere is the whole signal, and it would gain 1.2×.
+# 6 stacks rendered the 15-geom Panda 3.9× and reacher2 2.1× as fast as MuJoCo's 28 × 16, with
+# mean differences of 0.24 and 0.08 / 255 per pixel, on silhouette edges (``python -m
+# benchmarks.tessellation``). The point masses keep the default: their one sphere is the whole
+# signal, and they would gain 1.3×.
 COARSE_TESSELLATION = (12, 6)
 
 
