@@ -19,7 +19,6 @@ freshly initialised default NVAE (the same networks and cost; the actions are th
 which does not change the timing). Writes ``control.json`` and ``control.md`` to ``--out``.
 """
 
-import argparse
 import json
 import time
 from datetime import datetime, timezone
@@ -33,7 +32,7 @@ import torch  # noqa: E402
 
 from eval.common import encode_pixels, load_for_cli, torch_threads, writable_dir  # noqa: E402
 from eval.control import PAPER_GAINS, LatentPID, latent_width, run_episode  # noqa: E402
-from benchmarks.machine import machine  # noqa: E402
+from benchmarks.machine import machine, write_results  # noqa: E402
 from nvae.control import PIDController  # noqa: E402
 from nvae.errors import OneLineArgumentParser, exit_on_user_error  # noqa: E402
 
@@ -141,7 +140,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
     command = "python -m benchmarks.control " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
     summary = {"measured": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
                "duration_min": minutes, "command": command.strip(), "rows": rows}
-    (args.out / "control.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         f"Measured {summary['measured']} on {summary['machine']}, in {minutes:.1f} min: `{summary['command']}`.",
         "",
@@ -152,7 +150,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         parts = " | ".join(f"{r['ms_per_step'][p]:.2f} ms ({r['share'][p]:.0%})" for p in PARTS)
         lines.append(f"| {r['env']} | {r['model']} | {r['image_size']}px | {r['device']} | {r['torch_threads']} | "
                      f"{r['pipeline_steps_per_s']:.0f} | {r['loop_steps_per_s']:.0f} | {parts} |")
-    (args.out / "control.md").write_text("\n".join(lines) + "\n")
+    write_results(args.out, "control", summary, lines)
     print(f"wrote {args.out / 'control.json'} and {args.out / 'control.md'}")
     return rows
 

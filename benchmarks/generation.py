@@ -47,7 +47,7 @@ import data_gen.kinematics  # noqa: F401  (one-off import of pytorch-kinematics,
 
 import mujoco  # noqa: E402  (after data_gen)
 import numpy as np
-from benchmarks.machine import StealMeter, machine, steal_text
+from benchmarks.machine import StealMeter, machine, steal_text, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -145,7 +145,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
         "repeats": args.repeats,
         "rows": rows,
     }
-    write_results(summary, args)
+    write_table(summary, args)
     return rows
 
 
@@ -179,11 +179,9 @@ def _percent(share: float | None) -> str:
     return "n/a" if share is None else f"{share:.0%}"
 
 
-def write_results(summary: dict, args: argparse.Namespace) -> None:
+def write_table(summary: dict, args: argparse.Namespace) -> None:
     """``generation.json`` and the ``generation.md`` table under ``args.out``."""
     rows = summary["rows"]
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "generation.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
         f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps}"
@@ -206,8 +204,7 @@ def write_results(summary: dict, args: argparse.Namespace) -> None:
             f"{r['two_workers_vs_two_bare']:.0%} | {r['two_vs_one']:.2f}× | "
             f"{r['two_bare_vs_bare']:.2f}× | {_percent(r['two_process_steal'])} |"
         )
-    (args.out / "generation.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results(args.out, "generation", summary, lines)
 
 
 if __name__ == "__main__":

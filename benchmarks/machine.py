@@ -1,10 +1,12 @@
-"""What a measurement ran on: the machine's description, and the host's steal over a block.
+"""What a measurement ran on (the machine's description, the host's steal over a block), and
+how its results are written (:func:`write_results`).
 
 On a virtual machine, *steal* is time the host ran other guests on this guest's CPUs; the guest
 kernel reports it in ``/proc/stat``. Throughput figures taken while steal is high are slowed by
 work that is not ours, so every benchmark reports the steal share over its run.
 """
 
+import json
 import os
 import platform
 from pathlib import Path
@@ -56,3 +58,12 @@ def steal_text(share: float | None) -> str:
     if share is None:
         return "steal not readable on this machine"
     return f"steal (CPU time the host gave other virtual machines) {share:.0%} of the run"
+
+
+def write_results(out: Path, name: str, summary: dict, lines: list[str]) -> None:
+    """Write ``OUT/NAME.json`` (the summary) and ``OUT/NAME.md`` (the table's lines), then print
+    the table."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"{name}.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines), flush=True)

@@ -15,7 +15,6 @@ Writes ``tessellation.json`` and ``tessellation.md`` to ``--out``.
 """
 
 import argparse
-import json
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -26,7 +25,7 @@ from data_gen.mujoco_env import COARSE_TESSELLATION
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from benchmarks.machine import StealMeter, machine, steal_text  # noqa: E402
+from benchmarks.machine import StealMeter, machine, steal_text, write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = ((28, 16), (16, 8), COARSE_TESSELLATION, (8, 4))
@@ -90,8 +89,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
     summary = {"machine": machine(), "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                "seconds": round(time.perf_counter() - started, 1), "steal_share": steal.share,
                "frames": args.frames, "repeats": args.repeats, "arms_use": list(COARSE_TESSELLATION), "rows": rows}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "tessellation.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
         f"`python -m benchmarks.tessellation --envs {' '.join(args.envs)} --frames {args.frames} "
@@ -105,8 +102,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
     for r in rows:
         lines.append(f"| {r['env']} | {r['slices']} × {r['stacks']} | {r['fps']:.0f} | {r['speedup']:.2f}× | "
                      f"{r['mean_abs_difference']:.3f} | {r['pixels_off_by_more_than_16']:.2%} |")
-    (args.out / "tessellation.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results(args.out, "tessellation", summary, lines)
     return rows
 
 

@@ -25,7 +25,6 @@ pipeline does. The host's steal share over the run is reported too. Writes
 """
 
 import argparse
-import json
 import statistics
 import tempfile
 import time
@@ -38,7 +37,7 @@ import torch
 
 from data_gen import SequenceDataModule
 from data_gen.datamodule import WindowDataset
-from benchmarks.machine import StealMeter, machine, steal_text
+from benchmarks.machine import StealMeter, machine, steal_text, write_results
 from models import NVAE
 from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState
@@ -185,14 +184,12 @@ def main(argv: list[str] | None = None) -> dict:
         "pipeline_vs_bare_cpu_median": statistics.median(pair_ratios("cpu")),
         "loader_vs_bare": best["loader"] / best["bare"],
     }
-    write_results(summary, args)
+    write_table(summary, args)
     return summary
 
 
-def write_results(summary: dict, args: argparse.Namespace) -> None:
+def write_table(summary: dict, args: argparse.Namespace) -> None:
     """``training.json`` and the ``training.md`` table under ``args.out``."""
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "training.json").write_text(json.dumps(summary, indent=2) + "\n")
     best = summary["images_per_s"]
     command = (f"python -m benchmarks.training --episodes {args.episodes} --image-size {args.image_size} "
                f"--batch-size {args.batch_size} --seq-len {args.seq_len} --timed-steps {args.timed_steps} "
@@ -213,8 +210,7 @@ def write_results(summary: dict, args: argparse.Namespace) -> None:
         "Pipeline / bare of each repeat, in order: "
         + ", ".join(f"{r:.0%}" for r in summary["pipeline_vs_bare_pairs"]) + ".",
     ]
-    (args.out / "training.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines), flush=True)
+    write_results(args.out, "training", summary, lines)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from eval.common import load_model_and_env
 from eval.control import run_control
-from benchmarks.machine import machine
+from benchmarks.machine import machine, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("p", "pi", "pid")
@@ -59,7 +59,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
                "minutes": round((time.perf_counter() - started) / 60, 1),
                "command": "python -m experiments.pointmass_controllers " + " ".join(sys.argv[1:] if argv is None else argv),
                "episodes": args.episodes, "horizon": args.horizon, "rows": rows}
-    (args.runs / "controllers.json").write_text(json.dumps(summary, indent=2) + "\n")
     lines = [
         f"Measured {summary['date']} on {summary['machine']} ({summary['minutes']} min in all).",
         f"Command: `{summary['command'].strip()}`; {args.episodes} start/goal pairs, horizon {args.horizon}, "
@@ -74,8 +73,7 @@ def main(argv: list[str] | None = None) -> list[dict]:
                      f"{r['final_error_median'] * 1000:.1f} mm | {r['steady_state_error'] * 1000:.1f} mm | "
                      f"{r['within_tolerance_pct']:.0f}% | {r['oracle_success_rate']:.0%} | "
                      f"{r['oracle_final_error_median'] * 1000:.1f} mm |")
-    (args.runs / "controllers.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
+    write_results(args.runs, "controllers", summary, lines)
     return rows
 
 
