@@ -52,11 +52,19 @@ from benchmarks.machine import StealMeter, machine, steal_text, write_results
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def bare_loop_fps(env_name: str, frames: int, seed: int = 0, barrier=None) -> float:
-    """Frames/s of physics + rendering alone, on the environment's compiled model; with a
-    ``barrier``, the timed loop starts when every process sharing it is ready."""
+def bare_loop_fps(env_name: str, frames: int, seed: int = 0, barrier=None,
+                  tessellation: tuple[int, int] | None = None, out: np.ndarray | None = None) -> float:
+    """Frames/s of physics + rendering alone, on the environment's compiled model.
+
+    Arguments:
+        barrier: the timed loop starts when every process sharing it is ready.
+        tessellation: (slices, stacks) in place of the environment's own.
+        out: uint8 (frames, H, W, 3) to keep the rendered frames in.
+    """
     env = make_env(env_name)
     model, data = env._model, mujoco.MjData(env._model)
+    if tessellation is not None:
+        model.vis.quality.numslices, model.vis.quality.numstacks = tessellation
     env.write_state(data, env.sample_state(np.random.default_rng(seed)))
     mujoco.mj_forward(model, data)
     renderer = mujoco.Renderer(model, env.image_size, env.image_size)
@@ -66,12 +74,12 @@ def bare_loop_fps(env_name: str, frames: int, seed: int = 0, barrier=None) -> fl
     if barrier is not None:
         barrier.wait()
     start = time.perf_counter()
-    for _ in range(frames):
+    for i in range(frames):
         data.ctrl[:] = rng.uniform(-1, 1, model.nu)
         for _ in range(env._frame_skip):
             mujoco.mj_step(model, data)
         renderer.update_scene(data, camera=env._camera)
-        renderer.render()
+        renderer.render(out=None if out is None else out[i])
     seconds = time.perf_counter() - start
     renderer.close()
     return frames / seconds

@@ -4,10 +4,10 @@
 
 Software rendering of 64×64 frames is bound by vertices, so the number of slices and stacks
 MuJoCo tessellates capsules, cylinders and spheres into sets most of a frame's cost. For each
-environment and each setting this renders the same random-action trajectory (bare loop:
-``frame_skip`` × ``mj_step``, ``update_scene``, ``render``; ``--repeats`` times in turn, the best
-rate kept) and reports frames/s, the speed-up
-over MuJoCo's default 28 × 16, and how far the frames are from the default's: mean absolute
+environment and each setting this renders the same random-action trajectory with the
+generation benchmark's bare loop (``frame_skip`` × ``mj_step``, ``update_scene``, ``render``;
+``--repeats`` times in turn, the best rate kept) and reports frames/s, the speed-up over
+MuJoCo's default 28 × 16, and how far the frames are from the default's: mean absolute
 difference per pixel value (of 255) and the share of pixels off by more than 16 levels in
 some channel. ``data_gen.mujoco_env.COARSE_TESSELLATION`` is the setting the arms use (each
 environment's ``tessellation``; the point masses keep MuJoCo's default).
@@ -22,36 +22,21 @@ from pathlib import Path
 from data_gen import make_env  # first: sets MUJOCO_GL before mujoco is imported
 from data_gen.mujoco_env import COARSE_TESSELLATION
 
-import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmarks.generation import bare_loop_fps  # noqa: E402
 from benchmarks.machine import StealMeter, machine, steal_text, write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = ((28, 16), (16, 8), COARSE_TESSELLATION, (8, 4))
 
 
-def render_trajectory(env_name: str, slices: int, stacks: int, frames: int, seed: int = 0) -> tuple[float, np.ndarray]:
-    """Frames/s and the frames (N, H, W, 3) of one random-action trajectory at a tessellation."""
-    env = make_env(env_name)
-    model = env._model  # noqa: SLF001 - the compiled model at the environment's render settings
-    model.vis.quality.numslices, model.vis.quality.numstacks = slices, stacks
-    data, rng = mujoco.MjData(model), np.random.default_rng(seed)
-    env.write_state(data, env.sample_state(rng))
-    mujoco.mj_forward(model, data)
-    renderer = mujoco.Renderer(model, env.image_size, env.image_size)
-    renderer.update_scene(data, camera=env._camera)  # noqa: SLF001
-    renderer.render()
-    images = np.empty((frames, env.image_size, env.image_size, 3), dtype=np.uint8)
-    start = time.perf_counter()
-    for i in range(frames):
-        data.ctrl[:] = rng.uniform(-1, 1, model.nu)
-        mujoco.mj_step(model, data, nstep=env._frame_skip)  # noqa: SLF001
-        renderer.update_scene(data, camera=env._camera)  # noqa: SLF001
-        images[i] = renderer.render()
-    seconds = time.perf_counter() - start
-    renderer.close()
-    return frames / seconds, images
+def render_trajectory(env_name: str, slices: int, stacks: int, frames: int) -> tuple[float, np.ndarray]:
+    """Frames/s and the frames (N, H, W, 3) of the bare loop's random-action trajectory
+    (:func:`benchmarks.generation.bare_loop_fps`) at a tessellation."""
+    size = make_env(env_name).image_size
+    images = np.empty((frames, size, size, 3), dtype=np.uint8)
+    return bare_loop_fps(env_name, frames, tessellation=(slices, stacks), out=images), images
 
 
 def compare(env_name: str, frames: int, repeats: int) -> list[dict]:

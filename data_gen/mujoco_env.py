@@ -234,7 +234,7 @@ class MujocoEnv(EnvBase):
 
 # Coarse tessellation for the arms (``tessellation = COARSE_TESSELLATION``). At 64 × 64 a link is
 # a few pixels wide, and software rendering of many capsules is bound by vertices: 12 slices ×
-# 6 stacks rendered the 15-geom Panda 3.9× and reacher2 2.1× as fast as MuJoCo's 28 × 16, with
+# 6 stacks rendered the 15-geom Panda 3.2× and reacher2 2.2× as fast as MuJoCo's 28 × 16, with
 # mean differences of 0.24 and 0.08 / 255 per pixel, on silhouette edges (``python -m
 # benchmarks.tessellation``). The point masses keep the default: their one sphere is the whole
 # signal, and they would gain 1.3×.
