@@ -1,6 +1,6 @@
 """Training speed of the default NVAE: the Lightning pipeline against a bare PyTorch loop.
 
-    python -m benchmarks.training [--episodes 200] [--timed-steps 100] [--repeats 2]
+    python -m benchmarks.training [--episodes 200] [--timed-steps 100] [--repeats 5]
 
 Measured side by side in one run, in this process, alternating ``--repeats`` times:
 

@@ -1,9 +1,10 @@
 """MuJoCo environments, the random action scheme and the on-disk sequence datasets.
 
-``make_env`` / ``ENVS`` pick an environment by name; ``generate_dataset`` (``data_gen.recording``) / ``load_dataset``
-write and read the format documented in ``data_gen.dataset``; ``SequenceDataModule`` serves
-training windows from it. Everything but the registry is imported on first use, so the CLI
-answers bad arguments at once and rendering workers never import Lightning.
+``make_env`` / ``ENVS`` pick an environment by name; ``generate_dataset``
+(``data_gen.recording``) / ``load_dataset`` write and read the format documented in
+``data_gen.dataset``; ``SequenceDataModule`` serves training windows from it. Everything but
+the registry is imported on first use, so the CLI answers bad arguments at once and rendering
+workers never import Lightning.
 """
 
 import importlib

@@ -111,7 +111,8 @@ def table(results: list[dict], frames_per_step: int) -> str:
     for r in results:
         lines.append(
             f"| {r['seed']} | {r['wall_seconds'] / 60:.1f} min | {r['optimizer_steps']} | "
-            f"{r['optimizer_steps'] * frames_per_step:,} | {controllable(r, frames_per_step)} | {r['pearson'][0]:.3f} | {r['pearson'][1]:.3f} | "
+            f"{r['optimizer_steps'] * frames_per_step:,} | {controllable(r, frames_per_step)} | "
+            f"{r['pearson'][0]:.3f} | {r['pearson'][1]:.3f} | "
             f"{r['r2']:.3f} | {r['success_rate']:.0%} of {r['episodes']} | {r['final_error_median_m'] * 1000:.1f} mm |"
         )
     return "\n".join(lines)
@@ -119,7 +120,7 @@ def table(results: list[dict], frames_per_step: int) -> str:
 
 def controllable(result: dict, frames_per_step: int) -> str:
     """``step K (N frames)`` from which validation P control stayed at :data:`CONTROLLABLE` or above."""
-    step = controllable_from(result.get("control_success_curve", []), CONTROLLABLE)
+    step = result.get("controllable_from_step")
     return "not reached" if step is None else f"step {step} ({step * frames_per_step:,})"
 
 
