@@ -1,17 +1,17 @@
 """Every benchmark in one command: render settings, dataset generation, training, closed-loop control.
 
-    python -m benchmarks [--generation-episodes 400]
+    python -m benchmarks [--generation-episodes 200] [--parts tessellation generation training control]
 
 Runs :mod:`benchmarks.tessellation`, :mod:`benchmarks.generation`, :mod:`benchmarks.training` and
-:mod:`benchmarks.control` one after the other with their defaults (each measures its own figures
-side by side, so that the ratios hold on a noisy machine), each writing its JSON and Markdown
-table under ``results/benchmarks/``, then joins the four tables into
-``results/benchmarks/README.md`` (the performance section of the top-level README quotes them).
-Keep the machine otherwise idle.
+:mod:`benchmarks.control` (or the ``--parts`` named) one after the other with their defaults
+(each measures its own figures side by side, so that the ratios hold on a noisy machine), each
+writing its JSON and Markdown table under ``results/benchmarks/``, then joins the four tables
+into ``results/benchmarks/README.md`` (the performance section of the top-level README quotes
+them). Each table states its own command, date and duration, so a part rerun alone is joined
+with the others' latest tables. Keep the machine otherwise idle.
 """
 
 import argparse
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,19 +23,24 @@ PARTS = (("tessellation", "Render settings: tessellation, frames/s"), ("generati
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__.splitlines()[0])
-    parser.add_argument("--generation-episodes", type=int, default=400,
-                        help="episodes per generation measurement (default: 400)")
+    parser.add_argument("--generation-episodes", type=int, default=200,
+                        help="episodes per generation measurement (default: 200)")
+    parser.add_argument("--parts", nargs="*", choices=[name for name, _ in PARTS],
+                        default=[name for name, _ in PARTS],
+                        help="benchmarks to run (default: all; none: only join the tables)")
     args = parser.parse_args(argv)
     from benchmarks import control, generation, tessellation, training  # heavy imports after --help
 
-    start = time.perf_counter()
-    tessellation.main([])
-    generation.main(["--episodes", str(args.generation_episodes)])
-    training.main([])
-    control.main([])
-    sections = [f"## {title}\n\n{(OUT / f'{name}.md').read_text().strip()}\n" for name, title in PARTS]
-    header = (f"# Benchmarks\n\n`python -m benchmarks --generation-episodes {args.generation_episodes}`, "
-              f"{(time.perf_counter() - start) / 60:.0f} min in all.\n")
+    runs = {"tessellation": lambda: tessellation.main([]),
+            "generation": lambda: generation.main(["--episodes", str(args.generation_episodes)]),
+            "training": lambda: training.main([]), "control": lambda: control.main([])}
+    for name in args.parts:
+        runs[name]()
+    sections = [f"## {title}\n\n{(OUT / f'{name}.md').read_text().strip()}\n" for name, title in PARTS
+                if (OUT / f"{name}.md").exists()]
+    header = ("# Benchmarks\n\n`python -m benchmarks` runs all four parts, each measured side by side "
+              "in one run, then joins their tables (`--parts NAME ...` reruns some of them); each "
+              "table gives its own command, date and duration.\n")
     (OUT / "README.md").write_text("\n".join([header, *sections]))
     print(f"wrote {OUT / 'README.md'}")
 

@@ -1,6 +1,6 @@
 """Dataset generation speed of every environment: 1 and 2 worker processes, against the floor.
 
-    python -m benchmarks.generation [--episodes 400] [--steps 30] [--repeats 2] [--envs NAME ...] [--out DIR]
+    python -m benchmarks.generation [--episodes 200] [--steps 30] [--repeats 3] [--envs NAME ...] [--out DIR]
     python -m benchmarks.generation --smoke     # tiny sizes, two envs, to check that it runs
 
 For each environment, measured side by side in one run:
@@ -8,8 +8,8 @@ For each environment, measured side by side in one run:
 * ``bare``: frames/s of a plain loop in this process over the environment's own compiled
   model at the same render settings: ``frame_skip`` × ``mj_step``, ``Renderer.update_scene``,
   ``Renderer.render`` — what one process can reach at best;
-* ``2 bare loops``: the summed frames/s of two such loops in two processes at the same time,
-  the ceiling for two workers on this machine;
+* ``2 bare loops``: two such loops in two processes at the same time (all their frames over
+  the slower one's time), the ceiling for two workers on this machine;
 * ``1 worker`` / ``2 workers``: frames/s of ``generate_dataset`` (the ``python -m data_gen``
   pipeline: the environment's simulator core, random actions, atomic chunk files with
   checksums, assembly into the memory-mapped arrays), from the call to the finished dataset.
@@ -19,14 +19,20 @@ For each environment, measured side by side in one run:
   once, before any timing, as the CLI overlaps them with its own start-up (the one-off cost
   is reported as ``worker_server_seconds``).
 
-Each environment's four measurements run ``--repeats`` times in turn, and each figure is the
-best of its repeats (the least disturbed by other work; every repeat is kept in the JSON).
-The host's steal share (``benchmarks.machine``) is measured over each two-process run: on a
-virtual machine, a second busy process can find its CPU taken by other guests, which can cap
-both ``2 bare loops`` and ``2 workers`` below 2× whatever the pipeline does.
+Each environment's four measurements run ``--repeats`` times in turn (bare, 1 worker, 2 bare,
+2 workers). Every ratio is taken within one repeat, from measurements seconds apart, and the
+table reports the median over repeats (every repeat is kept in the JSON): this machine's speed
+drifts by up to 2× over minutes, so ratios of figures from different moments mislead.
 Ratios: ``1 worker / bare`` and ``2 workers / 2 bare`` (target >= 80%: the pipeline keeps
 the frame rate of the bare loop per worker), ``2 workers / 1`` (target >= 1.7x) and
 ``2 bare / 1 bare`` (what this machine allows two processes).
+
+The host's steal (``benchmarks.machine``) is measured over every measurement. On this virtual
+machine it is highest when both CPUs are busy: a two-process run can lose a third of its CPU
+time to other guests while a one-process run loses almost none, which caps ``2 bare loops``
+and ``2 workers`` below 2× whatever the pipeline does. The two speed-ups are therefore also
+given with the stolen time taken out (``Timing.rate_without_steal``: each process's share of
+the stolen CPU-seconds is removed from the wall time; idle time still counts).
 
 Writes ``results/benchmarks/generation.json`` and ``.md`` (``--smoke``: under a temporary
 directory unless ``--out`` is given).
@@ -35,8 +41,10 @@ directory unless ``--out`` is given).
 import argparse
 import json
 import os
+import statistics
 import tempfile
 import time
+from dataclasses import asdict
 from datetime import datetime, timezone
 from multiprocessing import get_context
 from pathlib import Path
@@ -47,14 +55,15 @@ import data_gen.kinematics  # noqa: F401  (one-off import of pytorch-kinematics,
 
 import mujoco  # noqa: E402  (after data_gen)
 import numpy as np
-from benchmarks.machine import StealMeter, machine, steal_text, write_results
+from benchmarks.machine import StealMeter, Timing, machine, steal_text, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def bare_loop_fps(env_name: str, frames: int, seed: int = 0, barrier=None,
-                  tessellation: tuple[int, int] | None = None, out: np.ndarray | None = None) -> float:
-    """Frames/s of physics + rendering alone, on the environment's compiled model.
+def bare_loop(env_name: str, frames: int, seed: int = 0, barrier=None,
+              tessellation: tuple[int, int] | None = None, out: np.ndarray | None = None) -> Timing:
+    """Physics + rendering alone, on the environment's compiled model: the timed loop's
+    :class:`~benchmarks.machine.Timing` (frames, seconds, CPU-seconds stolen meanwhile).
 
     Arguments:
         barrier: the timed loop starts when every process sharing it is ready.
@@ -73,51 +82,51 @@ def bare_loop_fps(env_name: str, frames: int, seed: int = 0, barrier=None,
     renderer.render()
     if barrier is not None:
         barrier.wait()
-    start = time.perf_counter()
-    for i in range(frames):
-        data.ctrl[:] = rng.uniform(-1, 1, model.nu)
-        for _ in range(env._frame_skip):
-            mujoco.mj_step(model, data)
-        renderer.update_scene(data, camera=env._camera)
-        renderer.render(out=None if out is None else out[i])
-    seconds = time.perf_counter() - start
+    with StealMeter() as meter:
+        for i in range(frames):
+            data.ctrl[:] = rng.uniform(-1, 1, model.nu)
+            for _ in range(env._frame_skip):
+                mujoco.mj_step(model, data)
+            renderer.update_scene(data, camera=env._camera)
+            renderer.render(out=None if out is None else out[i])
     renderer.close()
-    return frames / seconds
+    return meter.timing(frames)
 
 
 def _bare_loop_worker(env_name: str, frames: int, seed: int, barrier, results) -> None:
-    results.put(bare_loop_fps(env_name, frames, seed, barrier))
+    results.put(bare_loop(env_name, frames, seed, barrier))
 
 
-def parallel_bare_loop_fps(env_name: str, frames: int, processes: int = 2) -> float:
-    """Summed frames/s of ``processes`` bare loops running at the same time (spawned, started
-    together): the ceiling for as many generation workers on this machine."""
+def parallel_bare_loop(env_name: str, frames: int, processes: int = 2) -> Timing:
+    """``processes`` bare loops of ``frames`` frames each at the same time (spawned, started
+    together): all their frames over the slowest loop's time, the ceiling for as many
+    generation workers on this machine."""
     context = get_context("spawn")
     barrier, results = context.Barrier(processes), context.Queue()
     workers = [context.Process(target=_bare_loop_worker, args=(env_name, frames, seed, barrier, results))
                for seed in range(processes)]
     for worker in workers:
         worker.start()
-    total = sum(results.get() for _ in workers)
+    timings = [results.get() for _ in workers]
     for worker in workers:
         worker.join()
-    return total
+    slowest = max(timings, key=lambda timing: timing.seconds)  # its steal window spans the others'
+    return Timing(sum(timing.count for timing in timings), slowest.seconds, processes, slowest.stolen)
 
 
-def pipeline_fps(env_name: str, episodes: int, steps: int, workers: int) -> float:
-    """Frames/s of ``generate_dataset`` with ``workers`` processes, start-up included."""
+def pipeline(env_name: str, episodes: int, steps: int, workers: int) -> Timing:
+    """``generate_dataset`` with ``workers`` processes, from the call to the finished dataset."""
     with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        generate_dataset(env_name, episodes, steps, 0, Path(tmp) / "data", workers=workers, progress=False)
-        seconds = time.perf_counter() - start
-    return episodes * (steps + 1) / seconds
+        with StealMeter() as meter:
+            generate_dataset(env_name, episodes, steps, 0, Path(tmp) / "data", workers=workers, progress=False)
+    return meter.timing(episodes * (steps + 1), workers)
 
 
 def main(argv: list[str] | None = None) -> list[dict]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, default=400)
+    parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--steps", type=int, default=30)
-    parser.add_argument("--repeats", type=int, default=2, help="measurements of each figure; the best is kept")
+    parser.add_argument("--repeats", type=int, default=3, help="measurements of each figure (the median is reported)")
     parser.add_argument("--envs", nargs="+", default=None, choices=list(ENVS),
                         help="default: all (--smoke: pointmass and reacher2)")
     parser.add_argument("--out", type=Path, default=None,
@@ -157,28 +166,41 @@ def main(argv: list[str] | None = None) -> list[dict]:
     return rows
 
 
+RATIOS = {  # name: (numerator, denominator) of the measurements
+    "pipeline_vs_bare": ("one_worker", "bare"),
+    "two_workers_vs_two_bare": ("two_workers", "two_bare"),
+    "two_vs_one": ("two_workers", "one_worker"),
+    "two_bare_vs_bare": ("two_bare", "bare"),
+}
+STEAL_REMOVED = ("two_vs_one", "two_bare_vs_bare")  # ratios also given without the host's steal
+
+
 def measure_env(name: str, args: argparse.Namespace) -> dict:
-    """One table row: the four frame rates of ``name`` (best of ``args.repeats``, each repeat
-    measuring all four in turn), every repeat's figures, and the ratios."""
+    """One table row: the four measurements of ``name``, ``args.repeats`` times in turn (bare
+    loop, 1 worker, 2 bare loops, 2 workers), each ratio taken within a repeat and the median
+    over repeats reported, with every repeat kept."""
     frames = args.episodes * (args.steps + 1)
-    repeats = {"bare_fps": [], "two_bare_fps": [], "one_worker_fps": [], "two_workers_fps": []}
-    steal = []  # the host's steal share during each two-process measurement
+    repeats = []
     for _ in range(args.repeats):
-        repeats["bare_fps"].append(bare_loop_fps(name, frames // 2))
-        with StealMeter() as meter:
-            repeats["two_bare_fps"].append(parallel_bare_loop_fps(name, frames // 2))
-        steal.append(meter.share)
-        repeats["one_worker_fps"].append(pipeline_fps(name, args.episodes, args.steps, 1))
-        with StealMeter() as meter:
-            repeats["two_workers_fps"].append(pipeline_fps(name, args.episodes, args.steps, 2))
-        steal.append(meter.share)
-    row = {"env": name, "frames": frames, **{key: max(values) for key, values in repeats.items()}}
-    known = [share for share in steal if share is not None]
-    row["two_process_steal"] = sum(known) / len(known) if known else None
-    row["pipeline_vs_bare"] = row["one_worker_fps"] / row["bare_fps"]
-    row["two_workers_vs_two_bare"] = row["two_workers_fps"] / row["two_bare_fps"]
-    row["two_vs_one"] = row["two_workers_fps"] / row["one_worker_fps"]
-    row["two_bare_vs_bare"] = row["two_bare_fps"] / row["bare_fps"]
+        timings = {"bare": bare_loop(name, frames)}
+        timings["one_worker"] = pipeline(name, args.episodes, args.steps, 1)
+        timings["two_bare"] = parallel_bare_loop(name, frames)
+        timings["two_workers"] = pipeline(name, args.episodes, args.steps, 2)
+        repeat = {f"{kind}_fps": timing.rate for kind, timing in timings.items()}
+        repeat.update({key: timings[a].rate / timings[b].rate for key, (a, b) in RATIOS.items()})
+        for key in STEAL_REMOVED:
+            a, b = (timings[kind].rate_without_steal for kind in RATIOS[key])
+            repeat[f"{key}_without_steal"] = None if a is None else a / b
+        stolen = [timings[kind].stolen / (2 * timings[kind].seconds) for kind in ("two_bare", "two_workers")
+                  if timings[kind].stolen is not None]
+        repeat["two_process_steal"] = sum(stolen) / len(stolen) if stolen else None
+        repeat["timings"] = {kind: asdict(timing) for kind, timing in timings.items()}
+        repeats.append(repeat)
+    row = {"env": name, "frames": frames}
+    for key in repeats[0]:
+        if key != "timings":
+            known = [repeat[key] for repeat in repeats if repeat[key] is not None]
+            row[key] = statistics.median(known) if known else None
     row["repeats"] = repeats
     return row
 
@@ -187,30 +209,37 @@ def _percent(share: float | None) -> str:
     return "n/a" if share is None else f"{share:.0%}"
 
 
+def _times(ratio: float | None) -> str:
+    return "n/a" if ratio is None else f"{ratio:.2f}×"
+
+
 def write_table(summary: dict, args: argparse.Namespace) -> None:
     """``generation.json`` and the ``generation.md`` table under ``args.out``."""
     rows = summary["rows"]
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
-        f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps}"
+        f"`python -m benchmarks.generation --episodes {args.episodes} --steps {args.steps} "
+        f"--repeats {args.repeats}"
         f"{'' if args.envs == list(ENVS) else ' --envs ' + ' '.join(args.envs)}` "
-        f"({args.episodes} × {args.steps + 1} frames of 64×64 per run; best of {args.repeats} repeats). "
-        f"Frames/s; the worker "
-        f"server's one-off imports ({summary['worker_server_seconds']:.1f} s) are not in the "
-        f"pipeline figures (see the module docstring). Load average before / after: "
+        f"({args.episodes} × {args.steps + 1} frames of 64×64 per measurement). Frames/s and "
+        f"ratios are medians over the {args.repeats} repeats, each ratio taken within a repeat; "
+        f"the worker server's one-off imports ({summary['worker_server_seconds']:.1f} s) are not "
+        f"in the pipeline figures (see the module docstring). Load average before / after: "
         f"{summary['load_average_before_after'][0]} / {summary['load_average_before_after'][1]} "
         f"(other work on the machine makes the ratios unreliable); {steal_text(summary['steal_share'])}.",
         "",
-        "| env | bare loop | 2 bare loops | 1 worker | 2 workers | 1 worker / bare | "
-        "2 workers / 2 bare | 2 workers / 1 | 2 bare / 1 bare | steal, 2 processes |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| env | bare loop | 1 worker | 2 bare loops | 2 workers | 1 worker / bare | "
+        "2 workers / 2 bare | 2 workers / 1 | 2 bare / 1 bare | steal, 2 processes | "
+        "2 workers / 1, steal removed | 2 bare / 1 bare, steal removed |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['env']} | {r['bare_fps']:.0f} | {r['two_bare_fps']:.0f} | {r['one_worker_fps']:.0f} | "
+            f"| {r['env']} | {r['bare_fps']:.0f} | {r['one_worker_fps']:.0f} | {r['two_bare_fps']:.0f} | "
             f"{r['two_workers_fps']:.0f} | {r['pipeline_vs_bare']:.0%} | "
             f"{r['two_workers_vs_two_bare']:.0%} | {r['two_vs_one']:.2f}× | "
-            f"{r['two_bare_vs_bare']:.2f}× | {_percent(r['two_process_steal'])} |"
+            f"{r['two_bare_vs_bare']:.2f}× | {_percent(r['two_process_steal'])} | "
+            f"{_times(r['two_vs_one_without_steal'])} | {_times(r['two_bare_vs_bare_without_steal'])} |"
         )
     write_results(args.out, "generation", summary, lines)
 

@@ -1,14 +1,19 @@
-"""What a measurement ran on (the machine's description, the host's steal over a block), and
-how its results are written (:func:`write_results`).
+"""What a measurement ran on (the machine's description, the host's steal over a block, a
+rate with and without it), and how its results are written (:func:`write_results`).
 
 On a virtual machine, *steal* is time the host ran other guests on this guest's CPUs; the guest
 kernel reports it in ``/proc/stat``. Throughput figures taken while steal is high are slowed by
-work that is not ours, so every benchmark reports the steal share over its run.
+work that is not ours, so every benchmark reports the steal share over its run. Here it is
+highest when both CPUs are busy (a two-process measurement can lose a third of its CPU time
+while one process alone loses almost none), so two-process speed-ups are also given with the
+stolen time taken out (:attr:`Timing.rate_without_steal`).
 """
 
 import json
 import os
 import platform
+import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -38,19 +43,52 @@ def cpu_jiffies() -> tuple[int, int] | None:
     return (fields[7] if len(fields) > 7 else 0), sum(fields[:8])
 
 
+@dataclass(frozen=True)
+class Timing:
+    """``count`` units of work done by ``processes`` busy processes in ``seconds`` of wall time,
+    while the host stole ``stolen`` CPU-seconds from this machine (None: not readable)."""
+
+    count: float
+    seconds: float
+    processes: int = 1
+    stolen: float | None = None
+
+    @property
+    def rate(self) -> float:
+        """Units per second of wall time."""
+        return self.count / self.seconds
+
+    @property
+    def rate_without_steal(self) -> float | None:
+        """Units per second had the host stolen nothing: ``count / (seconds - stolen / n)``
+        for n processes, each losing its share of the stolen time. Idle time (waiting, start-up
+        run by one process alone) still counts against the rate."""
+        if self.stolen is None:
+            return None
+        return self.count / max(self.seconds - self.stolen / self.processes, 1e-9)
+
+
 class StealMeter:
     """``with StealMeter() as steal: ...``; then ``steal.share`` is the fraction of all CPU time
-    over the block that the host stole (None where ``/proc/stat`` is unreadable)."""
+    over the block that the host stole, ``steal.stolen`` those CPU-seconds (both None where
+    ``/proc/stat`` is unreadable) and ``steal.seconds`` the block's wall time."""
 
     def __enter__(self) -> "StealMeter":
-        self.share = None
-        self._start = cpu_jiffies()
+        self.share = self.stolen = None
+        self._start, self._wall = cpu_jiffies(), time.perf_counter()
         return self
 
     def __exit__(self, *exc) -> None:
+        self.seconds = time.perf_counter() - self._wall
         end = cpu_jiffies()
         if self._start is not None and end is not None and end[1] > self._start[1]:
-            self.share = round((end[0] - self._start[0]) / (end[1] - self._start[1]), 4)
+            stolen = end[0] - self._start[0]
+            self.share = round(stolen / (end[1] - self._start[1]), 4)
+            self.stolen = stolen / os.sysconf("SC_CLK_TCK")
+
+    def timing(self, count: float, processes: int = 1) -> Timing:
+        """The :class:`Timing` of ``count`` units of work done over the block."""
+        return Timing(count, self.seconds, processes, self.stolen)
 
 
 def steal_text(share: float | None) -> str:

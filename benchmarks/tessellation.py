@@ -24,7 +24,7 @@ from data_gen.mujoco_env import COARSE_TESSELLATION
 
 import numpy as np  # noqa: E402
 
-from benchmarks.generation import bare_loop_fps  # noqa: E402
+from benchmarks.generation import bare_loop  # noqa: E402
 from benchmarks.machine import StealMeter, machine, steal_text, write_results  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,10 +33,10 @@ SETTINGS = ((28, 16), (16, 8), COARSE_TESSELLATION, (8, 4))
 
 def render_trajectory(env_name: str, slices: int, stacks: int, frames: int) -> tuple[float, np.ndarray]:
     """Frames/s and the frames (N, H, W, 3) of the bare loop's random-action trajectory
-    (:func:`benchmarks.generation.bare_loop_fps`) at a tessellation."""
+    (:func:`benchmarks.generation.bare_loop`) at a tessellation."""
     size = make_env(env_name).image_size
     images = np.empty((frames, size, size, 3), dtype=np.uint8)
-    return bare_loop_fps(env_name, frames, tessellation=(slices, stacks), out=images), images
+    return bare_loop(env_name, frames, tessellation=(slices, stacks), out=images).rate, images
 
 
 def compare(env_name: str, frames: int, repeats: int) -> list[dict]:

@@ -6,7 +6,8 @@ atomic chunks, resumable after a kill and splittable into shards.
 (``python -m data_gen`` is its command line.) The layout on disk, in ``DIR.partial/`` while
 recording and in ``DIR/`` once complete, is documented in ``data_gen.dataset``, with the reader.
 This process records chunks itself; W - 1 more workers are forked from a worker server that has
-imported this module once, so that each starts in milliseconds. Every process takes the next
+imported this module once, so that each starts in milliseconds (they are started from a thread,
+so this process records while the server is still importing). Every process takes the next
 unrecorded chunk from a shared counter and writes it to disk itself.
 """
 
@@ -18,10 +19,11 @@ import os
 import queue
 import re
 import shutil
+import threading
 import time
 import uuid
 from datetime import datetime, timezone
-from multiprocessing import forkserver, get_context
+from multiprocessing import forkserver, get_context, spawn
 from multiprocessing.queues import Queue
 from multiprocessing.sharedctypes import Synchronized
 from pathlib import Path
@@ -47,6 +49,8 @@ from data_gen.registry import ENVS, make_env
 from nvae.errors import UserError
 
 WORKER_MODULES = ["data_gen.recording"]  # imported once by the worker server, before any fork
+WORKER_NAME = "data_gen-render-worker"  # the name of every rendering worker process
+_STDLIB_PREPARATION_DATA = spawn.get_preparation_data
 
 
 def episode_rng(seed: int, episode: int) -> np.random.Generator:
@@ -99,11 +103,29 @@ def start_worker_server(wait: bool = False) -> None:
         wait: return only once the server has finished its imports (forks a no-op process).
     """
     forkserver.set_forkserver_preload(WORKER_MODULES)
+    spawn.get_preparation_data = _preparation_data  # see _preparation_data
     forkserver.ensure_running()
     if wait:
-        process = get_context("forkserver").Process(target=os.getpid)
+        process = get_context("forkserver").Process(target=os.getpid, name=f"{WORKER_NAME}-0")
         process.start()
         process.join()
+
+
+def _preparation_data(name: str) -> dict:
+    """``multiprocessing.spawn.get_preparation_data``, except that a process named
+    ``WORKER_NAME...`` is not told to import the parent's main module before it starts.
+
+    multiprocessing makes every forkserver child re-import the parent's ``__main__`` (its
+    ``init_main_from_*`` entries), in case the target lives there. The workers' target and
+    arguments live in this module, which the server has imported; under ``python train.py``
+    the re-import of train.py (Lightning, the models) delayed each worker by 2.5-6 s. Other
+    processes are left as multiprocessing makes them.
+    """
+    data = _STDLIB_PREPARATION_DATA(name)
+    if name.startswith(WORKER_NAME):
+        data.pop("init_main_from_name", None)
+        data.pop("init_main_from_path", None)
+    return data
 
 
 def generate_dataset(
@@ -256,7 +278,9 @@ def _write_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> in
 def _record_chunks(todo: list[int], plan: dict, chunks_dir: Path, probe: MujocoEnv,
                    workers: int, bar: tqdm) -> None:
     """Record the chunks ``todo`` in this process and W - 1 workers forked from the worker
-    server, each taking the next chunk when it is free."""
+    server, each taking the next chunk when it is free. The workers are started from a thread:
+    the first start waits for the server's imports (seconds), and this process records
+    meanwhile."""
     if workers == 1 or len(todo) < 2:
         for chunk in todo:
             bar.update(_write_chunk(probe, plan, chunk, chunks_dir))
@@ -265,16 +289,20 @@ def _record_chunks(todo: list[int], plan: dict, chunks_dir: Path, probe: MujocoE
     context = get_context("forkserver")
     taken, results = context.Value("q", 0), context.Queue()
     processes = [context.Process(target=_worker, args=(plan, chunks_dir, todo, taken, results),
-                                 daemon=True)
-                 for _ in range(min(workers, len(todo)) - 1)]
-    for process in processes:
-        process.start()
+                                 name=f"{WORKER_NAME}-{i + 1}", daemon=True)
+                 for i in range(min(workers, len(todo)) - 1)]
+    start_errors: list[BaseException] = []
+    starter = threading.Thread(target=_start_processes, args=(processes, start_errors), daemon=True)
+    starter.start()
     remaining = len(todo)
     try:
         while (chunk := _take(todo, taken)) is not None:
             bar.update(_write_chunk(probe, plan, chunk, chunks_dir))
             remaining -= 1
             remaining -= _drain(results, bar, block=False)
+        starter.join()
+        if start_errors:
+            raise RuntimeError(f"cannot start a rendering worker: {start_errors[0]}") from start_errors[0]
         while remaining > 0:
             if not any(process.is_alive() for process in processes) and results.empty():
                 raise RuntimeError(f"rendering workers exited with {remaining} chunks unfinished "
@@ -283,9 +311,19 @@ def _record_chunks(todo: list[int], plan: dict, chunks_dir: Path, probe: MujocoE
         for process in processes:
             process.join()
     finally:  # on an error or Ctrl-C, stop the workers this call started
+        starter.join()
         for process in processes:
             if process.is_alive():
                 process.terminate()
+
+
+def _start_processes(processes: list, errors: list[BaseException]) -> None:
+    """Start ``processes`` in turn; the first failure is appended to ``errors`` and ends it."""
+    try:
+        for process in processes:
+            process.start()
+    except BaseException as err:  # noqa: BLE001 - re-raised by the recording thread
+        errors.append(err)
 
 
 def _drain(results: Queue, bar: tqdm, block: bool) -> int:

@@ -2,11 +2,12 @@
 consistent results (the ratios are the ratios of the figures they report)."""
 
 import json
+import statistics
 
 import pytest
 
 from benchmarks import generation, training
-from benchmarks.machine import StealMeter, cpu_jiffies
+from benchmarks.machine import StealMeter, Timing, cpu_jiffies
 
 
 def test_steal_meter_reads_a_share_of_cpu_time():
@@ -15,17 +16,35 @@ def test_steal_meter_reads_a_share_of_cpu_time():
     with StealMeter() as steal:
         sum(i * i for i in range(2_000_000))  # long enough for the jiffies to move
     assert steal.share is None or 0.0 <= steal.share <= 1.0
+    assert steal.seconds > 0 and (steal.stolen is None or 0.0 <= steal.stolen <= 2 * steal.seconds)
 
 
 def test_generation_benchmark_smoke(tmp_path):
-    rows = generation.main(["--smoke", "--envs", "pointmass", "--repeats", "2", "--out", str(tmp_path)])
+    rows = generation.main(["--smoke", "--envs", "pointmass", "--repeats", "3", "--out", str(tmp_path)])
     summary = json.loads((tmp_path / "generation.json").read_text())
     (row,) = summary["rows"]
     assert row["env"] == "pointmass" and rows[0]["env"] == "pointmass"
-    for key in ("bare_fps", "two_bare_fps", "one_worker_fps", "two_workers_fps"):
-        assert len(row["repeats"][key]) == 2 and row[key] == max(row["repeats"][key]) > 0
-    assert row["two_vs_one"] == pytest.approx(row["two_workers_fps"] / row["one_worker_fps"])
+    repeats = row["repeats"]
+    assert len(repeats) == 3
+    for repeat in repeats:  # each ratio is taken within its repeat
+        timings = repeat["timings"]
+        assert timings["two_workers"]["processes"] == timings["two_bare"]["processes"] == 2
+        assert timings["two_bare"]["count"] == 2 * timings["bare"]["count"]
+        assert repeat["two_vs_one"] == pytest.approx(repeat["two_workers_fps"] / repeat["one_worker_fps"])
+        two, one = Timing(**timings["two_workers"]), Timing(**timings["one_worker"])
+        if two.stolen is not None:  # stolen time only ever slows a measurement down
+            assert two.rate_without_steal >= two.rate and one.rate_without_steal >= one.rate
+            assert repeat["two_vs_one_without_steal"] == pytest.approx(
+                two.rate_without_steal / one.rate_without_steal)
+    for key in ("bare_fps", "two_workers_fps", "pipeline_vs_bare", "two_vs_one"):
+        assert row[key] == pytest.approx(statistics.median(repeat[key] for repeat in repeats))
     assert "| pointmass |" in (tmp_path / "generation.md").read_text()
+
+
+def test_rate_without_steal_gives_back_each_process_its_share():
+    timing = Timing(count=100, seconds=10.0, processes=2, stolen=4.0)  # 2 s stolen from each
+    assert timing.rate == 10.0 and timing.rate_without_steal == pytest.approx(100 / 8)
+    assert Timing(100, 10.0).rate_without_steal is None
 
 
 def test_training_benchmark_smoke(tmp_path):

@@ -81,6 +81,33 @@ def test_forked_workers_record_the_same_bytes(tmp_path):
     assert_same_data(out, generate_dataset(**args, out=tmp_path / "serial", workers=1))
 
 
+WORKER_SCRIPT = """
+import json, os, sys
+from pathlib import Path
+with open(sys.argv[1], "a") as marker:  # one line each time this script is executed
+    marker.write(__name__ + "\\n")
+if __name__ == "__main__":
+    from data_gen.recording import generate_dataset, start_worker_server
+    start_worker_server(wait=True)
+    partial = generate_dataset("pointmass", episodes=400, steps=5, seed=2, out=Path(sys.argv[2]),
+                               workers=2, image_size=16, chunk_episodes=4, progress=False, shard=(0, 2))
+    print(len({json.loads(info.read_text())["pid"] for info in partial.glob("chunks/*/chunk.json")}))
+"""
+
+
+def test_workers_do_not_run_the_main_script_again(tmp_path):
+    """multiprocessing would re-import the parent's main script in every worker (under
+    ``python train.py``: Lightning and the models, seconds per worker)."""
+    script, marker = tmp_path / "main_script.py", tmp_path / "imports.txt"
+    script.write_text(WORKER_SCRIPT)
+    result = subprocess.run([sys.executable, str(script), str(marker), str(tmp_path / "data")],
+                            cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO), "MUJOCO_GL": "egl"},
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split()[-1] == "2"  # a worker recorded chunks too
+    assert marker.read_text().split() == ["__main__"]  # ... without running this script
+
+
 def test_shards_read_as_one_dataset(reference, tmp_path):
     out = tmp_path / "sharded"
     partial = generate_dataset(**SMALL, out=out, workers=1, shard=(0, 3))
