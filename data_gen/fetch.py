@@ -90,5 +90,5 @@ class FetchEnv(MujocoEnv):
         physics steps (the fingers' soft joint limits alone would let them press 1 cm in)."""
         room = (np.stack([self.state_low, self.state_high]) - self.read_state(self._data))
         room /= SPEED * self.dt  # the actions that would reach each face in one step
-        self._data.ctrl[:] = np.clip(np.clip(action, room[0], room[1]), -1.0, 1.0)
+        self._data.ctrl[:] = np.clip(action, room[0], room[1])  # MuJoCo clamps to [-1, 1]
         mujoco.mj_step(self._model, self._data, nstep=self._frame_skip)

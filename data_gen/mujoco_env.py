@@ -68,6 +68,11 @@ class MujocoEnv(EnvBase):
             raise ValueError(
                 f"{xml_path} has {self._model.nu} actuators, expected {len(self.action_names)}"
             )
+        clamped = (self._model.actuator_ctrllimited.all()
+                   and np.array_equal(self._model.actuator_ctrlrange, np.tile([-1.0, 1.0], (self._model.nu, 1)))
+                   and not self._model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
+        if not clamped:
+            raise ValueError(f"{xml_path}: every actuator must be ctrllimited with ctrlrange=\"-1 1\"")
         self._make_specs()
 
     # ----- what a subclass provides -------------------------------------------------------
@@ -150,8 +155,10 @@ class MujocoEnv(EnvBase):
         mujoco.mj_forward(self._model, self._data)
 
     def advance(self, action: np.ndarray) -> None:
-        """Hold ``action``, array (A,) clipped to [-1, 1], for ``frame_skip`` physics steps."""
-        self._data.ctrl[:] = np.clip(action, -1.0, 1.0)
+        """Hold ``action``, array (A,), for ``frame_skip`` physics steps. MuJoCo clamps it to
+        [-1, 1], every actuator's ctrlrange (checked when the model is loaded); ``np.clip``
+        here would cost 20 µs a step, 3-5% of a recorded frame."""
+        self._data.ctrl[:] = action
         mujoco.mj_step(self._model, self._data, nstep=self._frame_skip)
 
     def observe(self) -> tuple[np.ndarray, np.ndarray]:

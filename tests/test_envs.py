@@ -1,5 +1,7 @@
 """One contract test per property, looped over every registered environment."""
 
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
@@ -89,6 +91,27 @@ def test_action_moves_state_along_its_axis(env):
             assert sign * moved[axis] > 0.005 * size[axis], (axis, sign, moved)
             others = np.delete(np.abs(moved), axis)
             assert (others < 0.5 * abs(moved[axis])).all(), (axis, sign, moved)
+
+
+def test_actions_beyond_the_bounds_act_as_the_bounds(env):
+    rng = np.random.default_rng(0)
+    action = torch.as_tensor(rng.uniform(-1, 1, len(env.action_names)), dtype=torch.float32)
+    action[0] = 1.0
+    beyond = action.clone()
+    beyond[0] = 7.0  # MuJoCo clamps it to the actuator's ctrlrange [-1, 1]
+    start = _middle(env).numpy()
+    np.testing.assert_array_equal(_state_after(env, start, beyond, 3), _state_after(env, start, action, 3))
+
+
+def test_actuators_outside_minus_one_one_are_refused(tmp_path, monkeypatch):
+    import data_gen.pointmass
+
+    bad = tmp_path / "pointmass.xml"
+    bad.write_text(Path(data_gen.pointmass.XML_PATH).read_text().replace(
+        'gear="0.1" ctrlrange="-1 1"', 'gear="0.1" ctrlrange="-2 2"', 1))
+    monkeypatch.setattr(data_gen.pointmass, "XML_PATH", bad)
+    with pytest.raises(ValueError, match='ctrlrange="-1 1"'):
+        make_env("pointmass")
 
 
 @pytest.mark.parametrize("name", ARTICULATED)
