@@ -68,10 +68,10 @@ class MujocoEnv(EnvBase):
             raise ValueError(
                 f"{xml_path} has {self._model.nu} actuators, expected {len(self.action_names)}"
             )
-        clamped = (self._model.actuator_ctrllimited.all()
-                   and np.array_equal(self._model.actuator_ctrlrange, np.tile([-1.0, 1.0], (self._model.nu, 1)))
-                   and not self._model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL)
-        if not clamped:
+        model = self._model  # MuJoCo must clamp every control to [-1, 1] (see advance)
+        in_range = np.array_equal(model.actuator_ctrlrange, np.tile([-1.0, 1.0], (model.nu, 1)))
+        clamps = not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL
+        if not (model.actuator_ctrllimited.all() and in_range and clamps):
             raise ValueError(f"{xml_path}: every actuator must be ctrllimited with ctrlrange=\"-1 1\"")
         self._make_specs()
 
