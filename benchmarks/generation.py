@@ -191,8 +191,8 @@ def measure_env(name: str, args: argparse.Namespace) -> dict:
         for key in STEAL_REMOVED:
             a, b = (timings[kind].rate_without_steal for kind in RATIOS[key])
             repeat[f"{key}_without_steal"] = None if a is None else a / b
-        stolen = [timings[kind].stolen / (2 * timings[kind].seconds) for kind in ("two_bare", "two_workers")
-                  if timings[kind].stolen is not None]
+        two_process = [timings[kind] for kind in ("two_bare", "two_workers") if timings[kind].stolen is not None]
+        stolen = [timing.stolen / (timing.processes * timing.seconds) for timing in two_process]
         repeat["two_process_steal"] = sum(stolen) / len(stolen) if stolen else None
         repeat["timings"] = {kind: asdict(timing) for kind, timing in timings.items()}
         repeats.append(repeat)
