@@ -1,13 +1,14 @@
-"""Every benchmark in one command: render settings, dataset generation, training, closed-loop control.
+"""Every benchmark in one command: render settings, dataset generation, training, cheaper training
+steps, closed-loop control.
 
-    python -m benchmarks [--generation-episodes 200] [--parts tessellation generation training control]
+    python -m benchmarks [--generation-episodes 200] [--parts tessellation generation training step_variants control]
 
-Runs :mod:`benchmarks.tessellation`, :mod:`benchmarks.generation`, :mod:`benchmarks.training` and
-:mod:`benchmarks.control` (or the ``--parts`` named) one after the other with their defaults
-(each measures its own figures side by side, so that the ratios hold on a noisy machine), each
-writing its JSON and Markdown table under ``results/benchmarks/``, then joins the four tables
-into ``results/benchmarks/README.md`` (the performance section of the top-level README quotes
-them). Each table states its own command, date and duration, so a part rerun alone is joined
+Runs :mod:`benchmarks.tessellation`, :mod:`benchmarks.generation`, :mod:`benchmarks.training`,
+:mod:`benchmarks.step_variants` and :mod:`benchmarks.control` (or the ``--parts`` named) one after
+the other with their defaults (each measures its own figures side by side, so that the ratios
+hold on a noisy machine), each writing its JSON and Markdown table under ``results/benchmarks/``,
+then joins the five tables into ``results/benchmarks/README.md`` (the performance section of the
+top-level README quotes them). Each table states its own command, date and duration, so a part rerun alone is joined
 with the others' latest tables. Keep the machine otherwise idle.
 """
 
@@ -17,7 +18,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "results" / "benchmarks"
 PARTS = (("tessellation", "Render settings: tessellation, frames/s"), ("generation", "Dataset generation, frames/s"),
-         ("training", "Training, images/s"),
+         ("training", "Training, images/s"), ("step_variants", "Cheaper training steps, step time"),
          ("control", "Closed-loop control from pixels, steps/s"))
 
 
@@ -29,16 +30,17 @@ def main(argv: list[str] | None = None) -> None:
                         default=[name for name, _ in PARTS],
                         help="benchmarks to run (default: all; none: only join the tables)")
     args = parser.parse_args(argv)
-    from benchmarks import control, generation, tessellation, training  # heavy imports after --help
+    from benchmarks import control, generation, step_variants, tessellation, training  # heavy imports after --help
 
     runs = {"tessellation": lambda: tessellation.main([]),
             "generation": lambda: generation.main(["--episodes", str(args.generation_episodes)]),
-            "training": lambda: training.main([]), "control": lambda: control.main([])}
+            "training": lambda: training.main([]),
+            "step_variants": lambda: step_variants.main([]), "control": lambda: control.main([])}
     for name in args.parts:
         runs[name]()
     sections = [f"## {title}\n\n{(OUT / f'{name}.md').read_text().strip()}\n" for name, title in PARTS
                 if (OUT / f"{name}.md").exists()]
-    header = ("# Benchmarks\n\n`python -m benchmarks` runs all four parts, each measured side by side "
+    header = ("# Benchmarks\n\n`python -m benchmarks` runs all five parts, each measured side by side "
               "in one run, then joins their tables (`--parts NAME ...` reruns some of them); each "
               "table gives its own command, date and duration.\n")
     (OUT / "README.md").write_text("\n".join([header, *sections]))

@@ -46,10 +46,11 @@ from train import env_action_dim, env_dt
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def build_model(args: argparse.Namespace) -> NVAE:
-    """The default NVAE for the benchmark's environment and image size, seeded identically."""
+def build_model(args: argparse.Namespace, **overrides) -> NVAE:
+    """The default NVAE for the benchmark's environment and image size (with the NVAE arguments
+    ``overrides``), seeded identically."""
     torch.manual_seed(0)
-    return NVAE(image_size=args.image_size, dt=env_dt(args.env), action_dim=env_action_dim(args.env))
+    return NVAE(image_size=args.image_size, dt=env_dt(args.env), action_dim=env_action_dim(args.env), **overrides)
 
 
 def in_memory_batches(datamodule: SequenceDataModule, count: int, seed: int = 0) -> list[dict[str, torch.Tensor]]:
@@ -73,9 +74,10 @@ def rates(args: argparse.Namespace, start: tuple[float, float], end: tuple[float
     return {"wall": frames / (end[0] - start[0]), "cpu": frames / (end[1] - start[1])}
 
 
-def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]]) -> dict[str, float]:
-    """Images/s of the plain loop: loss, backward, Adam step on in-memory batches."""
-    model = build_model(args).train()
+def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]], **overrides) -> dict[str, float]:
+    """Images/s of the plain loop: loss, backward, Adam step on in-memory batches (of the
+    default NVAE, or with the NVAE arguments ``overrides``)."""
+    model = build_model(args, **overrides).train()
     optimizer = torch.optim.Adam(model.parameters(), lr=model.hparams.lr)
     start = None
     for step, batch in enumerate(islice(cycle(batches), args.warmup + args.timed_steps)):
@@ -131,7 +133,9 @@ def images(args: argparse.Namespace) -> int:
     return args.batch_size * (args.seq_len + 1)
 
 
-def parse_args(argv: list[str] | None) -> argparse.Namespace:
+def parse_args(argv: list[str] | None, timed_steps: int = 100, repeats: int = 5) -> argparse.Namespace:
+    """The benchmark's options (shared by :mod:`benchmarks.step_variants`, with its own defaults
+    of ``--timed-steps`` and ``--repeats``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="pointmass")
     parser.add_argument("--episodes", type=int, default=200)
@@ -141,22 +145,28 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--num-workers", type=int, default=0, help="DataLoader workers of the pipeline")
     parser.add_argument("--warmup", type=int, default=10)
-    parser.add_argument("--timed-steps", type=int, default=100)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--timed-steps", type=int, default=timed_steps)
+    parser.add_argument("--repeats", type=int, default=repeats)
     parser.add_argument("--root", default="data", help="dataset cache")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
     return parser.parse_args(argv)
 
 
-def main(argv: list[str] | None = None) -> dict:
-    args = parse_args(argv)
-    started = time.perf_counter()
+def prepared_datamodule(args: argparse.Namespace) -> SequenceDataModule:
+    """The DataModule of the benchmark's dataset (recorded into ``--root`` if not there yet), set up."""
     datamodule = SequenceDataModule(
         env=args.env, episodes=args.episodes, steps=args.steps, image_size=args.image_size, seq_len=args.seq_len,
         batch_size=args.batch_size, root=args.root, num_workers=args.num_workers, val_fraction=0.05,
     )
     datamodule.prepare_data()
     datamodule.setup("fit")
+    return datamodule
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parse_args(argv)
+    started = time.perf_counter()
+    datamodule = prepared_datamodule(args)
     batches = in_memory_batches(datamodule, count=16)
     measured = {"bare": [], "pipeline": [], "loader": []}
     with StealMeter() as steal:

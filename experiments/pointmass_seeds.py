@@ -30,6 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
     """Run ``train.py`` for one seed and return its timing and metrics."""
+    out.mkdir(parents=True, exist_ok=True)
     cache = out / f"cache-{seed}"
     shutil.rmtree(cache, ignore_errors=True)
     run_dir = out / "runs" / f"seed{seed}" / "version_0"

@@ -10,6 +10,7 @@ import pytest
 import torch
 from conftest import ROOT, tiny_train_args
 
+from benchmarks.step_variants import VARIANTS
 from models import NVAE, load_checkpoint
 from models.guards import CollapseMonitor, NumericalGuard, latent_information
 from nvae.errors import UserError
@@ -204,3 +205,13 @@ def test_bf16_mixed_precision_trains_on_cpu(tmp_path):
     cli = main(fast_args(tmp_path, "--trainer.max_steps", "2", "--trainer.precision", "bf16-mixed"))
     assert cli.trainer.global_step == 2
     assert_last_good_checkpoint(tmp_path, 2)
+
+
+@pytest.mark.parametrize("variant", [v for v in VARIANTS[1:] if v.train_args() is not None], ids=lambda v: v.name)
+def test_every_step_variant_trains_through_train_py(tmp_path, variant):
+    """experiments.pointmass_variants trains each variant with these arguments."""
+    cli = main(fast_args(tmp_path, "--trainer.max_steps", "1", *variant.train_args()))
+    assert cli.trainer.global_step == 1
+    for key, value in variant.model.items():
+        assert tuple(cli.model.hparams[key]) == value
+    assert cli.trainer.precision == variant.precision

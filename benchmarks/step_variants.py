@@ -1,0 +1,131 @@
+"""Cheaper training steps: the default NVAE's step against the cheap wins one might try.
+
+    python -m benchmarks.step_variants [--timed-steps 20] [--repeats 3]
+
+Each variant (:data:`VARIANTS`) is the default NVAE in fp32 with one change: a thread setting,
+bf16 mixed precision (``torch.autocast``, what ``--trainer.precision bf16-mixed`` runs, and
+``train.py``'s default on CPUs with bf16 matrix units, :func:`train.default_precision`) or
+narrower networks. Each is timed as :func:`benchmarks.training.bare_rate` times the fp32 default
+(loss, backward, Adam step on in-memory batches of the default B = 32 windows of 11 frames), and
+in each repeat the fp32 default and then every variant run in turn, so that a variant's figure,
+the median over repeats of its step time over the fp32 default's in that repeat, compares steps
+seconds apart. Whether a variant still learns a controllable latent is the slower question that
+``python -m experiments.pointmass_variants`` answers, by training it on seeds. Writes
+``results/benchmarks/step_variants.json`` and ``.md``.
+"""
+
+import argparse
+import statistics
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+
+import torch
+
+from benchmarks.machine import StealMeter, machine, steal_text, write_results
+from benchmarks.training import bare_rate, images, in_memory_batches, parse_args, prepared_datamodule
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One change to the default training step.
+
+    Attributes:
+        name: what changes, as the tables print it.
+        model: NVAE arguments that differ from the defaults.
+        precision: Lightning precision, ``"32-true"`` or ``"bf16-mixed"``.
+        threads: torch intra-op threads (None: the process's setting).
+    """
+
+    name: str
+    model: dict = field(default_factory=dict)
+    precision: str = "32-true"
+    threads: int | None = None
+
+    def train_args(self) -> list[str] | None:
+        """The ``python train.py fit`` arguments that train this variant, precision included
+        (``train.py``'s default depends on the CPU); None for a thread setting, which
+        ``train.py`` does not take."""
+        if self.threads is not None:
+            return None
+        args = [f"--model.{key}=[{','.join(map(str, value))}]" for key, value in self.model.items()]
+        return [*args, f"--trainer.precision={self.precision}"]
+
+
+HALF_DECODER = {"decoder_channels": (32, 16, 16, 8)}
+HALF_ENCODER = {"encoder_channels": (8, 16, 32, 64)}
+VARIANTS = (
+    Variant("fp32, encoder 16-32-64-128, decoder 64-32-32-16 (the default network)"),
+    Variant("1 torch thread", threads=1),
+    Variant("bf16-mixed", precision="bf16-mixed"),
+    Variant("decoder 32-16-16-8", model=HALF_DECODER),
+    Variant("encoder 8-16-32-64, decoder 32-16-16-8", model={**HALF_ENCODER, **HALF_DECODER}),
+)
+
+
+def variant_rate(args: argparse.Namespace, batches: list, variant: Variant) -> float:
+    """Training images/s of the bare loop with ``variant``'s change, in wall time."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(variant.threads or threads)
+    try:
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=variant.precision == "bf16-mixed"):
+            return bare_rate(args, batches, **variant.model)["wall"]
+    finally:
+        torch.set_num_threads(threads)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args = parse_args(argv, timed_steps=20, repeats=3)
+    started = time.perf_counter()
+    batches = in_memory_batches(prepared_datamodule(args), count=16)
+    rates: dict[str, list[float]] = {variant.name: [] for variant in VARIANTS}
+    with StealMeter() as steal:
+        for _ in range(args.repeats):
+            for variant in VARIANTS:
+                rates[variant.name].append(variant_rate(args, batches, variant))
+    default = VARIANTS[0].name
+    rows = [{
+        "variant": variant.name,
+        "train_args": variant.train_args(),
+        "images_per_s": rates[variant.name],
+        "step_seconds": images(args) / statistics.median(rates[variant.name]),
+        "step_time_vs_default": statistics.median(d / r for d, r in zip(rates[default], rates[variant.name])),
+    } for variant in VARIANTS]
+    summary = {
+        "machine": machine(),
+        "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "seconds": round(time.perf_counter() - started, 1),
+        "steal_share": steal.share,
+        "images_per_step": images(args),
+        "config": {k: str(v) for k, v in vars(args).items()},
+        "rows": rows,
+    }
+    write_table(summary, args)
+    return summary
+
+
+def write_table(summary: dict, args: argparse.Namespace) -> None:
+    """``step_variants.json`` and the ``step_variants.md`` table under ``args.out``."""
+    lines = [
+        f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
+        f"`python -m benchmarks.step_variants --timed-steps {args.timed_steps} --repeats {args.repeats}` "
+        f"(bare loop of {args.env}, {args.image_size}×{args.image_size}, B = {args.batch_size}, "
+        f"L + 1 = {args.seq_len + 1} frames, {summary['images_per_step']} images a step; step time is the "
+        f"median over {args.repeats} repeats; the ratio is taken within each repeat); "
+        f"{steal_text(summary['steal_share'])}.",
+        "",
+        "| variant | `train.py` arguments | step time | step time / fp32 default |",
+        "|---|---|---|---|",
+    ]
+    for row in summary["rows"]:
+        if row["train_args"] is None:
+            train = "not a `train.py` option"
+        else:
+            train = " ".join(f"`{arg}`" for arg in row["train_args"])
+        lines.append(f"| {row['variant']} | {train} | {row['step_seconds'] * 1000:.0f} ms | "
+                     f"{row['step_time_vs_default']:.2f} |")
+    write_results(args.out, "step_variants", summary, lines)
+
+
+if __name__ == "__main__":
+    main()
