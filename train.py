@@ -19,8 +19,7 @@ same run directory so that the TensorBoard curves continue:
     python train.py fit ... --checkpoint.every_n_minutes 10        # or every 10 minutes of training
 
 Multi-process training is Lightning's: ``--trainer.devices N --trainer.num_nodes M --trainer.strategy
-ddp``. Precision defaults to ``bf16-mixed`` on CPUs with bf16 matrix units (Intel AMX) and to
-``32-true`` elsewhere (:func:`default_precision`); ``--trainer.precision`` overrides it. Training stops on a non-finite loss or
+ddp``; ``--trainer.precision bf16-mixed`` for mixed precision. Training stops on a non-finite loss or
 gradient; ``--collapse.*`` tunes the posterior-collapse warning. Bad input gives a one-line
 ``error: ...`` and exit status 2 (``NVAE_TRACEBACK=1`` for the traceback).
 """
@@ -39,17 +38,7 @@ from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
 
-def default_precision() -> str:
-    """``"bf16-mixed"`` where training will run on a CPU with bf16 matrix units (Intel AMX), else
-    ``"32-true"`` (GPUs included; ``--trainer.precision`` chooses). On such a CPU a step of the
-    default NVAE takes 0.67× the fp32 time, and the point mass learned as well on every seed
-    tried (README, Performance); elsewhere bf16 is emulated and slower."""
-    amx = getattr(torch.cpu, "_is_amx_tile_supported", lambda: False)
-    return "bf16-mixed" if not torch.cuda.is_available() and amx() else "32-true"
-
-
 TRAINER_DEFAULTS = {
-    "precision": default_precision(),
     "max_steps": 1000,
     "max_epochs": -1,
     "val_check_interval": 100,

@@ -3,8 +3,7 @@
     python -m benchmarks.step_variants [--timed-steps 20] [--repeats 3]
 
 Each variant (:data:`VARIANTS`) is the default NVAE in fp32 with one change: a thread setting,
-bf16 mixed precision (``torch.autocast``, what ``--trainer.precision bf16-mixed`` runs, and
-``train.py``'s default on CPUs with bf16 matrix units, :func:`train.default_precision`) or
+bf16 mixed precision (``torch.autocast``, what ``--trainer.precision bf16-mixed`` runs) or
 narrower networks. Each is timed as :func:`benchmarks.training.bare_rate` times the fp32 default
 (loss, backward, Adam step on in-memory batches of the default B = 32 windows of 11 frames), and
 in each repeat the fp32 default and then every variant run in turn, so that a variant's figure,
@@ -43,9 +42,8 @@ class Variant:
     threads: int | None = None
 
     def train_args(self) -> list[str] | None:
-        """The ``python train.py fit`` arguments that train this variant, precision included
-        (``train.py``'s default depends on the CPU); None for a thread setting, which
-        ``train.py`` does not take."""
+        """The ``python train.py fit`` arguments that train this variant, precision included;
+        None for a thread setting, which ``train.py`` does not take."""
         if self.threads is not None:
             return None
         args = [f"--model.{key}=[{','.join(map(str, value))}]" for key, value in self.model.items()]

@@ -36,7 +36,7 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50) -> dict:
         f"checkpoints       best {checkpoint}",
         f"                  last {last}",
         f"figures, metrics  {out_dir}",
-        f"training images   {frames:,} frames encoded ({trainer.global_step} steps, precision {trainer.precision})",
+        f"training images   {frames:,} frames encoded ({trainer.global_step} steps)",
         f"latent map        |pearson| {[round(r, 3) for r in results['latent_map']['pearson']]}, "
         f"affine R2 {results['latent_map']['r2']:.3f}",
     ]

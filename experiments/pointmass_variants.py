@@ -3,10 +3,10 @@
     python -m experiments.pointmass_variants [--seeds 0 1 2] [--out results/pointmass_variants]
 
 Each variant that ``train.py`` can run (a change of precision or network widths from the fp32
-default, whose own seeds are ``results/pointmass_seeds_fp32*``) is trained as the end-to-end
-target is, by
-:func:`experiments.pointmass_seeds.run_seed`: ``python train.py`` with the variant's arguments,
-an empty dataset cache and a fresh process per seed, timed from start to the final summary.
+default, whose own seeds are ``results/pointmass_seeds`` and ``results/pointmass_seeds_3_5``)
+is trained as the end-to-end target is, by :func:`experiments.pointmass_seeds.run_seed`:
+``python train.py`` with the variant's arguments, an empty dataset cache and a fresh process
+per seed, timed from start to the final summary.
 Seeds run in the order given, and a variant stops at its first seed under 90% P-control success
 (one such seed rules it out as the default; ``--all-seeds`` runs every seed). Each seed's dataset
 cache is removed after its run. Writes ``OUT/results.json`` and ``OUT/results.md``.

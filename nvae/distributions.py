@@ -82,7 +82,7 @@ class FullGaussianHead(nn.Module):
     def forward(self, h: Tensor) -> MultivariateNormal:
         """Arguments: h ``(..., in_features)``. Returns: q with batch shape ``(...)``, event ``(D,)``."""
         D = self.latent_dim
-        loc, raw_diag, off = self.linear(h).split([D, D, D * (D - 1) // 2], dim=-1)
+        loc, raw_diag, off = at_least_float32(self.linear(h)).split([D, D, D * (D - 1) // 2], dim=-1)
         lower = loc.new_zeros(*loc.shape, D)
         lower[..., self.tril_index[0], self.tril_index[1]] = off
         scale_tril = lower + torch.diag_embed(F.softplus(raw_diag + self.std_offset) + self.min_std)
@@ -168,10 +168,18 @@ def latent_mean(q: Distribution, num_samples: int = 64) -> Tensor:
         return q.sample((num_samples,)).mean(0)
 
 
+def at_least_float32(t: Tensor) -> Tensor:
+    """``t`` in float32 if it is in a narrower float type (bf16 or fp16 under mixed precision),
+    unchanged otherwise: torch's triangular solves, which a ``MultivariateNormal`` needs, have no
+    bf16 kernel on CPU."""
+    return t.to(torch.promote_types(t.dtype, torch.float32))
+
+
 def _as_multivariate(d: Distribution) -> Distribution:
-    """N(μ, diag σ²) as a MultivariateNormal (scale_tril = diag σ), other distributions unchanged."""
+    """N(μ, diag σ²) as a MultivariateNormal (scale_tril = diag σ; at least float32), other
+    distributions unchanged."""
     if isinstance(d, Independent) and isinstance(d.base_dist, Normal) and d.reinterpreted_batch_ndims == 1:
-        return MultivariateNormal(d.mean, scale_tril=torch.diag_embed(d.stddev))
+        return MultivariateNormal(at_least_float32(d.mean), scale_tril=torch.diag_embed(at_least_float32(d.stddev)))
     return d
 
 
