@@ -8,8 +8,8 @@ Runs :mod:`benchmarks.tessellation`, :mod:`benchmarks.generation`, :mod:`benchma
 the other with their defaults (each measures its own figures side by side, so that the ratios
 hold on a noisy machine), each writing its JSON and Markdown table under ``results/benchmarks/``,
 then joins the five tables into ``results/benchmarks/README.md`` (the performance section of the
-top-level README quotes them). Each table states its own command, date and duration, so a part rerun alone is joined
-with the others' latest tables. Keep the machine otherwise idle.
+top-level README quotes them). Each table states its own command, date and duration, so a part
+rerun alone is joined with the others' latest tables. Keep the machine otherwise idle.
 """
 
 import argparse

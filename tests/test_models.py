@@ -250,10 +250,10 @@ def test_train_fast_dev_run_every_model(name, data_root):
     assert type(model).__name__ == name
 
 
-@pytest.mark.parametrize("name", ["NVAE", "VAE"])
-def test_full_covariance_posterior_trains_in_bf16_mixed_precision(name, data_root):
+@pytest.mark.parametrize("name, posterior", [("NVAE", "full"), ("VAE", "full"), ("NVAE", "flow")])
+def test_every_posterior_trains_in_bf16_mixed_precision(name, posterior, data_root):
     """torch's triangular solve has no bf16 CPU kernel; the full-covariance head works in fp32."""
-    model = _fast_dev_run(data_root, "--model", name, "--model.posterior", "full", "--trainer.precision", "bf16-mixed")
+    model = _fast_dev_run(data_root, "--model", name, "--model.posterior", posterior, "--trainer.precision", "bf16-mixed")
     assert type(model).__name__ == name
 
 
