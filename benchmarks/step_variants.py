@@ -59,6 +59,8 @@ VARIANTS = (
     Variant("decoder 32-16-16-8", model=HALF_DECODER),
     Variant("encoder 8-16-32-64, decoder 32-16-16-8", model={**HALF_ENCODER, **HALF_DECODER}),
 )
+# the variants besides the fp32 default that train.py can run (experiments.pointmass_variants)
+TRAINABLE_VARIANTS = tuple(v for v in VARIANTS[1:] if v.train_args() is not None)
 
 
 def variant_rate(args: argparse.Namespace, batches: list, variant: Variant) -> float:

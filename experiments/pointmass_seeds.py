@@ -77,6 +77,7 @@ def run_seed(seed: int, out: Path, extra: list[str]) -> dict:
     }
 
 
+FRAMES_PER_STEP = 32 * 11  # frames encoded per step of the default run, B × (L + 1)
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
 
 
@@ -129,7 +130,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "pointmass_seeds")
-    parser.add_argument("--batch-frames", type=int, default=32 * 11, help="frames encoded per step (B × (L+1))")
+    parser.add_argument("--batch-frames", type=int, default=FRAMES_PER_STEP, help="frames encoded per step (B × (L+1))")
     parser.add_argument("--render-only", action="store_true", help="rewrite results.md from results.json")
     args, extra = parser.parse_known_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -20,10 +20,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from benchmarks.machine import machine
-from benchmarks.step_variants import VARIANTS
-from experiments.pointmass_seeds import CONTROLLABLE, ROOT, controllable, run_seed
-
-FRAMES_PER_STEP = 32 * 11  # the default B × (L + 1); no variant changes it
+from benchmarks.step_variants import TRAINABLE_VARIANTS
+from experiments.pointmass_seeds import CONTROLLABLE, FRAMES_PER_STEP, ROOT, controllable, run_seed
 
 
 def slug(name: str) -> str:
@@ -39,19 +37,19 @@ def main(argv: list[str] | None = None) -> list[dict]:
                         help="variant names (default: every one train.py can run but the default)")
     parser.add_argument("--all-seeds", action="store_true", help="do not stop at a variant's first failed seed")
     args = parser.parse_args(argv)
-    trainable = [v for v in VARIANTS[1:] if v.train_args() is not None]
-    chosen = [v for v in trainable if args.variants is None or v.name in args.variants]
-    unknown = set(args.variants or []) - {v.name for v in trainable}
+    chosen = [v for v in TRAINABLE_VARIANTS if args.variants is None or v.name in args.variants]
+    unknown = set(args.variants or []) - {v.name for v in TRAINABLE_VARIANTS}
     if unknown:
-        parser.error(f"unknown variants {sorted(unknown)}; choose from {[v.name for v in trainable]}")
+        parser.error(f"unknown variants {sorted(unknown)}; choose from {[v.name for v in TRAINABLE_VARIANTS]}")
     out = args.out.resolve()
     results = []
     for variant in chosen:
         for seed in args.seeds:
             print(f"{variant.name}, seed {seed} ...", flush=True)
-            result = run_seed(seed, out / slug(variant.name), variant.train_args())
-            shutil.rmtree(out / slug(variant.name) / f"cache-{seed}", ignore_errors=True)
-            results.append({"variant": variant.name, "train_args": variant.train_args(), **result})
+            variant_dir, train_args = out / slug(variant.name), variant.train_args()
+            result = run_seed(seed, variant_dir, train_args)
+            shutil.rmtree(variant_dir / f"cache-{seed}", ignore_errors=True)
+            results.append({"variant": variant.name, "train_args": train_args, **result})
             print(json.dumps(results[-1]), flush=True)
             if result["success_rate"] < CONTROLLABLE and not args.all_seeds:
                 break

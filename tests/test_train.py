@@ -10,7 +10,7 @@ import pytest
 import torch
 from conftest import ROOT, tiny_train_args
 
-from benchmarks.step_variants import VARIANTS
+from benchmarks.step_variants import TRAINABLE_VARIANTS
 from models import NVAE, load_checkpoint
 from models.guards import CollapseMonitor, NumericalGuard, latent_information
 from nvae.errors import UserError
@@ -207,7 +207,7 @@ def test_bf16_mixed_precision_trains_on_cpu(tmp_path):
     assert_last_good_checkpoint(tmp_path, 2)
 
 
-@pytest.mark.parametrize("variant", [v for v in VARIANTS[1:] if v.train_args() is not None], ids=lambda v: v.name)
+@pytest.mark.parametrize("variant", TRAINABLE_VARIANTS, ids=lambda v: v.name)
 def test_every_step_variant_trains_through_train_py(tmp_path, variant):
     """experiments.pointmass_variants trains each variant with these arguments."""
     cli = main(fast_args(tmp_path, "--trainer.max_steps", "1", *variant.train_args()))
