@@ -26,6 +26,8 @@ gradient; ``--collapse.*`` tunes the posterior-collapse warning. Bad input gives
 
 import re
 import sys
+import warnings
+from pathlib import Path
 
 import torch
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
@@ -33,7 +35,7 @@ from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
 from data_gen import SequenceDataModule
 from data_gen.registry import env_class
-from models import LatentModel
+from models import LatentModel, model_classes
 from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
@@ -59,12 +61,50 @@ CALLBACK_DEFAULTS = [
     {"class_path": "models.callbacks.PredictionLogger"},
     {  # controllability during training: P control from pixels on a few short rollouts
         "class_path": "models.callbacks.ControlLogger",
-        "init_args": {"episodes": 10, "horizon": 30, "kp": 8.0, "tolerance": 0.05, "seed": 0},
+        "init_args": {"episodes": 10, "horizon_seconds": 15.0, "kp": 8.0, "tolerance": 0.05, "seed": 0},
     },
 ]
 
 
 PLUGINS_DEFAULT = [{"class_path": "models.resume.AtomicCheckpointIO"}]
+
+ENV_CONFIGS = Path(__file__).resolve().parent / "configs" / "envs"
+DEFAULT_ENV = "pointmass"
+
+
+def env_of(args: list[str]) -> str:
+    """The environment a command line trains on: the last ``--data.env`` given, else the last
+    ``data.env`` of its ``--config`` files, else the default."""
+    env, configs = None, []
+    for i, arg in enumerate(args):
+        name, equals, inline = arg.partition("=")
+        value = inline if equals else (args[i + 1] if i + 1 < len(args) else "")
+        if name == "--data.env":
+            env = value
+        elif name in ("--config", "-c"):
+            configs.append(value)
+    if env is not None:
+        return env
+    import yaml
+
+    for path in reversed(configs):
+        try:
+            data = (yaml.safe_load(Path(path).read_text()) or {}).get("data")
+        except (OSError, yaml.YAMLError, AttributeError):
+            continue  # the CLI reports an unreadable config itself
+        if isinstance(data, dict) and "env" in data:
+            return str(data["env"])
+    return DEFAULT_ENV
+
+
+def with_env_config(args: list[str]) -> list[str]:
+    """``fit`` arguments with the environment's settings (``configs/envs/<env>.yaml``) read
+    first, as the first ``--config``, so that every option given on the command line or in
+    another config file overrides them."""
+    if not args or args[0] != "fit":
+        return args
+    path = ENV_CONFIGS / f"{env_of(args[1:])}.yaml"
+    return ["fit", "--config", str(path), *args[1:]] if path.is_file() else args
 
 
 def env_dt(env: str) -> float:
@@ -77,13 +117,7 @@ def env_action_dim(env: str) -> int:
 
 def model_names() -> list[str]:
     """The names ``--model`` accepts: every concrete subclass of :class:`LatentModel`."""
-    found, stack = set(), [LatentModel]
-    while stack:
-        cls = stack.pop()
-        stack.extend(cls.__subclasses__())
-        if cls is not LatentModel:
-            found.add(cls.__name__)
-    return sorted(found)
+    return sorted(cls.__name__ for cls in model_classes().values())
 
 
 def one_line(message: str) -> str:
@@ -130,6 +164,7 @@ class TrainCLI(LightningCLI):
         parser.add_lightning_class_args(LastCheckpoint, "checkpoint")
         parser.add_lightning_class_args(CollapseMonitor, "collapse")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
+        parser.add_argument("--eval_horizon", type=int, default=100, help="control steps per episode evaluated after fit")
 
     def parse_arguments(self, parser, args) -> None:
         super().parse_arguments(parser, args)
@@ -157,13 +192,15 @@ class TrainCLI(LightningCLI):
             return
         from eval.report import report_run
 
-        report_run(self.trainer, self.config_init[self.subcommand].eval_episodes)
+        config = self.config_init[self.subcommand]
+        report_run(self.trainer, config.eval_episodes, config.eval_horizon)
 
 
 @exit_on_user_error
 def main(args: list[str] | None = None) -> TrainCLI:
-    if args is None and len(sys.argv) == 1:
-        args = ["fit"]
+    if args is None:  # the command line, passed on as args with the environment's config added
+        warnings.filterwarnings("ignore", message="LightningCLI's args parameter is intended to run from within Python")
+        args = sys.argv[1:] or ["fit"]
     return TrainCLI(
         LatentModel,
         SequenceDataModule,
@@ -172,7 +209,7 @@ def main(args: list[str] | None = None) -> TrainCLI:
         trainer_defaults={**TRAINER_DEFAULTS, "callbacks": [NumericalGuard(), RNGState()]},
         parser_class=OneLineParser,
         save_config_kwargs={"overwrite": True},
-        args=args,
+        args=with_env_config(args),
     )
 
 

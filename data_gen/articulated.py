@@ -21,7 +21,7 @@ from data_gen.mujoco_env import COARSE_TESSELLATION, MujocoEnv
 
 
 class ArticulatedEnv(MujocoEnv):
-    """Base class of the joint-space robots.
+    """Base class of the joint-space robots (state in radians).
 
     Subclasses set ``state_names`` (hinge joint names, in state order), ``action_names``
     (one motor per joint, same order), ``state_low``, ``state_high`` (radians, equal to the
@@ -43,6 +43,7 @@ class ArticulatedEnv(MujocoEnv):
     """
 
     end_effectors: tuple[str, ...]
+    state_unit = "rad"
     tessellation = COARSE_TESSELLATION
 
     def __init__(

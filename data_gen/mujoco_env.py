@@ -42,6 +42,8 @@ class MujocoEnv(EnvBase):
     action_names: tuple[str, ...]
     state_low: np.ndarray
     state_high: np.ndarray
+    #: unit of every state component, for reports ("m" for positions, "rad" for joint angles)
+    state_unit: str = "m"
     #: (slices, stacks) of capsule/sphere tessellation; None keeps the MJCF's (MuJoCo: 28 × 16)
     tessellation: tuple[int, int] | None = None
 

@@ -71,6 +71,11 @@ def decode_latent(model: nn.Module, x: Tensor) -> np.ndarray:
     return tensor_to_pixels(model.decode(x.to(model.device))).cpu().numpy()
 
 
+def render_states(env: MujocoEnv, states: np.ndarray) -> np.ndarray:
+    """uint8 images ``(N, H, W, 3)`` of every state ``(N, S)``, each rendered at rest."""
+    return np.stack([env.render_state(s) for s in states])
+
+
 def encode_states(model: nn.Module, env: MujocoEnv, states: np.ndarray, batch_size: int = 256) -> Tensor:
     """Render every state at rest and encode the images, in batches.
 
@@ -83,11 +88,8 @@ def encode_states(model: nn.Module, env: MujocoEnv, states: np.ndarray, batch_si
     Returns:
         ``(N, D)`` latent means, on the CPU.
     """
-    chunks = []
-    for start in range(0, len(states), batch_size):
-        pixels = np.stack([env.render_state(s) for s in states[start:start + batch_size]])
-        chunks.append(encode_pixels(model, pixels))
-    return torch.cat(chunks)
+    return torch.cat([encode_pixels(model, render_states(env, states[start:start + batch_size]))
+                      for start in range(0, len(states), batch_size)])
 
 
 @contextlib.contextmanager

@@ -17,7 +17,13 @@ x = E[q(x | I)]. Writes to DIR:
   ``local_smoothness`` (k-nearest-neighbour overlap, see :func:`nvae.metrics.local_smoothness`),
   ``heldout_terms`` (every loss term, unweighted, on fresh random-action sequences) and
   ``transition_prior_kl`` (the mean KL(q(x_{t+1}|I_{t+1}) ‖ p(x_{t+1}|x_t,u_t,…)) per step of
-  those sequences; null for the VAE, whose prior is N(0, I)), ``latent_std``, counts and files.
+  those sequences; null for the VAE, whose prior is N(0, I)), ``latent_std``, counts and files;
+  ``reconstruction_gain``: :func:`nvae.metrics.reconstruction_gain` of the held-out frames
+  decoded from x = E[q(x | I)], against their mean frame, and ``prediction_gain``: the same for
+  the one-step predictions of the fresh sequences (frame I_{t+1} decoded from the transition's
+  prediction from t; null for models without one);
+* ``reconstructions.png``: held-out frames above their decodings (and, where the model
+  predicts, frames I_{t+1} of the fresh sequences above their one-step predictions).
 """
 
 from pathlib import Path
@@ -25,24 +31,27 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch import nn
+from tqdm.auto import tqdm
 
 from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
 from eval.common import (
     add_heldout_state_args,
     base_parser,
-    encode_states,
+    encode_pixels,
     heldout_episodes,
     load_for_cli,
     log_to_tensorboard,
     positive_int,
+    render_states,
     save_figure,
     to_jsonable,
     writable_dir,
     write_json,
 )
 from nvae.errors import exit_on_user_error
-from nvae.figures import latent_map_figure
+from nvae.figures import image_rows_figure, latent_map_figure
+from nvae.images import pixels_to_tensor, tensor_to_pixels
 from nvae.metrics import (
     affine_r2,
     affine_r2_per_axis,
@@ -50,6 +59,7 @@ from nvae.metrics import (
     latent_axis_order,
     local_smoothness,
     match_axes,
+    reconstruction_gain,
 )
 
 
@@ -81,8 +91,8 @@ def heldout_states(env: MujocoEnv, grid: int, max_states: int, seed: int = 0) ->
 
 
 @torch.no_grad()
-def heldout_loss_terms(model: nn.Module, env: MujocoEnv, sequences: int, steps: int, seed: int = 0) -> dict:
-    """The model's unweighted loss terms on fresh random-action sequences (see
+def heldout_loss_terms(model: nn.Module, batch: dict[str, torch.Tensor], seed: int = 0) -> dict:
+    """The model's unweighted loss terms on a batch of fresh random-action sequences (see
     :func:`eval.common.heldout_episodes`), and its transition-prior KL among them.
 
     For the NVAE the KL term is KL(q(x_{t+1} | I_{t+1}) ‖ p(x_{t+1} | x_t, u_t; v_t)) (Jaques et
@@ -94,7 +104,6 @@ def heldout_loss_terms(model: nn.Module, env: MujocoEnv, sequences: int, steps: 
         ``{"heldout_terms": {name: value}, "transition_prior_kl": value or None,
         "transition_prior_kl_key": name or None}``.
     """
-    batch = heldout_episodes(env, sequences, steps)
     batch = {key: value.to(model.device) for key, value in batch.items()}
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
@@ -104,6 +113,35 @@ def heldout_loss_terms(model: nn.Module, env: MujocoEnv, sequences: int, steps: 
         key = next((k for k in ("kl", "kl_mc") if k in terms), None)
     return {"heldout_terms": terms, "transition_prior_kl": None if key is None else terms[key],
             "transition_prior_kl_key": key}
+
+
+@torch.no_grad()
+def decoded_frames(model: nn.Module, latents: torch.Tensor, batch_size: int = 256) -> np.ndarray:
+    """uint8 images ``(N, H, W, 3)`` decoded from latents ``(N, D)``: the means of p(I | x)."""
+    return np.concatenate([tensor_to_pixels(model.decode(chunk.to(model.device))).cpu().numpy()
+                           for chunk in latents.split(batch_size)])
+
+
+def pixel_gain(decoded: np.ndarray, targets: np.ndarray) -> float:
+    """:func:`nvae.metrics.reconstruction_gain` of uint8 images ``(N, H, W, 3)`` against the
+    mean of the targets."""
+    return reconstruction_gain(pixels_to_tensor(torch.as_tensor(decoded)), pixels_to_tensor(torch.as_tensor(targets)))
+
+
+@torch.no_grad()
+def heldout_predictions(model: nn.Module, batch: dict[str, torch.Tensor]) -> dict[str, np.ndarray] | None:
+    """The model's one-step predictions of held-out sequences as uint8 frames ``(N, H, W, 3)``
+    (``target``, ``prediction``, ``reconstruction``; see
+    :meth:`models.base.LatentModel.one_step_predictions`), or None for models without them."""
+    rows = model.one_step_predictions({key: value.to(model.device) for key, value in batch.items()})
+    if rows is None:
+        return None
+    return {name: tensor_to_pixels(images.flatten(0, 1)).cpu().numpy() for name, images in rows.items()}
+
+
+def sample_columns(count: int, columns: int) -> np.ndarray:
+    """``min(count, columns)`` evenly spaced indices of ``range(count)``."""
+    return np.unique(np.linspace(0, count - 1, min(count, columns)).round().astype(int))
 
 
 def run_latent_map(
@@ -139,7 +177,10 @@ def run_latent_map(
     """
     writable_dir(out_dir)
     states, sampling = heldout_states(env, grid, max_states, seed)
-    latents = encode_states(model, env, states)
+    pixels = render_states(env, states)
+    latents = torch.cat([encode_pixels(model, pixels[i:i + 256]) for i in tqdm(
+        range(0, len(pixels), 256), desc="encoding held-out states", unit="batch", leave=False)])
+    decoded = decoded_frames(model, latents)
     states_t = latents.new_tensor(states)
     corr = correlation_matrix(latents, states_t)
     match = match_axes(corr)
@@ -160,24 +201,42 @@ def run_latent_map(
         "local_smoothness": local_smoothness(latents, states_t, min(neighbours, len(states) - 1)),
         "local_smoothness_k": min(neighbours, len(states) - 1),
         "latent_std": latents.std(0),
+        "reconstruction_gain": pixel_gain(decoded, pixels),
+        "prediction_gain": None,
     }
     ee_pos = end_effector_positions(env, states)
     if ee_pos is not None:
         ee_t = latents.new_tensor(ee_pos)
         metrics["ee_r2"] = affine_r2(latents, ee_t)
         metrics["ee_local_smoothness"] = local_smoothness(latents, ee_t, metrics["local_smoothness_k"])
+    columns = sample_columns(len(states), 10)
+    rows = {"held-out frame": pixels[columns], "decoded E[q(x|I)]": decoded[columns]}
     if kl_sequences > 0:
-        metrics.update(heldout_loss_terms(model, env, kl_sequences, kl_steps, seed))
+        batch = heldout_episodes(env, kl_sequences, kl_steps)
+        metrics.update(heldout_loss_terms(model, batch, seed))
+        predictions = heldout_predictions(model, batch)
+        if predictions is not None:
+            metrics["prediction_gain"] = pixel_gain(predictions["prediction"], predictions["target"])
+            steps = sample_columns(len(predictions["target"]), 10)
+            rows.update({"frame I_{t+1}": predictions["target"][steps],
+                         "predicted from t": predictions["prediction"][steps]})
     order = latent_axis_order(match, latents.shape[1])
     fig = latent_map_figure(states, latents.numpy(), env.state_low, env.state_high, env.state_names, order, ee_pos)
-    metrics["files"] = {"figure": save_figure(fig, out_dir / "latent_map.png").name}
+    gains = f"reconstruction gain {metrics['reconstruction_gain']:.3f}" + (
+        "" if metrics["prediction_gain"] is None else f", prediction gain {metrics['prediction_gain']:.3f}")
+    reconstructions = image_rows_figure(rows, f"held-out frames and their decodings: {gains}")
+    metrics["files"] = {"figure": save_figure(fig, out_dir / "latent_map.png").name,
+                        "reconstructions": save_figure(reconstructions, out_dir / "reconstructions.png").name}
     metrics = to_jsonable(metrics)
     write_json(metrics, out_dir / "metrics.json")
     scalars = {"pearson_mean": metrics["pearson_mean"], "pearson_min": min(metrics["pearson"]),
-               "affine_r2": metrics["r2"], "local_smoothness": metrics["local_smoothness"]}
+               "affine_r2": metrics["r2"], "local_smoothness": metrics["local_smoothness"],
+               "reconstruction_gain": metrics["reconstruction_gain"]}
+    if metrics["prediction_gain"] is not None:
+        scalars["prediction_gain"] = metrics["prediction_gain"]
     if metrics.get("transition_prior_kl") is not None:
         scalars["transition_prior_kl"] = metrics["transition_prior_kl"]
-    log_to_tensorboard(tensorboard, "eval_latent_map", {"latent_map": fig}, scalars)
+    log_to_tensorboard(tensorboard, "eval_latent_map", {"latent_map": fig, "reconstructions": reconstructions}, scalars)
     return metrics
 
 
@@ -200,9 +259,10 @@ def main(argv: list[str] | None = None) -> dict:
     pearson = ", ".join(f"{name}={r:.3f}" for name, r in zip(metrics["state_names"], metrics["pearson"]))
     kl = metrics.get("transition_prior_kl")
     print(f"latent map of {metrics['num_states']} held-out states: |r| {pearson}; affine R² {metrics['r2']:.3f}; "
-          f"local smoothness {metrics['local_smoothness']:.3f}"
+          f"local smoothness {metrics['local_smoothness']:.3f}; reconstruction gain {metrics['reconstruction_gain']:.3f}"
+          + ("" if metrics["prediction_gain"] is None else f", prediction gain {metrics['prediction_gain']:.3f}")
           + ("" if kl is None else f"; held-out transition KL {kl:.3g} nats/step"))
-    print(f"wrote {args.out / metrics['files']['figure']} and {args.out / 'metrics.json'}")
+    print(f"wrote {', '.join(str(args.out / name) for name in metrics['files'].values())} and {args.out / 'metrics.json'}")
     return metrics
 
 

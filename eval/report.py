@@ -10,10 +10,11 @@ from eval.control import run_control
 from eval.latent_map import run_latent_map
 
 
-def report_run(trainer: L.Trainer, control_episodes: int = 50) -> dict:
+def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: int = 100) -> dict:
     """Evaluate the run's best checkpoint (latent map, and P control from pixels with the paper's
-    Kp = 8 per latent width over ``control_episodes`` random start/goal pairs; no oracle, run
-    ``python -m eval.control`` for it) into ``<run>/eval`` and print a summary.
+    Kp = 8 per latent width over ``control_episodes`` random start/goal pairs of
+    ``control_horizon`` steps; no oracle, run ``python -m eval.control`` for it) into
+    ``<run>/eval`` and print a summary.
 
     Returns:
         ``{"latent_map": metrics, "control": metrics}`` (control omitted for 0 episodes).
@@ -26,7 +27,8 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50) -> dict:
     results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", env_name=data_hparams["env"])}
     if control_episodes > 0:
         results["control"] = run_control(
-            model, env, out_dir / "control", episodes=control_episodes, env_name=data_hparams["env"], oracle=False
+            model, env, out_dir / "control", episodes=control_episodes, horizon=control_horizon,
+            env_name=data_hparams["env"], oracle=False,
         )
     frames = trainer.global_step * trainer.world_size * data_hparams["batch_size"] * (data_hparams["seq_len"] + 1)
     lines = [
@@ -38,13 +40,16 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50) -> dict:
         f"figures, metrics  {out_dir}",
         f"training images   {frames:,} frames encoded ({trainer.global_step} steps)",
         f"latent map        |pearson| {[round(r, 3) for r in results['latent_map']['pearson']]}, "
-        f"affine R2 {results['latent_map']['r2']:.3f}",
+        f"affine R2 {results['latent_map']['r2']:.3f}, reconstruction gain "
+        f"{results['latent_map']['reconstruction_gain']:.3f}",
     ]
     if "control" in results:
         control = results["control"]
         lines.append(
             f"P control         success {control['success_rate']:.0%} of {control['episodes']} episodes, "
-            f"final error median {control['final_error_median']:.4f} m"
+            f"final error median {control['final_error_median']:.4f} {env.state_unit}"
+            + ("" if control.get("ee_final_error_median") is None
+               else f" (end effector {control['ee_final_error_median'] * 1000:.1f} mm)")
         )
     print("\n".join(lines), flush=True)
     return results

@@ -2,12 +2,12 @@
 
     python -m experiments.pointmass_controllers [--runs results/pointmass_seeds] [--episodes 50]
 
-For every seed run that ``experiments.pointmass_seeds`` left in ``RUNS/runs/seedS/version_0``,
+For every seed run that ``experiments.seeds`` left in ``RUNS/runs/VARIANT/seedS/version_0``,
 evaluates its best checkpoint with ``eval.control`` (the paper's gains Kp = 8, Ki = 2, Kd = 0.5
 per latent width, horizon 100, the same 50 start/goal pairs for every controller, and the
 true-state oracle on those pairs), and writes ``RUNS/controllers.{json,md}`` with the machine
 and the duration. Each evaluation's own ``metrics.json`` and figures go to
-``RUNS/runs/seedS/version_0/eval/control_<controller>/``.
+``RUNS/runs/VARIANT/seedS/version_0/eval/control_<controller>/``.
 """
 
 import argparse
@@ -30,7 +30,7 @@ def best_checkpoint(run_dir: Path) -> Path:
     """The ``best-step=K.ckpt`` of a run (the lowest held-out negative ELBO)."""
     found = sorted((run_dir / "checkpoints").glob("best-*.ckpt"))
     if not found:
-        raise SystemExit(f"error: no best-*.ckpt in {run_dir / 'checkpoints'}; run experiments.pointmass_seeds first")
+        raise SystemExit(f"error: no best-*.ckpt in {run_dir / 'checkpoints'}; run experiments.seeds first")
     return found[-1]
 
 
@@ -42,14 +42,14 @@ def main(argv: list[str] | None = None) -> list[dict]:
     args = parser.parse_args(argv)
     started = time.perf_counter()
     rows = []
-    for run_dir in sorted((args.runs / "runs").glob("seed*/version_0")):
+    for run_dir in sorted((args.runs / "runs").glob("*/seed*/version_0")):
         checkpoint = best_checkpoint(run_dir)
         model, env, data_hparams = load_model_and_env(checkpoint)
         for controller in CONTROLLERS:
             kp, ki, kd = GAINS[controller]
             metrics = run_control(model, env, run_dir / "eval" / f"control_{controller}", controller, args.episodes,
                                   args.horizon, kp, ki, kd, gif=False, env_name=data_hparams["env"])
-            rows.append({"run": run_dir.parent.name, "checkpoint": checkpoint.name, "controller": controller,
+            rows.append({"run": f"{run_dir.parent.parent.name}/{run_dir.parent.name}", "checkpoint": checkpoint.name, "controller": controller,
                          **{k: metrics[k] for k in ("success_rate", "final_error_median", "steady_state_error",
                                                     "within_tolerance_pct")},
                          "oracle_success_rate": metrics["oracle"]["success_rate"],

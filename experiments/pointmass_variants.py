@@ -3,25 +3,23 @@
     python -m experiments.pointmass_variants [--seeds 0 1 2] [--out results/pointmass_variants]
 
 Each variant that ``train.py`` can run (a change of precision or network widths from the fp32
-default, whose own seeds are ``results/pointmass_seeds`` and ``results/pointmass_seeds_3_5``)
-is trained as the end-to-end target is, by :func:`experiments.pointmass_seeds.run_seed`:
+default, whose own seeds are ``results/pointmass_seeds``)
+is trained as the end-to-end target is, by :func:`experiments.seeds.run_seed`:
 ``python train.py`` with the variant's arguments, an empty dataset cache and a fresh process
 per seed, timed from start to the final summary.
 Seeds run in the order given, and a variant stops at its first seed under 90% P-control success
-(one such seed rules it out as the default; ``--all-seeds`` runs every seed). Each seed's dataset
-cache is removed after its run. Writes ``OUT/results.json`` and ``OUT/results.md``.
+(one such seed rules it out as the default; ``--all-seeds`` runs every seed). Writes ``OUT/results.json`` and ``OUT/results.md``.
 """
 
 import argparse
 import json
 import re
-import shutil
 from datetime import datetime, timezone
 from pathlib import Path
 
 from benchmarks.machine import machine
 from benchmarks.step_variants import TRAINABLE_VARIANTS
-from experiments.pointmass_seeds import CONTROLLABLE, FRAMES_PER_STEP, ROOT, controllable, run_seed
+from experiments.seeds import CONTROLLABLE, ROOT, run_seed
 
 
 def slug(name: str) -> str:
@@ -47,9 +45,8 @@ def main(argv: list[str] | None = None) -> list[dict]:
         for seed in args.seeds:
             print(f"{variant.name}, seed {seed} ...", flush=True)
             variant_dir, train_args = out / slug(variant.name), variant.train_args()
-            result = run_seed(seed, variant_dir, train_args)
-            shutil.rmtree(variant_dir / f"cache-{seed}", ignore_errors=True)
-            results.append({"variant": variant.name, "train_args": train_args, **result})
+            result = run_seed("pointmass", seed, variant_dir, "default", train_args)
+            results.append({**result, "variant": variant.name})
             print(json.dumps(results[-1]), flush=True)
             if result["success_rate"] < CONTROLLABLE and not args.all_seeds:
                 break
@@ -74,9 +71,15 @@ def markdown(summary: dict) -> str:
     ]
     for r in summary["results"]:
         lines.append(f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min | "
-                     f"{controllable(r, FRAMES_PER_STEP)} | {min(r['pearson']):.3f} | {r['r2']:.3f} | "
+                     f"{controllable(r)} | {min(r['pearson']):.3f} | {r['r2']:.3f} | "
                      f"{r['success_rate']:.0%} of {r['episodes']} |")
     return "\n".join(lines)
+
+
+def controllable(result: dict) -> str:
+    """``step K (N frames)`` from which validation P control stayed at :data:`CONTROLLABLE` or above."""
+    step = result["controllable_from_step"]
+    return "not reached" if step is None else f"step {step} ({step * result['frames_per_step']:,})"
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Lightning modules of every model family, and the checkpoint loader."""
 
-import importlib
+import pickle
 from pathlib import Path
 
 import torch
@@ -12,7 +12,7 @@ from models.vae import VAE
 from models.vrnn import VRNN
 from nvae.errors import UserError
 
-__all__ = ["E2C", "LatentModel", "NVAE", "VAE", "VRNN", "load_checkpoint"]
+__all__ = ["E2C", "LatentModel", "NVAE", "VAE", "VRNN", "load_checkpoint", "model_classes"]
 
 
 class CheckpointError(UserError, ValueError):
@@ -20,30 +20,57 @@ class CheckpointError(UserError, ValueError):
     so entry points report it on one line)."""
 
 
+def model_classes() -> dict[str, type[LatentModel]]:
+    """Every concrete model class of this project, by its ``"module:Class"`` path: the imported
+    subclasses of :class:`LatentModel` (the only classes a checkpoint may name)."""
+    found, stack = {}, [LatentModel]
+    while stack:
+        cls = stack.pop()
+        stack.extend(cls.__subclasses__())
+        if cls is not LatentModel:
+            found[f"{cls.__module__}:{cls.__qualname__}"] = cls
+    return found
+
+
 def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> tuple[LatentModel, dict]:
-    """Load a checkpoint written by ``train.py``.
+    """Load a checkpoint written by ``train.py``, without running code from it.
+
+    The file is read once with ``torch.load(weights_only=True)``, which unpickles only tensors
+    and plain containers (a file holding any other object is refused, and nothing in it runs);
+    the model class must be one of :func:`model_classes`, and it is built from the recorded
+    hyper-parameters and given the recorded weights.
 
     Returns:
         The model (in eval mode, on ``device``) and the hyper-parameters of the DataModule it was
         trained with (``env``, ``image_size``, ...), so that evaluation needs only the path.
+
+    Raises:
+        CheckpointError: a missing, unreadable or foreign file, or one holding objects that are
+            not plain data.
     """
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint not found: {path}")
     try:
-        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+        checkpoint = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as error:  # noqa: BLE001 - any unreadable file is the same user error
+        if isinstance(error, pickle.UnpicklingError) and "Unsupported global" in str(error):
+            raise CheckpointError(f"refused to load {path}: it holds objects other than tensors and plain data, "
+                                  "which could run code (checkpoints are loaded with weights_only=True)") from None
         raise CheckpointError(f"not a readable checkpoint: {path} ({type(error).__name__})") from None
     if not isinstance(checkpoint, dict) or "model_class" not in checkpoint:
         raise CheckpointError(f"not a checkpoint of this project (no model class recorded): {path}")
-    module_name, _, class_name = str(checkpoint["model_class"]).partition(":")
-    try:
-        model_class = getattr(importlib.import_module(module_name), class_name)
-    except (ImportError, AttributeError, ValueError):
+    classes = model_classes()
+    model_class = classes.get(str(checkpoint["model_class"]))
+    if model_class is None:
         raise CheckpointError(f"checkpoint {path} names an unknown model class {checkpoint['model_class']!r}; "
-                              f"valid: {', '.join(f'models.{name}' for name in ('NVAE', 'VAE', 'VRNN', 'E2C'))}") from None
-    if not (isinstance(model_class, type) and issubclass(model_class, LatentModel)):
-        raise CheckpointError(f"checkpoint {path}: {checkpoint['model_class']!r} is not a model of this project")
-    model = model_class.load_from_checkpoint(path, map_location=device)
-    model.eval()
+                              f"valid: {', '.join(sorted(classes))}")
+    hparams = {k: v for k, v in checkpoint.get("hyper_parameters", {}).items() if not str(k).startswith("_")}
+    try:
+        model = model_class(**hparams)
+        model.load_state_dict(checkpoint["state_dict"])
+    except (KeyError, TypeError, ValueError, RuntimeError) as error:
+        raise CheckpointError(f"checkpoint {path} does not match {checkpoint['model_class']}: "
+                              f"{' '.join(str(error).split())[:300]}") from None
+    model.to(device).eval()
     return model, dict(checkpoint.get("datamodule_hyper_parameters", {}))

@@ -8,6 +8,7 @@ from torch import Tensor
 from torch.distributions import Distribution
 
 from models.guards import check_finite_loss
+from nvae.annealing import LinearSchedule
 from nvae.distributions import PosteriorKind, posterior_head
 from nvae.errors import UserError
 from nvae.images import pixels_to_tensor
@@ -16,52 +17,72 @@ from nvae.networks import ConvDecoder, ConvEncoder
 
 class LatentModel(L.LightningModule):
     """A latent-variable model of image sequences with the shared encoder, posterior head and
-    decoder.
+    decoder, the shared options, the β schedule and the optimiser.
 
-    Subclasses implement :meth:`loss_terms` (a dict of named, unweighted loss terms) and
-    :meth:`loss_weights` (a weight for each term). The shared step checks that both have the
-    same keys, so a forgotten or misspelt term fails loudly (a KL term is named ``kl`` where it
-    is exact and ``kl_mc`` where it is a Monte-Carlo estimate, see :meth:`kl_key`), and logs every term under
-    ``{stage}/{name}``, the weighted ``{stage}/loss`` and the unweighted sum
-    ``{stage}/neg_elbo`` (the negative ELBO, the quantity used to pick the best checkpoint).
+    Subclasses implement :meth:`loss_terms` (a dict of named, unweighted loss terms); the
+    default :meth:`loss_weights` weighs ``reconstruction`` by 1 and the KL term by β. The shared
+    step checks that terms and weights have the same keys, so a forgotten or misspelt term fails
+    loudly (a KL term is named ``kl`` where it is exact and ``kl_mc`` where it is a Monte-Carlo
+    estimate, see :meth:`kl_key`), and logs every term under ``{stage}/{name}``, the weighted
+    ``{stage}/loss`` and the unweighted sum ``{stage}/neg_elbo`` (the negative ELBO, the
+    quantity used to pick the best checkpoint). Subclasses take their own options and pass the
+    rest on as ``**kwargs``, so every model accepts all of the options below.
 
     Batches are dicts with ``pixels`` uint8 ``(B, T+1, H, W, 3)``, ``action`` ``(B, T, A)`` and
     ``state`` ``(B, T+1, S)`` (the true state, used only for diagnostics).
 
     Arguments:
         image_size: H = W of the images.
-        latent_dim: size of the latent position x (in every model, ``None`` means the action size,
-            which the NVAE's diagonal C requires).
+        latent_dim: size of the latent position x; ``None`` means the action size (which the
+            NVAE's diagonal C requires).
+        action_dim: size of u_t (the CLI links it to the environment).
+        dt: Δt of the environment, seconds per action (the CLI links it to the environment).
+        posterior: the family of q(x | I): ``"diagonal"`` Gaussian, ``"full"``-covariance
+            Gaussian or normalising ``"flow"`` (see :func:`nvae.distributions.posterior_head`).
+        kl_start, kl_end, kl_begin_step, kl_end_step: the β schedule of the KL terms
+            (:class:`nvae.annealing.LinearSchedule` over optimiser steps).
         lr: Adam learning rate.
+        decoder_lr: Adam learning rate of the decoder; ``None`` means ``lr``.
         likelihood_std: σ of the Gaussian image likelihood.
         posterior_init_std: σ of q(x | I) at initialisation.
         encoder_channels, decoder_channels, feature_dim: network widths.
-        posterior: the family of q(x | I): ``"diagonal"`` Gaussian, ``"full"``-covariance
-            Gaussian or normalising ``"flow"`` (see :func:`nvae.distributions.posterior_head`).
-        context_dim: features besides the image's that the posterior head reads (the VRNN's
-            recurrent state); set by subclasses, not a user option.
     """
 
     def __init__(
         self,
         image_size: int = 64,
-        latent_dim: int = 2,
+        latent_dim: int | None = None,
+        action_dim: int = 2,
+        dt: float = 0.5,
+        posterior: PosteriorKind = "diagonal",
+        kl_start: float = 1e-3,
+        kl_end: float = 1.0,
+        kl_begin_step: int = 200,
+        kl_end_step: int = 600,
         lr: float = 1e-3,
+        decoder_lr: float | None = None,
         likelihood_std: float = 0.1,
         posterior_init_std: float = 0.01,
         encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
-        posterior: PosteriorKind = "diagonal",
-        *,
-        context_dim: int = 0,
     ):
         super().__init__()
-        self.latent_dim = latent_dim
+        self.save_hyperparameters()
+        self.latent_dim = action_dim if latent_dim is None else latent_dim
+        self.action_dim = action_dim
+        self.dt = dt
         self.image_size = image_size
         self.encoder = ConvEncoder(image_size, encoder_channels, feature_dim)
-        self.posterior = posterior_head(posterior, feature_dim + context_dim, latent_dim, posterior_init_std)
-        self.decoder = ConvDecoder(latent_dim, image_size, decoder_channels)
+        self.posterior = posterior_head(posterior, feature_dim + self.posterior_context_dim(), self.latent_dim,
+                                        posterior_init_std)
+        self.decoder = ConvDecoder(self.latent_dim, image_size, decoder_channels)
+        self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
+
+    def posterior_context_dim(self) -> int:
+        """Features besides the image's that the posterior head reads (the VRNN's recurrent
+        state); none by default. Called by ``__init__`` once the hyper-parameters are saved."""
+        return 0
 
     # ----- the model's interface -----
     def encode(self, pixels: Tensor) -> Distribution:
@@ -82,13 +103,20 @@ class LatentModel(L.LightningModule):
     def loss_terms(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         """Unweighted scalar loss terms, to be minimised."""
 
-    @abstractmethod
     def loss_weights(self) -> dict[str, float]:
-        """The weight of each term of :meth:`loss_terms` at the current step."""
+        """The weight of each term of :meth:`loss_terms` at the current step: 1 for the
+        reconstruction and β for the KL term."""
+        return {"reconstruction": 1.0, self.kl_key(): self.kl_schedule(self.global_step)}
 
     def diagnostics(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         """Extra scalars logged during training; none by default."""
         return {}
+
+    def one_step_predictions(self, batch: dict[str, Tensor]) -> dict[str, Tensor] | None:
+        """Frames I_{t+1} of a batch (``target``), their decodings predicted from step t
+        (``prediction``) and from their own posterior (``reconstruction``), each
+        ``(B, T', 3, H, W)``; None for models that do not predict frames (the default)."""
+        return None
 
     # ----- Lightning -----
     def _shared_step(self, batch: dict[str, Tensor], stage: str) -> Tensor:
@@ -135,7 +163,12 @@ class LatentModel(L.LightningModule):
             raise UserError(f"{where} has {len(meta['action_names'])} action dimensions but the model takes {action_dim}")
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
-        return torch.optim.Adam(self.parameters(), lr=self.hparams.lr)
+        """Adam, with the decoder's parameters at ``decoder_lr`` (default ``lr``)."""
+        decoder = {id(p) for p in self.decoder.parameters()}
+        rest = [p for p in self.parameters() if id(p) not in decoder]
+        decoder_lr = self.hparams.lr if self.hparams.decoder_lr is None else self.hparams.decoder_lr
+        return torch.optim.Adam([{"params": rest}, {"params": list(self.decoder.parameters()), "lr": decoder_lr}],
+                                lr=self.hparams.lr)
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["model_class"] = f"{type(self).__module__}:{type(self).__qualname__}"

@@ -11,7 +11,15 @@ from torch import Tensor
 
 from nvae.distributions import latent_mean
 from nvae.figures import latent_map_figure
-from nvae.metrics import affine_r2, correlation_matrix, latent_axis_order, local_smoothness, match_axes
+from nvae.images import pixels_to_tensor
+from nvae.metrics import (
+    affine_r2,
+    correlation_matrix,
+    latent_axis_order,
+    local_smoothness,
+    match_axes,
+    reconstruction_gain,
+)
 
 
 def _experiment(trainer: L.Trainer):
@@ -25,14 +33,17 @@ class LatentMapLogger(L.Callback):
     """At each validation, encode frames of the held-out episodes, log the latent map as a
     figure (pairwise panels; end-effector space too where the dataset records ``ee_pos``), and
     log ``val/pearson_min`` (the worst true axis's |r| with its matched latent axis),
-    ``val/affine_r2`` and ``val/local_smoothness`` (:func:`nvae.metrics.local_smoothness`, k = 10).
+    ``val/affine_r2``, ``val/local_smoothness`` (:func:`nvae.metrics.local_smoothness`, k = 10)
+    and ``val/reconstruction_gain`` (:func:`nvae.metrics.reconstruction_gain` of the frames
+    decoded from E[q(x | I)], over ``decoded_frames`` evenly spaced frames).
 
     Arguments:
         max_frames: frames of the validation episodes to encode.
+        decoded_frames: frames among those that are decoded and scored.
     """
 
-    def __init__(self, max_frames: int = 1500):
-        self.max_frames = max_frames
+    def __init__(self, max_frames: int = 1500, decoded_frames: int = 500):
+        self.max_frames, self.decoded_frames = max_frames, decoded_frames
 
     @torch.no_grad()
     def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
@@ -43,8 +54,11 @@ class LatentMapLogger(L.Callback):
         pixels = episodes["pixels"].flatten(0, 1)[: self.max_frames]
         states = episodes["state"].flatten(0, 1)[: self.max_frames].float()
         latents = torch.cat([latent_mean(pl_module.encode(chunk.to(pl_module.device))).cpu() for chunk in pixels.split(256)])
+        columns = torch.linspace(0, len(pixels) - 1, min(len(pixels), self.decoded_frames)).long()
+        decoded = pl_module.decode(latents[columns].to(pl_module.device))
         match = match_axes(correlation_matrix(latents, states))
-        logged = {"val/pearson_min": match.abs_r.min(), "val/affine_r2": affine_r2(latents, states)}
+        logged = {"val/pearson_min": match.abs_r.min(), "val/affine_r2": affine_r2(latents, states),
+                  "val/reconstruction_gain": reconstruction_gain(decoded, pixels_to_tensor(pixels[columns]).to(decoded))}
         if len(states) > 10:
             logged["val/local_smoothness"] = local_smoothness(latents, states, k=10)
         pl_module.log_dict(logged)
@@ -68,14 +82,17 @@ class ControlLogger(L.Callback):
 
     Arguments:
         episodes: random start/goal pairs per validation (the same pairs every time).
-        horizon: control steps per episode.
+        horizon_seconds: simulated seconds per episode (``round(horizon_seconds / Δt)``
+            control steps: 30 on the point mass, 150 on the reachers).
         kp: P gain, action per latent width.
         tolerance: success radius, fraction of the largest side of the state box.
         seed: seed of the pairs.
     """
 
-    def __init__(self, episodes: int = 4, horizon: int = 30, kp: float = 8.0, tolerance: float = 0.05, seed: int = 0):
-        self.episodes, self.horizon, self.kp, self.tolerance, self.seed = episodes, horizon, kp, tolerance, seed
+    def __init__(self, episodes: int = 4, horizon_seconds: float = 15.0, kp: float = 8.0, tolerance: float = 0.05,
+                 seed: int = 0):
+        self.episodes, self.horizon_seconds, self.kp, self.tolerance, self.seed = (
+            episodes, horizon_seconds, kp, tolerance, seed)
         self._env = None
 
     @torch.no_grad()
@@ -92,7 +109,8 @@ class ControlLogger(L.Callback):
             return
         was_training = pl_module.training
         pl_module.eval()
-        summary = quick_control(pl_module, self._env, self.episodes, self.horizon, self.kp, self.tolerance, self.seed)
+        horizon = max(1, round(self.horizon_seconds / self._env.dt))
+        summary = quick_control(pl_module, self._env, self.episodes, horizon, self.kp, self.tolerance, self.seed)
         pl_module.train(was_training)
         pl_module.log_dict({"val/control_success": summary["success_rate"],
                             "val/control_final_error": summary["final_error_median"]})
@@ -104,27 +122,36 @@ class ControlLogger(L.Callback):
 
 
 class PredictionLogger(L.Callback):
-    """At each validation, log an image grid of one held-out window: rows are the target
+    """At each validation, for models that predict frames
+    (:meth:`models.base.LatentModel.one_step_predictions`), log ``val/prediction_gain``
+    (:func:`nvae.metrics.reconstruction_gain` of the one-step predictions of the first
+    ``windows`` held-out windows) and an image grid of the first window: rows are the target
     frames I_{t+1}, the one-step predictions decoded from the transition prior, and the
-    posterior reconstructions (for models that provide ``one_step_predictions``).
+    posterior reconstructions.
 
     Arguments:
         max_steps: columns (time steps) in the grid.
+        windows: held-out windows whose predictions are scored.
     """
 
-    def __init__(self, max_steps: int = 8):
-        self.max_steps = max_steps
+    def __init__(self, max_steps: int = 8, windows: int = 16):
+        self.max_steps, self.windows = max_steps, windows
 
     @torch.no_grad()
     def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         experiment = _experiment(trainer)
-        if trainer.sanity_checking or experiment is None or not hasattr(pl_module, "one_step_predictions"):
+        if trainer.sanity_checking:
             return
         batch = next(iter(trainer.datamodule.val_dataloader()))
-        batch = {key: value[:1].to(pl_module.device) for key, value in batch.items()}
+        batch = {key: value[: self.windows].to(pl_module.device) for key, value in batch.items()}
         rows = pl_module.one_step_predictions(batch)
-        grid = image_grid([rows[name][0, : self.max_steps] for name in ("target", "prediction", "reconstruction")])
-        experiment.add_image("one_step_predictions", grid, global_step=trainer.global_step)
+        if rows is None:
+            return
+        pl_module.log("val/prediction_gain", reconstruction_gain(rows["prediction"].flatten(0, 1),
+                                                                 rows["target"].flatten(0, 1)))
+        if experiment is not None:
+            grid = image_grid([rows[name][0, : self.max_steps] for name in ("target", "prediction", "reconstruction")])
+            experiment.add_image("one_step_predictions", grid, global_step=trainer.global_step)
 
 
 def image_grid(rows: list[Tensor], pad: int = 1) -> np.ndarray:

@@ -5,8 +5,7 @@ from torch import Tensor, nn
 from torch.distributions import Independent
 
 from models.base import LatentModel
-from nvae.annealing import LinearSchedule
-from nvae.distributions import PosteriorKind, diagonal_gaussian, kl_term
+from nvae.distributions import diagonal_gaussian, kl_term
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.images import pixels_to_tensor
 from nvae.networks import mlp
@@ -57,43 +56,16 @@ class E2C(LatentModel):
     ``prediction``, ``kl`` and ``transition_kl`` (``kl_mc``, ``transition_kl_mc`` for a flow).
 
     Arguments:
-        action_dim: size of u_t.
-        dt: accepted so that one command line fits every model; unused.
-        posterior: family of q(x_t | I_t), see :class:`models.base.LatentModel`.
         transition_std, transition_hidden, transition_layers: see :class:`LocallyLinearTransition`.
-        kl_start, kl_end, kl_begin_step, kl_end_step: the β schedule of both KL terms.
-        Other arguments: see :class:`models.base.LatentModel`.
+        **kwargs: the shared options of :class:`models.base.LatentModel` (the β schedule
+            weighs both KL terms; ``dt`` is accepted so that one command line fits every
+            model, and unused).
     """
 
-    def __init__(
-        self,
-        image_size: int = 64,
-        latent_dim: int | None = None,
-        action_dim: int = 2,
-        dt: float = 0.5,
-        posterior: PosteriorKind = "diagonal",
-        transition_std: float = 1e-3,
-        transition_hidden: int = 32,
-        transition_layers: int = 3,
-        kl_start: float = 1e-3,
-        kl_end: float = 1.0,
-        kl_begin_step: int = 200,
-        kl_end_step: int = 600,
-        lr: float = 1e-3,
-        likelihood_std: float = 0.1,
-        posterior_init_std: float = 0.01,
-        encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
-        decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
-        feature_dim: int = 256,
-    ):
-        latent_dim = action_dim if latent_dim is None else latent_dim
-        super().__init__(
-            image_size, latent_dim, lr, likelihood_std, posterior_init_std, encoder_channels, decoder_channels, feature_dim,
-            posterior=posterior,
-        )
-        self.save_hyperparameters()
-        self.transition = LocallyLinearTransition(latent_dim, action_dim, transition_std, transition_hidden, transition_layers)
-        self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
+    def __init__(self, transition_std: float = 1e-3, transition_hidden: int = 32, transition_layers: int = 3, **kwargs):
+        super().__init__(**kwargs)
+        self.transition = LocallyLinearTransition(self.latent_dim, self.action_dim, transition_std, transition_hidden,
+                                                  transition_layers)
 
     def loss_terms(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         images = pixels_to_tensor(batch["pixels"])  # (B, T+1, 3, H, W)

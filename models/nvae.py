@@ -5,8 +5,7 @@ from typing import Literal
 from torch import Tensor
 
 from models.base import LatentModel
-from nvae.annealing import LinearSchedule
-from nvae.distributions import PosteriorKind, kl_term, latent_mean
+from nvae.distributions import kl_term, latent_mean
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.images import pixels_to_tensor
 from nvae.transition import NewtonianTransition, TransitionMode
@@ -29,60 +28,39 @@ class NVAE(LatentModel):
     sample instead, −log p(I_{t+1} | x_{t+1}), x_{t+1} ~ q(x_{t+1} | I_{t+1}). With a flow
     posterior the KL is the Monte-Carlo estimate at x_{t+1} and the term is named ``kl_mc``.
 
+    ``latent_dim`` must equal ``action_dim`` unless ``transition="full"``.
+
     Arguments:
-        action_dim: size of u_t (equal to ``latent_dim`` unless ``transition="full"``).
-        dt: Δt of the environment, seconds per action.
-        posterior: family of q(x_t | I_t), see :class:`models.base.LatentModel`.
         transition: ``"diagonal"`` (learned A, B, C, B < 0, C > 0), ``"fixed"`` (A = 0, B = 0,
             C = 1) or ``"full"`` (full unconstrained matrices, the "Full-NVAE" ablation).
         acceleration_bias: learn a constant latent acceleration g ("latent gravity").
         reconstruction: ``"future"`` (decode the prediction of I_{t+1}) or ``"present"``.
         transition_std: σ of the transition prior.
         transition_hidden, transition_layers: size of the MLP f_ψ.
-        kl_start, kl_end, kl_begin_step, kl_end_step: the β schedule.
         transition_warmup_steps: optimiser steps during which the transition keeps its initial
             coefficients (see :meth:`on_before_optimizer_step`).
-        Other arguments: see :class:`models.base.LatentModel`.
+        **kwargs: the shared options of :class:`models.base.LatentModel` (posterior, β
+            schedule, learning rates, networks).
     """
 
     def __init__(
         self,
-        image_size: int = 64,
-        latent_dim: int | None = None,
-        action_dim: int = 2,
-        dt: float = 0.5,
-        posterior: PosteriorKind = "diagonal",
         transition: TransitionMode = "diagonal",
         acceleration_bias: bool = False,
         reconstruction: Literal["future", "present"] = "future",
         transition_std: float = 1e-3,
         transition_hidden: int = 32,
         transition_layers: int = 3,
-        kl_start: float = 1e-3,
-        kl_end: float = 1.0,
-        kl_begin_step: int = 200,
-        kl_end_step: int = 600,
         transition_warmup_steps: int = 300,
-        lr: float = 1e-3,
-        likelihood_std: float = 0.1,
-        posterior_init_std: float = 0.01,
-        encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
-        decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
-        feature_dim: int = 256,
+        **kwargs,
     ):
-        latent_dim = action_dim if latent_dim is None else latent_dim
         if reconstruction not in ("future", "present"):
             raise ValueError(f"unknown reconstruction {reconstruction!r}; choose 'future' or 'present'")
-        super().__init__(
-            image_size, latent_dim, lr, likelihood_std, posterior_init_std, encoder_channels, decoder_channels, feature_dim,
-            posterior=posterior,
-        )
-        self.save_hyperparameters()
-        self.dt = dt
+        super().__init__(**kwargs)
         self.transition = NewtonianTransition(
-            latent_dim, action_dim, dt, transition_std, transition_hidden, transition_layers, transition, acceleration_bias
+            self.latent_dim, self.action_dim, self.dt, transition_std, transition_hidden, transition_layers, transition,
+            acceleration_bias,
         )
-        self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
 
     def on_before_optimizer_step(self, optimizer) -> None:
         """Hold the transition at its initial A = 0, B = −1, C = 1 for the first
@@ -107,9 +85,6 @@ class NVAE(LatentModel):
         log_likelihood = gaussian_image_log_likelihood(images[:, 2:], self.decoder(x_decoded), self.hparams.likelihood_std)
         kl_name, kl = kl_term(q_next, p_next, x[:, 2:])
         return {"reconstruction": -log_likelihood.mean(), kl_name: kl.mean()}
-
-    def loss_weights(self) -> dict[str, float]:
-        return {"reconstruction": 1.0, self.kl_key(): self.kl_schedule(self.global_step)}
 
     def one_step_predictions(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         """Target frames I_{t+1}, their decoded one-step predictions from the prior mean, and the

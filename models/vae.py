@@ -3,8 +3,7 @@
 from torch import Tensor
 
 from models.base import LatentModel
-from nvae.annealing import LinearSchedule
-from nvae.distributions import PosteriorKind, diagonal_gaussian, kl_term
+from nvae.distributions import diagonal_gaussian, kl_term
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.images import pixels_to_tensor
 
@@ -20,38 +19,12 @@ class VAE(LatentModel):
     Monte-Carlo estimate at x_t and the term is named ``kl_mc``.
 
     Arguments:
-        action_dim, dt: accepted so that one command line fits every model (the CLI links them
-            to the environment); unused.
-        posterior: family of q(x_t | I_t), see :class:`models.base.LatentModel`.
-        kl_start, kl_end, kl_begin_step, kl_end_step: the β schedule.
-        Other arguments: see :class:`models.base.LatentModel`.
+        **kwargs: the shared options of :class:`models.base.LatentModel`; ``action_dim`` and
+            ``dt`` are accepted so that one command line fits every model, and unused.
     """
 
-    def __init__(
-        self,
-        image_size: int = 64,
-        latent_dim: int | None = None,
-        action_dim: int = 2,
-        dt: float = 0.5,
-        posterior: PosteriorKind = "diagonal",
-        kl_start: float = 1e-3,
-        kl_end: float = 1.0,
-        kl_begin_step: int = 200,
-        kl_end_step: int = 600,
-        lr: float = 1e-3,
-        likelihood_std: float = 0.1,
-        posterior_init_std: float = 0.01,
-        encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
-        decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
-        feature_dim: int = 256,
-    ):
-        latent_dim = action_dim if latent_dim is None else latent_dim
-        super().__init__(
-            image_size, latent_dim, lr, likelihood_std, posterior_init_std, encoder_channels, decoder_channels, feature_dim,
-            posterior=posterior,
-        )
-        self.save_hyperparameters()
-        self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
 
     def loss_terms(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         images = pixels_to_tensor(batch["pixels"])  # (B, T+1, 3, H, W)
@@ -60,6 +33,3 @@ class VAE(LatentModel):
         log_likelihood = gaussian_image_log_likelihood(images, self.decoder(x), self.hparams.likelihood_std)
         kl_name, kl = kl_term(q, diagonal_gaussian(x.new_zeros(x.shape), x.new_ones(x.shape)), x)
         return {"reconstruction": -log_likelihood.mean(), kl_name: kl.mean()}
-
-    def loss_weights(self) -> dict[str, float]:
-        return {"reconstruction": 1.0, self.kl_key(): self.kl_schedule(self.global_step)}

@@ -5,8 +5,7 @@ from torch import Tensor, nn
 from torch.distributions import Distribution
 
 from models.base import LatentModel
-from nvae.annealing import LinearSchedule
-from nvae.distributions import DiagonalGaussianHead, PosteriorKind, kl_term
+from nvae.distributions import DiagonalGaussianHead, kl_term
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.images import pixels_to_tensor
 from nvae.networks import mlp
@@ -30,48 +29,25 @@ class VRNN(LatentModel):
     estimate at x_t and the term is named ``kl_mc``.
 
     Arguments:
-        action_dim: size of u_t.
-        dt: accepted so that one command line fits every model; unused.
-        posterior: family of q(x_t | I_t, h_{t−1}), see :class:`models.base.LatentModel`.
         hidden_dim: size of h_t.
         prior_hidden, prior_layers: the prior MLP.
-        kl_start, kl_end, kl_begin_step, kl_end_step: the β schedule.
-        Other arguments: see :class:`models.base.LatentModel`.
+        **kwargs: the shared options of :class:`models.base.LatentModel` (the posterior is
+            q(x_t | I_t, h_{t−1}); ``dt`` is accepted so that one command line fits every
+            model, and unused).
     """
 
-    def __init__(
-        self,
-        image_size: int = 64,
-        latent_dim: int | None = None,
-        action_dim: int = 2,
-        dt: float = 0.5,
-        posterior: PosteriorKind = "diagonal",
-        hidden_dim: int = 64,
-        prior_hidden: int = 64,
-        prior_layers: int = 2,
-        kl_start: float = 1e-3,
-        kl_end: float = 1.0,
-        kl_begin_step: int = 200,
-        kl_end_step: int = 600,
-        lr: float = 1e-3,
-        likelihood_std: float = 0.1,
-        posterior_init_std: float = 0.01,
-        encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
-        decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
-        feature_dim: int = 256,
-    ):
-        latent_dim = action_dim if latent_dim is None else latent_dim
-        super().__init__(
-            image_size, latent_dim, lr, likelihood_std, posterior_init_std, encoder_channels, decoder_channels, feature_dim,
-            posterior=posterior, context_dim=hidden_dim,
-        )
-        self.save_hyperparameters()
+    def __init__(self, hidden_dim: int = 64, prior_hidden: int = 64, prior_layers: int = 2, **kwargs):
+        super().__init__(**kwargs)
+        latent_dim, action_dim, feature_dim = self.latent_dim, self.action_dim, self.hparams.feature_dim
         self.prior = nn.Sequential(
             mlp(hidden_dim + action_dim, prior_hidden, prior_hidden, prior_layers - 1), nn.ELU(),
             DiagonalGaussianHead(prior_hidden, latent_dim, init_std=1.0),
         )
         self.rnn = nn.GRUCell(feature_dim + latent_dim + action_dim, hidden_dim)
-        self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
+
+    def posterior_context_dim(self) -> int:
+        """The posterior reads h_{t−1} besides the image's features."""
+        return self.hparams.hidden_dim
 
     def encode(self, pixels: Tensor) -> Distribution:
         """q(x_0 | I, h_{−1} = 0) for uint8 pixels ``(..., H, W, 3)`` or float images ``(..., 3, H, W)``."""
@@ -109,6 +85,3 @@ class VRNN(LatentModel):
         log_likelihood = gaussian_image_log_likelihood(images, self.decoder(x), self.hparams.likelihood_std)
         kl_name = kls[0][0]
         return {"reconstruction": -log_likelihood.mean(), kl_name: torch.stack([kl for _, kl in kls], 1).mean()}
-
-    def loss_weights(self) -> dict[str, float]:
-        return {"reconstruction": 1.0, self.kl_key(): self.kl_schedule(self.global_step)}

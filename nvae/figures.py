@@ -271,3 +271,32 @@ def rollout_frame(
     for k, label in enumerate(labels):
         draw.text((k * panel + 4, 3), label, fill=(255, 255, 255), stroke_width=2, stroke_fill=(0, 0, 0))
     return np.asarray(strip)
+
+
+def image_rows_figure(rows: dict[str, np.ndarray], title: str = "") -> Figure:
+    """Rows of images side by side, one row per entry, labelled with its key (e.g. real
+    held-out frames above their decodings).
+
+    Arguments:
+        rows: name → uint8 images ``(N, H, W, 3)``; shorter rows leave their last panels empty.
+        title: figure title.
+
+    Returns:
+        The figure.
+    """
+    n = max(len(images) for images in rows.values())
+    fig = Figure(figsize=(1.1 * n + 1.2, 1.2 * len(rows) + 0.4), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_2d(fig.subplots(len(rows), n, squeeze=False))
+    for r, (name, images) in enumerate(rows.items()):
+        for c in range(n):
+            if c < len(images):
+                axes[r, c].imshow(images[c])
+            else:
+                axes[r, c].set_axis_off()
+            axes[r, c].set_xticks([])
+            axes[r, c].set_yticks([])
+        axes[r, 0].set_ylabel(name, fontsize=9)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig

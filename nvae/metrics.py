@@ -1,4 +1,5 @@
-"""How well a learned latent space matches the true state: correlation and affine fit.
+"""How well a learned latent space matches the true state (correlation, affine fit, local
+smoothness), and how much of the image its decoder draws (reconstruction gain).
 
 The latent space of an NVAE is identified only up to an axis permutation, per-axis sign and
 scale (and, for the affine metric, any invertible affine map), so every metric here factors
@@ -140,6 +141,33 @@ def _affine_sums_of_squares(latents: Tensor, states: Tensor) -> tuple[Tensor, Te
     ss_res = (s - design @ coef).square().sum(0)
     ss_tot = (s - s.mean(0)).square().sum(0)
     return ss_res, ss_tot
+
+
+def reconstruction_gain(decoded: Tensor, targets: Tensor, reference: Tensor | None = None) -> float:
+    """The share of the mean frame's squared error that the decoded images remove, over the
+    pixels that differ from the mean frame.
+
+        gain = 1 − Σ_m (Î − I)² / Σ_m (Ī − I)²,
+
+    summed over the frames, colour channels and pixels m where |I − Ī| > ½ / 255 in any channel
+    (the target differs from the mean frame after rounding to 8 bits). 1 is a perfect
+    reconstruction, 0 is no better than the mean frame (a decoder that draws only the
+    background scores about 0), and it is negative for decoders worse than the mean frame.
+
+    Arguments:
+        decoded: ``(N, 3, H, W)`` decoded images Î.
+        targets: ``(N, 3, H, W)`` true images I in [0, 1].
+        reference: ``(3, H, W)`` mean frame Ī; default: the mean of ``targets``.
+
+    Returns:
+        The gain, a float ≤ 1 (NaN if no pixel differs from the mean frame).
+    """
+    targets = targets.double()
+    reference = targets.mean(0) if reference is None else reference.double()
+    changed = (targets - reference).abs().amax(-3, keepdim=True) > 0.5 / 255
+    error = ((decoded.double() - targets).pow(2) * changed).sum()
+    baseline = ((reference - targets).pow(2) * changed).sum()
+    return float(1 - error / baseline) if baseline > 0 else float("nan")
 
 
 def local_smoothness(latents: Tensor, states: Tensor, k: int = 10) -> float:

@@ -24,6 +24,7 @@ from nvae.metrics import (
     local_smoothness,
     match_axes,
     pearson_per_axis,
+    reconstruction_gain,
 )
 
 # ----- controllers ------------------------------------------------------------------------
@@ -158,6 +159,23 @@ def test_local_smoothness_of_warped_and_scrambled_maps(states):
     assert local_smoothness(scrambled, states, k=5) < 0.05
 
 
+def test_reconstruction_gain_on_known_answers():
+    """1 for the targets themselves, 0 for the mean frame, 0.75 halfway between them (a quarter
+    of the squared error), negative for a decoder worse than the mean frame; static pixels,
+    equal to the mean frame in every target, are left out."""
+    generator = torch.Generator().manual_seed(0)
+    targets = torch.full((20, 3, 8, 8), 0.5)
+    targets[:, :, 2:5, 2:5] = torch.rand(20, 3, 3, 3, generator=generator)  # the moving part
+    mean = targets.mean(0)
+    assert reconstruction_gain(targets, targets) == pytest.approx(1.0)
+    assert reconstruction_gain(mean.expand_as(targets), targets) == pytest.approx(0.0)
+    assert reconstruction_gain((targets + mean) / 2, targets) == pytest.approx(0.75)
+    assert reconstruction_gain(2 * mean - targets, targets) == pytest.approx(-3.0)
+    wrong_background = targets.clone()
+    wrong_background[:, :, 6:, 6:] = 0.0  # pixels that never differ from the mean are not scored
+    assert reconstruction_gain(wrong_background, targets) == pytest.approx(1.0)
+
+
 def test_jacobian_spectrum_rank_and_condition():
     jac = torch.randn(4, 50, 3, generator=torch.Generator().manual_seed(6))
     jac[2:, :, 1] = 0  # two states where latent axis 1 changes no pixel
@@ -237,6 +255,8 @@ def test_run_latent_map_writes_figure_and_metrics(trained, tmp_path):
     assert len(saved["pearson"]) == len(env.state_names) and saved["grid"] == 4
     assert np.array(saved["correlation_matrix"]).shape == (model.latent_dim, len(env.state_names))
     assert metrics["num_states"] == 16
+    assert np.isfinite([saved["reconstruction_gain"], saved["prediction_gain"]]).all()  # values: the known-answer test
+    assert (tmp_path / saved["files"]["reconstructions"]).stat().st_size > 0
 
 
 def test_run_control_writes_figures_gif_and_metrics(trained, tmp_path):

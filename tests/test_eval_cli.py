@@ -67,7 +67,7 @@ def test_control_logger_logs_success_at_validation(tiny_checkpoint):
     from models.callbacks import ControlLogger
 
     model, data_hparams = load_checkpoint(tiny_checkpoint)
-    trainer = L.Trainer(logger=False, callbacks=[ControlLogger(episodes=1, horizon=3)], limit_val_batches=1,
+    trainer = L.Trainer(logger=False, callbacks=[ControlLogger(episodes=1, horizon_seconds=1.5)], limit_val_batches=1,
                         enable_progress_bar=False, enable_model_summary=False, accelerator="cpu")
     hparams = {k: v for k, v in data_hparams.items() if not k.startswith("_")}
     trainer.validate(model, datamodule=SequenceDataModule(**hparams), verbose=False)
@@ -142,6 +142,31 @@ def test_bad_checkpoints_and_outputs_fail_with_one_line(tiny_checkpoint, tmp_pat
     if not torch.cuda.is_available():
         code, err = run_main(observability, [str(tiny_checkpoint), "--out", str(tmp_path), "--device", "cuda"], capsys)
         assert code == 2 and "CUDA is not available" in err
+
+
+class _Payload:
+    """Unpickling this object creates the file ``marker`` (a stand-in for arbitrary code)."""
+
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return Path.touch, (self.marker,)
+
+
+def test_crafted_checkpoint_is_refused_and_its_payload_does_not_run(tiny_checkpoint, tmp_path, capsys):
+    from eval import control, latent_map, observability
+
+    checkpoint = torch.load(tiny_checkpoint, weights_only=True)
+    marker = tmp_path / "payload-ran"
+    crafted = tmp_path / "crafted.ckpt"
+    torch.save({**checkpoint, "hyper_parameters": {**checkpoint["hyper_parameters"], "lr": _Payload(marker)}}, crafted)
+    for module in (latent_map, control, observability):
+        code, err = run_main(module, [str(crafted), "--out", str(tmp_path / "out")], capsys)
+        assert code == 2 and "refused to load" in err and len(err.strip().splitlines()) == 1, err
+    assert not marker.exists()
+    torch.load(crafted, weights_only=False)  # the payload is real: unpickled without the guard, it runs
+    assert marker.exists()
 
 
 def test_subprocess_error_is_one_line_without_traceback(tmp_path):

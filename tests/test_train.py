@@ -36,7 +36,7 @@ def test_checkpoint_is_self_describing(tiny_checkpoint):
     assert isinstance(model, NVAE)
     assert data_hparams["env"] == "pointmass" and data_hparams["image_size"] == 16
     assert model.hparams.dt == 0.5 and model.hparams.action_dim == 2
-    checkpoint = torch.load(tiny_checkpoint, weights_only=False)
+    checkpoint = torch.load(tiny_checkpoint, weights_only=True)
     assert checkpoint["global_step"] == 4
 
 
@@ -215,3 +215,40 @@ def test_every_step_variant_trains_through_train_py(tmp_path, variant):
     for key, value in variant.model.items():
         assert tuple(cli.model.hparams[key]) == value
     assert cli.trainer.precision == variant.precision
+
+
+# ----- per-environment settings (configs/envs/NAME.yaml) ----------------------------------
+
+
+def test_every_environment_has_a_settings_file():
+    from data_gen.registry import ENVS
+    from train import ENV_CONFIGS
+
+    assert sorted(p.stem for p in ENV_CONFIGS.glob("*.yaml")) == sorted(ENVS)
+
+
+def test_the_environment_is_found_on_the_command_line_or_in_a_config(tmp_path):
+    from train import env_of, with_env_config
+
+    config = tmp_path / "mine.yaml"
+    config.write_text("data:\n  env: fetch\n")
+    assert env_of([]) == "pointmass"
+    assert env_of(["--data.env", "reacher2"]) == env_of(["--data.env=reacher2"]) == "reacher2"
+    assert env_of(["--config", str(config)]) == "fetch"
+    assert env_of(["--config", str(config), "--data.env", "panda"]) == "panda"
+    assert with_env_config(["fit", "--data.env", "reacher2"])[:3] == ["fit", "--config", str(ROOT / "configs/envs/reacher2.yaml")]
+    assert with_env_config(["validate", "--data.env", "reacher2"]) == ["validate", "--data.env", "reacher2"]
+
+
+def test_environment_settings_apply_and_the_command_line_overrides_them(tmp_path, capsys, monkeypatch):
+    import yaml
+
+    import train
+
+    (tmp_path / "reacher2.yaml").write_text("data:\n  env: reacher2\n  steps: 17\ntrainer:\n  max_steps: 77\n")
+    monkeypatch.setattr(train, "ENV_CONFIGS", tmp_path)
+    for extra, steps in (([], 77), (["--trainer.max_steps", "5"], 5)):
+        with pytest.raises(SystemExit):
+            main(["fit", "--data.env", "reacher2", *extra, "--print_config"])
+        config = yaml.safe_load(capsys.readouterr().out)
+        assert config["data"]["steps"] == 17 and config["trainer"]["max_steps"] == steps

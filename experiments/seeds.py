@@ -1,0 +1,225 @@
+"""One environment's training recipe over several seeds, end to end and timed, resumably.
+
+    python -m experiments.seeds --env reacher2 --seeds 0 1 2 [--variant fixed-abc] [--out DIR]
+        [TRAIN_ARGS ...]                  # e.g. --model.transition fixed
+    python -m experiments.seeds --env reacher2 --report   # rebuild results.md from results.json
+
+For each seed S this runs, in a fresh process and with an empty dataset cache,
+
+    python train.py fit --data.env ENV --seed_everything S --data.seed S --data.root DIR/cache-S TRAIN_ARGS
+
+(so the environment's settings of ``configs/envs/ENV.yaml`` apply, and TRAIN_ARGS override
+them), measures the wall time from start to the final printed summary (dataset generation,
+training and evaluation included), and collects the latent-map and control metrics that
+``train.py`` wrote and the validation curves of its TensorBoard logs. Each run is written to
+``DIR/results.json`` (keyed by variant and seed) and ``DIR/results.md`` as soon as it ends,
+with the machine and date; a run already in ``results.json`` is not run again, so an
+interrupted experiment continues where it stopped. Each seed's latent map, reconstructions and
+control figures are copied to ``DIR/figures``. Runs are sequential, so each has the whole
+machine. DIR defaults to ``results/ENV_seeds``.
+"""
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import yaml
+
+from benchmarks.machine import machine
+
+ROOT = Path(__file__).resolve().parents[1]
+CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
+CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/prediction_gain")
+FIGURES = [("latent_map", "latent_map.png"), ("latent_map", "reconstructions.png"), ("control", "trajectories.png"),
+           ("control", "errors.png")]
+
+
+def scalar_curve(run_dir: Path, tag: str) -> list[tuple[int, float]]:
+    """``(step, value)`` of one scalar from a run's TensorBoard event files, in step order."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run_dir), size_guidance={"scalars": 0}).Reload()
+    if tag not in events.Tags()["scalars"]:
+        return []
+    return [(e.step, round(e.value, 4)) for e in sorted(events.Scalars(tag), key=lambda e: e.step)]
+
+
+def first_step_at_least(curve: list[tuple[int, float]], threshold: float) -> int | None:
+    """The first step of ``curve`` whose value reaches ``threshold`` (None if none does)."""
+    return next((step for step, value in curve if value >= threshold), None)
+
+
+def controllable_from(curve: list[tuple[int, float]], threshold: float) -> int | None:
+    """The first step of ``curve`` from which every value reaches ``threshold`` (None if the
+    last one does not): where the latent became P-controllable and stayed so."""
+    steps = [step for k, (step, _) in enumerate(curve) if all(v >= threshold for _, v in curve[k:])]
+    return steps[0] if steps else None
+
+
+def frames_per_step(run_dir: Path) -> int:
+    """Frames encoded per optimiser step of a run, B × (L + 1), from its saved config."""
+    data = yaml.safe_load((run_dir / "config.yaml").read_text())["data"]
+    return int(data["batch_size"]) * (int(data["seq_len"]) + 1)
+
+
+def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -> dict:
+    """Run ``train.py`` for one seed from an empty dataset cache; return its timing and metrics."""
+    out.mkdir(parents=True, exist_ok=True)
+    cache = out / f"cache-{name}-{seed}"
+    shutil.rmtree(cache, ignore_errors=True)
+    logs = out / "runs" / name
+    run_dir = logs / f"seed{seed}" / "version_0"
+    shutil.rmtree(run_dir.parent, ignore_errors=True)
+    command = [
+        sys.executable, "train.py", "fit",
+        "--data.env", env,
+        "--seed_everything", str(seed),
+        "--data.seed", str(seed),
+        "--data.root", str(cache),
+        "--trainer.logger.init_args.save_dir", str(logs),
+        "--trainer.logger.init_args.name", f"seed{seed}",
+        "--trainer.enable_progress_bar", "false",
+        *train_args,
+    ]
+    log = out / f"{name}-seed{seed}.log"
+    start = time.perf_counter()
+    with log.open("w") as stream:
+        subprocess.run(command, cwd=ROOT, stdout=stream, stderr=subprocess.STDOUT, check=True)
+    seconds = time.perf_counter() - start
+    shutil.rmtree(cache, ignore_errors=True)  # hundreds of MB; the seed regenerates it
+    figures = out / "figures"
+    figures.mkdir(exist_ok=True)
+    for part, figure in FIGURES:
+        shutil.copy(run_dir / "eval" / part / figure, figures / f"{name}-seed{seed}_{figure}")
+    latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
+    control = json.loads((run_dir / "eval" / "control" / "metrics.json").read_text())
+    curves = {tag: scalar_curve(run_dir, tag) for tag in CURVES}
+    steps = max((step for curve in curves.values() for step, _ in curve), default=-1) + 1
+    coefficients = {k: (scalar_curve(run_dir, f"diag/{k}") or [(None, None)])[-1][1] for k in "ABC"}
+    return {
+        "variant": name,
+        "seed": seed,
+        "train_args": train_args,
+        "wall_seconds": round(seconds, 1),
+        "optimizer_steps": steps,
+        "frames_per_step": frames_per_step(run_dir),
+        "state_names": latent_map["state_names"],
+        "pearson": latent_map["pearson"],
+        "r2": latent_map["r2"],
+        "local_smoothness": latent_map["local_smoothness"],
+        "reconstruction_gain": latent_map["reconstruction_gain"],
+        "prediction_gain": latent_map["prediction_gain"],
+        "success_rate": control["success_rate"],
+        "final_error_median": control["final_error_median"],
+        "ee_final_error_median_m": control.get("ee_final_error_median"),
+        "episodes": control["episodes"],
+        "tolerance": control["tolerance_m"],
+        "final_coefficients": coefficients,
+        "curves": curves,
+        "controllable_from_step": controllable_from(curves["val/control_success"], CONTROLLABLE),
+        "first_controllable_step": first_step_at_least(curves["val/control_success"], CONTROLLABLE),
+        "run_dir": str(run_dir.relative_to(out)),
+        "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+    }
+
+
+def table(runs: list[dict], unit: str) -> str:
+    """The Markdown table of runs: one row per (variant, seed)."""
+    names = runs[0]["state_names"]
+    lines = [
+        "| variant | seed | wall time | steps | P-controllable from (frames) | "
+        + " | ".join(f"\\|r\\| {n}" for n in names)
+        + " | affine R² | smoothness | reconstruction gain | prediction gain | P-control success | median final error |",
+        "|" + "---|" * (11 + len(names)),
+    ]
+    for r in runs:
+        step = r["controllable_from_step"]
+        reached = "not reached" if step is None else f"step {step} ({step * r['frames_per_step']:,})"
+        error = f"{r['final_error_median'] * 1000:.1f} mm" if unit == "m" else f"{r['final_error_median']:.3f} {unit}"
+        if r.get("ee_final_error_median_m") is not None:
+            error += f" (end effector {r['ee_final_error_median_m'] * 1000:.1f} mm)"
+        prediction = "n/a" if r["prediction_gain"] is None else f"{r['prediction_gain']:.3f}"
+        lines.append(
+            f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min | {r['optimizer_steps']} | {reached} | "
+            + " | ".join(f"{p:.3f}" for p in r["pearson"])
+            + f" | {r['r2']:.3f} | {r['local_smoothness']:.3f} | {r['reconstruction_gain']:.3f} | {prediction} | "
+            f"{r['success_rate']:.0%} of {r['episodes']} | {error} |"
+        )
+    return "\n".join(lines)
+
+
+def markdown(summary: dict) -> str:
+    """``results.md``: where, when and how, then the table and the variants' arguments."""
+    runs = sorted(summary["runs"].values(), key=lambda r: (r["variant"], r["seed"]))
+    minutes = sum(r["wall_seconds"] for r in runs) / 60
+    variants = {r["variant"]: r["train_args"] for r in runs}
+    arguments = "\n".join(f"- `{name}`: `{' '.join(['python -m experiments.seeds --env', summary['env'], '--variant', name, *args])}`"
+                          for name, args in variants.items())
+    return (
+        f"# {summary['env']}: the recipe of `configs/envs/{summary['env']}.yaml` over seeds\n\n"
+        f"Measured on {summary['machine']}, runs finished between {min(r['finished'] for r in runs)} and "
+        f"{max(r['finished'] for r in runs)} ({minutes:.0f} min in all). Each wall time is `python train.py fit` "
+        f"from an empty dataset cache to the printed summary: dataset, training and evaluation.\n\n"
+        f"{table(runs, summary['state_unit'])}\n\n"
+        f"Variants (append `--seeds ...`):\n{arguments}\n\n"
+        f"P-controllable from: the first validation step from which the P-control success of the validation rollouts "
+        f"(`val/control_success` of `models.callbacks.ControlLogger`) stayed at {CONTROLLABLE:.0%} or above at every "
+        f"later validation, and the frames encoded until then (steps × B × (L + 1)). P-control success: 50 random "
+        f"start/goal pairs from pixels, Kp = 8 per latent width, tolerance 5% of the largest side of the state box. "
+        f"Smoothness: k-nearest-neighbour overlap (k = 10) of held-out latents and states. Reconstruction and "
+        f"prediction gain: `nvae.metrics.reconstruction_gain` of held-out frames (1: drawn exactly, 0: no better "
+        f"than the mean frame).\n"
+    )
+
+
+def write(summary: dict, out: Path) -> None:
+    (out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "results.md").write_text(markdown(summary))
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="pointmass", help="environment name (default: pointmass)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--variant", default="default", help="name of these training arguments in the table")
+    parser.add_argument("--out", type=Path, default=None, help="results directory (default: results/ENV_seeds)")
+    parser.add_argument("--report", action="store_true", help="only rebuild results.md from results.json")
+    args, train_args = parser.parse_known_args(argv)
+    out = (args.out or ROOT / "results" / f"{args.env}_seeds").resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "results.json"
+    if path.exists():
+        summary = json.loads(path.read_text())
+    else:
+        from data_gen.registry import env_class
+
+        summary = {"env": args.env, "state_unit": env_class(args.env).state_unit, "machine": machine(), "runs": {}}
+    if args.report:
+        write(summary, out)
+        return summary
+    for seed in args.seeds:
+        key = f"{args.variant}/seed{seed}"
+        done = summary["runs"].get(key)
+        if done is not None:
+            if done["train_args"] != train_args:
+                raise SystemExit(f"error: {key} in {path} was run with {done['train_args']}, not {train_args}; "
+                                 "name these arguments with another --variant")
+            print(f"{key}: done ({done['success_rate']:.0%} P success), skipped", flush=True)
+            continue
+        print(f"{key} ...", flush=True)
+        summary["runs"][key] = run_seed(args.env, seed, out, args.variant, train_args)
+        summary["machine"] = machine()
+        write(summary, out)
+        result = summary["runs"][key]
+        print(f"{key}: {result['wall_seconds'] / 60:.1f} min, |r| {result['pearson']}, "
+              f"reconstruction gain {result['reconstruction_gain']:.3f}, P success {result['success_rate']:.0%}", flush=True)
+    return summary
+
+
+if __name__ == "__main__":
+    main()
