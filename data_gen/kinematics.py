@@ -43,19 +43,6 @@ def kinematic_chains(env: ArticulatedEnv) -> tuple[pk.SerialChain, ...]:
     return _chains(env.mjcf, tuple(env.end_effectors))
 
 
-def kinematic_chain(env: ArticulatedEnv) -> pk.SerialChain:
-    """The serial chain of a single-end-effector environment (see :func:`kinematic_chains`).
-
-    Raises:
-        ValueError: ``env`` has more than one end effector.
-    """
-    chains = kinematic_chains(env)
-    if len(chains) != 1:
-        raise ValueError(f"{type(env).__name__} has {len(chains)} end effectors; "
-                         "use kinematic_chains")
-    return chains[0]
-
-
 def forward_kinematics(env: ArticulatedEnv, q: torch.Tensor) -> torch.Tensor:
     """World positions of the end effectors at joint angles ``q``.
 

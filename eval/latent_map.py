@@ -214,7 +214,9 @@ def run_latent_map(
     if kl_sequences > 0:
         batch = heldout_episodes(env, kl_sequences, kl_steps)
         metrics.update(heldout_loss_terms(model, batch, seed))
-        predictions = heldout_predictions(model, batch)
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            predictions = heldout_predictions(model, batch)
         if predictions is not None:
             metrics["prediction_gain"] = pixel_gain(predictions["prediction"], predictions["target"])
             steps = sample_columns(len(predictions["target"]), 10)

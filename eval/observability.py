@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm.auto import tqdm
 from torch import Tensor, nn
 from torch.func import jvp
 
@@ -69,7 +70,7 @@ def decoder_jacobians(decoder: nn.Module, latents: Tensor, batch_size: int = 64)
 
     chunks = []
     with torch.no_grad():
-        for x in latents.split(batch_size):
+        for x in tqdm(latents.split(batch_size), desc="decoder Jacobians", unit="batch", leave=False):
             columns = [jvp(image, (x,), (torch.zeros_like(x).index_fill_(1, torch.tensor([d], device=x.device), 1.0),))[1]
                        for d in range(x.shape[1])]
             chunks.append(torch.stack(columns, dim=-1))
@@ -91,7 +92,9 @@ def run_observability(
     ``metrics.json`` (see the module doc) and returns the metrics."""
     writable_dir(out_dir)
     states, sampling = heldout_states(env, grid, max_states, seed)
-    latents = encode_states(model, env, states).to(model.device)
+    latents = torch.cat([encode_states(model, env, chunk) for chunk in tqdm(
+        np.array_split(states, max(1, len(states) // 256)), desc="encoding held-out states", unit="batch",
+        leave=False)]).to(model.device)
     spectrum = jacobian_spectrum(decoder_jacobians(model.decoder, latents).cpu(), rtol)
     sv, rank, cond = spectrum.singular_values.numpy(), spectrum.rank.numpy(), spectrum.condition.numpy()
     latent_dim = sv.shape[1]

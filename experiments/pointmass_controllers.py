@@ -18,12 +18,12 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from eval.common import load_model_and_env
-from eval.control import run_control
+from eval.control import PAPER_GAINS, run_control
 from benchmarks.machine import machine, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("p", "pi", "pid")
-GAINS = {"p": (8.0, 0.0, 0.0), "pi": (8.0, 2.0, 0.0), "pid": (8.0, 2.0, 0.5)}
+GAINS = {name: tuple(PAPER_GAINS[f"k{term}"] if term in name else 0.0 for term in "pid") for name in CONTROLLERS}
 
 
 def best_checkpoint(run_dir: Path) -> Path:

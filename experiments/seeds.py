@@ -67,6 +67,12 @@ def frames_per_step(run_dir: Path) -> int:
     return int(data["batch_size"]) * (int(data["seq_len"]) + 1)
 
 
+def from_root(path: Path) -> Path:
+    """``path`` relative to the repository root where it lies inside it (``train.py`` runs there),
+    so that logs show no machine's directories."""
+    return path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+
+
 def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -> dict:
     """Run ``train.py`` for one seed from an empty dataset cache; return its timing and metrics."""
     out.mkdir(parents=True, exist_ok=True)
@@ -80,8 +86,8 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "--data.env", env,
         "--seed_everything", str(seed),
         "--data.seed", str(seed),
-        "--data.root", str(cache),
-        "--trainer.logger.init_args.save_dir", str(logs),
+        "--data.root", str(from_root(cache)),
+        "--trainer.logger.init_args.save_dir", str(from_root(logs)),
         "--trainer.logger.init_args.name", f"seed{seed}",
         "--trainer.enable_progress_bar", "false",
         *train_args,

@@ -142,16 +142,19 @@ class PredictionLogger(L.Callback):
         experiment = _experiment(trainer)
         if trainer.sanity_checking:
             return
-        batch = next(iter(trainer.datamodule.val_dataloader()))
-        batch = {key: value[: self.windows].to(pl_module.device) for key, value in batch.items()}
-        rows = pl_module.one_step_predictions(batch)
-        if rows is None:
-            return
-        pl_module.log("val/prediction_gain", reconstruction_gain(rows["prediction"].flatten(0, 1),
-                                                                 rows["target"].flatten(0, 1)))
+        batch = {key: value.to(pl_module.device) for key, value in next(iter(trainer.datamodule.val_dataloader())).items()}
         if experiment is not None:
-            grid = image_grid([rows[name][0, : self.max_steps] for name in ("target", "prediction", "reconstruction")])
-            experiment.add_image("one_step_predictions", grid, global_step=trainer.global_step)
+            rows = pl_module.one_step_predictions({key: value[:1] for key, value in batch.items()})
+            if rows is not None:
+                grid = image_grid([rows[name][0, : self.max_steps] for name in ("target", "prediction", "reconstruction")])
+                experiment.add_image("one_step_predictions", grid, global_step=trainer.global_step)
+        cuda = [pl_module.device.index or 0] if pl_module.device.type == "cuda" else []
+        with torch.random.fork_rng(devices=cuda):  # the score leaves the training's random streams alone
+            scored = pl_module.one_step_predictions({key: value[: self.windows] for key, value in batch.items()})
+        if scored is None:
+            return
+        pl_module.log("val/prediction_gain", reconstruction_gain(scored["prediction"].flatten(0, 1),
+                                                                 scored["target"].flatten(0, 1)))
 
 
 def image_grid(rows: list[Tensor], pad: int = 1) -> np.ndarray:

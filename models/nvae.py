@@ -39,6 +39,8 @@ class NVAE(LatentModel):
         transition_hidden, transition_layers: size of the MLP f_ψ.
         transition_warmup_steps: optimiser steps during which the transition keeps its initial
             coefficients (see :meth:`on_before_optimizer_step`).
+        initial_damping: −B at initialisation, 1/s (see :class:`nvae.transition.NewtonianTransition`;
+            1/Δt for robots whose velocity follows the action within a step).
         **kwargs: the shared options of :class:`models.base.LatentModel` (posterior, β
             schedule, learning rates, networks).
     """
@@ -52,6 +54,7 @@ class NVAE(LatentModel):
         transition_hidden: int = 32,
         transition_layers: int = 3,
         transition_warmup_steps: int = 300,
+        initial_damping: float = 1.0,
         **kwargs,
     ):
         if reconstruction not in ("future", "present"):
@@ -59,11 +62,11 @@ class NVAE(LatentModel):
         super().__init__(**kwargs)
         self.transition = NewtonianTransition(
             self.latent_dim, self.action_dim, self.dt, transition_std, transition_hidden, transition_layers, transition,
-            acceleration_bias,
+            acceleration_bias, initial_damping,
         )
 
     def on_before_optimizer_step(self, optimizer) -> None:
-        """Hold the transition at its initial A = 0, B = −1, C = 1 for the first
+        """Hold the transition at its initial A = 0, B = −d, C = 1 for the first
         ``transition_warmup_steps`` steps: the encoder then has to lay out the latent so that
         each action pushes its own axis forward, before A, B, C may adapt to the latent."""
         if self.global_step < self.hparams.transition_warmup_steps:

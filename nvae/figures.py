@@ -74,8 +74,9 @@ def latent_map_figure(
     """Latent map: the true space and the latent means, both coloured by the true state.
 
     One row of pairwise scatter panels per space (as the study draws 3+ dimensions): the true
-    joint/state space, the end-effector space (x-y, x-z, y-z of the first end effector) if
-    ``ee_pos`` is given, and the latent space. Two axes give one panel per row.
+    joint/state space, the end-effector space (x-y, x-z, y-z of the first end effector, leaving
+    out a coordinate that never changes, such as a planar arm's height) if ``ee_pos`` is given,
+    and the latent space. Two axes give one panel per row.
 
     Arguments:
         states: ``(N, S)`` true states.
@@ -96,7 +97,10 @@ def latent_map_figure(
     order = list(range(latents.shape[1])) if latent_order is None else list(latent_order)
     rows = [("true state", states, axis_pairs(range(states.shape[1]), max_pairs), list(state_names))]
     if ee_pos is not None:
-        rows.append(("end effector", np.asarray(ee_pos)[:, :3], [(0, 1), (0, 2), (1, 2)], ["ee x", "ee y", "ee z"]))
+        ee = np.asarray(ee_pos)[:, :3]
+        moving = [k for k in range(3) if np.ptp(ee[:, k]) > 1e-6]  # a planar arm's height is constant
+        if moving:
+            rows.append(("end effector", ee, axis_pairs(moving, max_pairs), ["ee x", "ee y", "ee z"]))
     rows.append(("latent mean", latents, axis_pairs(order, max_pairs),
                  [f"$x_{d}$" for d in range(latents.shape[1])]))
     ncols = max(len(pairs) for _, _, pairs, _ in rows)

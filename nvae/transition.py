@@ -27,13 +27,15 @@ class NewtonianTransition(nn.Module):
         v_{t+1} = v_t + Δt (A x_t + B v_t + C u_t),
         p(x_{t+1} | x_t, u_t; v_t) = N(x_t + Δt v_{t+1}, σ² I).
 
-    ``mode="diagonal"``: [A, log(−B), log C] = f_ψ(x_t, v_t, u_t), an MLP, so B < 0 (damping)
+    ``mode="diagonal"``: [A, log(−B / d), log C] = f_ψ(x_t, v_t, u_t), an MLP, so B < 0 (damping)
     and C > 0 (each action pushes its own latent axis forward). The output layer starts at zero,
-    so training starts from the damped double integrator A = 0, B = −1, C = 1.
+    so training starts from the damped double integrator A = 0, B = −d, C = 1, with d the
+    ``initial_damping``: d = 1/Δt starts from a prior in which the velocity follows the action
+    within one step (v_{t+1} = Δt C u_t), the motion of a damping-dominated robot.
     ``mode="fixed"``: A = 0, B = 0, C = 1, the paper's fixed-ABC ablation (a double integrator).
     ``mode="full"``: [A, B, C] = f_ψ(x_t, v_t, u_t) as full, unconstrained D × D, D × D and D × A
     matrices, the paper's "Full-NVAE" ablation; it starts at A = 0, B = −I, C = I (padded or cut
-    where D ≠ A) and has no sign constraints.
+    where D ≠ A; B = −d I) and has no sign constraints.
     ``acceleration_bias=True`` adds a learned constant g to the acceleration,
     v_{t+1} = v_t + Δt (A x_t + B v_t + C u_t + g), so that a constant force (gravity) has a
     latent term of its own ("latent gravity"); it starts at zero.
@@ -46,6 +48,7 @@ class NewtonianTransition(nn.Module):
         hidden, layers: width and depth of f_ψ (paper: 3 × 32).
         mode: ``"diagonal"``, ``"fixed"`` or ``"full"``.
         acceleration_bias: learn the constant acceleration g.
+        initial_damping: d, −B at initialisation (1/s); unused in mode ``fixed``.
     """
 
     def __init__(
@@ -58,13 +61,16 @@ class NewtonianTransition(nn.Module):
         layers: int = 3,
         mode: TransitionMode = "diagonal",
         acceleration_bias: bool = False,
+        initial_damping: float = 1.0,
     ):
         super().__init__()
+        if not initial_damping > 0:
+            raise ValueError(f"initial_damping must be > 0, got {initial_damping}")
         if mode not in ("diagonal", "fixed", "full"):
             raise ValueError(f"unknown transition mode {mode!r}; choose 'diagonal', 'fixed' or 'full'")
         if mode != "full" and latent_dim != action_dim:
             raise ValueError(f"a diagonal C needs latent_dim == action_dim, got {latent_dim} and {action_dim}")
-        self.dt, self.std, self.mode = dt, std, mode
+        self.dt, self.std, self.mode, self.initial_damping = dt, std, mode, initial_damping
         self.latent_dim, self.action_dim = latent_dim, action_dim
         outputs = {"diagonal": 3 * latent_dim, "full": latent_dim * (2 * latent_dim + action_dim)}
         if mode in outputs:
@@ -86,9 +92,10 @@ class NewtonianTransition(nn.Module):
             D, U, lead = self.latent_dim, self.action_dim, out.shape[:-1]
             a, b, c = out.split([D * D, D * D, D * U], dim=-1)
             eye = torch.eye(D, max(D, U), dtype=out.dtype, device=out.device)
-            return Coefficients(a.reshape(*lead, D, D), b.reshape(*lead, D, D) - eye[:, :D], c.reshape(*lead, D, U) + eye[:, :U])
+            B = b.reshape(*lead, D, D) - self.initial_damping * eye[:, :D]
+            return Coefficients(a.reshape(*lead, D, D), B, c.reshape(*lead, D, U) + eye[:, :U])
         a, log_neg_b, log_c = out.chunk(3, dim=-1)
-        return Coefficients(a, -log_neg_b.exp(), log_c.exp())
+        return Coefficients(a, -self.initial_damping * log_neg_b.exp(), log_c.exp())
 
     def acceleration(self, x_t: Tensor, v_t: Tensor, u_t: Tensor) -> Tensor:
         """a_t = A x_t + B v_t + C u_t (+ g), ``(..., D)``."""

@@ -227,6 +227,10 @@ def test_figures_build(states):
 
 def test_pairwise_latent_map_and_heatmap_for_more_dimensions():
     states = np.random.default_rng(0).uniform(0, 1, (50, 4))
+    planar = np.concatenate([states[:, :2], np.full((len(states), 1), 0.02)], axis=1)  # constant height
+    titles = [ax.get_title() for ax in latent_map_figure(states, states[:, :2], [0] * 4, [1] * 4, list("abcd"),
+                                                          ee_pos=planar).axes]
+    assert [t for t in titles if t.startswith("end effector")] == ["end effector (ee x, ee y)"]
     fig = latent_map_figure(states, states[:, :3], [0] * 4, [1] * 4, list("abcd"), [2, 0, 1], ee_pos=states[:, :3])
     assert len([ax for ax in fig.axes if ax.axison]) == 6 + 3 + 3  # 6 state pairs, 3 ee pairs, 3 latent pairs
     assert state_colors(states, [0] * 4, [1] * 4).shape == (50, 3)

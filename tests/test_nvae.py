@@ -52,6 +52,20 @@ def test_transition_starts_as_a_damped_double_integrator():
     assert (A == 0).all() and (B == -1).all() and (C == 1).all()
 
 
+@pytest.mark.parametrize("mode", ["diagonal", "full"])
+def test_damping_of_one_over_dt_starts_from_a_first_order_prior(mode):
+    """With B = −1/Δt at initialisation the velocity forgets v_t: v_{t+1} = Δt C u_t and
+    x_{t+1} = x_t + Δt² u_t, the motion of a robot whose speed follows its action."""
+    dt = 0.1
+    transition = NewtonianTransition(2, 2, dt, mode=mode, initial_damping=1 / dt)
+    x, v, u = torch.randn(6, 2), torch.randn(6, 2), torch.randn(6, 2)
+    p_next, v_next = transition(x, v, u)
+    torch.testing.assert_close(v_next, dt * u)
+    torch.testing.assert_close(p_next.mean, x + dt**2 * u)
+    with pytest.raises(ValueError, match="initial_damping"):
+        NewtonianTransition(2, 2, dt, initial_damping=0.0)
+
+
 def test_fixed_transition_is_an_exact_double_integrator():
     dt = 0.1
     transition = NewtonianTransition(2, 2, dt, mode="fixed")

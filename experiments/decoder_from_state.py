@@ -1,0 +1,175 @@
+"""How fast can a decoder learn to draw the robot? Decoders trained from the true state alone.
+
+    python -m experiments.decoder_from_state [--env pointmass] [--decoders conv broadcast mlp]
+        [--lrs 1e-3 3e-3 1e-2] [--batches 288 72] [--blurs 0 4] [--steps 1000] [--every 250] [--out DIR]
+
+The best case for any decoder of a 2-D latent: its input is the true state itself, scaled to
+[−1, 1] per axis, so nothing about the latent can be wrong or moving. Each decoder is trained
+with Adam on the squared error (the Gaussian likelihood of σ = 0.1, as in the models) on random
+frames of the first 95% of episodes of the environment's default dataset (recorded into
+``data/`` if missing), and every ``--every`` steps its :func:`nvae.metrics.reconstruction_gain`
+is measured on 1000 frames of the held-out episodes. Decoders: ``conv``, the models'
+:class:`nvae.networks.ConvDecoder`; ``broadcast``, a spatial-broadcast decoder (the latent and
+two coordinate channels tiled over a 16 × 16 grid, two 1 × 1 convolutions, then two transposed
+convolutions to 64 × 64); ``mlp``, two hidden layers of 512 straight to the pixels. With
+``--blurs S``, the training targets are first blurred by a Gaussian whose σ falls linearly from S
+pixels to 0 over the first half of the steps (coarse to fine: a blurred object is a smoother
+function of the state); the gain is always measured on the sharp held-out frames. (The broadcast decoder needs an image
+size divisible by 16.) Writes
+``OUT/results.json`` and ``OUT/results.md`` with the machine and the time taken.
+"""
+
+import argparse
+import itertools
+import json
+import sys
+import time
+from pathlib import Path
+
+import torch
+from torch import Tensor, nn
+
+from benchmarks.machine import machine
+from data_gen.datamodule import SequenceDataModule
+from nvae.elbo import gaussian_image_log_likelihood
+from nvae.images import pixels_to_tensor
+from nvae.metrics import reconstruction_gain
+from nvae.networks import ConvDecoder
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class BroadcastDecoder(nn.Module):
+    """Spatial broadcast (Watters et al. 2019) at a quarter of the image size, then upsampling."""
+
+    def __init__(self, latent_dim: int, image_size: int = 64, hidden: int = 64):
+        super().__init__()
+        self.size, self.image_size = image_size // 4, image_size
+        grid = torch.linspace(-1, 1, self.size)
+        self.register_buffer("coords", torch.stack(torch.meshgrid(grid, grid, indexing="xy"))[None])
+        self.net = nn.Sequential(
+            nn.Conv2d(latent_dim + 2, hidden, 1), nn.ELU(), nn.Conv2d(hidden, hidden, 1), nn.ELU(),
+            nn.ConvTranspose2d(hidden, 32, 4, 2, 1), nn.ELU(), nn.ConvTranspose2d(32, 3, 4, 2, 1))
+
+    def forward(self, x: Tensor) -> Tensor:
+        tiled = x[:, :, None, None].expand(-1, -1, self.size, self.size)
+        return self.net(torch.cat([tiled, self.coords.expand(len(x), -1, -1, -1)], 1))
+
+
+class MLPDecoder(nn.Module):
+    """Two hidden layers straight to every pixel."""
+
+    def __init__(self, latent_dim: int, image_size: int = 64, hidden: int = 512):
+        super().__init__()
+        self.image_size = image_size
+        self.net = nn.Sequential(nn.Linear(latent_dim, hidden), nn.ELU(), nn.Linear(hidden, hidden), nn.ELU(),
+                                 nn.Linear(hidden, 3 * image_size**2))
+
+    def forward(self, x: Tensor) -> Tensor:
+        return self.net(x).reshape(len(x), 3, self.image_size, self.image_size)
+
+
+DECODERS = {"conv": ConvDecoder, "broadcast": BroadcastDecoder, "mlp": MLPDecoder}
+
+
+def gaussian_blur(images: Tensor, sigma: float) -> Tensor:
+    """Images ``(N, C, H, W)`` blurred by a separable Gaussian of std ``sigma`` pixels (reflecting
+    at the borders); unchanged for ``sigma`` below 0.3."""
+    if sigma < 0.3:
+        return images
+    radius = int(3 * sigma + 0.5)
+    taps = torch.exp(-0.5 * (torch.arange(-radius, radius + 1, dtype=images.dtype) / sigma) ** 2)
+    taps = taps / taps.sum()
+    channels = images.shape[1]
+    out = images
+    for kernel in (taps.view(1, 1, 1, -1), taps.view(1, 1, -1, 1)):
+        pad = (radius, radius, 0, 0) if kernel.shape[-1] > 1 else (0, 0, radius, radius)
+        out = nn.functional.conv2d(nn.functional.pad(out, pad, mode="reflect"), kernel.expand(channels, 1, -1, -1),
+                                   groups=channels)
+    return out
+
+
+def train_decoder(name: str, lr: float, batch: int, blur: float, steps: int, every: int, data: dict,
+                  seed: int = 0) -> dict:
+    """Train one decoder from the true state; its gain every ``every`` steps and its step time."""
+    torch.manual_seed(seed)
+    decoder = DECODERS[name](data["train_state"].shape[1], data["val_images"].shape[-1])
+    optimiser = torch.optim.Adam(decoder.parameters(), lr=lr)
+    generator = torch.Generator().manual_seed(seed)
+    curve, seconds = [], 0.0
+    for step in range(1, steps + 1):
+        start = time.perf_counter()
+        index = torch.randint(len(data["train_state"]), (batch,), generator=generator)
+        images = gaussian_blur(pixels_to_tensor(data["train_pixels"][index]), blur * max(0.0, 1 - 2 * step / steps))
+        loss = -gaussian_image_log_likelihood(images, decoder(data["train_state"][index]), 0.1).mean()
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        seconds += time.perf_counter() - start
+        if step % every == 0:
+            with torch.no_grad():
+                decoded = torch.cat([decoder(x) for x in data["val_state"].split(250)])
+            curve.append((step, round(reconstruction_gain(decoded, data["val_images"]), 3)))
+    return {"decoder": name, "lr": lr, "batch": batch, "blur": blur, "step_ms": round(1000 * seconds / steps, 1), "gain": curve}
+
+
+def load(env: str, episodes: int, image_size: int, root: Path) -> dict:
+    """Frames and true states scaled to [−1, 1] of a dataset of the environment (recorded into
+    ``root`` if missing)."""
+    datamodule = SequenceDataModule(env=env, episodes=episodes, image_size=image_size, root=str(root))
+    datamodule.prepare_data()
+    datamodule.setup()
+    low, high = (torch.tensor(datamodule.meta[k]) for k in ("state_low", "state_high"))
+
+    def frames(episodes):
+        return episodes["pixels"].flatten(0, 1), 2 * (episodes["state"].flatten(0, 1) - low) / (high - low) - 1
+
+    train_pixels, train_state = frames(datamodule._train)
+    val_pixels, val_state = frames(datamodule.val_episodes())
+    return {"train_pixels": train_pixels, "train_state": train_state.float(), "val_state": val_state[:1000].float(),
+            "val_images": pixels_to_tensor(val_pixels[:1000])}
+
+
+def markdown(summary: dict) -> str:
+    steps = [step for step, _ in summary["runs"][0]["gain"]]
+    lines = [f"Measured on {summary['machine']} in {summary['minutes']:.1f} min: `{summary['command']}`.", "",
+             "| decoder | lr | batch | blur | ms per step | " + " | ".join(f"gain at {s}" for s in steps) + " |",
+             "|" + "---|" * (5 + len(steps))]
+    for r in summary["runs"]:
+        lines.append(f"| {r['decoder']} | {r['lr']:g} | {r['batch']} | {r['blur']:g} | {r['step_ms']} | "
+                     + " | ".join(f"{g:.3f}" for _, g in r["gain"]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--env", default="pointmass")
+    parser.add_argument("--decoders", nargs="+", default=["conv", "broadcast", "mlp"], choices=sorted(DECODERS))
+    parser.add_argument("--lrs", type=float, nargs="+", default=[1e-3, 3e-3, 1e-2])
+    parser.add_argument("--batches", type=int, nargs="+", default=[288, 72])
+    parser.add_argument("--blurs", type=float, nargs="+", default=[0.0], help="initial target blur σ, pixels")
+    parser.add_argument("--steps", type=int, default=1000)
+    parser.add_argument("--every", type=int, default=250)
+    parser.add_argument("--episodes", type=int, default=1000, help="dataset size (default: the training default)")
+    parser.add_argument("--image-size", type=int, default=64)
+    parser.add_argument("--data-root", type=Path, default=ROOT / "data")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "decoder_from_state")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    data = load(args.env, args.episodes, args.image_size, args.data_root)
+    runs = []
+    for name, lr, batch, blur in itertools.product(args.decoders, args.lrs, args.batches, args.blurs):
+        runs.append(train_decoder(name, lr, batch, blur, args.steps, args.every, data))
+        print(json.dumps(runs[-1]), flush=True)
+    command = "python -m experiments.decoder_from_state " + " ".join(sys.argv[1:] if argv is None else argv)
+    summary = {"machine": machine(), "env": args.env, "command": command.strip(),
+               "minutes": round((time.perf_counter() - started) / 60, 1), "runs": runs}
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (args.out / "results.md").write_text(markdown(summary))
+    print(markdown(summary))
+    return summary
+
+
+if __name__ == "__main__":
+    main()
