@@ -18,6 +18,7 @@ import re
 import time
 from pathlib import Path
 
+from data_gen import WORKER_MODULES
 from data_gen.policies import ACTION_SCHEMES
 from data_gen.registry import ENVS
 from nvae.errors import OneLineArgumentParser, exit_on_user_error
@@ -66,7 +67,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.workers > 1:  # the worker server imports torch while this process does
         from multiprocessing import forkserver
 
-        forkserver.set_forkserver_preload(["data_gen.recording"])  # = recording.WORKER_MODULES
+        forkserver.set_forkserver_preload(WORKER_MODULES)
         forkserver.ensure_running()
     from data_gen.recording import generate_dataset  # heavy (torch, torchrl): after the checks
 

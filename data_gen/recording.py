@@ -43,12 +43,12 @@ from data_gen.dataset import (
     npy_header,
     partial_dir,
 )
+from data_gen import WORKER_MODULES
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.policies import ACTION_SCHEMES, sample_actions, scheme_description
 from data_gen.registry import ENVS, make_env
 from nvae.errors import UserError
 
-WORKER_MODULES = ["data_gen.recording"]  # imported once by the worker server, before any fork
 WORKER_NAME = "data_gen-render-worker"  # the name of every rendering worker process
 _STDLIB_PREPARATION_DATA = spawn.get_preparation_data
 

@@ -8,6 +8,7 @@ import lightning as L
 from eval.common import load_model_and_env
 from eval.control import run_control
 from eval.latent_map import run_latent_map
+from models.resume import LAST_FILE
 
 
 def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: int = 100) -> dict:
@@ -19,7 +20,7 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
     Returns:
         ``{"latent_map": metrics, "control": metrics}`` (control omitted for 0 episodes).
     """
-    last = Path(trainer.checkpoint_callback.dirpath) / "last.ckpt"
+    last = Path(trainer.checkpoint_callback.dirpath) / LAST_FILE
     checkpoint = trainer.checkpoint_callback.best_model_path or str(last)
     run_dir = Path(trainer.log_dir)
     out_dir = run_dir / "eval"

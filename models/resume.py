@@ -28,6 +28,7 @@ from models import CheckpointError, load_checkpoint
 from nvae.errors import UserError
 
 LAST = "last"
+LAST_FILE = f"{LAST}.ckpt"  # the file every run rewrites, and --ckpt_path last resumes from
 
 
 def rng_states() -> dict[str, Any]:
@@ -113,7 +114,7 @@ class LastCheckpoint(ModelCheckpoint):
 
     def on_train_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         if trainer.global_step != self._last_global_step_saved and not trainer.fast_dev_run:
-            trainer.save_checkpoint(Path(self.dirpath) / f"{LAST}{self.FILE_EXTENSION}")
+            trainer.save_checkpoint(Path(self.dirpath) / LAST_FILE)
             self._last_global_step_saved = trainer.global_step
 
 
@@ -138,7 +139,7 @@ def run_root(logger_args: dict[str, Any]) -> Path:
 
 def newest_last_checkpoint(root: Path) -> Path | None:
     """The most recently written ``version_*/checkpoints/last.ckpt`` under ``root``, if any."""
-    candidates = list(root.glob(f"version_*/checkpoints/{LAST}.ckpt"))
+    candidates = list(root.glob(f"version_*/checkpoints/{LAST_FILE}"))
     return max(candidates, key=lambda path: path.stat().st_mtime) if candidates else None
 
 
@@ -201,12 +202,12 @@ def _last_checkpoint(root: Path, tensorboard) -> Path | None:
     """The ``last.ckpt`` that ``--ckpt_path last`` names: the newest of the run family, or that of
     the version the logger is pinned to; without a TensorBoard logger, ``root/checkpoints``'s."""
     if tensorboard is None:
-        return root / "checkpoints" / f"{LAST}.ckpt"
+        return root / "checkpoints" / LAST_FILE
     version = tensorboard.version
     if version is None:
         return newest_last_checkpoint(root)
     version_dir = version if isinstance(version, str) else f"version_{version}"
-    return root / version_dir / "checkpoints" / f"{LAST}.ckpt"
+    return root / version_dir / "checkpoints" / LAST_FILE
 
 
 def prepare_fit(config) -> None:

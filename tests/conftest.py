@@ -7,6 +7,8 @@ import pytest
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from models.resume import LAST_FILE  # noqa: E402 - after MUJOCO_GL, which MuJoCo reads on import
+
 ROOT = Path(__file__).resolve().parents[1]
 
 # The default `train.py` configuration, shrunk: 16 × 16 images, an 8-episode dataset, 4 steps.
@@ -50,4 +52,4 @@ def tiny_run(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def tiny_checkpoint(tiny_run: Path) -> Path:
     """The last checkpoint of the tiny run."""
-    return tiny_run / "checkpoints" / "last.ckpt"
+    return tiny_run / "checkpoints" / LAST_FILE

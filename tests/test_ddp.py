@@ -6,6 +6,7 @@ import sys
 
 import torch
 from conftest import ROOT, tiny_train_args
+from models.resume import LAST_FILE
 
 
 def test_two_process_ddp_trains_and_checkpoints_every_rank_rng(tmp_path):
@@ -17,7 +18,7 @@ def test_two_process_ddp_trains_and_checkpoints_every_rank_rng(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = tmp_path / "runs" / "nvae" / "version_0"
     assert sorted(p.name for p in run_dir.parent.iterdir()) == ["version_0"], "ranks disagreed on the run directory"
-    checkpoint = torch.load(run_dir / "checkpoints" / "last.ckpt", weights_only=True)
+    checkpoint = torch.load(run_dir / "checkpoints" / LAST_FILE, weights_only=True)
     assert checkpoint["global_step"] == 4
     ranks = checkpoint["callbacks"]["RNGState"]["ranks"]
     assert len(ranks) == 2 and not torch.equal(ranks[0]["torch"], ranks[1]["torch"]), "ranks share one random stream"

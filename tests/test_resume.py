@@ -14,6 +14,7 @@ import torch
 from conftest import ROOT, tiny_train_args
 
 from models.resume import _last_checkpoint, newest_last_checkpoint, rng_states, set_rng_states, version_of
+from models.resume import LAST_FILE
 
 
 def train_command(tmp: Path, *extra: str) -> list[str]:
@@ -41,7 +42,7 @@ def train_scalar_steps(event_file: Path) -> list[int]:
 def test_sigkilled_run_resumes_where_its_last_checkpoint_was(tmp_path):
     env = {**os.environ, "MUJOCO_GL": "egl"}
     run_dir = tmp_path / "runs" / "nvae" / "version_0"
-    last = run_dir / "checkpoints" / "last.ckpt"
+    last = run_dir / "checkpoints" / LAST_FILE
     killed = subprocess.Popen(train_command(tmp_path, "--trainer.max_steps", "100000"), cwd=ROOT, env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -88,15 +89,15 @@ def test_last_checkpoint_lookup(tmp_path):
     root = tmp_path / "runs" / "nvae"
     for version in ("version_0", "version_1"):
         (root / version / "checkpoints").mkdir(parents=True)
-        (root / version / "checkpoints" / "last.ckpt").write_bytes(b"")
+        (root / version / "checkpoints" / LAST_FILE).write_bytes(b"")
         time.sleep(0.01)
     newest = newest_last_checkpoint(root)
-    assert newest == root / "version_1" / "checkpoints" / "last.ckpt"
+    assert newest == root / "version_1" / "checkpoints" / LAST_FILE
     assert version_of(newest, root) == "version_1"
     assert version_of(tmp_path / "elsewhere.ckpt", root) is None
     assert newest_last_checkpoint(tmp_path / "nothing") is None
     pinned = SimpleNamespace(version=0)  # --trainer.logger.init_args.version 0
-    assert _last_checkpoint(root, pinned) == root / "version_0" / "checkpoints" / "last.ckpt"
+    assert _last_checkpoint(root, pinned) == root / "version_0" / "checkpoints" / LAST_FILE
     assert _last_checkpoint(root, SimpleNamespace(version=None)) == newest
 
 

@@ -18,11 +18,12 @@ from test_models import MODELS, POSTERIORS
 from test_models import _batch as make_batch
 from test_models import _model as make_model
 from train import main
+from models.resume import LAST_FILE
 
 
 def test_tiny_run_writes_checkpoints_logs_and_eval(tiny_run):
     checkpoints = sorted(p.name for p in (tiny_run / "checkpoints").iterdir())
-    assert "last.ckpt" in checkpoints
+    assert LAST_FILE in checkpoints
     assert any(name.startswith("best-") for name in checkpoints)
     assert list(tiny_run.glob("events.out.tfevents.*")), "no TensorBoard event file"
     control = json.loads((tiny_run / "eval" / "control" / "metrics.json").read_text())
