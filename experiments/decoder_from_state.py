@@ -14,7 +14,10 @@ two coordinate channels tiled over a 16 × 16 grid, two 1 × 1 convolutions, the
 convolutions to 64 × 64); ``mlp``, two hidden layers of 512 straight to the pixels. With
 ``--blurs S``, the training targets are first blurred by a Gaussian whose σ falls linearly from S
 pixels to 0 over the first half of the steps (coarse to fine: a blurred object is a smoother
-function of the state); the gain is always measured on the sharp held-out frames. (The broadcast decoder needs an image
+function of the state); the gain is always measured on the sharp held-out frames. With
+``--latents CKPT ...`` the input is instead each trained model's latent means E[q(x | I)] of the
+same frames (its encoder frozen), each axis standardised over the training frames: can a fresh
+decoder draw from what the model learned, given the steps? (The broadcast decoder needs an image
 size divisible by 16.) Writes
 ``OUT/results.json`` and ``OUT/results.md`` with the machine and the time taken.
 """
@@ -113,9 +116,23 @@ def train_decoder(name: str, lr: float, batch: int, blur: float, steps: int, eve
     return {"decoder": name, "lr": lr, "batch": batch, "blur": blur, "step_ms": round(1000 * seconds / steps, 1), "gain": curve}
 
 
-def load(env: str, episodes: int, image_size: int, root: Path) -> dict:
-    """Frames and true states scaled to [−1, 1] of a dataset of the environment (recorded into
-    ``root`` if missing)."""
+@torch.no_grad()
+def standardised_latents(checkpoint: Path, train_pixels: Tensor, val_pixels: Tensor) -> tuple[Tensor, Tensor]:
+    """A trained model's latent means of the frames, standardised with the training frames'
+    mean and std per axis."""
+    from eval.common import encode_pixels
+    from models import load_checkpoint
+
+    model, _ = load_checkpoint(checkpoint)
+    train, val = (torch.cat([encode_pixels(model, chunk) for chunk in pixels.split(512)]) for pixels in
+                  (train_pixels, val_pixels))
+    mean, std = train.mean(0), train.std(0)
+    return (train - mean) / std, (val - mean) / std
+
+
+def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | None = None) -> dict:
+    """Frames and decoder inputs of a dataset of the environment (recorded into ``root`` if
+    missing): true states scaled to [−1, 1], or the standardised latents of a checkpoint."""
     datamodule = SequenceDataModule(env=env, episodes=episodes, image_size=image_size, root=str(root))
     datamodule.prepare_data()
     datamodule.setup()
@@ -126,6 +143,8 @@ def load(env: str, episodes: int, image_size: int, root: Path) -> dict:
 
     train_pixels, train_state = frames(datamodule._train)
     val_pixels, val_state = frames(datamodule.val_episodes())
+    if latents is not None:
+        train_state, val_state = standardised_latents(latents, train_pixels, val_pixels[:1000])
     return {"train_pixels": train_pixels, "train_state": train_state.float(), "val_state": val_state[:1000].float(),
             "val_images": pixels_to_tensor(val_pixels[:1000])}
 
@@ -133,10 +152,10 @@ def load(env: str, episodes: int, image_size: int, root: Path) -> dict:
 def markdown(summary: dict) -> str:
     steps = [step for step, _ in summary["runs"][0]["gain"]]
     lines = [f"Measured on {summary['machine']} in {summary['minutes']:.1f} min: `{summary['command']}`.", "",
-             "| decoder | lr | batch | blur | ms per step | " + " | ".join(f"gain at {s}" for s in steps) + " |",
-             "|" + "---|" * (5 + len(steps))]
+             "| input | decoder | lr | batch | blur | ms per step | " + " | ".join(f"gain at {s}" for s in steps) + " |",
+             "|" + "---|" * (6 + len(steps))]
     for r in summary["runs"]:
-        lines.append(f"| {r['decoder']} | {r['lr']:g} | {r['batch']} | {r['blur']:g} | {r['step_ms']} | "
+        lines.append(f"| {r['input']} | {r['decoder']} | {r['lr']:g} | {r['batch']} | {r['blur']:g} | {r['step_ms']} | "
                      + " | ".join(f"{g:.3f}" for _, g in r["gain"]) + " |")
     return "\n".join(lines) + "\n"
 
@@ -153,14 +172,18 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--episodes", type=int, default=1000, help="dataset size (default: the training default)")
     parser.add_argument("--image-size", type=int, default=64)
     parser.add_argument("--data-root", type=Path, default=ROOT / "data")
+    parser.add_argument("--latents", type=Path, nargs="+", default=None, metavar="CKPT",
+                        help="decode these trained models' latent means instead of the true state")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "decoder_from_state")
     args = parser.parse_args(argv)
     started = time.perf_counter()
-    data = load(args.env, args.episodes, args.image_size, args.data_root)
     runs = []
-    for name, lr, batch, blur in itertools.product(args.decoders, args.lrs, args.batches, args.blurs):
-        runs.append(train_decoder(name, lr, batch, blur, args.steps, args.every, data))
-        print(json.dumps(runs[-1]), flush=True)
+    for source in args.latents or [None]:
+        data = load(args.env, args.episodes, args.image_size, args.data_root, source)
+        for name, lr, batch, blur in itertools.product(args.decoders, args.lrs, args.batches, args.blurs):
+            runs.append({"input": "true state" if source is None else str(source),
+                         **train_decoder(name, lr, batch, blur, args.steps, args.every, data)})
+            print(json.dumps(runs[-1]), flush=True)
     command = "python -m experiments.decoder_from_state " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = {"machine": machine(), "env": args.env, "command": command.strip(),
                "minutes": round((time.perf_counter() - started) / 60, 1), "runs": runs}

@@ -61,4 +61,16 @@ def test_decoder_from_state_records_a_gain_curve_per_decoder(tmp_path):
     assert [(r["decoder"], r["blur"]) for r in summary["runs"]] == [(d, b) for d in ("conv", "broadcast", "mlp")
                                                                      for b in (0.0, 2.0)]
     assert all([step for step, _ in r["gain"]] == [1, 2] for r in summary["runs"])
-    assert "| conv | 0.001 | 4 | 2 |" in (tmp_path / "out" / "results.md").read_text()
+    assert "| true state | conv | 0.001 | 4 | 2 |" in (tmp_path / "out" / "results.md").read_text()
+
+
+def test_decoder_from_state_can_decode_a_trained_models_latents(tiny_checkpoint, tmp_path):
+    from experiments import decoder_from_state
+
+    summary = decoder_from_state.main(["--episodes", "8", "--image-size", "16", "--steps", "2", "--every", "2",
+                                       "--decoders", "conv", "--lrs", "1e-3", "--batches", "4",
+                                       "--latents", str(tiny_checkpoint), "--data-root", str(tmp_path / "data"),
+                                       "--out", str(tmp_path / "out")])
+    assert len(summary["runs"]) == 1 and summary["runs"][0]["gain"][0][0] == 2
+    assert summary["runs"][0]["input"] == str(tiny_checkpoint)
+    assert "--latents" in (tmp_path / "out" / "results.md").read_text()
