@@ -6,6 +6,9 @@
     python train.py fit --model VRNN --model.posterior flow
     python train.py fit --help           # every option
 
+``--data.env NAME`` reads that environment's settings from ``configs/envs/NAME.yaml`` first (as
+the first ``--config``), so every option given here overrides them.
+
 LightningCLI conventions: ``--model`` picks a class from ``models`` (NVAE, VAE, VRNN, E2C; each takes
 ``--model.posterior diagonal|full|flow``), ``--data.*`` configures the
 dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint is evaluated
