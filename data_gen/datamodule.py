@@ -181,6 +181,11 @@ class SequenceDataModule(LightningDataModule):
         """True-state dimension S (after ``setup``)."""
         return len(self._require_meta()["state_names"])
 
+    def train_episodes(self) -> TensorDict:
+        """Whole training episodes, laid out as :meth:`val_episodes`."""
+        self._require_meta()
+        return self._train
+
     def val_episodes(self) -> TensorDict:
         """Whole validation episodes: TensorDict, batch [N_val], pixels uint8
         (N_val, T+1, H, W, 3), state float32 (N_val, T+1, S), action float32 (N_val, T, A)."""

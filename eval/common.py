@@ -12,6 +12,7 @@ import torch
 from matplotlib.figure import Figure
 from PIL import Image
 from torch import Tensor, nn
+from tqdm.auto import tqdm
 
 from data_gen import make_env
 from data_gen.mujoco_env import MujocoEnv
@@ -76,20 +77,34 @@ def render_states(env: MujocoEnv, states: np.ndarray) -> np.ndarray:
     return np.stack([env.render_state(s) for s in states])
 
 
-def encode_states(model: nn.Module, env: MujocoEnv, states: np.ndarray, batch_size: int = 256) -> Tensor:
-    """Render every state at rest and encode the images, in batches.
+def encode_frames(model: nn.Module, pixels: np.ndarray, batch_size: int = 256, progress: str | None = None) -> Tensor:
+    """Latent means of uint8 images ``(N, H, W, 3)``, ``batch_size`` per encoder call, with a
+    progress bar labelled ``progress`` (none if None).
+
+    Returns:
+        ``(N, D)`` latent means, on the CPU.
+    """
+    starts = range(0, len(pixels), batch_size)
+    if progress is not None:
+        starts = tqdm(starts, desc=progress, unit="batch", leave=False)
+    return torch.cat([encode_pixels(model, pixels[start:start + batch_size]) for start in starts])
+
+
+def encode_states(model: nn.Module, env: MujocoEnv, states: np.ndarray, batch_size: int = 256,
+                  progress: str | None = None) -> Tensor:
+    """Render every state at rest and encode the images (see :func:`encode_frames`).
 
     Arguments:
         model: a trained model with ``encode``.
         env: the environment that renders the states.
         states: ``(N, S)`` states.
         batch_size: images per encoder call.
+        progress: label of a progress bar over the batches, or None for none.
 
     Returns:
         ``(N, D)`` latent means, on the CPU.
     """
-    return torch.cat([encode_pixels(model, render_states(env, states[start:start + batch_size]))
-                      for start in range(0, len(states), batch_size)])
+    return encode_frames(model, render_states(env, states), batch_size, progress)
 
 
 @contextlib.contextmanager

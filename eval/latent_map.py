@@ -31,14 +31,13 @@ from pathlib import Path
 import numpy as np
 import torch
 from torch import nn
-from tqdm.auto import tqdm
 
 from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
 from eval.common import (
     add_heldout_state_args,
     base_parser,
-    encode_pixels,
+    encode_frames,
     heldout_episodes,
     load_for_cli,
     log_to_tensorboard,
@@ -178,8 +177,7 @@ def run_latent_map(
     writable_dir(out_dir)
     states, sampling = heldout_states(env, grid, max_states, seed)
     pixels = render_states(env, states)
-    latents = torch.cat([encode_pixels(model, pixels[i:i + 256]) for i in tqdm(
-        range(0, len(pixels), 256), desc="encoding held-out states", unit="batch", leave=False)])
+    latents = encode_frames(model, pixels, progress="encoding held-out states")
     decoded = decoded_frames(model, latents)
     states_t = latents.new_tensor(states)
     corr = correlation_matrix(latents, states_t)

@@ -26,9 +26,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 from torch import Tensor, nn
 from torch.func import jvp
+from tqdm.auto import tqdm
 
 from data_gen.mujoco_env import MujocoEnv
 from eval.common import (
@@ -92,9 +92,7 @@ def run_observability(
     ``metrics.json`` (see the module doc) and returns the metrics."""
     writable_dir(out_dir)
     states, sampling = heldout_states(env, grid, max_states, seed)
-    latents = torch.cat([encode_states(model, env, chunk) for chunk in tqdm(
-        np.array_split(states, max(1, len(states) // 256)), desc="encoding held-out states", unit="batch",
-        leave=False)]).to(model.device)
+    latents = encode_states(model, env, states, progress="encoding held-out states").to(model.device)
     spectrum = jacobian_spectrum(decoder_jacobians(model.decoder, latents).cpu(), rtol)
     sv, rank, cond = spectrum.singular_values.numpy(), spectrum.rank.numpy(), spectrum.condition.numpy()
     latent_dim = sv.shape[1]

@@ -141,7 +141,7 @@ def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | N
     def frames(episodes):
         return episodes["pixels"].flatten(0, 1), 2 * (episodes["state"].flatten(0, 1) - low) / (high - low) - 1
 
-    train_pixels, train_state = frames(datamodule._train)
+    train_pixels, train_state = frames(datamodule.train_episodes())
     val_pixels, val_state = frames(datamodule.val_episodes())
     if latents is not None:
         train_state, val_state = standardised_latents(latents, train_pixels, val_pixels[:1000])

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from benchmarks.machine import machine
 from benchmarks.step_variants import TRAINABLE_VARIANTS
-from experiments.seeds import CONTROLLABLE, ROOT, run_seed
+from experiments.seeds import CONTROLLABLE, ROOT, controllable_label, run_seed
 
 
 def slug(name: str) -> str:
@@ -71,15 +71,9 @@ def markdown(summary: dict) -> str:
     ]
     for r in summary["results"]:
         lines.append(f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min | "
-                     f"{controllable(r)} | {min(r['pearson']):.3f} | {r['r2']:.3f} | "
+                     f"{controllable_label(r)} | {min(r['pearson']):.3f} | {r['r2']:.3f} | "
                      f"{r['success_rate']:.0%} of {r['episodes']} |")
     return "\n".join(lines)
-
-
-def controllable(result: dict) -> str:
-    """``step K (N frames)`` from which validation P control stayed at :data:`CONTROLLABLE` or above."""
-    step = result["controllable_from_step"]
-    return "not reached" if step is None else f"step {step} ({step * result['frames_per_step']:,})"
 
 
 if __name__ == "__main__":

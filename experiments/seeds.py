@@ -61,6 +61,13 @@ def controllable_from(curve: list[tuple[int, float]], threshold: float) -> int |
     return steps[0] if steps else None
 
 
+def controllable_label(result: dict) -> str:
+    """``step K (N frames)`` from which validation P control stayed at :data:`CONTROLLABLE` or
+    above, or ``not reached``."""
+    step = result["controllable_from_step"]
+    return "not reached" if step is None else f"step {step} ({step * result['frames_per_step']:,})"
+
+
 def frames_per_step(run_dir: Path) -> int:
     """Frames encoded per optimiser step of a run, B × (L + 1), from its saved config."""
     data = yaml.safe_load((run_dir / "config.yaml").read_text())["data"]
@@ -144,14 +151,12 @@ def table(runs: list[dict], unit: str) -> str:
         "|" + "---|" * (11 + len(names)),
     ]
     for r in runs:
-        step = r["controllable_from_step"]
-        reached = "not reached" if step is None else f"step {step} ({step * r['frames_per_step']:,})"
         error = f"{r['final_error_median'] * 1000:.1f} mm" if unit == "m" else f"{r['final_error_median']:.3f} {unit}"
         if r.get("ee_final_error_median_m") is not None:
             error += f" (end effector {r['ee_final_error_median_m'] * 1000:.1f} mm)"
         prediction = "n/a" if r["prediction_gain"] is None else f"{r['prediction_gain']:.3f}"
         lines.append(
-            f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min | {r['optimizer_steps']} | {reached} | "
+            f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min | {r['optimizer_steps']} | {controllable_label(r)} | "
             + " | ".join(f"{p:.3f}" for p in r["pearson"])
             + f" | {r['r2']:.3f} | {r['local_smoothness']:.3f} | {r['reconstruction_gain']:.3f} | {prediction} | "
             f"{r['success_rate']:.0%} of {r['episodes']} | {error} |"

@@ -164,11 +164,11 @@ class LatentModel(L.LightningModule):
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         """Adam, with the decoder's parameters at ``decoder_lr`` (default ``lr``)."""
-        decoder = {id(p) for p in self.decoder.parameters()}
-        rest = [p for p in self.parameters() if id(p) not in decoder]
+        decoder = list(self.decoder.parameters())
+        in_decoder = {id(p) for p in decoder}
+        rest = [p for p in self.parameters() if id(p) not in in_decoder]
         decoder_lr = self.hparams.lr if self.hparams.decoder_lr is None else self.hparams.decoder_lr
-        return torch.optim.Adam([{"params": rest}, {"params": list(self.decoder.parameters()), "lr": decoder_lr}],
-                                lr=self.hparams.lr)
+        return torch.optim.Adam([{"params": rest}, {"params": decoder, "lr": decoder_lr}], lr=self.hparams.lr)
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["model_class"] = f"{type(self).__module__}:{type(self).__qualname__}"

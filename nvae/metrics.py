@@ -143,7 +143,7 @@ def _affine_sums_of_squares(latents: Tensor, states: Tensor) -> tuple[Tensor, Te
     return ss_res, ss_tot
 
 
-def reconstruction_gain(decoded: Tensor, targets: Tensor, reference: Tensor | None = None) -> float:
+def reconstruction_gain(decoded: Tensor, targets: Tensor) -> float:
     """The share of the mean frame's squared error that the decoded images remove, over the
     pixels that differ from the mean frame.
 
@@ -156,14 +156,13 @@ def reconstruction_gain(decoded: Tensor, targets: Tensor, reference: Tensor | No
 
     Arguments:
         decoded: ``(N, 3, H, W)`` decoded images Î.
-        targets: ``(N, 3, H, W)`` true images I in [0, 1].
-        reference: ``(3, H, W)`` mean frame Ī; default: the mean of ``targets``.
+        targets: ``(N, 3, H, W)`` true images I in [0, 1]; their mean is the mean frame Ī.
 
     Returns:
         The gain, a float ≤ 1 (NaN if no pixel differs from the mean frame).
     """
     targets = targets.double()
-    reference = targets.mean(0) if reference is None else reference.double()
+    reference = targets.mean(0)
     changed = (targets - reference).abs().amax(-3, keepdim=True) > 0.5 / 255
     error = ((decoded.double() - targets).pow(2) * changed).sum()
     baseline = ((reference - targets).pow(2) * changed).sum()
