@@ -1,7 +1,6 @@
-"""What the evaluation entry points share: loading, encoding rendered states, writing results."""
+"""What the evaluation entry points share: loading, held-out data, writing results, the command line."""
 
 import argparse
-import contextlib
 import json
 import tempfile
 from pathlib import Path
@@ -12,14 +11,11 @@ import torch
 from matplotlib.figure import Figure
 from PIL import Image
 from torch import Tensor, nn
-from tqdm.auto import tqdm
 
 from data_gen import make_env
 from data_gen.mujoco_env import MujocoEnv
 from models import CheckpointError, load_checkpoint
-from nvae.distributions import latent_mean
 from nvae.errors import OneLineArgumentParser, UserError
-from nvae.images import tensor_to_pixels
 
 
 def load_model_and_env(checkpoint: Path, device: str = "cpu") -> tuple[nn.Module, MujocoEnv, dict]:
@@ -41,87 +37,6 @@ def load_model_and_env(checkpoint: Path, device: str = "cpu") -> tuple[nn.Module
     except ValueError as error:
         raise CheckpointError(f"checkpoint {checkpoint}: {error}") from None
     return model, env, data_hparams
-
-
-@torch.no_grad()
-def encode_pixels(model: nn.Module, pixels: Tensor | np.ndarray) -> Tensor:
-    """Latent means of uint8 images.
-
-    Arguments:
-        model: a trained model with ``encode(pixels) -> Distribution``.
-        pixels: uint8 ``(..., H, W, 3)``.
-
-    Returns:
-        ``(..., D)`` latent means, on the CPU.
-    """
-    pixels = torch.as_tensor(pixels).to(model.device)
-    return latent_mean(model.encode(pixels)).cpu()
-
-
-@torch.no_grad()
-def decode_latent(model: nn.Module, x: Tensor) -> np.ndarray:
-    """uint8 decoding of one latent position.
-
-    Arguments:
-        model: a trained model with ``decode(x) -> (..., 3, H, W)`` float images.
-        x: ``(D,)`` latent position.
-
-    Returns:
-        ``(H, W, 3)`` uint8 image.
-    """
-    return tensor_to_pixels(model.decode(x.to(model.device))).cpu().numpy()
-
-
-def render_states(env: MujocoEnv, states: np.ndarray) -> np.ndarray:
-    """uint8 images ``(N, H, W, 3)`` of every state ``(N, S)``, each rendered at rest."""
-    return np.stack([env.render_state(s) for s in states])
-
-
-def encode_frames(model: nn.Module, pixels: np.ndarray, batch_size: int = 256, progress: str | None = None) -> Tensor:
-    """Latent means of uint8 images ``(N, H, W, 3)``, ``batch_size`` per encoder call, with a
-    progress bar labelled ``progress`` (none if None).
-
-    Returns:
-        ``(N, D)`` latent means, on the CPU.
-    """
-    starts = range(0, len(pixels), batch_size)
-    if progress is not None:
-        starts = tqdm(starts, desc=progress, unit="batch", leave=False)
-    return torch.cat([encode_pixels(model, pixels[start:start + batch_size]) for start in starts])
-
-
-def encode_states(model: nn.Module, env: MujocoEnv, states: np.ndarray, batch_size: int = 256,
-                  progress: str | None = None) -> Tensor:
-    """Render every state at rest and encode the images (see :func:`encode_frames`).
-
-    Arguments:
-        model: a trained model with ``encode``.
-        env: the environment that renders the states.
-        states: ``(N, S)`` states.
-        batch_size: images per encoder call.
-        progress: label of a progress bar over the batches, or None for none.
-
-    Returns:
-        ``(N, D)`` latent means, on the CPU.
-    """
-    return encode_frames(model, render_states(env, states), batch_size, progress)
-
-
-@contextlib.contextmanager
-def torch_threads(num_threads: int):
-    """Run the block with ``torch.set_num_threads(num_threads)``, then restore the old count.
-
-    Closed-loop control encodes one image at a time, too little work to share between threads:
-    on this 2-core machine, busy with other jobs, two threads once made each 16×16 convolution
-    take 14 ms instead of < 1 ms (cProfile); on an idle machine the two are about equal
-    (``benchmarks.control`` measures both).
-    """
-    previous = torch.get_num_threads()
-    torch.set_num_threads(num_threads)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
 
 
 def to_jsonable(value: Any) -> Any:

@@ -5,27 +5,10 @@
         [--no-oracle] [--oracle-terms p|pi|pd|pid] [--oracle-space auto|task|joint] [--device cpu]
         [--tensorboard RUN_DIR] [--no-gif]
 
-Per episode: a uniform random start and goal (reproducible from the seed); the goal image is
-rendered and encoded once, x_goal = E[q(x | I_goal)]; then every step the current frame is
-encoded, x_t = E[q(x | I_t)], and the action
-
-    u_t = clip(Kp e_t + Ki Σ_{j≤t} e_j Δt + Kd (e_t − e_{t−1}) / Δt, −u_max, u_max),
-    e_t = (x_goal − x_t) / w_x                                   (elementwise, study eq. 2)
-
-is applied for one ``env.dt``. Latent axis i drives action axis i (the NVAE's diagonal C ties
-them).
-
-Gains and their units. Jaques et al. (2021) use Kp = 8, Ki = 2, Kd = 0.5 on raw latents, but
-a latent's scale is arbitrary (latent std 0.3-2 between runs of the same model), so raw gains
-do not transfer between models. Here the error is measured in *latent workspace widths*:
-w_x = 2√3 σ_x, σ_x the per-axis std of the latent means of random valid states; for a latent
-that is an affine image of the uniformly sampled state box, w_x is exactly the width of that
-image, so e_t ∈ [−1, 1] like the actions. The paper's gains are the defaults, in these units,
-and the rescaling for Δt is the discretisation itself: Ki multiplies ∫e dt and Kd de/dt in
-seconds, so continuous-time gains keep their meaning at the environment's Δt (0.5 s point
-mass, 0.1 s reachers, 0.05 s Panda). On the point mass this is Kp ≈ 2.3 per latent std, in the
-range (0.25-2 per std) that worked in feasibility runs; a full action there moves the ball 4 cm
-of the 60 cm box per step, so the unsaturated loop removes about half the error each step.
+Runs ``--episodes`` episodes of :mod:`data_gen.rollout` from uniform random start/goal pairs
+(reproducible from the seed): PID from pixels on e_t = (x_goal − x_t) / w_x, the error in
+latent workspace widths, with the paper's gains in those units (the control law and the
+gains' units are documented there).
 
 ``--controller oracle`` (and, unless ``--no-oracle``, an oracle run beside every model run, on
 the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state instead:
@@ -44,8 +27,8 @@ the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state 
   beside the joint-state ``final_error_*``. ``--oracle-space joint`` uses the joint-space PID
   on arms as well.
 
-Success of an episode: ‖s_T − s_goal‖₂ < tolerance × the largest side of the state box (point
-mass: 0.05 × 0.6 m = 3 cm). Writes ``metrics.json`` (``success_rate``, ``final_error_mean`` /
+Writes ``metrics.json`` (the summary of :func:`data_gen.rollout.summarise`: ``success_rate``
+(‖s_T − s_goal‖₂ < tolerance × the largest side of the state box), ``final_error_mean`` /
 ``_median`` / ``_p90``, ``steady_state_error`` (mean over episodes of the mean error over the
 last 10% of the horizon), ``within_tolerance_pct`` (% of steps 1..T inside the tolerance),
 ``per_episode``, and for arms the same final-error summary in end-effector space,
@@ -53,22 +36,16 @@ last 10% of the horizon), ``within_tolerance_pct`` (% of steps 1..T inside the t
 ``rollout.gif`` (camera | goal image | decoded latent) to DIR.
 """
 
-import math
 from pathlib import Path
 
 import numpy as np
-import torch
-from tensordict import TensorDict
-from torch import Tensor, nn
+from torch import nn
 from tqdm import tqdm
 
-from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
+from data_gen.rollout import PAPER_GAINS, LatentPID, control_task, run_episode, summarise
 from eval.common import (
     base_parser,
-    decode_latent,
-    encode_pixels,
-    encode_states,
     load_for_cli,
     log_to_tensorboard,
     non_negative_float,
@@ -77,180 +54,18 @@ from eval.common import (
     save_figure,
     save_gif,
     to_jsonable,
-    torch_threads,
     writable_dir,
     write_json,
 )
 from eval.oracle import make_oracle
 from nvae.control import PIDController
+from nvae.encoding import torch_threads
 from nvae.errors import UserError, exit_on_user_error
-from nvae.figures import errors_figure, rollout_frame, trajectories_figure
+from nvae.figures import errors_figure, trajectories_figure
 
 PID_TERMS = ("p", "pi", "pd", "pid")
 CONTROLLERS = (*PID_TERMS, "oracle")
-PAPER_GAINS = {"kp": 8.0, "ki": 2.0, "kd": 0.5}  # Jaques et al. 2021, here per latent width (module doc)
-WIDTH_PER_STD = 2.0 * math.sqrt(3.0)  # width of a uniform distribution in standard deviations
 SHOWN_EPISODES = 5
-STEADY_STATE_FRACTION = 0.1
-
-
-def latent_width(model: nn.Module, env: MujocoEnv, rng: np.random.Generator, num_states: int = 256) -> Tensor:
-    """Per-axis latent workspace width w_x = 2√3 σ_x, the unit of the latent error.
-
-    σ_x is the std of the latent means of ``num_states`` random valid states (the width of an
-    affine image of the uniform state box is exactly 2√3 σ_x).
-
-    Returns:
-        ``(D,)`` widths (floored at the smallest float, so a collapsed axis saturates the action
-        instead of dividing by zero).
-    """
-    states = np.stack([env.sample_state(rng) for _ in range(num_states)])
-    sigma = encode_states(model, env, states).std(0)
-    return (WIDTH_PER_STD * sigma).clamp_min(torch.finfo(torch.float32).tiny)
-
-
-class LatentPID:
-    """The pixel controller: PID on e_t = (x_goal − x_t) / w_x, x from the encoder."""
-
-    def __init__(self, model: nn.Module, pid: PIDController, width: Tensor):
-        self.model, self.pid, self.width = model, pid, width
-        self.x_goal: Tensor | None = None
-
-    def reset(self, goal: np.ndarray, x_goal: Tensor) -> None:
-        self.x_goal = x_goal
-        self.pid.reset()
-
-    def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
-        return self.pid((self.x_goal - x_t) / self.width)
-
-
-def run_episode(
-    model: nn.Module,
-    env: MujocoEnv,
-    policy,
-    start: np.ndarray,
-    goal: np.ndarray,
-    horizon: int,
-    record_frames: bool = False,
-) -> dict:
-    """One closed-loop episode; every frame is encoded (the policy may or may not use it).
-
-    Arguments:
-        model: trained model with ``encode`` (and ``decode`` if ``record_frames``).
-        env: the simulator.
-        policy: ``reset(goal, x_goal)`` then ``policy(state_t, x_t) -> u_t`` (``(A,)``).
-        start: ``(S,)`` initial state (at rest).
-        goal: ``(S,)`` goal state; the latent controller sees it only through its image.
-        horizon: number of control steps T.
-        record_frames: also return the GIF frames (camera | goal | decoded x_t).
-
-    Returns:
-        dict of numpy arrays: ``states (T+1, S)``, ``latents (T+1, D)``, ``actions (T, A)``,
-        ``latent_goal (D,)``, and ``frames`` (``T+1`` uint8 images) if recorded.
-    """
-    goal_image = env.render_state(goal)
-    x_goal = encode_pixels(model, goal_image)
-    policy.reset(goal, x_goal)
-    td = env.reset(TensorDict({"init_state": torch.as_tensor(start, dtype=torch.float32)}, batch_size=[]))
-    states, latents, actions, frames = [], [], [], []
-    for t in range(horizon + 1):
-        x_t = encode_pixels(model, td["pixels"])
-        states.append(td["state"].numpy())
-        latents.append(x_t.numpy())
-        if record_frames:
-            frames.append(rollout_frame(td["pixels"].numpy(), goal_image, decode_latent(model, x_t)))
-        if t == horizon:
-            break
-        u_t = policy(td["state"], x_t).float()
-        actions.append(u_t.numpy())
-        td["action"] = u_t
-        td = env.step(td)["next"]
-    out = {
-        "states": np.stack(states),
-        "latents": np.stack(latents),
-        "actions": np.stack(actions).reshape(horizon, -1),
-        "latent_goal": x_goal.numpy(),
-    }
-    if record_frames:
-        out["frames"] = frames
-    return out
-
-
-def summarise(
-    env: MujocoEnv, starts: np.ndarray, goals: np.ndarray, states: np.ndarray, tolerance_m: float
-) -> tuple[dict, np.ndarray]:
-    """Success rate, final / steady-state error, time inside the tolerance, per episode.
-
-    Arguments:
-        starts, goals: ``(E, S)``.
-        states: ``(E, T+1, S)`` true trajectories.
-        tolerance_m: success radius in state units.
-
-    Returns:
-        The summary dict (numpy values) and the distances ``(E, T+1)`` ‖s_t − s_goal‖₂.
-    """
-    errors = np.linalg.norm(states - goals[:, None], axis=-1)  # (E, T+1)
-    horizon = errors.shape[1] - 1
-    tail = max(1, math.ceil(STEADY_STATE_FRACTION * horizon))
-    final, success = errors[:, -1], errors[:, -1] < tolerance_m
-    steady = errors[:, -tail:].mean(1)
-    inside = (errors[:, 1:] < tolerance_m).mean(1) if horizon else np.zeros(len(errors))
-    summary = {
-        "success_rate": float(success.mean()),
-        "final_error_mean": float(final.mean()),
-        "final_error_median": float(np.median(final)),
-        "final_error_p90": float(np.percentile(final, 90)),
-        "steady_state_error": float(steady.mean()),
-        "steady_state_steps": tail,
-        "within_tolerance_pct": float(100 * inside.mean()),
-        "final_bias": (states[:, -1] - goals).mean(0),
-    }
-    ee_goal, ee_final = end_effector_positions(env, goals), end_effector_positions(env, states[:, -1])
-    if ee_goal is not None:
-        ee_error = np.linalg.norm(ee_final - ee_goal, axis=-1)
-        summary.update({"ee_final_error_mean": float(ee_error.mean()), "ee_final_error_median": float(np.median(ee_error)),
-                        "ee_final_error_p90": float(np.percentile(ee_error, 90))})
-    summary["per_episode"] = [
-        {"start": s, "goal": g, "final_state": f, "final_error": float(e), "steady_state_error": float(ss),
-         "within_tolerance_pct": float(100 * w), "success": bool(ok)}
-        for s, g, f, e, ss, w, ok in zip(starts, goals, states[:, -1], final, steady, inside, success)
-    ]
-    return summary, errors
-
-
-def control_task(
-    model: nn.Module, env: MujocoEnv, episodes: int, tolerance: float, seed: int, width_states: int = 256
-) -> tuple[Tensor, list[tuple[np.ndarray, np.ndarray]], float]:
-    """What a control evaluation fixes from its seed: the latent width, the start/goal pairs and
-    the success radius.
-
-    Returns:
-        ``(w_x (D,), [(start (S,), goal (S,))] * episodes, tolerance × the largest side of the
-        state box)``; the widths and the pairs come from independent streams of ``seed``.
-    """
-    width_rng, episode_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    width = latent_width(model, env, width_rng, num_states=width_states)
-    pairs = [(env.sample_state(episode_rng), env.sample_state(episode_rng)) for _ in range(episodes)]
-    return width, pairs, tolerance * float(np.max(env.state_high - env.state_low))
-
-
-def quick_control(
-    model: nn.Module, env: MujocoEnv, episodes: int = 4, horizon: int = 30, kp: float = PAPER_GAINS["kp"],
-    tolerance: float = 0.05, seed: int = 0,
-) -> dict:
-    """P control from pixels over a few random start/goal pairs, no files: the training-time
-    check of :class:`models.callbacks.ControlLogger`. Same law, units and success criterion as
-    :func:`run_control`.
-
-    Returns:
-        ``{"success_rate", "final_error_median", "steady_state_error", ...}`` (see :func:`summarise`).
-    """
-    width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed, width_states=64)
-    policy = LatentPID(model, PIDController(kp, dt=env.dt), width)
-    with torch_threads(1):
-        states = np.stack([run_episode(model, env, policy, start, goal, horizon)["states"] for start, goal in pairs])
-    summary, _ = summarise(env, np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs]), states, tolerance_m)
-    return summary
 
 
 def check_gains(controller: str, kp: float, ki: float, kd: float) -> dict[str, float]:
@@ -275,6 +90,7 @@ def run_control(
     model: nn.Module,
     env: MujocoEnv,
     out_dir: Path,
+    *,
     controller: str = "p",
     episodes: int = 50,
     horizon: int = 100,
@@ -448,9 +264,10 @@ def main(argv: list[str] | None = None) -> dict:
     kd = _term_gain(parser, terms, "d", args.kd)
     writable_dir(args.out)
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
-    metrics = run_control(model, env, args.out, args.controller, args.episodes, args.horizon, args.kp, ki, kd,
-                          args.tolerance, args.seed, args.gif, data_hparams["env"], args.u_max, args.oracle,
-                          args.oracle_terms, args.tensorboard, args.oracle_space)
+    metrics = run_control(model, env, args.out, controller=args.controller, episodes=args.episodes,
+                          horizon=args.horizon, kp=args.kp, ki=ki, kd=kd, tolerance=args.tolerance, seed=args.seed,
+                          gif=args.gif, env_name=data_hparams["env"], u_max=args.u_max, oracle=args.oracle,
+                          oracle_terms=args.oracle_terms, tensorboard=args.tensorboard, oracle_space=args.oracle_space)
     line = (f"{args.controller.upper()} control, {args.episodes} episodes x {args.horizon} steps: success "
             f"{metrics['success_rate']:.0%} (< {metrics['tolerance_m']:.3g}); final error "
             f"mean {metrics['final_error_mean']:.4f}, median {metrics['final_error_median']:.4f}, "

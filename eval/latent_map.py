@@ -34,20 +34,20 @@ from torch import nn
 
 from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
+from data_gen.rendering import render_states
 from eval.common import (
     add_heldout_state_args,
     base_parser,
-    encode_frames,
     heldout_episodes,
     load_for_cli,
     log_to_tensorboard,
     positive_int,
-    render_states,
     save_figure,
     to_jsonable,
     writable_dir,
     write_json,
 )
+from nvae.encoding import encode_frames
 from nvae.errors import exit_on_user_error
 from nvae.figures import image_rows_figure, latent_map_figure
 from nvae.images import pixels_to_tensor, tensor_to_pixels
@@ -147,6 +147,7 @@ def run_latent_map(
     model: nn.Module,
     env: MujocoEnv,
     out_dir: Path,
+    *,
     grid: int = 20,
     env_name: str | None = None,
     max_states: int = 4096,
@@ -254,8 +255,9 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error("--kl-sequences must be >= 0 and --kl-steps >= 2")
     writable_dir(args.out)
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
-    metrics = run_latent_map(model, env, args.out, args.grid, data_hparams["env"], args.max_states, args.neighbours,
-                             args.kl_sequences, args.kl_steps, args.seed, args.tensorboard)
+    metrics = run_latent_map(model, env, args.out, grid=args.grid, env_name=data_hparams["env"],
+                             max_states=args.max_states, neighbours=args.neighbours, kl_sequences=args.kl_sequences,
+                             kl_steps=args.kl_steps, seed=args.seed, tensorboard=args.tensorboard)
     pearson = ", ".join(f"{name}={r:.3f}" for name, r in zip(metrics["state_names"], metrics["pearson"]))
     kl = metrics.get("transition_prior_kl")
     print(f"latent map of {metrics['num_states']} held-out states: |r| {pearson}; affine R² {metrics['r2']:.3f}; "

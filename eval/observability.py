@@ -31,10 +31,10 @@ from torch.func import jvp
 from tqdm.auto import tqdm
 
 from data_gen.mujoco_env import MujocoEnv
+from data_gen.rendering import encode_states
 from eval.common import (
     add_heldout_state_args,
     base_parser,
-    encode_states,
     load_for_cli,
     log_to_tensorboard,
     positive_float,
@@ -81,6 +81,7 @@ def run_observability(
     model: nn.Module,
     env: MujocoEnv,
     out_dir: Path,
+    *,
     grid: int = 15,
     max_states: int = 1024,
     rtol: float = 1e-3,
@@ -147,8 +148,8 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     writable_dir(args.out)
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
-    metrics = run_observability(model, env, args.out, args.grid, args.max_states, args.rtol, args.seed,
-                                data_hparams["env"], args.tensorboard)
+    metrics = run_observability(model, env, args.out, grid=args.grid, max_states=args.max_states, rtol=args.rtol,
+                                seed=args.seed, env_name=data_hparams["env"], tensorboard=args.tensorboard)
     print(f"decoder Jacobian at {metrics['num_states']} held-out states: full rank {metrics['full_rank_fraction']:.0%} "
           f"(rank histogram {metrics['rank_histogram']}), mean singular values "
           f"{[round(v, 4) for v in metrics['singular_values_mean']]}, median condition {metrics['condition_median']}")

@@ -9,8 +9,9 @@ beside every model run, on the same start/goal pairs):
   θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ with the pytorch-kinematics Jacobian
   (:class:`ResolvedMotionRateOracle`, :func:`nvae.control.resolved_motion_rate`).
 
-Every policy has ``reset(goal, x_goal)`` and ``policy(state_t, x_t) -> u_t``, like the latent
-controller, so ``eval.control.run_episode`` runs both.
+Every policy is a :class:`data_gen.rollout.Policy` (``reset(goal, x_goal)`` and
+``policy(state_t, x_t) -> u_t``), like the latent controller, so
+:func:`data_gen.rollout.run_episode` runs both.
 """
 
 import math
@@ -21,6 +22,7 @@ from tensordict import TensorDict
 from torch import Tensor
 
 from data_gen.mujoco_env import MujocoEnv
+from data_gen.rollout import Policy
 from nvae.control import PIDController, resolved_motion_rate
 from nvae.errors import UserError
 
@@ -28,7 +30,7 @@ RMRC_NULL_RATE = 0.5  # α Δt: share of the null-space joint error removed per 
 
 
 def make_oracle(env: MujocoEnv, space: str, terms: str, kp: float, ki: float, kd: float,
-                u_max: float = 1.0) -> tuple[object, str]:
+                u_max: float = 1.0) -> tuple[Policy, str]:
     """The oracle policy for ``env`` and its name.
 
     Arguments:

@@ -120,8 +120,8 @@ def train_decoder(name: str, lr: float, batch: int, blur: float, steps: int, eve
 def standardised_latents(checkpoint: Path, train_pixels: Tensor, val_pixels: Tensor) -> tuple[Tensor, Tensor]:
     """A trained model's latent means of the frames, standardised with the training frames'
     mean and std per axis."""
-    from eval.common import encode_pixels
     from models import load_checkpoint
+    from nvae.encoding import encode_pixels
 
     model, _ = load_checkpoint(checkpoint)
     train, val = (torch.cat([encode_pixels(model, chunk) for chunk in pixels.split(512)]) for pixels in

@@ -17,8 +17,9 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from data_gen.rollout import PAPER_GAINS
 from eval.common import load_model_and_env
-from eval.control import PAPER_GAINS, run_control
+from eval.control import run_control
 from benchmarks.machine import machine, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,8 +48,9 @@ def main(argv: list[str] | None = None) -> list[dict]:
         model, env, data_hparams = load_model_and_env(checkpoint)
         for controller in CONTROLLERS:
             kp, ki, kd = GAINS[controller]
-            metrics = run_control(model, env, run_dir / "eval" / f"control_{controller}", controller, args.episodes,
-                                  args.horizon, kp, ki, kd, gif=False, env_name=data_hparams["env"])
+            metrics = run_control(model, env, run_dir / "eval" / f"control_{controller}", controller=controller,
+                                  episodes=args.episodes, horizon=args.horizon, kp=kp, ki=ki, kd=kd, gif=False,
+                                  env_name=data_hparams["env"])
             rows.append({"run": f"{run_dir.parent.parent.name}/{run_dir.parent.name}", "checkpoint": checkpoint.name, "controller": controller,
                          **{k: metrics[k] for k in ("success_rate", "final_error_median", "steady_state_error",
                                                     "within_tolerance_pct")},

@@ -9,6 +9,8 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from data_gen import make_env
+from data_gen.rollout import quick_control
 from nvae.distributions import latent_mean
 from nvae.figures import latent_map_figure
 from nvae.images import pixels_to_tensor
@@ -74,7 +76,7 @@ class LatentMapLogger(L.Callback):
 
 class ControlLogger(L.Callback):
     """At each validation, run a few short P-control episodes from pixels in the training
-    environment (:func:`eval.control.quick_control`: u = clip(Kp (x_goal − x_t) / w_x), the
+    environment (:func:`data_gen.rollout.quick_control`: u = clip(Kp (x_goal − x_t) / w_x), the
     paper's Kp = 8 per latent workspace width) and log ``val/control_success`` and
     ``val/control_final_error`` (median final true-state distance), so that training progress
     shows as controllability, not only as loss. Skipped for models whose latent size differs
@@ -99,9 +101,6 @@ class ControlLogger(L.Callback):
     def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         if trainer.sanity_checking or self.episodes < 1:
             return
-        from data_gen import make_env
-        from eval.control import quick_control  # eval imports models: import at call time
-
         hparams = trainer.datamodule.hparams
         if self._env is None:
             self._env = make_env(hparams.env, image_size=hparams.image_size)

@@ -39,6 +39,14 @@ def tiny_train_args(tmp: Path) -> list[str]:
     return ["fit", *TINY_TRAIN_ARGS, "--data.root", str(tmp / "data"), "--trainer.logger.init_args.save_dir", str(tmp / "runs")]
 
 
+def untrained_model(env):
+    """A freshly initialised small NVAE for ``env``'s images and actions, in eval mode."""
+    from models import NVAE
+
+    return NVAE(image_size=env.image_size, action_dim=len(env.action_names), encoder_channels=(8, 16),
+                decoder_channels=(16, 8), feature_dim=32).eval()
+
+
 @pytest.fixture(scope="session")
 def tiny_run(tmp_path_factory) -> Path:
     """Run directory of a tiny `train.py fit` (4 steps), with its checkpoints and eval outputs."""

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from tests.conftest import ROOT
+from tests.conftest import ROOT, untrained_model
 
 
 def run_main(module, argv, capsys) -> tuple[int, str]:
@@ -76,13 +76,6 @@ def test_control_logger_logs_success_at_validation(tiny_checkpoint):
 
 
 # ----- the oracle reference controller, real MuJoCo -----------------------------------------
-
-
-def untrained_model(env):
-    from models import NVAE
-
-    return NVAE(image_size=env.image_size, action_dim=len(env.action_names), encoder_channels=(8, 16),
-                decoder_channels=(16, 8), feature_dim=32).eval()
 
 
 @pytest.mark.parametrize("env_name, kind, horizon", [("pointmass", "state_p", 40),
