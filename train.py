@@ -11,8 +11,10 @@ the first ``--config``), so every option given here overrides them.
 
 LightningCLI conventions: ``--model`` picks a class from ``models`` (NVAE, VAE, VRNN, E2C; each takes
 ``--model.posterior diagonal|full|flow``), ``--data.*`` configures the
-dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint is evaluated
-(latent map and closed-loop P control from pixels) and the paths of everything are printed.
+dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint's decoder is
+refit on its frozen latents (``--decoder_refit_steps``, see :mod:`models.decoder_refit`), the
+checkpoint is evaluated (latent map and closed-loop P control from pixels) and the paths of
+everything are printed.
 
 Interrupted runs (SIGKILL included) resume where their ``last.ckpt`` was written, logging into the
 same run directory so that the TensorBoard curves continue:
@@ -38,7 +40,7 @@ from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
 from data_gen import SequenceDataModule
 from data_gen.registry import env_class
-from models import LatentModel, model_classes
+from models import LatentModel, decoder_refit, model_classes
 from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
@@ -168,6 +170,8 @@ class TrainCLI(LightningCLI):
         parser.add_lightning_class_args(CollapseMonitor, "collapse")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
         parser.add_argument("--eval_horizon", type=int, default=100, help="control steps per episode evaluated after fit")
+        parser.add_argument("--decoder_refit_steps", type=int, default=decoder_refit.STEPS,
+                            help="steps of the decoder refit on the frozen latents of the best checkpoint after fit (0: none)")
 
     def parse_arguments(self, parser, args) -> None:
         super().parse_arguments(parser, args)
@@ -196,6 +200,13 @@ class TrainCLI(LightningCLI):
         from eval.report import report_run
 
         config = self.config_init[self.subcommand]
+        best = self.trainer.checkpoint_callback.best_model_path
+        if config.decoder_refit_steps > 0 and best:
+            seed = config.seed_everything if isinstance(config.seed_everything, int) else 0
+            record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,
+                                             device=self.trainer.strategy.root_device)
+            print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
+                  f"{record['val_reconstruction_gain_before']:.3f} -> {record['val_reconstruction_gain_after']:.3f}")
         report_run(self.trainer, config.eval_episodes, config.eval_horizon)
 
 

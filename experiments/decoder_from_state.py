@@ -9,7 +9,9 @@ with Adam on the squared error (the Gaussian likelihood of σ = 0.1, as in the m
 frames of the first 95% of episodes of the environment's default dataset (recorded into
 ``data/`` if missing), and every ``--every`` steps its :func:`nvae.metrics.reconstruction_gain`
 is measured on 1000 frames of the held-out episodes. Decoders: ``conv``, the models'
-:class:`nvae.networks.ConvDecoder`; ``broadcast``, a spatial-broadcast decoder (the latent and
+:class:`nvae.networks.ConvDecoder`; ``fourier``, the same on the
+:class:`nvae.networks.FourierFeatures` of its input (the decoder of
+:mod:`models.decoder_refit`); ``broadcast``, a spatial-broadcast decoder (the latent and
 two coordinate channels tiled over a 16 × 16 grid, two 1 × 1 convolutions, then two transposed
 convolutions to 64 × 64); ``mlp``, two hidden layers of 512 straight to the pixels. With
 ``--blurs S``, the training targets are first blurred by a Gaussian whose σ falls linearly from S
@@ -37,6 +39,7 @@ from data_gen.datamodule import SequenceDataModule
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.images import pixels_to_tensor
 from nvae.metrics import reconstruction_gain
+from models.decoder_refit import FOURIER_BANDS
 from nvae.networks import ConvDecoder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,7 +75,12 @@ class MLPDecoder(nn.Module):
         return self.net(x).reshape(len(x), 3, self.image_size, self.image_size)
 
 
-DECODERS = {"conv": ConvDecoder, "broadcast": BroadcastDecoder, "mlp": MLPDecoder}
+def FourierDecoder(latent_dim: int, image_size: int = 64) -> ConvDecoder:
+    """The models' decoder on the positional encoding of its input, as the decoder refit uses it."""
+    return ConvDecoder(latent_dim, image_size, fourier_bands=FOURIER_BANDS)
+
+
+DECODERS = {"conv": ConvDecoder, "fourier": FourierDecoder, "broadcast": BroadcastDecoder, "mlp": MLPDecoder}
 
 
 def gaussian_blur(images: Tensor, sigma: float) -> Tensor:

@@ -46,6 +46,8 @@ class LatentModel(L.LightningModule):
         likelihood_std: σ of the Gaussian image likelihood.
         posterior_init_std: σ of q(x | I) at initialisation.
         encoder_channels, decoder_channels, feature_dim: network widths.
+        decoder_fourier_bands: octaves of the positional encoding of the decoder's input
+            (:class:`nvae.networks.FourierFeatures`); 0 for none.
     """
 
     def __init__(
@@ -66,6 +68,7 @@ class LatentModel(L.LightningModule):
         encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
+        decoder_fourier_bands: int = 0,
     ):
         super().__init__()
         self.save_hyperparameters()
@@ -76,7 +79,7 @@ class LatentModel(L.LightningModule):
         self.encoder = ConvEncoder(image_size, encoder_channels, feature_dim)
         self.posterior = posterior_head(posterior, feature_dim + self.posterior_context_dim(), self.latent_dim,
                                         posterior_init_std)
-        self.decoder = ConvDecoder(self.latent_dim, image_size, decoder_channels)
+        self.decoder = ConvDecoder(self.latent_dim, image_size, decoder_channels, decoder_fourier_bands)
         self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
 
     def posterior_context_dim(self) -> int:

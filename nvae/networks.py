@@ -60,26 +60,63 @@ class ConvEncoder(nn.Module):
         return self.head(self.convs(flat)).reshape(*lead, self.feature_dim)
 
 
+class FourierFeatures(nn.Module):
+    """Positional encoding of a standardised vector (Mildenhall et al. 2020; Tancik et al. 2020):
+
+        γ(x) = (z, sin(π 2^k z_i), cos(π 2^k z_i)),  z = (x − m) / s,  k = 0 … bands − 1,
+
+    for every axis i. A network on x alone is biased towards functions that vary slowly with x,
+    while the image of a small object (or a thin arm) changes sharply as it moves; on γ(x) the
+    same network can draw it. The frequencies suit z of order 1: the buffers m and s (0 and 1
+    until set) hold the location and scale of the inputs.
+
+    Arguments:
+        in_features: size of x.
+        bands: number of octaves k.
+    """
+
+    def __init__(self, in_features: int, bands: int):
+        super().__init__()
+        self.register_buffer("frequencies", math.pi * 2.0 ** torch.arange(bands, dtype=torch.float32))
+        self.register_buffer("loc", torch.zeros(in_features))
+        self.register_buffer("scale", torch.ones(in_features))
+        self.out_features = in_features * (1 + 2 * bands)
+
+    def forward(self, x: Tensor) -> Tensor:
+        z = (x - self.loc) / self.scale
+        angles = (z[..., None] * self.frequencies).flatten(-2)
+        return torch.cat([z, angles.sin(), angles.cos()], -1)
+
+
 class ConvDecoder(nn.Module):
     """Latents ``(..., latent_dim)`` → mean images ``(..., 3, H, W)``.
 
-    A linear layer to a 4×4 map, then stride-2 4×4 transposed convolutions, mirroring
-    :class:`ConvEncoder`. The output is unbounded; it is the mean of the Gaussian image likelihood.
+    Optionally the :class:`FourierFeatures` of the latent, then a linear layer to a 4×4 map,
+    then stride-2 4×4 transposed convolutions, mirroring :class:`ConvEncoder`. The output is
+    unbounded; it is the mean of the Gaussian image likelihood.
 
     Arguments:
         latent_dim: size of the latent.
         image_size: H = W.
         channels: widths of the transposed-convolution stages, deep to shallow; the last stage
             outputs the 3 colour channels.
+        fourier_bands: octaves of the positional encoding of the latent; 0 feeds the latent to
+            the linear layer as it is.
     """
 
-    def __init__(self, latent_dim: int, image_size: int = 64, channels: tuple[int, ...] = (64, 32, 32, 16)):
+    def __init__(self, latent_dim: int, image_size: int = 64, channels: tuple[int, ...] = (64, 32, 32, 16),
+                 fourier_bands: int = 0):
         super().__init__()
         stages = _stages(image_size)
         widths = tuple(channels)[: stages]
         if len(widths) < stages:
             raise ValueError(f"need at least {stages} channel widths for this image size, got {channels}")
-        self.stem = nn.Sequential(nn.Linear(latent_dim, widths[0] * 16), nn.ELU())
+        if fourier_bands < 0:
+            raise ValueError(f"fourier_bands must be >= 0, got {fourier_bands}")
+        encoding = FourierFeatures(latent_dim, fourier_bands) if fourier_bands else None
+        stem_in = encoding.out_features if encoding else latent_dim
+        self.encoding = encoding
+        self.stem = nn.Sequential(nn.Linear(stem_in, widths[0] * 16), nn.ELU())
         layers: list[nn.Module] = []
         for in_ch, out_ch in zip(widths, widths[1:] + (3,)):
             layers += [nn.ConvTranspose2d(in_ch, out_ch, 4, stride=2, padding=1), nn.ELU()]
@@ -90,7 +127,8 @@ class ConvDecoder(nn.Module):
 
     def forward(self, x: Tensor) -> Tensor:
         lead = x.shape[:-1]
-        h = self.stem(x.reshape(-1, self.latent_dim)).reshape(-1, self._base_channels, 4, 4)
+        x = x.reshape(-1, self.latent_dim)
+        h = self.stem(x if self.encoding is None else self.encoding(x)).reshape(-1, self._base_channels, 4, 4)
         images = self.deconvs(h.contiguous(memory_format=torch.channels_last))
         return images.reshape(*lead, 3, self.image_size, self.image_size)
 

@@ -31,6 +31,7 @@ TINY_TRAIN_ARGS = [
     "--trainer.log_every_n_steps", "1",
     "--trainer.enable_progress_bar", "false",
     "--eval_episodes", "2",
+    "--decoder_refit_steps", "20",
 ]
 
 

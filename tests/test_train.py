@@ -11,7 +11,7 @@ import torch
 from conftest import ROOT, tiny_train_args
 
 from benchmarks.step_variants import TRAINABLE_VARIANTS
-from models import NVAE, load_checkpoint
+from models import NVAE, decoder_refit, load_checkpoint
 from models.guards import CollapseMonitor, NumericalGuard, latent_information
 from nvae.errors import UserError
 from test_models import MODELS, POSTERIORS
@@ -30,6 +30,14 @@ def test_tiny_run_writes_checkpoints_logs_and_eval(tiny_run):
     assert control["episodes"] == 2 and 0.0 <= control["success_rate"] <= 1.0
     latent_map = json.loads((tiny_run / "eval" / "latent_map" / "metrics.json").read_text())
     assert len(latent_map["pearson"]) == 2
+
+
+def test_the_evaluated_checkpoint_has_the_refit_decoder_and_the_resumable_one_does_not(tiny_run):
+    best = next((tiny_run / "checkpoints").glob("best-*.ckpt"))
+    assert torch.load(best, weights_only=True)[decoder_refit.RECORD_KEY]["steps"] == 20
+    assert load_checkpoint(best)[0].hparams.decoder_fourier_bands == decoder_refit.FOURIER_BANDS
+    last = torch.load(tiny_run / "checkpoints" / LAST_FILE, weights_only=True)
+    assert decoder_refit.RECORD_KEY not in last and last["hyper_parameters"]["decoder_fourier_bands"] == 0
 
 
 def test_checkpoint_is_self_describing(tiny_checkpoint):

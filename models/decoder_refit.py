@@ -1,0 +1,112 @@
+"""Refit a trained model's decoder on its own frozen latents, so that it draws the robot.
+
+During training the decoder is asked to draw the frame one step ahead from the transition's
+noisy prediction while the latent it reads still moves and shrinks, and it learns little more
+than the background. The representation itself holds the picture: a decoder trained afterwards
+on the frozen latent means draws the robot. This stage trains such a decoder and makes it the
+model's own, leaving the encoder, the posterior and the transition (everything control uses)
+untouched:
+
+    min_ψ  E_I ‖dec_ψ(x̄(I)) − I‖² / (2σ²),   x̄(I) = E[q(x | I)] with the encoder frozen,
+
+by Adam over random training frames, with the learning rate decayed to 0 along a half cosine.
+The new decoder is a :class:`nvae.networks.ConvDecoder` of the model's widths on the
+:class:`nvae.networks.FourierFeatures` of the latent, standardised with the mean and std of the
+fitted frames' latents: a network on the latent alone learns the sharp edges of a small moving
+object several times more slowly.
+"""
+
+import os
+from pathlib import Path
+
+import torch
+from torch import Tensor
+from tqdm import tqdm
+
+from models import LatentModel, load_checkpoint
+from nvae.elbo import gaussian_image_log_likelihood
+from nvae.encoding import encode_frames
+from nvae.images import pixels_to_tensor
+from nvae.metrics import reconstruction_gain
+from nvae.networks import ConvDecoder
+
+RECORD_KEY = "decoder_refit"
+FOURIER_BANDS = 6
+STEPS, LR, BATCH_SIZE = 5000, 1e-2, 36
+
+
+@torch.no_grad()
+def decoded_gain(model: LatentModel, pixels: Tensor, batch_size: int = 256) -> float:
+    """:func:`nvae.metrics.reconstruction_gain` of decode(E[q(x | I)]) on uint8 frames."""
+    x = encode_frames(model, pixels, batch_size).to(model.device)
+    decoded = torch.cat([model.decode(chunk) for chunk in x.split(batch_size)])
+    return reconstruction_gain(decoded.cpu(), pixels_to_tensor(pixels))
+
+
+def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, *, lr: float = LR, batch_size: int = BATCH_SIZE,
+                  fourier_bands: int = FOURIER_BANDS, seed: int = 0, progress: bool = True) -> None:
+    """Replace ``model.decoder`` by a new decoder fitted to the frozen latent means of
+    ``train_pixels`` (uint8 ``(N, H, W, 3)``) in ``steps`` Adam steps of ``batch_size`` random
+    frames (see the module docstring), and record its ``decoder_fourier_bands`` in
+    ``model.hparams``. The model is left in eval mode."""
+    model.eval()
+    x = encode_frames(model, train_pixels).to(model.device)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        decoder = ConvDecoder(model.latent_dim, model.image_size, model.hparams.decoder_channels, fourier_bands)
+    decoder.encoding.loc.copy_(x.mean(0))
+    decoder.encoding.scale.copy_(x.std(0).clamp_min(torch.finfo(x.dtype).eps))
+    decoder.to(model.device).train()
+    optimiser = torch.optim.Adam(decoder.parameters(), lr=lr)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, T_max=max(steps, 1))
+    generator = torch.Generator().manual_seed(seed)
+    for _ in tqdm(range(steps), desc="decoder refit", unit="step", leave=False, disable=not progress):
+        index = torch.randint(len(x), (batch_size,), generator=generator)
+        images = pixels_to_tensor(train_pixels[index]).to(model.device)
+        likelihood = gaussian_image_log_likelihood(images, decoder(x[index]), model.hparams.likelihood_std)
+        optimiser.zero_grad(set_to_none=True)
+        (-likelihood.mean()).backward()
+        optimiser.step()
+        schedule.step()
+    model.decoder = decoder.eval()
+    model.hparams.decoder_fourier_bands = fourier_bands
+
+
+def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = 10_000, seed: int = 0,
+              device: str | torch.device = "cpu") -> dict:
+    """:func:`refit_checkpoint` on ``frames`` random frames of the training episodes of a set-up
+    :class:`data_gen.datamodule.SequenceDataModule`, scored on the first 1000 frames of its
+    validation episodes."""
+    train = datamodule.train_episodes()["pixels"].flatten(0, 1)
+    chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames]
+    val = datamodule.val_episodes()["pixels"].flatten(0, 1)[:1000]
+    return refit_checkpoint(path, train[chosen], val, steps, seed=seed, device=device)
+
+
+def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor, steps: int = STEPS, *, lr: float = LR,
+                     batch_size: int = BATCH_SIZE, seed: int = 0, device: str | torch.device = "cpu") -> dict:
+    """Refit the decoder of the checkpoint at ``path`` (see :func:`refit_decoder`) and write it
+    back in place, atomically, with a record of the fit under ``"decoder_refit"``: the steps,
+    the learning rate, the batch size and the reconstruction gain of ``val_pixels`` before and
+    after. A checkpoint that already holds the record is left as it is (the stage is not redone
+    when a finished run is resumed).
+
+    Returns:
+        The record.
+    """
+    path = Path(path)
+    checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    if RECORD_KEY in checkpoint:
+        return checkpoint[RECORD_KEY]
+    model, _ = load_checkpoint(path, device)
+    before = decoded_gain(model, val_pixels)
+    refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, seed=seed)
+    record = {"steps": steps, "lr": lr, "batch_size": batch_size, "frames": len(train_pixels),
+              "val_reconstruction_gain_before": before, "val_reconstruction_gain_after": decoded_gain(model, val_pixels)}
+    checkpoint["state_dict"] = {k: v.cpu() for k, v in model.state_dict().items()}
+    checkpoint["hyper_parameters"]["decoder_fourier_bands"] = model.hparams.decoder_fourier_bands
+    checkpoint[RECORD_KEY] = record
+    partial = path.with_name(f".{path.stem}.{os.getpid()}.partial")
+    torch.save(checkpoint, partial)
+    os.replace(partial, path)
+    return record

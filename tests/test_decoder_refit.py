@@ -1,0 +1,40 @@
+"""The decoder refit on frozen latents (models/decoder_refit.py), on the tiny run's checkpoint."""
+
+import shutil
+
+import torch
+
+from data_gen.datamodule import SequenceDataModule
+from models import load_checkpoint
+from models.decoder_refit import FOURIER_BANDS, RECORD_KEY, decoded_gain, refit_checkpoint
+
+
+def _frames(checkpoint) -> torch.Tensor:
+    _, data_hparams = load_checkpoint(checkpoint)
+    datamodule = SequenceDataModule(**{k: v for k, v in data_hparams.items() if not k.startswith("_")})
+    datamodule.prepare_data()
+    datamodule.setup()
+    return datamodule.train_episodes()["pixels"].flatten(0, 1)
+
+
+def test_refit_draws_better_leaves_the_rest_alone_and_is_done_once(tiny_checkpoint, tmp_path):
+    path = tmp_path / "model.ckpt"
+    shutil.copy(tiny_checkpoint, path)
+    frames = _frames(tiny_checkpoint)
+    trained, _ = load_checkpoint(path)
+    record = refit_checkpoint(path, frames, frames, steps=60)
+    assert record["val_reconstruction_gain_after"] > record["val_reconstruction_gain_before"] + 0.1
+
+    refit, _ = load_checkpoint(path)  # rebuilt from the rewritten hyper-parameters
+    assert refit.hparams.decoder_fourier_bands == FOURIER_BANDS
+    latents = refit.encode(frames).mean.detach()
+    torch.testing.assert_close(refit.decoder.encoding.loc, latents.mean(0))
+    assert decoded_gain(refit, frames) == record["val_reconstruction_gain_after"]
+    for name, value in refit.state_dict().items():
+        if not name.startswith("decoder."):
+            torch.testing.assert_close(value, trained.state_dict()[name], rtol=0, atol=0)
+
+    written = path.stat().st_mtime_ns
+    assert refit_checkpoint(path, frames, frames, steps=60) == record
+    assert path.stat().st_mtime_ns == written
+    assert torch.load(path, weights_only=True)[RECORD_KEY] == record
