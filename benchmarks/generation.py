@@ -14,7 +14,7 @@ For each environment, measured side by side in one run:
   pipeline: the environment's simulator core, random actions, atomic chunk files with
   checksums, assembly into the memory-mapped arrays), from the call to the finished dataset.
   With 2 workers this process records chunks too and one more worker is forked from the
-  worker server (``data_gen.recording.start_worker_server``); the fork, the worker's
+  worker server (``data_gen.workers.start_worker_server``); the fork, the worker's
   environment and renderer are timed, the server's one-off imports are not: they happen
   once, before any timing, as the CLI overlaps them with its own start-up (the one-off cost
   is reported as ``worker_server_seconds``).
@@ -50,7 +50,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from data_gen import ENVS, make_env  # first: sets MUJOCO_GL before mujoco is imported
-from data_gen.recording import generate_dataset, start_worker_server
+from data_gen.recording import generate_dataset
+from data_gen.workers import start_worker_server
 import data_gen.kinematics  # noqa: F401  (one-off import of pytorch-kinematics, before timing)
 
 import mujoco  # noqa: E402  (after data_gen)

@@ -23,8 +23,6 @@ os.environ.setdefault("LP_NUM_THREADS", "0")
 
 from data_gen.registry import ENVS, make_env  # noqa: E402  (cheap: imports nothing heavy)
 
-WORKER_MODULES = ["data_gen.recording"]  # imported once by the rendering worker server, before any fork
-
 _LAZY = {
     "MujocoEnv": "data_gen.mujoco_env",
     "SequenceDataModule": "data_gen.datamodule",
@@ -33,7 +31,7 @@ _LAZY = {
     "dataset_name": "data_gen.dataset",
 }
 
-__all__ = ["ENVS", "WORKER_MODULES", "make_env", *_LAZY]
+__all__ = ["ENVS", "make_env", *_LAZY]
 
 
 def __getattr__(name: str):

@@ -18,9 +18,9 @@ import re
 import time
 from pathlib import Path
 
-from data_gen import WORKER_MODULES
 from data_gen.policies import ACTION_SCHEMES
 from data_gen.registry import ENVS
+from data_gen.workers import start_worker_server
 from nvae.errors import OneLineArgumentParser, exit_on_user_error
 
 
@@ -65,10 +65,7 @@ def main(argv: list[str] | None = None) -> None:
     start = time.perf_counter()
     args = parse_args(argv)
     if args.workers > 1:  # the worker server imports torch while this process does
-        from multiprocessing import forkserver
-
-        forkserver.set_forkserver_preload(WORKER_MODULES)
-        forkserver.ensure_running()
+        start_worker_server()
     from data_gen.recording import generate_dataset  # heavy (torch, torchrl): after the checks
 
     out = generate_dataset(args.env, args.episodes, args.steps, args.seed, args.out,

@@ -1,4 +1,5 @@
-"""Recorded episodes on disk: the format and its reader (the writer is ``data_gen.recording``).
+"""Recorded episodes on disk: the format and its reader (the writer is ``data_gen.recording``,
+with ``data_gen.chunks``).
 
 Format (``format_version`` 2). A finished dataset is a directory ``DIR/`` holding
 
@@ -30,8 +31,8 @@ dataset with seed s draws its initial state and then its actions from
 ``np.random.default_rng(np.random.SeedSequence([s, i]))``, so the data depend neither on how
 episodes are split over worker processes nor on how the work is split into runs or shards.
 
-Writing (``data_gen.recording``). Episodes are recorded in chunks of C episodes (chunk k holds episodes kC ..
-min((k+1)C, N) - 1) into ``DIR.partial/``:
+Writing (``data_gen.recording``, ``data_gen.chunks``). Episodes are recorded in chunks of C
+episodes (chunk k holds episodes kC .. min((k+1)C, N) - 1) into ``DIR.partial/``:
 
 * ``DIR.partial/plan.json``: the arguments that fix the data (env, episodes, steps, seed,
   image size, action scheme, C); a later run with other arguments is refused;
@@ -142,7 +143,7 @@ def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded
     if not file.exists():
         return f"{file.name} is missing"
     try:
-        _, got_shape, got_dtype, offset = npy_header(file)
+        got_shape, got_dtype, offset = npy_header(file)
     except (OSError, ValueError) as err:
         return f"{file.name} has no valid .npy header ({err})"
     if (tuple(got_shape), got_dtype) != (shape, dtype):
@@ -191,8 +192,9 @@ def chunk_range(plan: dict, chunk: int) -> tuple[int, int]:
     return first, min(plan["chunk_episodes"], plan["episodes"] - first)
 
 
-def npy_header(file: Path) -> tuple[str, tuple[int, ...], np.dtype, int]:
-    """(file name, shape, dtype, offset of the data) of a ``.npy`` file.
+def npy_header(file: Path) -> tuple[tuple[int, ...], np.dtype, int]:
+    """(shape, dtype, offset of the data) of a ``.npy`` file, read by numpy's header functions
+    without mapping the data (so that a truncated file is still described).
 
     Raises:
         ValueError: not a ``.npy`` file, or a Fortran-ordered one.
@@ -204,7 +206,7 @@ def npy_header(file: Path) -> tuple[str, tuple[int, ...], np.dtype, int]:
         shape, fortran_order, dtype = read_header(handle)
         if fortran_order:
             raise ValueError("Fortran-ordered array")
-        return file.name, tuple(shape), dtype, handle.tell()
+        return tuple(shape), dtype, handle.tell()
 
 
 def digest(array: np.ndarray) -> str:

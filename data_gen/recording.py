@@ -4,27 +4,26 @@ atomic chunks, resumable after a kill and splittable into shards.
     generate_dataset("pointmass", episodes=1000, steps=30, seed=0, out=Path("data/pm"), workers=2)
 
 (``python -m data_gen`` is its command line.) The layout on disk, in ``DIR.partial/`` while
-recording and in ``DIR/`` once complete, is documented in ``data_gen.dataset``, with the reader.
-This process records chunks itself; W - 1 more workers are forked from a worker server that has
-imported this module once, so that each starts in milliseconds (they are started from a thread,
-so this process records while the server is still importing). Every process takes the next
-unrecorded chunk from a shared counter and writes it to disk itself.
+recording and in ``DIR/`` once complete, is documented in ``data_gen.dataset``, with the reader;
+``data_gen.chunks`` writes, checks and concatenates the chunks. This process records chunks
+itself; W - 1 more are recorded by rendering workers (``data_gen.workers``: a
+``ProcessPoolExecutor`` forked from a worker server that has imported this module once, so
+that each starts in milliseconds). Every process takes the next unrecorded chunk from a
+shared counter and writes it to disk itself.
 """
 
-import errno
 import json
 import math
 import multiprocessing
 import os
 import queue
-import re
 import shutil
 import threading
 import time
 import uuid
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from datetime import datetime, timezone
-from multiprocessing import forkserver, get_context, spawn
-from multiprocessing.queues import Queue
 from multiprocessing.sharedctypes import Synchronized
 from pathlib import Path
 
@@ -32,6 +31,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from data_gen.chunks import concatenate_chunks, open_partial, verified_chunks, write_chunk
 from data_gen.dataset import (
     CHUNK_EPISODES,
     CHUNK_KEYS,
@@ -39,18 +39,13 @@ from data_gen.dataset import (
     chunk_digests,
     chunk_name,
     chunk_range,
-    digest,
-    npy_header,
     partial_dir,
 )
-from data_gen import WORKER_MODULES
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.policies import ACTION_SCHEMES, sample_actions, scheme_description
 from data_gen.registry import ENVS, make_env
+from data_gen.workers import worker_pool
 from nvae.errors import UserError
-
-WORKER_NAME = "data_gen-render-worker"  # the name of every rendering worker process
-_STDLIB_PREPARATION_DATA = spawn.get_preparation_data
 
 
 def episode_rng(seed: int, episode: int) -> np.random.Generator:
@@ -91,43 +86,6 @@ def record_episode(
     return {"pixels": pixels, "state": states, "action": action_sequence}
 
 
-def start_worker_server(wait: bool = False) -> None:
-    """Start the process that forks rendering workers, importing ``WORKER_MODULES`` once.
-
-    Workers are forked from this clean server (no OpenGL context, no threads), so each starts
-    in milliseconds instead of re-importing torch and torchrl. Call it early (the CLI does,
-    before its own heavy imports) to overlap the server's imports with other work; later
-    calls do nothing.
-
-    Arguments:
-        wait: return only once the server has finished its imports (forks a no-op process).
-    """
-    forkserver.set_forkserver_preload(WORKER_MODULES)
-    spawn.get_preparation_data = _preparation_data  # see _preparation_data
-    forkserver.ensure_running()
-    if wait:
-        process = get_context("forkserver").Process(target=os.getpid, name=f"{WORKER_NAME}-0")
-        process.start()
-        process.join()
-
-
-def _preparation_data(name: str) -> dict:
-    """``multiprocessing.spawn.get_preparation_data``, except that a process named
-    ``WORKER_NAME...`` is not told to import the parent's main module before it starts.
-
-    multiprocessing makes every forkserver child re-import the parent's ``__main__`` (its
-    ``init_main_from_*`` entries), in case the target lives there. The workers' target and
-    arguments live in this module, which the server has imported; under ``python train.py``
-    the re-import of train.py (Lightning, the models) delayed each worker by 2.5-6 s. Other
-    processes are left as multiprocessing makes them.
-    """
-    data = _STDLIB_PREPARATION_DATA(name)
-    if name.startswith(WORKER_NAME):
-        data.pop("init_main_from_name", None)
-        data.pop("init_main_from_path", None)
-    return data
-
-
 def generate_dataset(
     env: str,
     episodes: int,
@@ -151,7 +109,7 @@ def generate_dataset(
         seed: dataset seed; episode i uses ``SeedSequence([seed, i])``.
         out: dataset directory to create; must not exist yet.
         workers: rendering processes, this one included: this process records chunks too,
-            W - 1 more are forked from the worker server (see :func:`start_worker_server`).
+            W - 1 more are forked from the worker server (see ``data_gen.workers``).
         image_size: side of the square images in pixels.
         progress: show a progress bar over episodes.
         actions: the action scheme, one of ``data_gen.policies.ACTION_SCHEMES``.
@@ -175,11 +133,11 @@ def generate_dataset(
             "seed": seed, "image_size": image_size, "actions": actions,
             "chunk_episodes": chunk_episodes}
     partial = partial_dir(out)
-    chunks_dir = _open_partial(partial, plan, out)
+    chunks_dir = open_partial(partial, plan, out)
     n_chunks = math.ceil(episodes / chunk_episodes)
     mine = range(n_chunks) if shard is None else range(shard[0] * n_chunks // shard[1],
                                                        (shard[0] + 1) * n_chunks // shard[1])
-    done = _verified_chunks(chunks_dir, plan)
+    done = verified_chunks(chunks_dir, plan)
     todo = [k for k in mine if k not in done]
     probe = make_env(env, image_size=image_size)
     bar = tqdm(total=sum(chunk_range(plan, k)[1] for k in mine), unit="ep", disable=not progress,
@@ -224,26 +182,14 @@ def _check_arguments(env: str, actions: str, shard: tuple[int, int] | None, out:
         raise UserError(f"{out} already exists (a finished dataset); remove it or choose another --out")
 
 
-def _worker(plan: dict, chunks_dir: Path, todo: list[int], taken: Synchronized,
-            results: Queue) -> None:
-    """A rendering worker: takes the next chunk of ``todo`` (shared counter ``taken``) until
-    none is left or the parent died; puts each chunk's episode count, or an error line, on
-    ``results``."""
-    torch.set_num_threads(1)  # processes are the parallelism
-    parent = multiprocessing.parent_process()
-    env = None
-    try:
-        env = make_env(plan["env"], image_size=plan["image_size"])
-        while parent is None or parent.is_alive():
-            chunk = _take(todo, taken)
-            if chunk is None:
-                break
-            results.put(_write_chunk(env, plan, chunk, chunks_dir))
-    except BaseException as err:  # noqa: BLE001 - reported to the parent, which raises
-        results.put(f"{type(err).__name__}: {err}")
-    finally:
-        if env is not None:
-            env.close()
+def _record_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> int:
+    """Record chunk ``chunk`` of ``plan`` and write it to ``chunks_dir``; returns its episode count."""
+    first, count = chunk_range(plan, chunk)
+    episodes = [record_episode(env, plan["seed"], i, plan["steps"], plan["actions"])
+                for i in range(first, first + count)]
+    write_chunk(chunks_dir, chunk, first,
+                {key: np.stack([episode[key] for episode in episodes]) for key in CHUNK_KEYS})
+    return count
 
 
 def _take(todo: list[int], taken: Synchronized) -> int | None:
@@ -254,171 +200,126 @@ def _take(todo: list[int], taken: Synchronized) -> int | None:
     return todo[index] if index < len(todo) else None
 
 
-def _write_chunk(env: MujocoEnv, plan: dict, chunk: int, chunks_dir: Path) -> int:
-    """Record chunk ``chunk`` and write it atomically to ``chunks_dir``; returns its episode count."""
-    first, count = chunk_range(plan, chunk)
-    episodes = [record_episode(env, plan["seed"], i, plan["steps"], plan["actions"])
-                for i in range(first, first + count)]
-    tmp = chunks_dir / f".{chunk_name(chunk)}.{os.getpid()}.{uuid.uuid4().hex[:8]}"
-    tmp.mkdir()
-    sums = {}
-    for key in CHUNK_KEYS:
-        array = np.stack([episode[key] for episode in episodes])
-        sums[key] = digest(array)
-        np.save(tmp / f"{key}.npy", array)
-    (tmp / "chunk.json").write_text(json.dumps({"chunk": chunk, "first": first, "count": count,
-                                                "sha256": sums, "pid": os.getpid()}) + "\n")
-    try:
-        os.rename(tmp, chunks_dir / chunk_name(chunk))
-    except OSError:  # written meanwhile by another run or shard: same bytes, keep theirs
-        shutil.rmtree(tmp, ignore_errors=True)
-    return count
-
-
 def _record_chunks(todo: list[int], plan: dict, chunks_dir: Path, probe: MujocoEnv,
                    workers: int, bar: tqdm) -> None:
-    """Record the chunks ``todo`` in this process and W - 1 workers forked from the worker
-    server, each taking the next chunk when it is free. The workers are started from a thread:
-    the first start waits for the server's imports (seconds), and this process records
-    meanwhile."""
+    """Record the chunks ``todo`` in this process and W - 1 rendering workers, each process
+    taking the next chunk from the shared counter when it is free.
+
+    One worker task (:func:`_record_next_chunk`) is submitted per chunk, from a thread: the
+    first submission waits for the worker server's imports (seconds), and this process records
+    meanwhile. A task takes its chunk when it runs, not when it is submitted, so no chunk waits
+    in a busy worker's queue while another process is free; once every chunk is taken, the
+    tasks not started are cancelled.
+
+    Raises:
+        RuntimeError: a worker failed (``a rendering worker failed: ...``), could not be
+        started, or died.
+    """
     if workers == 1 or len(todo) < 2:
         for chunk in todo:
-            bar.update(_write_chunk(probe, plan, chunk, chunks_dir))
+            bar.update(_record_chunk(probe, plan, chunk, chunks_dir))
         return
-    start_worker_server()
-    context = get_context("forkserver")
-    taken, results = context.Value("q", 0), context.Queue()
-    processes = [context.Process(target=_worker, args=(plan, chunks_dir, todo, taken, results),
-                                 name=f"{WORKER_NAME}-{i + 1}", daemon=True)
-                 for i in range(min(workers, len(todo)) - 1)]
+    taken = multiprocessing.get_context("forkserver").Value("q", 0)
+    pool = worker_pool(min(workers, len(todo)) - 1, _start_recorder, (plan, chunks_dir, todo, taken))
+    finished: queue.SimpleQueue[Future] = queue.SimpleQueue()  # worker tasks, as they end
     start_errors: list[BaseException] = []
-    starter = threading.Thread(target=_start_processes, args=(processes, start_errors), daemon=True)
-    starter.start()
-    remaining = len(todo)
+    submitter = threading.Thread(target=_submit, args=(pool, len(todo), finished, start_errors),
+                                 daemon=True)
+    submitter.start()
+    broken: list[BrokenProcessPool] = []
     try:
         while (chunk := _take(todo, taken)) is not None:
-            bar.update(_write_chunk(probe, plan, chunk, chunks_dir))
-            remaining -= 1
-            remaining -= _drain(results, bar, block=False)
-        starter.join()
+            bar.update(_record_chunk(probe, plan, chunk, chunks_dir))
+            _report_finished(finished, bar, broken)
+        submitter.join()
         if start_errors:
             raise RuntimeError(f"cannot start a rendering worker: {start_errors[0]}") from start_errors[0]
-        while remaining > 0:
-            if not any(process.is_alive() for process in processes) and results.empty():
-                raise RuntimeError(f"rendering workers exited with {remaining} chunks unfinished "
-                                   f"(exit codes {[p.exitcode for p in processes]})")
-            remaining -= _drain(results, bar, block=True)
-        for process in processes:
-            process.join()
-    finally:  # on an error or Ctrl-C, stop the workers this call started
-        starter.join()
-        for process in processes:
-            if process.is_alive():
-                process.terminate()
+        pool.shutdown(cancel_futures=True)  # waits for the chunks being recorded
+        _report_finished(finished, bar, broken)
+        if broken:
+            missing = sum(not (chunks_dir / chunk_name(k)).is_dir() for k in todo)
+            raise RuntimeError(f"rendering workers exited with {missing} chunks unfinished "
+                               f"({broken[0]})") from broken[0]
+    finally:  # on an error or Ctrl-C, workers take no more chunks
+        with taken.get_lock():
+            taken.value = len(todo)
+        submitter.join()
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _start_processes(processes: list, errors: list[BaseException]) -> None:
-    """Start ``processes`` in turn; the first failure is appended to ``errors`` and ends it."""
+def _submit(pool: ProcessPoolExecutor, count: int, finished: queue.SimpleQueue,
+            errors: list[BaseException]) -> None:
+    """Submit ``count`` :func:`_record_next_chunk` tasks to ``pool``, each put on ``finished``
+    when it ends; the first failure is appended to ``errors`` and ends it."""
     try:
-        for process in processes:
-            process.start()
+        for _ in range(count):
+            pool.submit(_record_next_chunk).add_done_callback(finished.put)
     except BaseException as err:  # noqa: BLE001 - re-raised by the recording thread
         errors.append(err)
 
 
-def _drain(results: Queue, bar: tqdm, block: bool) -> int:
-    """Count the chunks the workers reported (waiting up to a second for one if ``block``)."""
-    count = 0
-    while True:
-        try:
-            message = results.get(timeout=1.0) if block and count == 0 else results.get_nowait()
-        except queue.Empty:
-            return count
-        if isinstance(message, str):
-            raise RuntimeError(f"a rendering worker failed: {message}")
-        bar.update(message)
-        count += 1
+def _report_finished(finished: queue.SimpleQueue, bar: tqdm, broken: list[BrokenProcessPool]) -> None:
+    """Empty ``finished``: add the episodes its worker tasks recorded to ``bar`` (a cancelled
+    task recorded none) and, for a task whose worker died, its error to ``broken`` (the chunks
+    it did not take are left to this process).
 
-
-def _open_partial(partial: Path, plan: dict, out: Path) -> Path:
-    """Create ``partial`` for ``plan``, or check that the one there has the same plan;
-    returns its chunk directory."""
-    try:
-        (partial / "chunks").mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise UserError(f"cannot write {partial} ({err.strerror}); choose another --out") from None
-    plan_file = partial / "plan.json"
-    if plan_file.exists():
-        try:
-            old = json.loads(plan_file.read_text())
-        except (OSError, json.JSONDecodeError):
-            old = None
-        if old != plan:
-            differ = ", ".join(f"{k} {old.get(k)!r} here, {v!r} now" for k, v in plan.items()
-                               if old and old.get(k) != v) or "unreadable plan.json"
-            raise UserError(f"{partial} holds an unfinished dataset with other arguments "
-                            f"({differ}); rerun with those, or remove it (rm -rf {partial}) "
-                            f"and run again to start {out} anew")
-    else:
-        tmp = partial / f".plan.{os.getpid()}.json"
-        tmp.write_text(json.dumps(plan, indent=2) + "\n")
-        os.replace(tmp, plan_file)
-    return partial / "chunks"
-
-
-def _verified_chunks(chunks_dir: Path, plan: dict) -> set[int]:
-    """Indices of the complete chunks whose files match their recorded checksums; a chunk that
-    fails is removed (it will be recorded again)."""
-    good = set()
-    n_chunks = math.ceil(plan["episodes"] / plan["chunk_episodes"])
-    for directory in sorted(chunks_dir.iterdir()):
-        if not re.fullmatch(r"\d{6}", directory.name):
-            continue  # a temporary directory of a killed run
-        chunk = int(directory.name)
-        if chunk < n_chunks and _chunk_problem(directory, plan, chunk) is None:
-            good.add(chunk)
+    Raises:
+        RuntimeError: a task failed.
+    """
+    while not finished.empty():
+        task = finished.get()
+        if task.cancelled():
+            continue
+        if isinstance(task.exception(), BrokenProcessPool):
+            broken.append(task.exception())
         else:
-            shutil.rmtree(directory, ignore_errors=True)
-    return good
+            bar.update(task.result())  # raises the task's error
 
 
-def _chunk_problem(directory: Path, plan: dict, chunk: int) -> str | None:
-    """What is wrong with a chunk directory, or None."""
+_worker_state: dict = {}  # in a rendering worker: what _start_recorder received, and its env
+
+
+def _start_recorder(plan: dict, chunks_dir: Path, todo: list[int], taken: Synchronized) -> None:
+    """Initializer of a rendering worker: keep the recording's arguments; one torch thread
+    (processes are the parallelism)."""
+    torch.set_num_threads(1)
+    _worker_state.update(plan=plan, chunks_dir=chunks_dir, todo=todo, taken=taken)
+
+
+def _record_next_chunk() -> int:
+    """A rendering worker's task: record the next chunk no process has taken; returns its
+    episode count (0: every chunk was taken). The environment is made by the first task.
+
+    Raises:
+        RuntimeError: ``a rendering worker failed: TYPE: MESSAGE`` for whatever failed (picklable,
+        unlike some exceptions; the worker's traceback travels with it).
+    """
+    state = _worker_state
     try:
-        info = json.loads((directory / "chunk.json").read_text())
-        if (info["first"], info["count"]) != chunk_range(plan, chunk):
-            return "wrong episode range"
-        for key in CHUNK_KEYS:
-            array = np.load(directory / f"{key}.npy", mmap_mode="r")
-            if len(array) != info["count"] or digest(array) != info["sha256"][key]:
-                return f"{key}.npy checksum mismatch"
-    except (OSError, ValueError, KeyError, json.JSONDecodeError) as err:
-        return f"unreadable ({err})"
-    return None
+        if "env" not in state:
+            state["env"] = make_env(state["plan"]["env"], image_size=state["plan"]["image_size"])
+        chunk = _take(state["todo"], state["taken"])
+        return 0 if chunk is None else _record_chunk(state["env"], state["plan"], chunk,
+                                                     state["chunks_dir"])
+    except Exception as err:
+        raise RuntimeError(f"a rendering worker failed: {type(err).__name__}: {err}") from err
 
 
 def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: float) -> Path:
-    """Concatenate the chunks into ``out`` (atomically) and remove ``partial``. The chunks are
-    trusted: those found at the start of the run were verified, the others written by it."""
-    meta, chunk_episodes = _metadata(plan, probe), plan["chunk_episodes"]
+    """Concatenate the chunks into ``out`` (atomically) and remove ``partial``."""
+    meta = _metadata(plan, probe)
     build = partial / f".assemble.{os.getpid()}.{uuid.uuid4().hex[:8]}"
     (build / "data").mkdir(parents=True)
-    chunk_dirs = [partial / "chunks" / chunk_name(k)
-                  for k in range(math.ceil(plan["episodes"] / chunk_episodes))]
-    infos = [json.loads((directory / "chunk.json").read_text()) for directory in chunk_dirs]
-    meta["arrays"] = {}
-    for key in CHUNK_KEYS:
-        shape, dtype = _concatenate([directory / f"{key}.npy" for directory in chunk_dirs],
-                                    build / "data" / f"{key}.npy")
-        meta["arrays"][key] = {"shape": list(shape), "dtype": str(dtype),
-                               "sha256": [info["sha256"][key] for info in infos]}
+    meta["arrays"] = concatenate_chunks(partial / "chunks",
+                                        math.ceil(plan["episodes"] / plan["chunk_episodes"]),
+                                        build / "data")
     if meta.get("end_effectors"):
         from data_gen.kinematics import end_effector_positions  # pytorch-kinematics: only here
 
         ee_pos = end_effector_positions(probe, np.load(build / "data" / "state.npy")).astype(np.float32)
         np.save(build / "data" / "ee_pos.npy", ee_pos)
         meta["arrays"]["ee_pos"] = {"shape": list(ee_pos.shape), "dtype": str(ee_pos.dtype),
-                                    "sha256": chunk_digests(ee_pos, chunk_episodes)}
+                                    "sha256": chunk_digests(ee_pos, plan["chunk_episodes"])}
     probe.close()
     meta["created"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
     meta["generation_seconds"] = round(seconds, 3)
@@ -431,40 +332,6 @@ def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: f
         shutil.rmtree(build, ignore_errors=True)  # a concurrent shard assembled it first
     shutil.rmtree(partial, ignore_errors=True)
     return out
-
-
-def _concatenate(parts: list[Path], target: Path) -> tuple[tuple[int, ...], np.dtype]:
-    """Write the ``.npy`` file of the ``parts`` concatenated along axis 0, copying their raw
-    bytes in the kernel (``copy_file_range``); returns its shape and dtype."""
-    headers = [npy_header(part) for part in parts]
-    (_, shape, dtype), offsets = headers[0][:3], [header[3] for header in headers]
-    shape = (sum(header[1][0] for header in headers), *shape[1:])
-    with open(target, "wb") as out:
-        np.lib.format.write_array_header_1_0(
-            out, {"descr": np.lib.format.dtype_to_descr(dtype), "fortran_order": False,
-                  "shape": shape})
-        out.flush()
-        for part, offset in zip(parts, offsets):
-            with open(part, "rb") as src:
-                _copy_tail(src, out, offset)
-    return shape, dtype
-
-
-def _copy_tail(src, out, offset: int) -> None:
-    """Append the bytes of file ``src`` from ``offset`` on to file ``out``: in the kernel
-    where the file system allows, else through a buffer."""
-    length = os.fstat(src.fileno()).st_size - offset
-    try:
-        while length > 0:
-            copied = os.copy_file_range(src.fileno(), out.fileno(), length, offset)
-            if copied == 0:
-                raise OSError(errno.EIO, f"{src.name} ended early")
-            offset, length = offset + copied, length - copied
-    except OSError as err:
-        if err.errno not in (errno.EXDEV, errno.ENOSYS, errno.EOPNOTSUPP, errno.EINVAL):
-            raise
-        src.seek(offset)
-        shutil.copyfileobj(src, out)
 
 
 def _end_effectors(env: MujocoEnv) -> tuple[str, ...]:

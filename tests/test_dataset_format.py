@@ -1,5 +1,6 @@
 """Tests of the dataset format's guarantees: a killed generation resumes to the same bytes,
-shards read as one dataset, and loading rejects truncated, corrupted, outdated or empty data."""
+shards read as one dataset, a worker's error fails the run, and loading rejects truncated,
+corrupted, outdated or empty data."""
 
 import json
 import os
@@ -12,10 +13,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from tqdm import tqdm
 
-import data_gen  # noqa: F401  (sets MUJOCO_GL before mujoco is imported)
+from data_gen import make_env  # sets MUJOCO_GL before mujoco is imported
 from data_gen.dataset import load_dataset
-from data_gen.recording import generate_dataset, start_worker_server
+from data_gen.recording import generate_dataset
+from data_gen.workers import start_worker_server
 from nvae.errors import UserError
 
 REPO = Path(__file__).resolve().parents[1]
@@ -81,13 +84,26 @@ def test_forked_workers_record_the_same_bytes(tmp_path):
     assert_same_data(out, generate_dataset(**args, out=tmp_path / "serial", workers=1))
 
 
+def test_a_failing_worker_fails_the_run_with_its_error(tmp_path):
+    """This process records with a working environment; the worker's cannot be made."""
+    from data_gen.recording import _record_chunks
+
+    start_worker_server(wait=True)
+    plan = {"env": "nowhere", "episodes": 400, "steps": 3, "seed": 7, "image_size": 16,
+            "actions": "random_walk", "chunk_episodes": 2}
+    with pytest.raises(RuntimeError, match="a rendering worker failed: .*unknown env 'nowhere'"):
+        _record_chunks(list(range(200)), plan, tmp_path, make_env("pointmass", image_size=16),
+                       workers=2, bar=tqdm(disable=True))
+
+
 WORKER_SCRIPT = """
 import json, os, sys
 from pathlib import Path
 with open(sys.argv[1], "a") as marker:  # one line each time this script is executed
     marker.write(__name__ + "\\n")
 if __name__ == "__main__":
-    from data_gen.recording import generate_dataset, start_worker_server
+    from data_gen.recording import generate_dataset
+    from data_gen.workers import start_worker_server
     start_worker_server(wait=True)
     partial = generate_dataset("pointmass", episodes=400, steps=5, seed=2, out=Path(sys.argv[2]),
                                workers=2, image_size=16, chunk_episodes=4, progress=False, shard=(0, 2))
