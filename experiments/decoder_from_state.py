@@ -36,10 +36,11 @@ from torch import Tensor, nn
 
 from benchmarks.machine import machine
 from data_gen.datamodule import SequenceDataModule
+from models.decoder_refit import FOURIER_BANDS
 from nvae.elbo import gaussian_image_log_likelihood
+from nvae.encoding import encode_frames
 from nvae.images import pixels_to_tensor
 from nvae.metrics import reconstruction_gain
-from models.decoder_refit import FOURIER_BANDS
 from nvae.networks import ConvDecoder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -129,11 +130,9 @@ def standardised_latents(checkpoint: Path, train_pixels: Tensor, val_pixels: Ten
     """A trained model's latent means of the frames, standardised with the training frames'
     mean and std per axis."""
     from models import load_checkpoint
-    from nvae.encoding import encode_pixels
 
     model, _ = load_checkpoint(checkpoint)
-    train, val = (torch.cat([encode_pixels(model, chunk) for chunk in pixels.split(512)]) for pixels in
-                  (train_pixels, val_pixels))
+    train, val = (encode_frames(model, pixels, batch_size=512) for pixels in (train_pixels, val_pixels))
     mean, std = train.mean(0), train.std(0)
     return (train - mean) / std, (val - mean) / std
 

@@ -11,7 +11,7 @@ from torch import Tensor
 
 from data_gen import make_env
 from data_gen.rollout import quick_control
-from nvae.distributions import latent_mean
+from nvae.encoding import encode_frames
 from nvae.figures import latent_map_figure
 from nvae.images import pixels_to_tensor
 from nvae.metrics import (
@@ -55,7 +55,7 @@ class LatentMapLogger(L.Callback):
         episodes = datamodule.val_episodes()
         pixels = episodes["pixels"].flatten(0, 1)[: self.max_frames]
         states = episodes["state"].flatten(0, 1)[: self.max_frames].float()
-        latents = torch.cat([latent_mean(pl_module.encode(chunk.to(pl_module.device))).cpu() for chunk in pixels.split(256)])
+        latents = encode_frames(pl_module, pixels, batch_size=256)
         columns = torch.linspace(0, len(pixels) - 1, min(len(pixels), self.decoded_frames)).long()
         decoded = pl_module.decode(latents[columns].to(pl_module.device))
         match = match_axes(correlation_matrix(latents, states))

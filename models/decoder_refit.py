@@ -36,10 +36,11 @@ STEPS, LR, BATCH_SIZE = 5000, 1e-2, 36
 
 
 @torch.no_grad()
-def decoded_gain(model: LatentModel, pixels: Tensor, batch_size: int = 256) -> float:
-    """:func:`nvae.metrics.reconstruction_gain` of decode(E[q(x | I)]) on uint8 frames."""
-    x = encode_frames(model, pixels, batch_size).to(model.device)
-    decoded = torch.cat([model.decode(chunk) for chunk in x.split(batch_size)])
+def decoded_gain(model: LatentModel, pixels: Tensor, latents: Tensor | None = None, batch_size: int = 256) -> float:
+    """:func:`nvae.metrics.reconstruction_gain` of decode(E[q(x | I)]) on uint8 frames; pass their
+    latent means ``latents`` if they are already encoded."""
+    x = encode_frames(model, pixels, batch_size) if latents is None else latents
+    decoded = torch.cat([model.decode(chunk.to(model.device)) for chunk in x.split(batch_size)])
     return reconstruction_gain(decoded.cpu(), pixels_to_tensor(pixels))
 
 
@@ -99,10 +100,12 @@ def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor,
     if RECORD_KEY in checkpoint:
         return checkpoint[RECORD_KEY]
     model, _ = load_checkpoint(path, device)
-    before = decoded_gain(model, val_pixels)
+    val_latents = encode_frames(model, val_pixels)  # the encoder is frozen: one encoding serves both scores
+    before = decoded_gain(model, val_pixels, val_latents)
     refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, seed=seed)
     record = {"steps": steps, "lr": lr, "batch_size": batch_size, "frames": len(train_pixels),
-              "val_reconstruction_gain_before": before, "val_reconstruction_gain_after": decoded_gain(model, val_pixels)}
+              "val_reconstruction_gain_before": before,
+              "val_reconstruction_gain_after": decoded_gain(model, val_pixels, val_latents)}
     checkpoint["state_dict"] = {k: v.cpu() for k, v in model.state_dict().items()}
     checkpoint["hyper_parameters"]["decoder_fourier_bands"] = model.hparams.decoder_fourier_bands
     checkpoint[RECORD_KEY] = record
