@@ -24,7 +24,8 @@ same run directory so that the TensorBoard curves continue:
     python train.py fit ... --checkpoint.every_n_minutes 10        # or every 10 minutes of training
 
 Multi-process training is Lightning's: ``--trainer.devices N --trainer.num_nodes M --trainer.strategy
-ddp``; ``--trainer.precision bf16-mixed`` for mixed precision. Training stops on a non-finite loss or
+ddp``; bf16 mixed precision where the hardware has bf16 arithmetic (:func:`default_precision`),
+``--trainer.precision 32-true`` for fp32. Training stops on a non-finite loss or
 gradient; ``--collapse.*`` tunes the posterior-collapse warning. Bad input gives a one-line
 ``error: ...`` and exit status 2 (``NVAE_TRACEBACK=1`` for the traceback).
 """
@@ -45,8 +46,19 @@ from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
 
+def default_precision() -> str:
+    """``"bf16-mixed"`` where the device training runs on computes in bf16 natively (a CUDA GPU
+    that supports it, else a CPU with AMX tiles or AVX-512 BF16, through oneDNN), else
+    ``"32-true"``; ``--trainer.precision`` overrides it."""
+    if torch.cuda.is_available():
+        return "bf16-mixed" if torch.cuda.is_bf16_supported() else "32-true"
+    native = [getattr(torch.cpu, name, lambda: False)() for name in ("_is_amx_tile_supported", "_is_avx512_bf16_supported")]
+    return "bf16-mixed" if any(native) else "32-true"
+
+
 TRAINER_DEFAULTS = {
-    "max_steps": 1000,
+    "precision": default_precision(),
+    "max_steps": 500,
     "max_epochs": -1,
     "val_check_interval": 100,
     "check_val_every_n_epoch": None,
@@ -204,7 +216,7 @@ class TrainCLI(LightningCLI):
         if config.decoder_refit_steps > 0 and best:
             seed = config.seed_everything if isinstance(config.seed_everything, int) else 0
             record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,
-                                             device=self.trainer.strategy.root_device)
+                                             device=self.trainer.strategy.root_device, precision=self.trainer.precision)
             print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
                   f"{record['val_reconstruction_gain_before']:.3f} -> {record['val_reconstruction_gain_after']:.3f}")
         report_run(self.trainer, config.eval_episodes, config.eval_horizon)

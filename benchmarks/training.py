@@ -5,12 +5,15 @@
 Measured side by side in one run, in this process, alternating ``--repeats`` times:
 
 * ``bare``: a plain loop over the same network, batch and loss on in-memory tensors: windows cut
-  once from the episodes in RAM, then ``loss_terms`` → weighted sum → ``backward`` → Adam step;
-  the floor the pipeline can reach;
+  once from the episodes in RAM, then ``loss_terms`` → weighted sum → ``backward`` → Adam step,
+  in fp32;
+* ``bare_default``: the same loop in ``--precision`` (default: ``train.py``'s, see
+  :func:`train.default_precision`; bf16-mixed runs it under ``torch.autocast``), the floor the
+  pipeline can reach;
 * ``pipeline``: ``Trainer.fit`` of the same model on the :class:`data_gen.SequenceDataModule`
-  (shuffled ``DataLoader`` with ``--num-workers`` workers, data loading included), with the
-  callbacks ``train.py`` always adds (numerical guard, RNG state, collapse monitor, ``last.ckpt``
-  every 100 steps), no logger and no validation;
+  (shuffled ``DataLoader`` with ``--num-workers`` workers, data loading included) in
+  ``--precision``, with the callbacks ``train.py`` always adds (numerical guard, RNG state,
+  collapse monitor, ``last.ckpt`` every 100 steps), no logger and no validation;
 * ``loader``: the ``DataLoader`` alone, iterated as training would, to show whether data loading
   can keep up.
 
@@ -20,8 +23,12 @@ reported: the ratio of the best rates, and the median of the ratios of each repe
 ran next to each other (a burst of other work on the machine slows one pair, not the median).
 Beside wall time, each rate is also taken in this process's CPU time, which time taken by other
 virtual machines on the host (steal) does not count; its ratio says how much more work the
-pipeline does. The host's steal share over the run is reported too. Writes
-``results/benchmarks/training.json`` and ``.md``.
+pipeline does. The host's steal share over the run is reported too.
+
+How close a step is to the hardware (:mod:`benchmarks.peak`): the FLOPs of one step, counted,
+times the rate in steps/s, against this machine's measured fp32 and bf16 peaks, from a matrix
+product and from the network's own convolutions. Writes ``results/benchmarks/training.json`` and
+``.md``.
 """
 
 import argparse
@@ -38,10 +45,11 @@ import torch
 from data_gen import SequenceDataModule
 from data_gen.datamodule import WindowDataset
 from benchmarks.machine import StealMeter, machine, steal_text, write_results
+from benchmarks.peak import peak_rates, step_flops
 from models import NVAE
 from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState
-from train import env_action_dim, env_dt
+from train import default_precision, env_action_dim, env_dt
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -74,17 +82,20 @@ def rates(args: argparse.Namespace, start: tuple[float, float], end: tuple[float
     return {"wall": frames / (end[0] - start[0]), "cpu": frames / (end[1] - start[1])}
 
 
-def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]], **overrides) -> dict[str, float]:
+def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]], precision: str = "32-true",
+              **overrides) -> dict[str, float]:
     """Images/s of the plain loop: loss, backward, Adam step on in-memory batches (of the
-    default NVAE, or with the NVAE arguments ``overrides``)."""
+    default NVAE, or with the NVAE arguments ``overrides``), in Lightning's ``precision``
+    (``"32-true"`` or ``"bf16-mixed"``: the loss under ``torch.autocast``)."""
     model = build_model(args, **overrides).train()
     optimizer = torch.optim.Adam(model.parameters(), lr=model.hparams.lr)
     start = None
     for step, batch in enumerate(islice(cycle(batches), args.warmup + args.timed_steps)):
         if step == args.warmup:
             start = now()
-        terms, weights = model.loss_terms(batch), model.loss_weights()
-        loss = sum(weights[name] * value for name, value in terms.items())
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16-mixed"):
+            terms, weights = model.loss_terms(batch), model.loss_weights()
+            loss = sum(weights[name] * value for name, value in terms.items())
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
@@ -112,6 +123,7 @@ def pipeline_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> d
             max_steps=args.warmup + args.timed_steps, limit_val_batches=0, logger=False, default_root_dir=tmp,
             callbacks=[NumericalGuard(), RNGState(), CollapseMonitor(), LastCheckpoint(), timer],
             enable_progress_bar=False, enable_model_summary=False, accelerator="cpu", devices=1,
+            precision=args.precision,
         )
         trainer.fit(build_model(args), datamodule=datamodule)
     return rates(args, timer.start, timer.end)
@@ -144,6 +156,8 @@ def parse_args(argv: list[str] | None, timed_steps: int = 100, repeats: int = 5)
     parser.add_argument("--seq-len", type=int, default=10)
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--num-workers", type=int, default=0, help="DataLoader workers of the pipeline")
+    parser.add_argument("--precision", choices=["32-true", "bf16-mixed"], default=default_precision(),
+                        help="Lightning precision of the default loop and the pipeline (default: train.py's)")
     parser.add_argument("--warmup", type=int, default=10)
     parser.add_argument("--timed-steps", type=int, default=timed_steps)
     parser.add_argument("--repeats", type=int, default=repeats)
@@ -168,16 +182,22 @@ def main(argv: list[str] | None = None) -> dict:
     started = time.perf_counter()
     datamodule = prepared_datamodule(args)
     batches = in_memory_batches(datamodule, count=16)
-    measured = {"bare": [], "pipeline": [], "loader": []}
+    measured = {"bare": [], "bare_default": [], "pipeline": [], "loader": []}
     with StealMeter() as steal:
         for _ in range(args.repeats):
             measured["bare"].append(bare_rate(args, batches))
+            measured["bare_default"].append(bare_rate(args, batches, args.precision))
             measured["pipeline"].append(pipeline_rate(args, datamodule))
             measured["loader"].append(loader_rate(args, datamodule))
     best = {name: max(r["wall"] for r in values) for name, values in measured.items()}
 
-    def pair_ratios(clock: str) -> list[float]:
-        return [p[clock] / b[clock] for p, b in zip(measured["pipeline"], measured["bare"])]
+    def pair_ratios(clock: str, over: str = "bare_default") -> list[float]:
+        return [p[clock] / b[clock] for p, b in zip(measured["pipeline"], measured[over])]
+
+    flops = step_flops(build_model(args).train(), batches[0])
+    peaks = peak_rates(build_model(args), batches[0])
+    dtype = "bf16" if args.precision == "bf16-mixed" else "fp32"
+    achieved = {name: best[name] / images(args) * flops / 1e9 for name in ("bare", "bare_default", "pipeline")}
 
     summary = {
         "machine": machine(),
@@ -188,37 +208,68 @@ def main(argv: list[str] | None = None) -> dict:
         "images_per_step": images(args),
         "images_per_s": best,
         "all_images_per_s": measured,
-        "pipeline_vs_bare": best["pipeline"] / best["bare"],
+        "pipeline_vs_bare": best["pipeline"] / best["bare_default"],
         "pipeline_vs_bare_pairs": pair_ratios("wall"),
         "pipeline_vs_bare_median": statistics.median(pair_ratios("wall")),
         "pipeline_vs_bare_cpu_median": statistics.median(pair_ratios("cpu")),
-        "loader_vs_bare": best["loader"] / best["bare"],
+        "default_vs_fp32_pairs": [d["wall"] / b["wall"] for d, b in zip(measured["bare_default"], measured["bare"])],
+        "pipeline_vs_fp32_median": statistics.median(pair_ratios("wall", over="bare")),
+        "loader_vs_bare": best["loader"] / best["bare_default"],
+        "flops_per_step": flops,
+        "gflops_per_s": achieved,
+        "peak_gflops_per_s": peaks,
+        "share_of_peak": {
+            "bare": {kind: achieved["bare"] / peaks["fp32"][kind] for kind in ("matmul", "conv")},
+            "bare_default": {kind: achieved["bare_default"] / peaks[dtype][kind] for kind in ("matmul", "conv")},
+            "pipeline": {kind: achieved["pipeline"] / peaks[dtype][kind] for kind in ("matmul", "conv")},
+        },
     }
     write_table(summary, args)
     return summary
 
 
 def write_table(summary: dict, args: argparse.Namespace) -> None:
-    """``training.json`` and the ``training.md`` table under ``args.out``."""
-    best = summary["images_per_s"]
+    """``training.json`` and the ``training.md`` tables under ``args.out``."""
+    best, gflops, peaks, share = (summary[k] for k in ("images_per_s", "gflops_per_s", "peak_gflops_per_s", "share_of_peak"))
+    dtype = "bf16" if args.precision == "bf16-mixed" else "fp32"
     command = (f"python -m benchmarks.training --episodes {args.episodes} --image-size {args.image_size} "
                f"--batch-size {args.batch_size} --seq-len {args.seq_len} --timed-steps {args.timed_steps} "
-               f"--num-workers {args.num_workers}")
+               f"--num-workers {args.num_workers} --precision {args.precision}")
+    ratios = summary["default_vs_fp32_pairs"]
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: `{command}` "
         f"(default NVAE, {args.env}, {args.image_size}×{args.image_size}, B = {args.batch_size}, "
         f"L + 1 = {args.seq_len + 1} frames; {args.repeats} alternating repeats; rates are the best "
         f"repeat); {steal_text(summary['steal_share'])}.",
         "",
-        "| training images/s | bare loop | Lightning pipeline | pipeline / bare (best) | "
-        "pipeline / bare (median of pairs) | same, CPU time | DataLoader alone | loader / bare |",
-        "|---|---|---|---|---|---|---|---|",
-        f"| {args.env} | {best['bare']:.0f} | {best['pipeline']:.0f} | {summary['pipeline_vs_bare']:.0%} | "
-        f"{summary['pipeline_vs_bare_median']:.0%} | {summary['pipeline_vs_bare_cpu_median']:.0%} | "
-        f"{best['loader']:.0f} | {summary['loader_vs_bare']:.1f}× |",
+        f"| training images/s | bare loop, fp32 | bare loop, {args.precision} | Lightning pipeline, {args.precision} | "
+        "pipeline / bare (best) | pipeline / bare (median of pairs) | same, CPU time | DataLoader alone | loader / bare |",
+        "|---|---|---|---|---|---|---|---|---|",
+        f"| {args.env} | {best['bare']:.0f} | {best['bare_default']:.0f} | {best['pipeline']:.0f} | "
+        f"{summary['pipeline_vs_bare']:.0%} | {summary['pipeline_vs_bare_median']:.0%} | "
+        f"{summary['pipeline_vs_bare_cpu_median']:.0%} | {best['loader']:.0f} | {summary['loader_vs_bare']:.1f}× |",
         "",
-        "Pipeline / bare of each repeat, in order: "
+        f"Bare loop in {args.precision} / fp32, each repeat: " + ", ".join(f"{r:.2f}×" for r in ratios)
+        + f" (median {statistics.median(ratios):.2f}×); the pipeline over the fp32 bare loop, median of pairs: "
+        f"{summary['pipeline_vs_fp32_median']:.2f}×. Pipeline / bare of each repeat, in order: "
         + ", ".join(f"{r:.0%}" for r in summary["pipeline_vs_bare_pairs"]) + ".",
+        "",
+        f"A step is {summary['flops_per_step'] / 1e9:.1f} GFLOP (forward and backward, counted by "
+        f"`torch.utils.flop_counter`), {summary['flops_per_step'] / summary['images_per_step'] / 1e6:.0f} MFLOP per "
+        "image. Peaks measured in the same run: a 2048² matrix product, and the network's own convolutions "
+        "at a step's shapes (forward, each timed alone).",
+        "",
+        "| | GFLOP/s | share of the matmul peak | share of the conv peak |",
+        "|---|---|---|---|",
+        f"| peak, fp32 | matmul {peaks['fp32']['matmul']:.0f}, conv {peaks['fp32']['conv']:.0f} | | |",
+        f"| peak, bf16 | matmul {peaks['bf16']['matmul']:.0f}, conv {peaks['bf16']['conv']:.0f} | | |",
+        f"| bare loop, fp32 | {gflops['bare']:.0f} | {share['bare']['matmul']:.0%} | {share['bare']['conv']:.0%} |",
+        f"| bare loop, {args.precision} | {gflops['bare_default']:.0f} | {share['bare_default']['matmul']:.0%} "
+        f"| {share['bare_default']['conv']:.0%} |",
+        f"| pipeline, {args.precision} | {gflops['pipeline']:.0f} | {share['pipeline']['matmul']:.0%} "
+        f"| {share['pipeline']['conv']:.0%} |",
+        "",
+        f"Shares are of the {dtype} peak for the {args.precision} rows, of the fp32 peak for the fp32 row.",
     ]
     write_results(args.out, "training", summary, lines)
 

@@ -48,6 +48,9 @@ class LatentModel(L.LightningModule):
         encoder_channels, decoder_channels, feature_dim: network widths.
         decoder_fourier_bands: octaves of the positional encoding of the decoder's input
             (:class:`nvae.networks.FourierFeatures`); 0 for none.
+        bn_frames: training frames on which the encoder's batch-norm statistics are re-estimated
+            before each validation (:meth:`on_validation_epoch_start`); 0 keeps the running
+            averages of training.
     """
 
     def __init__(
@@ -59,8 +62,8 @@ class LatentModel(L.LightningModule):
         posterior: PosteriorKind = "diagonal",
         kl_start: float = 1e-3,
         kl_end: float = 1.0,
-        kl_begin_step: int = 200,
-        kl_end_step: int = 600,
+        kl_begin_step: int = 100,
+        kl_end_step: int = 400,
         lr: float = 1e-3,
         decoder_lr: float | None = None,
         likelihood_std: float = 0.1,
@@ -69,6 +72,7 @@ class LatentModel(L.LightningModule):
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
         decoder_fourier_bands: int = 0,
+        bn_frames: int = 2048,
     ):
         super().__init__()
         self.save_hyperparameters()
@@ -148,6 +152,25 @@ class LatentModel(L.LightningModule):
     def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
         return self._shared_step(batch, "val")
 
+    def on_validation_epoch_start(self) -> None:
+        """Re-estimate the encoder's batch-norm statistics before each validation (precise BN):
+        the running mean and variance become the plain mean and variance of the features of
+        ``bn_frames`` training frames (a fixed random choice) under the current weights, by
+        :func:`torch.optim.swa_utils.update_bn`. In training the encoder normalises its features
+        over the batch; validation, the checkpoints and every evaluation use the running
+        statistics instead, and a running average lags behind weights that move, which can fold
+        the evaluated latent while the trained one is fine. No global random state is used."""
+        datamodule = getattr(self.trainer, "datamodule", None)
+        if self.hparams.bn_frames <= 0 or not hasattr(datamodule, "train_episodes"):
+            return
+        pixels = datamodule.train_episodes()["pixels"]  # (N, T+1, H, W, 3), memory-mapped
+        frames_per_episode = pixels.shape[1]
+        count = min(self.hparams.bn_frames, pixels.shape[0] * frames_per_episode)
+        index = torch.randperm(pixels.shape[0] * frames_per_episode, generator=torch.Generator().manual_seed(0))[:count]
+        frames = pixels[index // frames_per_episode, index % frames_per_episode]
+        batches = [pixels_to_tensor(chunk.to(self.device)) for chunk in frames.split(512)]
+        torch.optim.swa_utils.update_bn(batches, self.encoder)
+
     def setup(self, stage: str) -> None:
         """Check that the dataset (loaded by the DataModule's ``setup``, which runs first) has the
         image size and action size this model was built for."""
@@ -165,13 +188,21 @@ class LatentModel(L.LightningModule):
         if action_dim is not None and len(meta["action_names"]) != action_dim:
             raise UserError(f"{where} has {len(meta['action_names'])} action dimensions but the model takes {action_dim}")
 
+    def module_learning_rates(self) -> dict[str, float | None]:
+        """Learning rates of named submodules that do not train at ``lr`` (None: at ``lr``): the
+        decoder at ``decoder_lr``."""
+        return {"decoder": self.hparams.decoder_lr}
+
     def configure_optimizers(self) -> torch.optim.Optimizer:
-        """Adam, with the decoder's parameters at ``decoder_lr`` (default ``lr``)."""
-        decoder = list(self.decoder.parameters())
-        in_decoder = {id(p) for p in decoder}
-        rest = [p for p in self.parameters() if id(p) not in in_decoder]
-        decoder_lr = self.hparams.lr if self.hparams.decoder_lr is None else self.hparams.decoder_lr
-        return torch.optim.Adam([{"params": rest}, {"params": decoder, "lr": decoder_lr}], lr=self.hparams.lr)
+        """Adam, each submodule of :meth:`module_learning_rates` at its own rate, the rest at
+        ``lr``."""
+        groups, claimed = [], set()
+        for name, lr in self.module_learning_rates().items():
+            params = list(getattr(self, name).parameters())
+            claimed |= {id(p) for p in params}
+            groups.append({"params": params, "lr": self.hparams.lr if lr is None else lr})
+        rest = [p for p in self.parameters() if id(p) not in claimed]
+        return torch.optim.Adam([{"params": rest}, *groups], lr=self.hparams.lr)
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["model_class"] = f"{type(self).__module__}:{type(self).__qualname__}"

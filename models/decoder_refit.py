@@ -32,7 +32,7 @@ from nvae.networks import ConvDecoder
 
 RECORD_KEY = "decoder_refit"
 FOURIER_BANDS = 6
-STEPS, LR, BATCH_SIZE = 5000, 1e-2, 36
+STEPS, LR, BATCH_SIZE = 3000, 1e-2, 36
 
 
 @torch.no_grad()
@@ -45,11 +45,14 @@ def decoded_gain(model: LatentModel, pixels: Tensor, latents: Tensor | None = No
 
 
 def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, *, lr: float = LR, batch_size: int = BATCH_SIZE,
-                  fourier_bands: int = FOURIER_BANDS, seed: int = 0, progress: bool = True) -> None:
+                  fourier_bands: int = FOURIER_BANDS, seed: int = 0, precision: str = "32-true",
+                  progress: bool = True) -> None:
     """Replace ``model.decoder`` by a new decoder fitted to the frozen latent means of
     ``train_pixels`` (uint8 ``(N, H, W, 3)``) in ``steps`` Adam steps of ``batch_size`` random
     frames (see the module docstring), and record its ``decoder_fourier_bands`` in
-    ``model.hparams``. The model is left in eval mode."""
+    ``model.hparams``. With ``precision="bf16-mixed"`` the decoder's forward pass runs under
+    ``torch.autocast`` in bf16 (its weights stay fp32), as training does. The model is left in
+    eval mode."""
     model.eval()
     x = encode_frames(model, train_pixels).to(model.device)
     with torch.random.fork_rng(devices=[]):
@@ -64,7 +67,9 @@ def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, 
     for _ in tqdm(range(steps), desc="decoder refit", unit="step", leave=False, disable=not progress):
         index = torch.randint(len(x), (batch_size,), generator=generator)
         images = pixels_to_tensor(train_pixels[index]).to(model.device)
-        likelihood = gaussian_image_log_likelihood(images, decoder(x[index]), model.hparams.likelihood_std)
+        with torch.autocast(model.device.type, dtype=torch.bfloat16, enabled=precision == "bf16-mixed"):
+            decoded = decoder(x[index])
+        likelihood = gaussian_image_log_likelihood(images, decoded.float(), model.hparams.likelihood_std)
         optimiser.zero_grad(set_to_none=True)
         (-likelihood.mean()).backward()
         optimiser.step()
@@ -74,18 +79,19 @@ def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, 
 
 
 def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = 10_000, seed: int = 0,
-              device: str | torch.device = "cpu") -> dict:
+              device: str | torch.device = "cpu", precision: str = "32-true") -> dict:
     """:func:`refit_checkpoint` on ``frames`` random frames of the training episodes of a set-up
     :class:`data_gen.datamodule.SequenceDataModule`, scored on the first 1000 frames of its
     validation episodes."""
     train = datamodule.train_episodes()["pixels"].flatten(0, 1)
     chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames]
     val = datamodule.val_episodes()["pixels"].flatten(0, 1)[:1000]
-    return refit_checkpoint(path, train[chosen], val, steps, seed=seed, device=device)
+    return refit_checkpoint(path, train[chosen], val, steps, seed=seed, device=device, precision=precision)
 
 
 def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor, steps: int = STEPS, *, lr: float = LR,
-                     batch_size: int = BATCH_SIZE, seed: int = 0, device: str | torch.device = "cpu") -> dict:
+                     batch_size: int = BATCH_SIZE, seed: int = 0, device: str | torch.device = "cpu",
+                     precision: str = "32-true") -> dict:
     """Refit the decoder of the checkpoint at ``path`` (see :func:`refit_decoder`) and write it
     back in place, atomically, with a record of the fit under ``"decoder_refit"``: the steps,
     the learning rate, the batch size and the reconstruction gain of ``val_pixels`` before and
@@ -102,8 +108,8 @@ def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor,
     model, _ = load_checkpoint(path, device)
     val_latents = encode_frames(model, val_pixels)  # the encoder is frozen: one encoding serves both scores
     before = decoded_gain(model, val_pixels, val_latents)
-    refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, seed=seed)
-    record = {"steps": steps, "lr": lr, "batch_size": batch_size, "frames": len(train_pixels),
+    refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, seed=seed, precision=precision)
+    record = {"steps": steps, "lr": lr, "batch_size": batch_size, "frames": len(train_pixels), "precision": precision,
               "val_reconstruction_gain_before": before,
               "val_reconstruction_gain_after": decoded_gain(model, val_pixels, val_latents)}
     checkpoint["state_dict"] = {k: v.cpu() for k, v in model.state_dict().items()}

@@ -39,6 +39,10 @@ class NVAE(LatentModel):
         transition_hidden, transition_layers: size of the MLP f_ψ.
         transition_warmup_steps: optimiser steps during which the transition keeps its initial
             coefficients (see :meth:`on_before_optimizer_step`).
+        transition_lr: Adam learning rate of the transition; ``None`` means ``lr``. A tenth of
+            ``lr`` by default: once released, A, B and C adapt to the latent the warm-up laid out
+            instead of shrinking C (and with it the latent) within a few dozen steps, which
+            re-lays the latent.
         initial_damping: −B at initialisation, 1/s (see :class:`nvae.transition.NewtonianTransition`;
             1/Δt for robots whose velocity follows the action within a step).
         **kwargs: the shared options of :class:`models.base.LatentModel` (posterior, β
@@ -53,7 +57,8 @@ class NVAE(LatentModel):
         transition_std: float = 1e-3,
         transition_hidden: int = 32,
         transition_layers: int = 3,
-        transition_warmup_steps: int = 300,
+        transition_warmup_steps: int = 200,
+        transition_lr: float | None = 1e-4,
         initial_damping: float = 1.0,
         **kwargs,
     ):
@@ -64,6 +69,10 @@ class NVAE(LatentModel):
             self.latent_dim, self.action_dim, self.dt, transition_std, transition_hidden, transition_layers, transition,
             acceleration_bias, initial_damping,
         )
+
+    def module_learning_rates(self) -> dict[str, float | None]:
+        """The decoder at ``decoder_lr`` and the transition at ``transition_lr``."""
+        return {**super().module_learning_rates(), "transition": self.hparams.transition_lr}
 
     def on_before_optimizer_step(self, optimizer) -> None:
         """Hold the transition at its initial A = 0, B = −d, C = 1 for the first
