@@ -9,22 +9,8 @@ import pytest
 import torch
 from torch import Tensor
 
-from data_gen import make_env  # sets MUJOCO_GL before mujoco is imported
 from data_gen.rollout import LatentPID, control_task, quick_control, run_episode, summarise
 from nvae.control import PIDController
-from tests.conftest import untrained_model
-
-
-@pytest.fixture(scope="module")
-def env():
-    env = make_env("pointmass", image_size=16)
-    yield env
-    env.close()
-
-
-@pytest.fixture(scope="module")
-def model(env):
-    return untrained_model(env)
 
 
 class StandStill:
@@ -40,7 +26,8 @@ class StandStill:
         return torch.zeros(self.actions)
 
 
-def test_run_episode_drives_any_policy_and_records_every_frame(model, env):
+def test_run_episode_drives_any_policy_and_records_every_frame(untrained):
+    model, env = untrained
     rng = np.random.default_rng(0)
     start, goal = env.sample_state(rng), env.sample_state(rng)
     policy = StandStill(len(env.action_names))
@@ -75,7 +62,8 @@ def test_summarise_on_known_trajectories():
     assert "ee_final_error_mean" not in summary  # no kinematic chain
 
 
-def test_control_task_draws_widths_and_pairs_from_independent_streams(model, env):
+def test_control_task_draws_widths_and_pairs_from_independent_streams(untrained):
+    model, env = untrained
     width, pairs, tolerance_m = control_task(model, env, episodes=3, tolerance=0.05, seed=4, width_states=8)
     _, same_pairs, _ = control_task(model, env, episodes=3, tolerance=0.05, seed=4, width_states=16)
     assert width.shape == (model.latent_dim,) and (width > 0).all()
@@ -83,7 +71,8 @@ def test_control_task_draws_widths_and_pairs_from_independent_streams(model, env
     assert tolerance_m == pytest.approx(0.05 * float(np.max(env.state_high - env.state_low)))
 
 
-def test_quick_control_is_reproducible_from_its_seed(model, env):
+def test_quick_control_is_reproducible_from_its_seed(untrained):
+    model, env = untrained
     first = quick_control(model, env, episodes=2, horizon=3, seed=1)
     second = quick_control(model, env, episodes=2, horizon=3, seed=1)
     assert 0 <= first["success_rate"] <= 1 and len(first["per_episode"]) == 2

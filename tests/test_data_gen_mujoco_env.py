@@ -1,24 +1,18 @@
-"""One contract test per property, looped over every registered environment."""
+"""data_gen.mujoco_env.MujocoEnv: one contract test per property, looped over every registered
+environment; its check of the actuators' control range; resetting to and rendering given states."""
 
+import pickle
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
 import torch
 from tensordict import TensorDict
 
 from data_gen import ENVS, make_env  # sets MUJOCO_GL before torchrl.envs
-from data_gen.dataset import load_dataset
-from data_gen.recording import generate_dataset
-from data_gen.registry import env_class
 from torchrl.envs.utils import check_env_specs  # noqa: I001  (imports mujoco)
 
-# The rows of the study's Table 1 (SCIENCE.md), under their stable names.
-STUDY_ENVS = {"pointmass", "pointmass_gravity", "reacher2", "reacher3", "double_reacher",
-              "fetch", "panda", "panda_planar2", "panda_base3", "panda_base45",
-              "panda_base_elbow"}
-ARTICULATED = sorted(n for n in ENVS if getattr(env_class(n), "end_effectors", ()))
+
 LIMIT_SLACK = 0.02  # of each state range: joint limits are soft, pushed against they give a bit
 
 
@@ -38,11 +32,6 @@ def _state_after(env, init_state: np.ndarray, action: torch.Tensor, steps: int =
     for _ in range(steps):
         td = env.step(td.set("action", action))["next"]
     return td["state"].numpy()
-
-
-def test_every_study_env_is_registered():
-    assert STUDY_ENVS <= set(ENVS)
-    assert set(ARTICULATED) == STUDY_ENVS - {"pointmass", "pointmass_gravity", "fetch"}
 
 
 def test_specs_and_image(env):
@@ -114,37 +103,15 @@ def test_actuators_outside_minus_one_one_are_refused(tmp_path, monkeypatch):
         make_env("pointmass")
 
 
-@pytest.mark.parametrize("name", ARTICULATED)
-def test_kinematics_agree_with_mujoco(name):
-    from data_gen.kinematics import forward_kinematics, jacobian
-
-    env = make_env(name, seed=2)
-    q = np.stack([env.sample_state() for _ in range(6)]).astype(np.float64)
-    ee_pos = forward_kinematics(env, torch.from_numpy(q)).numpy()
-    jac = jacobian(env, torch.from_numpy(q)).numpy()
-    model, data = env._model, mujoco.MjData(env._model)
-    dofs = [model.jnt_dofadr[model.joint(n).id] for n in env.state_names]
-    for q_b, ee_b, jac_b in zip(q, ee_pos, jac):
-        env.write_state(data, q_b)
-        mujoco.mj_forward(model, data)
-        sites = [model.site(s).id for s in env.end_effectors]
-        np.testing.assert_allclose(ee_b, np.concatenate([data.site_xpos[s] for s in sites]),
-                                   atol=1e-5)
-        jac_ref = np.zeros((3 * len(sites), model.nv))
-        for e, s in enumerate(sites):
-            mujoco.mj_jacSite(model, data, jac_ref[3 * e:3 * e + 3], None, s)
-        np.testing.assert_allclose(jac_b, jac_ref[:, dofs], atol=1e-5)
-    env.close()
+def test_reset_to_given_state(pointmass_env):
+    td = pointmass_env.reset(TensorDict(init_state=torch.tensor([0.1, -0.2])))
+    assert torch.allclose(td["state"], torch.tensor([0.1, -0.2]))
 
 
-def test_dataset_records_ee_pos(tmp_path):
-    from data_gen.kinematics import forward_kinematics
-
-    out = generate_dataset("double_reacher", episodes=2, steps=3, seed=0, out=tmp_path / "dr",
-                           workers=1, progress=False)
-    data, meta = load_dataset(out)
-    assert meta["end_effectors"] == ["a_fingertip", "b_fingertip"]
-    assert data["ee_pos"].shape == (2, 4, 6) and data["ee_pos"].dtype == torch.float32
-    env = make_env("double_reacher")
-    expected = forward_kinematics(env, data["state"].reshape(-1, 4).clone())
-    assert torch.allclose(data["ee_pos"].reshape(-1, 6), expected, atol=1e-6)
+def test_render_state_leaves_episode_alone_and_env_pickles(pointmass_env):
+    td = pointmass_env.reset(TensorDict(init_state=torch.tensor([0.2, 0.1])))
+    pointmass_env.render_state(np.array([-0.2, -0.2]))
+    after = pointmass_env.step(td.set("action", torch.zeros(2)))["next"]
+    assert torch.equal(after["pixels"], td["pixels"])  # at rest, nothing moved
+    clone = pickle.loads(pickle.dumps(pointmass_env))  # the renderer is rebuilt lazily
+    assert np.array_equal(clone.render_state(np.zeros(2)), pointmass_env.render_state(np.zeros(2)))

@@ -1,0 +1,57 @@
+"""eval.common, what the evaluation commands share: a missing, unreadable, foreign, unknown or
+crafted checkpoint, an unwritable output and an absent device are refused with one line by
+every command, and a crafted checkpoint's payload does not run."""
+
+from pathlib import Path
+
+import torch
+from conftest import exit_stderr
+
+from eval import control, latent_map, observability
+
+
+def test_bad_checkpoints_and_outputs_fail_with_one_line(tiny_checkpoint, tmp_path, capsys):
+    text_file = tmp_path / "notes.txt"
+    text_file.write_text("not a checkpoint")
+    foreign = tmp_path / "foreign.ckpt"
+    torch.save({"state_dict": {}}, foreign)
+    unknown = tmp_path / "unknown.ckpt"
+    torch.save({"model_class": "models:Nope"}, unknown)
+    cases = [
+        ([str(tmp_path / "missing.ckpt")], "checkpoint not found"),
+        ([str(text_file)], "not a readable checkpoint"),
+        ([str(foreign)], "not a checkpoint of this project"),
+        ([str(unknown)], "unknown model class"),
+    ]
+    for module in (latent_map, control, observability):
+        for argv, message in cases:
+            err = exit_stderr(module.main, [*argv, "--out", str(tmp_path / "out")], capsys)
+            assert message in err and len(err.strip().splitlines()) == 1, (module, message, err)
+    err = exit_stderr(latent_map.main, [str(tiny_checkpoint), "--out", str(text_file / "sub")], capsys)
+    assert "cannot write to output directory" in err
+    if not torch.cuda.is_available():
+        err = exit_stderr(observability.main, [str(tiny_checkpoint), "--out", str(tmp_path), "--device", "cuda"], capsys)
+        assert "CUDA is not available" in err
+
+
+class _Payload:
+    """Unpickling this object creates the file ``marker`` (a stand-in for arbitrary code)."""
+
+    def __init__(self, marker: Path):
+        self.marker = marker
+
+    def __reduce__(self):
+        return Path.touch, (self.marker,)
+
+
+def test_crafted_checkpoint_is_refused_and_its_payload_does_not_run(tiny_checkpoint, tmp_path, capsys):
+    checkpoint = torch.load(tiny_checkpoint, weights_only=True)
+    marker = tmp_path / "payload-ran"
+    crafted = tmp_path / "crafted.ckpt"
+    torch.save({**checkpoint, "hyper_parameters": {**checkpoint["hyper_parameters"], "lr": _Payload(marker)}}, crafted)
+    for module in (latent_map, control, observability):
+        err = exit_stderr(module.main, [str(crafted), "--out", str(tmp_path / "out")], capsys)
+        assert "refused to load" in err and len(err.strip().splitlines()) == 1, err
+    assert not marker.exists()
+    torch.load(crafted, weights_only=False)  # the payload is real: unpickled without the guard, it runs
+    assert marker.exists()

@@ -1,0 +1,40 @@
+"""experiments.seeds on the shrunk default configuration: it trains, writes results as each run
+ends, skips finished runs and rebuilds its table from the JSON alone."""
+
+import json
+
+import pytest
+from conftest import TINY_TRAIN_ARGS
+
+from experiments import seeds
+
+
+def test_controllable_from_is_the_step_after_which_success_stays_high():
+    curve = [(99, 0.2), (199, 0.95), (299, 0.5), (399, 0.9), (499, 1.0)]
+    assert seeds.first_step_at_least(curve, 0.9) == 199
+    assert seeds.controllable_from(curve, 0.9) == 399
+    assert seeds.controllable_from(curve[:3], 0.9) is None
+
+
+def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
+    summary = seeds.main(["--env", "pointmass", "--seeds", "0", "--out", str(tmp_path), *TINY_TRAIN_ARGS])
+    run = summary["runs"]["default/seed0"]
+    assert run["optimizer_steps"] == 4 and run["frames_per_step"] == 4 * 5 and run["episodes"] == 2
+    assert len(run["pearson"]) == 2 and run["curves"]["val/control_success"]
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == sorted(
+        f"default-seed0_{name}" for _, name in seeds.FIGURES)
+    assert not (tmp_path / "cache-default-0").exists()
+    table = (tmp_path / "results.md").read_text()
+    assert "| default | 0 |" in table
+
+    def no_training(*args):
+        raise AssertionError("a finished run was run again")
+
+    monkeypatch.setattr(seeds, "run_seed", no_training)
+    seeds.main(["--env", "pointmass", "--seeds", "0", "--out", str(tmp_path), *TINY_TRAIN_ARGS])
+    with pytest.raises(SystemExit, match="another --variant"):
+        seeds.main(["--env", "pointmass", "--seeds", "0", "--out", str(tmp_path), "--trainer.max_steps", "2"])
+    (tmp_path / "results.md").unlink()
+    seeds.main(["--env", "pointmass", "--out", str(tmp_path), "--report"])
+    assert (tmp_path / "results.md").read_text() == table
+    assert json.loads((tmp_path / "results.json").read_text())["runs"].keys() == {"default/seed0"}

@@ -1,0 +1,68 @@
+"""The contract of models.base.LatentModel, looped over every model × posterior: named loss terms
+matching their weights, gradients on every parameter, the distribution and image shapes, seeded
+reproducibility and a checkpoint round trip through models.load_checkpoint."""
+
+import lightning as L
+import pytest
+import torch
+from conftest import B, D, MODELS, POSTERIORS, SIZE, T, seeded_loss, tiny_batch, tiny_model
+
+from models import load_checkpoint
+from nvae.distributions import latent_mean
+
+
+def _expected_keys(name: str, posterior: str) -> set[str]:
+    keys = MODELS[name][2]
+    return {f"{k}_mc" if posterior == "flow" and "kl" in k else k for k in keys}
+
+
+@pytest.mark.parametrize("posterior", POSTERIORS)
+@pytest.mark.parametrize("name", list(MODELS))
+def test_model_contract(name, posterior, tmp_path):
+    batch = tiny_batch()
+    model = tiny_model(name, posterior)
+
+    # A finite loss with the expected, named terms; a gradient on every parameter.
+    terms, loss = seeded_loss(model, batch)
+    assert set(terms) == _expected_keys(name, posterior)
+    assert all(v.ndim == 0 and torch.isfinite(v) for v in terms.values()), terms
+    loss.backward()
+    for param_name, param in model.named_parameters():
+        assert param.grad is not None, f"no gradient reaches {param_name}"
+        assert torch.isfinite(param.grad).all(), param_name
+
+    # Sample shapes of the posterior and the decoder.
+    with torch.no_grad():
+        q = model.encode(batch["pixels"])
+        assert q.batch_shape == (B, T + 1) and q.event_shape == (D,)
+        assert q.rsample().shape == (B, T + 1, D) and q.sample((3,)).shape == (3, B, T + 1, D)
+        assert q.log_prob(q.sample()).shape == (B, T + 1)
+        assert latent_mean(q).shape == (B, T + 1, D)
+        assert model.decode(torch.randn(B, T + 1, D)).shape == (B, T + 1, 3, SIZE, SIZE)
+
+    # The same seed gives the same model and the same loss.
+    twin = tiny_model(name, posterior)
+    for (key, a), b in zip(tiny_model(name, posterior).state_dict().items(), twin.state_dict().values()):
+        assert torch.equal(a, b), key
+    terms_a, _ = seeded_loss(tiny_model(name, posterior), batch)
+    terms_b, _ = seeded_loss(twin, batch)
+    assert all(torch.equal(terms_a[k], terms_b[k]) for k in terms_a)
+
+    # A checkpoint round trip restores the class, the options and the outputs.
+    trainer = L.Trainer(logger=False, enable_checkpointing=False, enable_progress_bar=False, accelerator="cpu")
+    trainer.strategy.connect(model)
+    path = tmp_path / "model.ckpt"
+    trainer.save_checkpoint(path)
+    restored, _ = load_checkpoint(path)
+    assert type(restored) is type(model) and restored.hparams == model.hparams
+    model.eval()
+    with torch.no_grad():
+        original, _ = seeded_loss(model, batch)
+        again, _ = seeded_loss(restored, batch)
+        torch.manual_seed(3)
+        x_a = model.encode(batch["pixels"]).sample()
+        torch.manual_seed(3)
+        x_b = restored.encode(batch["pixels"]).sample()
+    assert all(torch.equal(original[k], again[k]) for k in original)
+    torch.testing.assert_close(x_a, x_b, rtol=0, atol=0)
+    torch.testing.assert_close(model.decode(x_a), restored.decode(x_a), rtol=0, atol=0)
