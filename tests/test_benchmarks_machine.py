@@ -1,17 +1,25 @@
 """benchmarks.machine: the steal meter and the rate with the stolen time given back."""
 
+import os
+
 import pytest
 
-from benchmarks.machine import StealMeter, Timing, cpu_jiffies
+from benchmarks import machine
+from benchmarks.machine import StealMeter, Timing
 
 
-def test_steal_meter_reads_a_share_of_cpu_time():
-    if cpu_jiffies() is None:
-        pytest.skip("no /proc/stat")
+def test_steal_meter_reads_a_share_of_cpu_time(monkeypatch):
+    """Over a block during which /proc/stat counted 1000 CPU jiffies, 50 of them stolen, the share
+    is 5% and the stolen time 50 jiffies in seconds; where /proc/stat is unreadable, both are None."""
+    readings = iter([(100, 10_000), (150, 11_000)])  # (steal, total) jiffies before and after
+    monkeypatch.setattr(machine, "cpu_jiffies", lambda: next(readings))
     with StealMeter() as steal:
-        sum(i * i for i in range(2_000_000))  # long enough for the jiffies to move
-    assert steal.share is None or 0.0 <= steal.share <= 1.0
-    assert steal.seconds > 0 and (steal.stolen is None or 0.0 <= steal.stolen <= 2 * steal.seconds)
+        pass
+    assert steal.share == 0.05 and steal.stolen == pytest.approx(50 / os.sysconf("SC_CLK_TCK"))
+    monkeypatch.setattr(machine, "cpu_jiffies", lambda: None)
+    with StealMeter() as unreadable:
+        pass
+    assert unreadable.share is None and unreadable.stolen is None
 
 
 def test_rate_without_steal_gives_back_each_process_its_share():

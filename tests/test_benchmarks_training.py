@@ -1,6 +1,7 @@
 """benchmarks.training at tiny sizes: its ratios are the ratios of the figures it reports."""
 
 import json
+import statistics
 
 import pytest
 
@@ -14,10 +15,13 @@ def test_training_benchmark_smoke(tmp_path):
         "--root", str(tmp_path / "data"), "--out", str(tmp_path),
     ])
     assert summary == json.loads((tmp_path / "training.json").read_text())
-    pairs = summary["pipeline_vs_bare_pairs"]
-    assert len(pairs) == 2 and all(ratio > 0 for ratio in pairs)
-    assert min(pairs) <= summary["pipeline_vs_bare_median"] <= max(pairs)
-    best = summary["images_per_s"]
+    measured, best = summary["all_images_per_s"], summary["images_per_s"]
+    assert {name: len(rates) for name, rates in measured.items()} == {"bare": 2, "pipeline": 2, "loader": 2}
+    assert best == {name: max(rate["wall"] for rate in rates) for name, rates in measured.items()}
+    pairs = summary["pipeline_vs_bare_pairs"]  # each repeat's pipeline against the bare loop of the same repeat
+    assert pairs == pytest.approx([p["wall"] / b["wall"] for p, b in zip(measured["pipeline"], measured["bare"])])
+    assert summary["pipeline_vs_bare_median"] == pytest.approx(statistics.median(pairs))
+    assert summary["pipeline_vs_bare_cpu_median"] == pytest.approx(
+        statistics.median(p["cpu"] / b["cpu"] for p, b in zip(measured["pipeline"], measured["bare"])))
     assert summary["pipeline_vs_bare"] == pytest.approx(best["pipeline"] / best["bare"])
-    assert all(rate["cpu"] > 0 for rate in summary["all_images_per_s"]["bare"])
     assert "median of pairs" in (tmp_path / "training.md").read_text()

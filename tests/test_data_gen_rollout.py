@@ -1,5 +1,6 @@
-"""Tests of data_gen.rollout: one closed-loop episode under any policy, the summary on known
-answers, the seeded task and the training-time check, on real MuJoCo with an untrained model."""
+"""data_gen.rollout: one closed-loop episode under any policy, the summary on known answers, the
+seeded task and the training-time check, on the real point mass, with an untrained model and with
+an encoder that reads the ball's position off the image (P control from it reaches every goal)."""
 
 import math
 from types import SimpleNamespace
@@ -8,7 +9,9 @@ import numpy as np
 import pytest
 import torch
 from torch import Tensor
+from torch.distributions import Distribution, Independent, Normal
 
+from data_gen.mujoco_env import MujocoEnv
 from data_gen.rollout import LatentPID, control_task, quick_control, run_episode, summarise
 from nvae.control import PIDController
 
@@ -24,6 +27,39 @@ class StandStill:
 
     def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
         return torch.zeros(self.actions)
+
+
+class BallFinder(torch.nn.Module):
+    """A perfect encoder of the point mass: x = the centroid of the red ball's pixels, mapped
+    affinely to the state by least squares over 64 rendered states (within 1.5 cm at 16 px)."""
+
+    latent_dim = 2
+    device = torch.device("cpu")
+
+    def __init__(self, env: MujocoEnv):
+        super().__init__()
+        rng = np.random.default_rng(0)
+        states = torch.as_tensor(np.stack([env.sample_state(rng) for _ in range(64)]), dtype=torch.float64)
+        centroids = self.centroids(torch.as_tensor(np.stack([env.render_state(s) for s in states.numpy()])))
+        self.to_state = torch.linalg.lstsq(centroids.double(), states).solution.float()  # (3, 2)
+
+    @staticmethod
+    def centroids(pixels: Tensor) -> Tensor:
+        """``(..., 3)``: row and column of the centroid of the red pixels of ``(..., H, W, 3)``, and 1."""
+        red = ((pixels[..., 0].int() - pixels[..., 1].int()) > 100).float()
+        rows, cols = torch.arange(red.shape[-2]).float(), torch.arange(red.shape[-1]).float()
+        mass = red.sum((-2, -1))
+        row = (red.sum(-1) * rows).sum(-1) / mass
+        col = (red.sum(-2) * cols).sum(-1) / mass
+        return torch.stack([row, col, torch.ones_like(row)], -1)
+
+    def encode(self, pixels: Tensor) -> Distribution:
+        return Independent(Normal(self.centroids(pixels) @ self.to_state, 1e-3), 1)
+
+
+@pytest.fixture(scope="module")
+def ball_finder(small_pointmass_env) -> BallFinder:
+    return BallFinder(small_pointmass_env)
 
 
 def test_run_episode_drives_any_policy_and_records_every_frame(untrained):
@@ -62,19 +98,27 @@ def test_summarise_on_known_trajectories():
     assert "ee_final_error_mean" not in summary  # no kinematic chain
 
 
-def test_control_task_draws_widths_and_pairs_from_independent_streams(untrained):
-    model, env = untrained
-    width, pairs, tolerance_m = control_task(model, env, episodes=3, tolerance=0.05, seed=4, width_states=8)
-    _, same_pairs, _ = control_task(model, env, episodes=3, tolerance=0.05, seed=4, width_states=16)
-    assert width.shape == (model.latent_dim,) and (width > 0).all()
+def test_control_task_draws_widths_and_pairs_from_independent_streams(ball_finder, small_pointmass_env):
+    """The latent width of a latent that is the state is the width of the state box (0.6 m, here
+    from 256 uniform states); the pairs do not depend on how many states set the width."""
+    env = small_pointmass_env
+    width, pairs, tolerance_m = control_task(ball_finder, env, episodes=3, tolerance=0.05, seed=4)
+    _, same_pairs, _ = control_task(ball_finder, env, episodes=3, tolerance=0.05, seed=4, width_states=16)
+    torch.testing.assert_close(width, torch.as_tensor(env.state_high - env.state_low, dtype=torch.float32),
+                               rtol=0.1, atol=0)
     assert all(np.array_equal(a, b) for pair, other in zip(pairs, same_pairs) for a, b in zip(pair, other))
     assert tolerance_m == pytest.approx(0.05 * float(np.max(env.state_high - env.state_low)))
 
 
-def test_quick_control_is_reproducible_from_its_seed(untrained):
-    model, env = untrained
-    first = quick_control(model, env, episodes=2, horizon=3, seed=1)
-    second = quick_control(model, env, episodes=2, horizon=3, seed=1)
-    assert 0 <= first["success_rate"] <= 1 and len(first["per_episode"]) == 2
+def test_quick_control_from_a_perfect_encoder_reaches_every_goal_and_is_reproducible(untrained, ball_finder):
+    """P control (Kp = 8 per latent width, 30 steps) from the ball's position read off the image
+    ends within the 3 cm tolerance on every episode; with an untrained model, the same seed gives
+    the same episodes."""
+    _, env = untrained
+    reached = quick_control(ball_finder, env, episodes=4, horizon=30, seed=1)
+    assert reached["success_rate"] == 1.0 and reached["final_error_median"] < 0.015
+    assert len(reached["per_episode"]) == 4
+    first = quick_control(*untrained, episodes=2, horizon=3, seed=1)
+    second = quick_control(*untrained, episodes=2, horizon=3, seed=1)
     assert first["final_error_median"] == second["final_error_median"]
     assert first["steady_state_error"] == second["steady_state_error"]

@@ -1,35 +1,70 @@
-"""eval.latent_map on the tiny trained checkpoint: the run writes its figures and metrics, and the
-command line passes its options through."""
+"""eval.latent_map on the tiny trained checkpoint: the run writes its figures and the metrics of
+the states it encodes, and the command line passes its options through."""
 
 import json
 
 import numpy as np
+import pytest
+import torch
 
+from data_gen.rendering import render_states
 from eval import latent_map
-from eval.latent_map import run_latent_map
+from eval.common import heldout_episodes
+from eval.latent_map import (
+    decoded_frames,
+    grid_states,
+    heldout_loss_terms,
+    heldout_predictions,
+    pixel_gain,
+    run_latent_map,
+)
+from nvae.encoding import encode_frames
+from nvae.metrics import correlation_matrix, local_smoothness
+
+
+def encoded_grid(model, env, grid: int) -> tuple[np.ndarray, np.ndarray, torch.Tensor]:
+    """The states of a ``grid``-point grid, their images and their latent means."""
+    states = grid_states(env.state_low, env.state_high, grid)
+    pixels = render_states(env, states)
+    return states, pixels, encode_frames(model, pixels)
 
 
 def test_run_latent_map_writes_figure_and_metrics(trained, tmp_path):
+    """The correlations and the reconstruction gain are those of the 4 × 4 grid's latent means;
+    the prediction gain that of the one-step predictions of 16 fresh sequences of 10 steps."""
     model, env, _ = trained
     metrics = run_latent_map(model, env, tmp_path, grid=4)
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert (tmp_path / "latent_map.png").stat().st_size > 0
+    assert (tmp_path / saved["files"]["reconstructions"]).stat().st_size > 0
     for key in ["pearson", "r2", "correlation_matrix", "axis_matching", "grid", "env"]:
         assert key in saved
-    assert len(saved["pearson"]) == len(env.state_names) and saved["grid"] == 4
-    assert np.array(saved["correlation_matrix"]).shape == (model.latent_dim, len(env.state_names))
-    assert metrics["num_states"] == 16
-    assert np.isfinite([saved["reconstruction_gain"], saved["prediction_gain"]]).all()  # values: the known-answer test
-    assert (tmp_path / saved["files"]["reconstructions"]).stat().st_size > 0
+    assert len(saved["pearson"]) == len(env.state_names) and saved["grid"] == 4 and metrics["num_states"] == 16
+    states, pixels, latents = encoded_grid(model, env, 4)
+    np.testing.assert_allclose(saved["correlation_matrix"], correlation_matrix(latents, torch.as_tensor(states)),
+                               rtol=1e-5, atol=1e-6)
+    assert saved["reconstruction_gain"] == pytest.approx(pixel_gain(decoded_frames(model, latents), pixels))
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(0)
+        predictions = heldout_predictions(model, heldout_episodes(env, 16, 10))
+    assert saved["prediction_gain"] == pytest.approx(pixel_gain(predictions["prediction"], predictions["target"]))
 
 
-def test_latent_map_cli_end_to_end(tiny_checkpoint, tmp_path):
+def test_latent_map_cli_end_to_end(trained, tiny_checkpoint, tmp_path):
+    """--grid, --kl-sequences and --kl-steps reach the run: the local smoothness (k = 10) is that
+    of the 4 × 4 grid's latent means, the transition-prior KL that of 2 fresh sequences of 3 steps."""
     metrics = latent_map.main([str(tiny_checkpoint), "--out", str(tmp_path / "lm"), "--grid", "4",
                                "--kl-sequences", "2", "--kl-steps", "3", "--tensorboard", str(tmp_path / "tb")])
     saved = json.loads((tmp_path / "lm" / "metrics.json").read_text())
     for key in ["correlation_matrix", "axis_matching", "pearson", "r2", "local_smoothness", "transition_prior_kl",
                 "heldout_terms"]:
         assert key in saved
-    assert np.isfinite(saved["transition_prior_kl"]) and saved["transition_prior_kl_key"] == "kl"
-    assert 0 <= metrics["local_smoothness"] <= 1 and metrics["sampling"] == "grid"
+    model, env, _ = trained
+    states, _, latents = encoded_grid(model, env, 4)
+    assert metrics["sampling"] == "grid"
+    assert metrics["local_smoothness"] == pytest.approx(local_smoothness(latents, torch.as_tensor(states), k=10))
+    expected = heldout_loss_terms(model, heldout_episodes(env, 2, 3), seed=0)
+    assert saved["transition_prior_kl_key"] == "kl" == expected["transition_prior_kl_key"]
+    assert saved["transition_prior_kl"] == pytest.approx(expected["transition_prior_kl"])
+    assert saved["heldout_terms"] == pytest.approx(expected["heldout_terms"])
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))

@@ -5,7 +5,9 @@ import json
 import numpy as np
 import torch
 
+from data_gen.rendering import encode_states
 from eval import observability
+from eval.latent_map import grid_states
 from eval.observability import decoder_jacobians
 from nvae.metrics import jacobian_spectrum
 
@@ -27,8 +29,15 @@ def test_observability_rank_drops_by_one_for_a_decoder_that_ignores_an_axis():
     assert torch.allclose(decoder_jacobians(full, latents[:1])[0], expected, atol=1e-6)
 
 
-def test_observability_cli_end_to_end(tiny_checkpoint, tmp_path):
-    metrics = observability.main([str(tiny_checkpoint), "--out", str(tmp_path), "--grid", "3"])
+def test_observability_cli_end_to_end(trained, tiny_checkpoint, tmp_path):
+    """The singular values and ranks are those of the decoder Jacobians at the latent means of the
+    3 × 3 grid (relative tolerance 1e-3), and the histogram counts those ranks."""
+    observability.main([str(tiny_checkpoint), "--out", str(tmp_path), "--grid", "3"])
     saved = json.loads((tmp_path / "metrics.json").read_text())
-    assert saved["num_states"] == 9 and np.array(saved["singular_values"]).shape == (9, metrics["latent_dim"])
-    assert sum(saved["rank_histogram"]) == 9 and (tmp_path / "observability.png").stat().st_size > 0
+    assert saved["num_states"] == 9 and (tmp_path / "observability.png").stat().st_size > 0
+    model, env, _ = trained
+    latents = encode_states(model, env, grid_states(env.state_low, env.state_high, 3))
+    spectrum = jacobian_spectrum(decoder_jacobians(model.decoder, latents), rtol=1e-3)
+    np.testing.assert_allclose(saved["singular_values"], spectrum.singular_values, rtol=1e-4, atol=1e-7)
+    assert saved["rank"] == spectrum.rank.tolist()
+    assert saved["rank_histogram"] == np.bincount(spectrum.rank, minlength=model.latent_dim + 1).tolist()

@@ -59,9 +59,18 @@ def test_latent_information_is_zero_for_a_collapsed_dimension():
 @pytest.mark.parametrize("posterior", POSTERIORS)
 @pytest.mark.parametrize("name", list(MODELS))
 def test_collapse_information_of_every_model(name, posterior):
+    """The monitor's information is :func:`latent_information` of 8 posterior samples of every
+    frame of the batch; an untrained model's posterior (σ 0.01 at the start, means spread by
+    random images) is far from collapsed: over 0.1 nats on every axis, ten times the default
+    threshold (the full covariance's second axis carries the least, about 0.5)."""
     model = tiny_model(name, posterior)
-    information = CollapseMonitor().information(model, tiny_batch()["pixels"])
-    assert information.shape == (model.latent_dim,) and torch.isfinite(information).all()
+    pixels = tiny_batch()["pixels"]
+    torch.manual_seed(0)
+    information = CollapseMonitor(samples=8).information(model, pixels)
+    torch.manual_seed(0)
+    samples = model.encode(pixels).sample((8,))  # (8, B, T + 1, D)
+    torch.testing.assert_close(information, latent_information(samples.reshape(8, -1, model.latent_dim)))
+    assert (information > 10 * CollapseMonitor().threshold).all(), information
 
 
 def test_posterior_collapse_is_warned_in_console_and_tensorboard(tmp_path):

@@ -12,11 +12,14 @@ from nvae.figures import (
 )
 
 
-def test_state_colors_are_distinct_and_in_range():
+def test_state_colors_follow_the_gradient_and_are_distinct():
+    """For two axes RGB = (n_0, n_1, 1 − (n_0 + n_1) / 2), n the state scaled to the box: the low
+    corner is blue, the high corner yellow, the centre grey; every state of a grid has its own colour."""
+    low, high = [-0.3, -0.3], [0.3, 0.3]
+    colors = state_colors(np.array([[-0.3, -0.3], [0.3, 0.3], [0.3, -0.3], [0.0, 0.0]]), low, high)
+    np.testing.assert_allclose(colors, [[0, 0, 1], [1, 1, 0], [1, 0, 0.5], [0.5, 0.5, 0.5]], atol=1e-12)
     grid = np.stack(np.meshgrid(np.linspace(-0.3, 0.3, 15), np.linspace(-0.3, 0.3, 15)), -1).reshape(-1, 2)
-    colors = state_colors(grid, [-0.3, -0.3], [0.3, 0.3])
-    assert colors.shape == (225, 3) and colors.min() >= 0 and colors.max() <= 1
-    assert len(np.unique(colors.round(6), axis=0)) == len(grid)
+    assert len(np.unique(state_colors(grid, low, high).round(6), axis=0)) == len(grid)
 
 
 def test_figures_build(states):
@@ -39,5 +42,6 @@ def test_pairwise_latent_map_and_heatmap_for_more_dimensions():
     assert [t for t in titles if t.startswith("end effector")] == ["end effector (ee x, ee y)"]
     fig = latent_map_figure(states, states[:, :3], [0] * 4, [1] * 4, list("abcd"), [2, 0, 1], ee_pos=states[:, :3])
     assert len([ax for ax in fig.axes if ax.axison]) == 6 + 3 + 3  # 6 state pairs, 3 ee pairs, 3 latent pairs
-    assert state_colors(states, [0] * 4, [1] * 4).shape == (50, 3)
+    np.testing.assert_allclose(state_colors(states, [0] * 4, [1] * 4),  # (n_0, n_1, mean(n_2, n_3)) beyond 3 axes
+                               np.stack([states[:, 0], states[:, 1], states[:, 2:].mean(1)], axis=1))
     assert len(heatmap_figure(states, {"v": states[:, 0], "w": states[:, 1]}, [0] * 4, [1] * 4, list("abcd")).axes) == 4

@@ -17,21 +17,30 @@ from conftest import (
 )
 
 from benchmarks.step_variants import TRAINABLE_VARIANTS
+from eval.common import load_model_and_env
+from eval.control import run_control
 from models import decoder_refit, load_checkpoint
 from models.resume import LAST_FILE
 from nvae.errors import UserError
 from train import main
 
 
-def test_tiny_run_writes_checkpoints_logs_and_eval(tiny_run):
+def test_tiny_run_writes_checkpoints_logs_and_eval(tiny_run, tmp_path):
+    """The run keeps a last and a best checkpoint and TensorBoard events, and evaluates the best
+    checkpoint: a latent map of the 20 × 20 grid, and P control over 2 episodes of 100 steps with
+    the very episodes that eval.control gives that checkpoint."""
     checkpoints = sorted(p.name for p in (tiny_run / "checkpoints").iterdir())
     assert LAST_FILE in checkpoints
-    assert any(name.startswith("best-") for name in checkpoints)
+    (best,) = [name for name in checkpoints if name.startswith("best-")]
     assert list(tiny_run.glob("events.out.tfevents.*")), "no TensorBoard event file"
-    control = json.loads((tiny_run / "eval" / "control" / "metrics.json").read_text())
-    assert control["episodes"] == 2 and 0.0 <= control["success_rate"] <= 1.0
     latent_map = json.loads((tiny_run / "eval" / "latent_map" / "metrics.json").read_text())
-    assert len(latent_map["pearson"]) == 2
+    assert latent_map["num_states"] == 400 and len(latent_map["pearson"]) == 2
+    control = json.loads((tiny_run / "eval" / "control" / "metrics.json").read_text())
+    assert (control["episodes"], control["horizon"], "oracle" in control) == (2, 100, False)
+    model, env, _ = load_model_and_env(tiny_run / "checkpoints" / best)
+    again = run_control(model, env, tmp_path, episodes=2, horizon=100, oracle=False, gif=False)
+    assert control["success_rate"] == again["success_rate"]
+    assert [e["final_error"] for e in control["per_episode"]] == pytest.approx([e["final_error"] for e in again["per_episode"]])
 
 
 def test_the_evaluated_checkpoint_has_the_refit_decoder_and_the_resumable_one_does_not(tiny_run):
