@@ -152,7 +152,6 @@ def main(argv: list[str] | None = None) -> list[dict]:
         lines.append(f"| {r['env']} | {r['model']} | {r['image_size']}px | {r['device']} | {r['torch_threads']} | "
                      f"{r['pipeline_steps_per_s']:.0f} | {r['loop_steps_per_s']:.0f} | {parts} |")
     write_results(args.out, "control", summary, lines)
-    print(f"wrote {args.out / 'control.json'} and {args.out / 'control.md'}")
     return rows
 
 

@@ -98,10 +98,15 @@ def steal_text(share: float | None) -> str:
     return f"steal (CPU time the host gave other virtual machines) {share:.0%} of the run"
 
 
-def write_results(out: Path, name: str, summary: dict, lines: list[str]) -> None:
-    """Write ``OUT/NAME.json`` (the summary) and ``OUT/NAME.md`` (the table's lines), then print
-    the table."""
+def write_results(out: Path, name: str, summary: dict, lines: list[str]) -> Path:
+    """Write ``OUT/NAME.json`` (the summary) and ``OUT/NAME.md`` (the table's lines), with OUT
+    resolved to an absolute path (a relative one is taken from the working directory), then print
+    the table and the two paths; returns the JSON's path."""
+    out = Path(out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    (out / f"{name}.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / f"{name}.md").write_text("\n".join(lines) + "\n")
+    json_path, table_path = out / f"{name}.json", out / f"{name}.md"
+    json_path.write_text(json.dumps(summary, indent=2) + "\n")
+    table_path.write_text("\n".join(lines) + "\n")
     print("\n".join(lines), flush=True)
+    print(f"wrote {json_path} and {table_path}", flush=True)
+    return json_path

@@ -1,11 +1,13 @@
-"""benchmarks.machine: the steal meter and the rate with the stolen time given back."""
+"""benchmarks.machine: the steal meter, the rate with the stolen time given back, and where results are written."""
 
+import json
 import os
+from pathlib import Path
 
 import pytest
 
 from benchmarks import machine
-from benchmarks.machine import StealMeter, Timing
+from benchmarks.machine import StealMeter, Timing, write_results
 
 
 def test_steal_meter_reads_a_share_of_cpu_time(monkeypatch):
@@ -26,3 +28,14 @@ def test_rate_without_steal_gives_back_each_process_its_share():
     timing = Timing(count=100, seconds=10.0, processes=2, stolen=4.0)  # 2 s stolen from each
     assert timing.rate == 10.0 and timing.rate_without_steal == pytest.approx(100 / 8)
     assert Timing(100, 10.0).rate_without_steal is None
+
+
+def test_results_go_to_the_resolved_out_and_their_paths_are_printed(tmp_path, monkeypatch, capsys):
+    """A relative OUT is taken from the working directory: NAME.json holds the summary, NAME.md
+    the table, and the printed lines are the table and the two absolute paths."""
+    monkeypatch.chdir(tmp_path)
+    path = write_results(Path("results") / "bench", "part", {"rate": 2.5}, ["| part | 2.5 |"])
+    out = tmp_path.resolve() / "results" / "bench"
+    assert path == out / "part.json" and json.loads(path.read_text()) == {"rate": 2.5}
+    assert (out / "part.md").read_text() == "| part | 2.5 |\n"
+    assert capsys.readouterr().out.splitlines() == ["| part | 2.5 |", f"wrote {out / 'part.json'} and {out / 'part.md'}"]
