@@ -124,9 +124,9 @@ class PredictionLogger(L.Callback):
     """At each validation, for models that predict frames
     (:meth:`models.base.LatentModel.one_step_predictions`), log ``val/prediction_gain``
     (:func:`nvae.metrics.reconstruction_gain` of the one-step predictions of the first
-    ``windows`` held-out windows) and an image grid of the first window: rows are the target
-    frames I_{t+1}, the one-step predictions decoded from the transition prior, and the
-    posterior reconstructions.
+    ``windows`` held-out windows) and an image grid of the first of those windows, from the same
+    pass of the model: rows are the target frames I_{t+1}, the one-step predictions decoded from
+    the transition prior, and the posterior reconstructions.
 
     Arguments:
         max_steps: columns (time steps) in the grid.
@@ -138,22 +138,21 @@ class PredictionLogger(L.Callback):
 
     @torch.no_grad()
     def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
-        experiment = _experiment(trainer)
         if trainer.sanity_checking:
             return
-        batch = {key: value.to(pl_module.device) for key, value in next(iter(trainer.datamodule.val_dataloader())).items()}
-        if experiment is not None:
-            rows = pl_module.one_step_predictions({key: value[:1] for key, value in batch.items()})
-            if rows is not None:
-                grid = image_grid([rows[name][0, : self.max_steps] for name in ("target", "prediction", "reconstruction")])
-                experiment.add_image("one_step_predictions", grid, global_step=trainer.global_step)
+        batch = next(iter(trainer.datamodule.val_dataloader()))
+        windows = {key: value[: self.windows].to(pl_module.device) for key, value in batch.items()}
         cuda = [pl_module.device.index or 0] if pl_module.device.type == "cuda" else []
-        with torch.random.fork_rng(devices=cuda):  # the score leaves the training's random streams alone
-            scored = pl_module.one_step_predictions({key: value[: self.windows] for key, value in batch.items()})
-        if scored is None:
+        with torch.random.fork_rng(devices=cuda):  # the pass leaves the training's random streams alone
+            rows = pl_module.one_step_predictions(windows)  # one pass: scored, and its first window drawn
+        if rows is None:
             return
-        pl_module.log("val/prediction_gain", reconstruction_gain(scored["prediction"].flatten(0, 1),
-                                                                 scored["target"].flatten(0, 1)))
+        pl_module.log("val/prediction_gain", reconstruction_gain(rows["prediction"].flatten(0, 1),
+                                                                 rows["target"].flatten(0, 1)))
+        experiment = _experiment(trainer)
+        if experiment is not None:
+            grid = image_grid([rows[name][0, : self.max_steps] for name in ("target", "prediction", "reconstruction")])
+            experiment.add_image("one_step_predictions", grid, global_step=trainer.global_step)
 
 
 def image_grid(rows: list[Tensor], pad: int = 1) -> np.ndarray:

@@ -1,23 +1,63 @@
-"""models.callbacks: the training-time control check logged at validation."""
+"""models.callbacks: the training-time control check and the one-step predictions, logged at validation."""
+
+import io
 
 import lightning as L
+import numpy as np
 import pytest
+from lightning.pytorch.loggers import TensorBoardLogger
+from PIL import Image
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from data_gen import SequenceDataModule
 from data_gen.rollout import quick_control
-from models import load_checkpoint
-from models.callbacks import ControlLogger
+from models import NVAE, load_checkpoint
+from models.callbacks import ControlLogger, PredictionLogger, image_grid
+from nvae.metrics import reconstruction_gain
+
+
+def validate(checkpoint, callback, **trainer_options) -> tuple[L.Trainer, L.LightningModule]:
+    """One validation batch of the checkpoint's model on its own dataset, with ``callback``."""
+    model, data_hparams = load_checkpoint(checkpoint)
+    trainer = L.Trainer(callbacks=[callback], limit_val_batches=1, enable_progress_bar=False, enable_model_summary=False,
+                        accelerator="cpu", **{"logger": False, **trainer_options})
+    hparams = {k: v for k, v in data_hparams.items() if not k.startswith("_")}
+    trainer.validate(model, datamodule=SequenceDataModule(**hparams), verbose=False)
+    return trainer, model
 
 
 def test_control_logger_logs_the_quick_control_of_its_horizon_at_validation(tiny_checkpoint, small_pointmass_env):
     """1.5 simulated seconds are 3 steps of the point mass's Δt = 0.5 s; the callback logs the
     success rate and the median final error of :func:`data_gen.rollout.quick_control` over them
     (Kp = 8, tolerance 0.05, seed 0)."""
-    model, data_hparams = load_checkpoint(tiny_checkpoint)
-    trainer = L.Trainer(logger=False, callbacks=[ControlLogger(episodes=1, horizon_seconds=1.5)], limit_val_batches=1,
-                        enable_progress_bar=False, enable_model_summary=False, accelerator="cpu")
-    hparams = {k: v for k, v in data_hparams.items() if not k.startswith("_")}
-    trainer.validate(model, datamodule=SequenceDataModule(**hparams), verbose=False)
+    trainer, model = validate(tiny_checkpoint, ControlLogger(episodes=1, horizon_seconds=1.5))
     expected = quick_control(model, small_pointmass_env, episodes=1, horizon=3, kp=8.0, tolerance=0.05, seed=0)
     assert float(trainer.callback_metrics["val/control_success"]) == expected["success_rate"]
     assert float(trainer.callback_metrics["val/control_final_error"]) == pytest.approx(expected["final_error_median"])
+
+
+def test_prediction_logger_scores_and_draws_one_pass_of_the_model(tiny_checkpoint, tmp_path, monkeypatch):
+    """The model predicts once per validation, over the first ``windows`` held-out windows (here
+    the whole batch of 4): the logged gain is the reconstruction gain of those predictions, and
+    the TensorBoard grid is their first window (targets, predictions, reconstructions)."""
+    calls = []
+    one_step_predictions = NVAE.one_step_predictions  # the tiny run trains the NVAE
+
+    def recorded(self, batch):
+        calls.append((len(batch["pixels"]), one_step_predictions(self, batch)))
+        return calls[-1][1]
+
+    monkeypatch.setattr(NVAE, "one_step_predictions", recorded)
+    logger = TensorBoardLogger(tmp_path, name="validation")
+    trainer, _ = validate(tiny_checkpoint, PredictionLogger(max_steps=8, windows=16), logger=logger)
+    ((windows, rows),) = calls
+    assert windows == 4
+    gain = reconstruction_gain(rows["prediction"].flatten(0, 1), rows["target"].flatten(0, 1))
+    assert float(trainer.callback_metrics["val/prediction_gain"]) == pytest.approx(float(gain))
+    logger.experiment.flush()
+    events = EventAccumulator(logger.log_dir, size_guidance={"images": 0})
+    events.Reload()
+    (image,) = events.Images("one_step_predictions")
+    drawn = np.asarray(Image.open(io.BytesIO(image.encoded_image_string)).convert("RGB"), dtype=float)
+    expected = image_grid([rows[name][0, :8] for name in ("target", "prediction", "reconstruction")])
+    np.testing.assert_allclose(drawn, expected.transpose(1, 2, 0) * 255, atol=1.0)
