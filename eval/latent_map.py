@@ -177,7 +177,7 @@ def run_latent_map(
     """
     writable_dir(out_dir)
     states, sampling = heldout_states(env, grid, max_states, seed)
-    pixels = render_states(env, states)
+    pixels = render_states(env, states, progress="rendering held-out states")
     latents = encode_frames(model, pixels, progress="encoding held-out states")
     decoded = decoded_frames(model, latents)
     states_t = latents.new_tensor(states)

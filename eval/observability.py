@@ -31,7 +31,7 @@ from torch.func import jvp
 from tqdm.auto import tqdm
 
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.rendering import encode_states
+from data_gen.rendering import render_states
 from eval.common import (
     add_heldout_state_args,
     base_parser,
@@ -44,6 +44,7 @@ from eval.common import (
     write_json,
 )
 from eval.latent_map import heldout_states
+from nvae.encoding import encode_frames
 from nvae.errors import exit_on_user_error
 from nvae.figures import heatmap_figure
 from nvae.metrics import jacobian_spectrum
@@ -93,7 +94,8 @@ def run_observability(
     ``metrics.json`` (see the module doc) and returns the metrics."""
     writable_dir(out_dir)
     states, sampling = heldout_states(env, grid, max_states, seed)
-    latents = encode_states(model, env, states, progress="encoding held-out states").to(model.device)
+    pixels = render_states(env, states, progress="rendering held-out states")
+    latents = encode_frames(model, pixels, progress="encoding held-out states").to(model.device)
     spectrum = jacobian_spectrum(decoder_jacobians(model.decoder, latents).cpu(), rtol)
     sv, rank, cond = spectrum.singular_values.numpy(), spectrum.rank.numpy(), spectrum.condition.numpy()
     latent_dim = sv.shape[1]

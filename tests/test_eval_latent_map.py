@@ -50,11 +50,14 @@ def test_run_latent_map_writes_figure_and_metrics(trained, tmp_path):
     assert saved["prediction_gain"] == pytest.approx(pixel_gain(predictions["prediction"], predictions["target"]))
 
 
-def test_latent_map_cli_end_to_end(trained, tiny_checkpoint, tmp_path):
+def test_latent_map_cli_end_to_end(trained, tiny_checkpoint, tmp_path, capsys):
     """--grid, --kl-sequences and --kl-steps reach the run: the local smoothness (k = 10) is that
-    of the 4 × 4 grid's latent means, the transition-prior KL that of 2 fresh sequences of 3 steps."""
+    of the 4 × 4 grid's latent means, the transition-prior KL that of 2 fresh sequences of 3 steps;
+    progress bars on stderr count the states rendered and the batches encoded."""
     metrics = latent_map.main([str(tiny_checkpoint), "--out", str(tmp_path / "lm"), "--grid", "4",
                                "--kl-sequences", "2", "--kl-steps", "3", "--tensorboard", str(tmp_path / "tb")])
+    err = capsys.readouterr().err
+    assert "rendering held-out states" in err and "encoding held-out states" in err
     saved = json.loads((tmp_path / "lm" / "metrics.json").read_text())
     for key in ["correlation_matrix", "axis_matching", "pearson", "r2", "local_smoothness", "transition_prior_kl",
                 "heldout_terms"]:

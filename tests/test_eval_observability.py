@@ -29,10 +29,14 @@ def test_observability_rank_drops_by_one_for_a_decoder_that_ignores_an_axis():
     assert torch.allclose(decoder_jacobians(full, latents[:1])[0], expected, atol=1e-6)
 
 
-def test_observability_cli_end_to_end(trained, tiny_checkpoint, tmp_path):
+def test_observability_cli_end_to_end(trained, tiny_checkpoint, tmp_path, capsys):
     """The singular values and ranks are those of the decoder Jacobians at the latent means of the
-    3 × 3 grid (relative tolerance 1e-3), and the histogram counts those ranks."""
+    3 × 3 grid (relative tolerance 1e-3), and the histogram counts those ranks; progress bars on
+    stderr count the states rendered, the batches encoded and the Jacobians."""
     observability.main([str(tiny_checkpoint), "--out", str(tmp_path), "--grid", "3"])
+    err = capsys.readouterr().err
+    assert "rendering held-out states" in err and "state/s" in err
+    assert "encoding held-out states" in err and "decoder Jacobians" in err
     saved = json.loads((tmp_path / "metrics.json").read_text())
     assert saved["num_states"] == 9 and (tmp_path / "observability.png").stat().st_size > 0
     model, env, _ = trained
