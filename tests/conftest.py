@@ -49,9 +49,19 @@ def tiny_train_args(tmp: Path) -> list[str]:
 
 
 def fast_train_args(tmp: Path, *extra: str) -> list[str]:
-    """The tiny run with last.ckpt every 2 steps, no validation and no evaluation, 6 steps."""
+    """The tiny run with last.ckpt every 2 steps, no validation and no control episodes, 6 steps
+    (with the fixture ``no_evaluation``, no evaluation after fit at all)."""
     return [*tiny_train_args(tmp), "--checkpoint.every_n_train_steps", "2", "--trainer.val_check_interval", "1000",
             "--eval_episodes", "0", "--trainer.max_steps", "6", *extra]
+
+
+@pytest.fixture
+def no_evaluation(monkeypatch) -> None:
+    """`train.py fit` skips the evaluation after fit (``eval.report.report_run``, mostly figure
+    drawing), for tests of the training alone; the tiny run's tests check the evaluation."""
+    import eval.report
+
+    monkeypatch.setattr(eval.report, "report_run", lambda *args, **kwargs: {})
 
 
 def assert_last_good_checkpoint(tmp: Path, step: int) -> None:

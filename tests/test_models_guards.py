@@ -73,7 +73,7 @@ def test_collapse_information_of_every_model(name, posterior):
     assert (information > 10 * CollapseMonitor().threshold).all(), information
 
 
-def test_posterior_collapse_is_warned_in_console_and_tensorboard(tmp_path):
+def test_posterior_collapse_is_warned_in_console_and_tensorboard(tmp_path, no_evaluation):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     args = fast_train_args(tmp_path, "--trainer.max_steps", "3", "--collapse.every_n_steps", "1",

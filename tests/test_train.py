@@ -158,14 +158,14 @@ def test_command_line_error_has_no_traceback(tmp_path):
 # ----- precision, step variants, processes -----
 
 
-def test_bf16_mixed_precision_trains_on_cpu(tmp_path):
+def test_bf16_mixed_precision_trains_on_cpu(tmp_path, no_evaluation):
     cli = main(fast_train_args(tmp_path, "--trainer.max_steps", "2", "--trainer.precision", "bf16-mixed"))
     assert cli.trainer.global_step == 2
     assert_last_good_checkpoint(tmp_path, 2)
 
 
 @pytest.mark.parametrize("variant", TRAINABLE_VARIANTS, ids=lambda v: v.name)
-def test_every_step_variant_trains_through_train_py(tmp_path, variant):
+def test_every_step_variant_trains_through_train_py(tmp_path, variant, no_evaluation):
     """experiments.pointmass_variants trains each variant with these arguments."""
     cli = main(fast_train_args(tmp_path, "--trainer.max_steps", "1", *variant.train_args()))
     assert cli.trainer.global_step == 1
