@@ -10,6 +10,9 @@ from benchmarks.machine import Timing
 
 
 def test_generation_benchmark_smoke(tmp_path):
+    """Three repeats on the point mass at smoke size: each repeat's ratios are taken from its own
+    timings (stolen time only raises a rate), the row's figures are the medians over the repeats,
+    and the table is written."""
     rows = generation.main(["--smoke", "--envs", "pointmass", "--repeats", "3", "--out", str(tmp_path)])
     summary = json.loads((tmp_path / "generation.json").read_text())
     (row,) = summary["rows"]

@@ -38,4 +38,5 @@ def test_results_go_to_the_resolved_out_and_their_paths_are_printed(tmp_path, mo
     out = tmp_path.resolve() / "results" / "bench"
     assert path == out / "part.json" and json.loads(path.read_text()) == {"rate": 2.5}
     assert (out / "part.md").read_text() == "| part | 2.5 |\n"
-    assert capsys.readouterr().out.splitlines() == ["| part | 2.5 |", f"wrote {out / 'part.json'} and {out / 'part.md'}"]
+    printed = capsys.readouterr().out.splitlines()
+    assert printed == ["| part | 2.5 |", f"wrote {out / 'part.json'} and {out / 'part.md'}"]

@@ -9,6 +9,9 @@ from benchmarks import training
 
 
 def test_training_benchmark_smoke(tmp_path):
+    """Two repeats at tiny sizes: the JSON is the returned summary, the best rates are the repeats'
+    best, the ratios and their medians come from each repeat's own pipeline and bare loop, and
+    the table is written."""
     summary = training.main([
         "--image-size", "16", "--episodes", "8", "--steps", "6", "--seq-len", "4", "--batch-size", "4",
         "--warmup", "1", "--timed-steps", "2", "--repeats", "2",

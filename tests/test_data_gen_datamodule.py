@@ -12,6 +12,9 @@ from nvae.errors import UserError
 
 @pytest.mark.parametrize("in_memory", [True, False])
 def test_datamodule_batches(tiny_dataset, in_memory):
+    """On the 4-episode dataset (3 train, 1 validation): Δt and sizes from its meta, 3 windows per
+    train episode, batches of uint8 pixels and float32 states and actions, and validation windows
+    in order from the held-out episode, in memory or memory-mapped."""
     dm = SequenceDataModule(episodes=4, steps=5, seed=3, seq_len=3, batch_size=2,
                             val_fraction=0.25, root=str(tiny_dataset.parent), workers=1,
                             in_memory=in_memory)

@@ -6,6 +6,8 @@ from data_gen.dataset import load_dataset
 
 
 def test_cli(tmp_path):
+    """The command records the dataset asked for and reports its speed; an unknown environment lists
+    the valid ones, zero episodes is refused."""
     out = tmp_path / "cli"
     done = run_python("-m", "data_gen", "--env", "pointmass", "--episodes", "2", "--steps", "3", "--seed", "1",
                       "--out", str(out), "--workers", "1")
@@ -15,7 +17,8 @@ def test_cli(tmp_path):
 
     bad = run_python("-m", "data_gen", "--env", "nope", "--episodes", "2", "--steps", "3", "--out", str(tmp_path / "x"))
     assert bad.returncode != 0 and "pointmass" in bad.stderr
-    bad = run_python("-m", "data_gen", "--env", "pointmass", "--episodes", "0", "--steps", "3", "--out", str(tmp_path / "y"))
+    bad = run_python("-m", "data_gen", "--env", "pointmass", "--episodes", "0", "--steps", "3",
+                     "--out", str(tmp_path / "y"))
     assert bad.returncode != 0 and "episodes" in bad.stderr
 
 

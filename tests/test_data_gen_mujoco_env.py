@@ -35,6 +35,8 @@ def _state_after(env, init_state: np.ndarray, action: torch.Tensor, steps: int =
 
 
 def test_specs_and_image(env):
+    """torchrl's spec check passes, the specs have the sizes of the state and action names, and the
+    middle state renders as a 64 × 64 uint8 image that is not blank."""
     check_env_specs(env)
     assert env.observation_spec["state"].shape == (len(env.state_names),)
     assert env.action_spec.shape == (len(env.action_names),)
@@ -44,6 +46,8 @@ def test_specs_and_image(env):
 
 
 def test_state_stays_within_limits(env):
+    """Random actions and full pushes from every corner keep the state inside its box, within 2% of
+    each side (joint limits are soft)."""
     slack = LIMIT_SLACK * (env.state_high - env.state_low)
     env.set_seed(1)
     states = [env.rollout(20)["next", "state"].numpy()]  # uniform random actions
@@ -54,6 +58,7 @@ def test_state_stays_within_limits(env):
 
 
 def test_same_seed_same_episode(env):
+    """Two environments of one seed, given the same actions, produce the same states and frames."""
     twin = type(env)(seed=5)
     env.set_seed(5)
     actions = torch.rand(3, len(env.action_names), generator=torch.Generator().manual_seed(0))
@@ -71,6 +76,8 @@ def test_same_seed_same_episode(env):
 
 
 def test_action_moves_state_along_its_axis(env):
+    """From the middle state, a full push of each action axis, either way, moves its own state axis
+    that way (at least 0.5% of its range) more than twice as far as any other."""
     size = env.state_high - env.state_low
     for axis in range(len(env.action_names)):
         for sign in (1.0, -1.0):

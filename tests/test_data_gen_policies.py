@@ -8,6 +8,8 @@ from data_gen.policies import ACTION_SCHEMES, sample_actions
 
 @pytest.mark.parametrize("scheme", ACTION_SCHEMES)
 def test_action_schemes(scheme):
+    """Each scheme draws float32 actions in [−1, 1], the same from the same seed; uniform actions
+    change by 2/3 per step on average, the random walk by less."""
     actions = sample_actions(scheme, np.random.default_rng(0), 500, 2)
     assert actions.shape == (500, 2) and actions.dtype == np.float32
     assert actions.min() >= -1 and actions.max() <= 1

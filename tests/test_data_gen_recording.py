@@ -87,6 +87,8 @@ def test_unfinished_dataset_with_other_arguments_is_refused(tmp_path):
 
 
 def test_dataset_records_ee_pos(tmp_path):
+    """A dataset of an arm records its end effectors' names and positions, (episodes, T + 1, 3 per
+    effector), equal to the forward kinematics of the recorded states."""
     from data_gen.kinematics import forward_kinematics
 
     out = generate_dataset("double_reacher", episodes=2, steps=3, seed=0, out=tmp_path / "dr",

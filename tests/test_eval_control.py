@@ -13,6 +13,8 @@ from eval.control import run_control
 
 
 def test_run_control_writes_figures_gif_and_metrics(trained, tmp_path):
+    """A PID run writes its figures, GIF and trajectories, every metric with the gains' units, and
+    the state-PID oracle on the same two pairs."""
     model, env, _ = trained
     run_control(model, env, tmp_path, controller="pid", episodes=2, horizon=3, kp=1.0, ki=0.1, kd=0.1, seed=0)
     saved = json.loads((tmp_path / "metrics.json").read_text())
@@ -35,6 +37,8 @@ def test_control_is_reproducible_from_seed(trained, tmp_path):
 
 
 def test_control_cli_end_to_end(tiny_checkpoint, tmp_path):
+    """The PID command uses the paper's gains (8, 2, 0.5 per latent width), clips every action to
+    --u-max, writes its figures with the oracle's, and logs to TensorBoard."""
     metrics = control.main([str(tiny_checkpoint), "--out", str(tmp_path), "--controller", "pid", "--episodes", "2",
                             "--horizon", "3", "--u-max", "0.5", "--tensorboard", str(tmp_path / "tb")])
     assert metrics["gains"]["kp"] == 8.0 and metrics["gains"]["ki"] == 2.0 and metrics["gains"]["kd"] == 0.5

@@ -19,6 +19,10 @@ def _expected_keys(name: str, posterior: str) -> set[str]:
 @pytest.mark.parametrize("posterior", POSTERIORS)
 @pytest.mark.parametrize("name", list(MODELS))
 def test_model_contract(name, posterior, tmp_path):
+    """Every model with every posterior: finite loss terms named as the configuration says, a
+    gradient on every parameter, the posterior's and the decoder's shapes, the same model and
+    loss from the same seed, and a checkpoint that restores the class, the options and the
+    outputs exactly."""
     batch = tiny_batch()
     model = tiny_model(name, posterior)
 

@@ -19,8 +19,8 @@ from nvae.metrics import reconstruction_gain
 def validate(checkpoint, callback, **trainer_options) -> tuple[L.Trainer, L.LightningModule]:
     """One validation batch of the checkpoint's model on its own dataset, with ``callback``."""
     model, data_hparams = load_checkpoint(checkpoint)
-    trainer = L.Trainer(callbacks=[callback], limit_val_batches=1, enable_progress_bar=False, enable_model_summary=False,
-                        accelerator="cpu", **{"logger": False, **trainer_options})
+    trainer = L.Trainer(callbacks=[callback], limit_val_batches=1, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu", **{"logger": False, **trainer_options})
     hparams = {k: v for k, v in data_hparams.items() if not k.startswith("_")}
     trainer.validate(model, datamodule=SequenceDataModule(**hparams), verbose=False)
     return trainer, model

@@ -4,7 +4,15 @@ checkpoint, no checkpoint of non-finite weights is written, and posterior collap
 
 import pytest
 import torch
-from conftest import MODELS, POSTERIORS, assert_last_good_checkpoint, error_line, fast_train_args, tiny_batch, tiny_model
+from conftest import (
+    MODELS,
+    POSTERIORS,
+    assert_last_good_checkpoint,
+    error_line,
+    fast_train_args,
+    tiny_batch,
+    tiny_model,
+)
 
 from models import NVAE
 from models.guards import CollapseMonitor, NumericalGuard, latent_information

@@ -23,6 +23,8 @@ def test_state_colors_follow_the_gradient_and_are_distinct():
 
 
 def test_figures_build(states):
+    """The latent map, trajectory and error figures have one panel per state axis (or one in all),
+    and a rollout frame puts three images side by side at the given scale."""
     latents = states.numpy() * 3
     low, high = [-0.3, -0.3], [0.3, 0.3]
     assert len(latent_map_figure(states, latents, low, high, ["x", "y"]).axes) == 2

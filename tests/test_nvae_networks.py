@@ -8,6 +8,8 @@ from nvae.networks import ConvDecoder, ConvEncoder, FourierFeatures
 
 @pytest.mark.parametrize("image_size, fourier_bands", [(16, 0), (64, 0), (16, 4)])
 def test_encoder_decoder_shapes(image_size, fourier_bands):
+    """The encoder maps (B, T, 3, H, W) images to (B, T, feature_dim) features and the decoder (B,
+    T, D) latents back to images, at 16 and 64 px, with and without the Fourier encoding."""
     encoder = ConvEncoder(image_size, feature_dim=32)
     decoder = ConvDecoder(latent_dim=3, image_size=image_size, fourier_bands=fourier_bands)
     features = encoder(torch.rand(2, 5, 3, image_size, image_size))

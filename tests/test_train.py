@@ -40,7 +40,8 @@ def test_tiny_run_writes_checkpoints_logs_and_eval(tiny_run, tmp_path):
     model, env, _ = load_model_and_env(tiny_run / "checkpoints" / best)
     again = run_control(model, env, tmp_path, episodes=2, horizon=100, oracle=False, gif=False)
     assert control["success_rate"] == again["success_rate"]
-    assert [e["final_error"] for e in control["per_episode"]] == pytest.approx([e["final_error"] for e in again["per_episode"]])
+    final_errors = [e["final_error"] for e in again["per_episode"]]
+    assert [e["final_error"] for e in control["per_episode"]] == pytest.approx(final_errors)
 
 
 def test_the_evaluated_checkpoint_has_the_refit_decoder_and_the_resumable_one_does_not(tiny_run):
@@ -80,6 +81,8 @@ def _fast_dev_run(tmp: Path, *extra: str):
 
 @pytest.mark.parametrize("name", ["NVAE", "VAE", "VRNN", "E2C"])
 def test_train_fast_dev_run_every_model(name, data_root):
+    """One batch of train.py trains each model class named by --model (a flow or full-covariance
+    posterior)."""
     model = _fast_dev_run(data_root, "--model", name, "--model.posterior", "flow" if name == "NVAE" else "full")
     assert type(model).__name__ == name
 
@@ -93,6 +96,7 @@ def test_every_posterior_trains_in_bf16_mixed_precision(name, posterior, data_ro
 
 @pytest.mark.parametrize("config", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.stem)
 def test_train_fast_dev_run_every_config(config, data_root):
+    """One batch of train.py with each file of configs/ trains the model class the file names."""
     model = _fast_dev_run(data_root, "--config", str(config))
     assert type(model).__module__ == f"models.{config.stem}"
 
