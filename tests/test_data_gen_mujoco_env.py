@@ -46,8 +46,8 @@ def test_specs_and_image(env):
 
 
 def test_state_stays_within_limits(env):
-    """Random actions and full pushes from every corner keep the state inside its box, within 2% of
-    each side (joint limits are soft)."""
+    """Random actions, and five full pushes outward from the lowest and from the highest corner,
+    keep the state inside its box, within 2% of each side (joint limits are soft)."""
     slack = LIMIT_SLACK * (env.state_high - env.state_low)
     env.set_seed(1)
     states = [env.rollout(20)["next", "state"].numpy()]  # uniform random actions
