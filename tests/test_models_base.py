@@ -70,3 +70,42 @@ def test_model_contract(name, posterior, tmp_path):
     assert all(torch.equal(original[k], again[k]) for k in original)
     torch.testing.assert_close(x_a, x_b, rtol=0, atol=0)
     torch.testing.assert_close(model.decode(x_a), restored.decode(x_a), rtol=0, atol=0)
+
+
+def test_each_submodule_trains_at_its_own_learning_rate():
+    """The decoder at decoder_lr, the NVAE's transition at transition_lr, every other parameter at
+    lr, and each parameter in exactly one Adam group."""
+    from models import NVAE
+
+    model = NVAE(image_size=16, encoder_channels=(8, 16), decoder_channels=(16, 8), feature_dim=32,
+                 lr=1e-3, decoder_lr=3e-3, transition_lr=1e-4)
+    groups = model.configure_optimizers().param_groups
+    lr_of = {id(p): group["lr"] for group in groups for p in group["params"]}
+    assert sum(len(group["params"]) for group in groups) == len(lr_of) == len(list(model.parameters()))
+    assert {lr_of[id(p)] for p in model.transition.parameters()} == {1e-4}
+    assert {lr_of[id(p)] for p in model.decoder.parameters()} == {3e-3}
+    assert {lr_of[id(p)] for p in [*model.encoder.parameters(), *model.posterior.parameters()]} == {1e-3}
+
+
+def test_validation_re_estimates_the_batch_norm_statistics_on_training_frames(tmp_path):
+    """Before validation the encoder's running statistics become the mean and variance of its
+    features on the training frames, whatever the running averages held before."""
+    from data_gen import SequenceDataModule
+    from models import NVAE
+    from nvae.images import pixels_to_tensor
+
+    datamodule = SequenceDataModule(episodes=8, steps=6, image_size=16, seq_len=4, batch_size=4, val_fraction=0.25,
+                                    root=str(tmp_path), workers=1)
+    model = NVAE(image_size=16, encoder_channels=(8, 16), decoder_channels=(16, 8), feature_dim=32)
+    norm = model.encoder.head[2]
+    norm.running_mean.fill_(5.0)
+    norm.running_var.fill_(9.0)
+    trainer = L.Trainer(logger=False, enable_progress_bar=False, enable_checkpointing=False, limit_val_batches=1,
+                        enable_model_summary=False)
+    trainer.validate(model, datamodule=datamodule, verbose=False)
+    pixels = datamodule.train_episodes()["pixels"].flatten(0, 1)  # 42 frames: all of them are used
+    with torch.no_grad():
+        images = pixels_to_tensor(pixels).contiguous(memory_format=torch.channels_last)
+        features = model.encoder.head[:2](model.encoder.convs(images))
+    torch.testing.assert_close(norm.running_mean, features.mean(0), atol=1e-5, rtol=1e-4)
+    torch.testing.assert_close(norm.running_var, features.var(0), atol=1e-5, rtol=1e-4)

@@ -2,6 +2,7 @@
 
 import shutil
 
+import pytest
 import torch
 
 from data_gen.datamodule import SequenceDataModule
@@ -17,12 +18,16 @@ def _frames(checkpoint) -> torch.Tensor:
     return datamodule.train_episodes()["pixels"].flatten(0, 1)
 
 
-def test_refit_draws_better_leaves_the_rest_alone_and_is_done_once(tiny_checkpoint, tmp_path):
+@pytest.mark.parametrize("precision", ["32-true", "bf16-mixed"])
+def test_refit_draws_better_leaves_the_rest_alone_and_is_done_once(tiny_checkpoint, tmp_path, precision):
+    """In either precision the refit decoder draws better than the trained one, the rest of the
+    model is untouched, and a second call finds the record and rewrites nothing."""
     path = tmp_path / "model.ckpt"
     shutil.copy(tiny_checkpoint, path)
     frames = _frames(tiny_checkpoint)
     trained, _ = load_checkpoint(path)
-    record = refit_checkpoint(path, frames, frames, steps=60)
+    record = refit_checkpoint(path, frames, frames, steps=60, precision=precision)
+    assert record["precision"] == precision
     assert record["val_reconstruction_gain_after"] > record["val_reconstruction_gain_before"] + 0.1
 
     refit, _ = load_checkpoint(path)  # rebuilt from the rewritten hyper-parameters
@@ -35,6 +40,6 @@ def test_refit_draws_better_leaves_the_rest_alone_and_is_done_once(tiny_checkpoi
             torch.testing.assert_close(value, trained.state_dict()[name], rtol=0, atol=0)
 
     written = path.stat().st_mtime_ns
-    assert refit_checkpoint(path, frames, frames, steps=60) == record
+    assert refit_checkpoint(path, frames, frames, steps=60, precision=precision) == record
     assert path.stat().st_mtime_ns == written
     assert torch.load(path, weights_only=True)[RECORD_KEY] == record

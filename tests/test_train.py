@@ -22,6 +22,7 @@ from eval.control import run_control
 from models import decoder_refit, load_checkpoint
 from models.resume import LAST_FILE
 from nvae.errors import UserError
+import train
 from train import main
 
 
@@ -227,3 +228,14 @@ def test_environment_settings_apply_and_the_command_line_overrides_them(tmp_path
             main(["fit", "--data.env", "reacher2", *extra, "--print_config"])
         config = yaml.safe_load(capsys.readouterr().out)
         assert config["data"]["steps"] == 17 and config["trainer"]["max_steps"] == steps
+
+
+@pytest.mark.parametrize("amx, avx512_bf16, expected", [(True, False, "bf16-mixed"), (False, True, "bf16-mixed"),
+                                                        (False, False, "32-true")])
+def test_training_runs_in_bf16_only_where_the_cpu_computes_bf16(monkeypatch, amx, avx512_bf16, expected):
+    """On a machine without CUDA the default precision is bf16 mixed exactly where the CPU has AMX
+    tiles or AVX-512 BF16."""
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: amx, raising=False)
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: avx512_bf16, raising=False)
+    assert train.default_precision() == expected
