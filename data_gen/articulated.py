@@ -10,9 +10,6 @@ draws a valid configuration uniformly and the simulator's joint limits keep it t
 ``data_gen.kinematics`` builds a pytorch-kinematics chain from the same MJCF text.
 """
 
-import tempfile
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import torch
@@ -56,11 +53,8 @@ class ArticulatedEnv(MujocoEnv):
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
-        with tempfile.TemporaryDirectory() as tmp:  # MujocoEnv compiles from a file
-            path = Path(tmp) / "model.xml"
-            path.write_text(mjcf)
-            super().__init__(path, image_size=image_size, camera=camera,
-                             frame_skip=frame_skip, seed=seed, device=device)
+        super().__init__(xml=mjcf, image_size=image_size, camera=camera, frame_skip=frame_skip,
+                         seed=seed, device=device)
         self.mjcf = mjcf
         self._qpos_adr = self._check_joints()
         for site in self.end_effectors:

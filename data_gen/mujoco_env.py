@@ -27,10 +27,18 @@ class MujocoEnv(EnvBase):
     """Base class for MJCF robots seen by a fixed camera.
 
     Subclasses set the class attributes ``state_names``, ``action_names``, ``state_low``,
-    ``state_high`` and implement :meth:`read_state` and :meth:`write_state`.
+    ``state_high`` and implement :meth:`read_state` and :meth:`write_state`. Their constructor
+    takes keyword arguments only, each with a default (``image_size``, ``seed`` and ``device``
+    at least): the registry builds them by name (``data_gen.registry``; ``docs/own_robot.md``).
+
+    The model is given either as a file (``xml_path``) or as text (``xml``, with any files it
+    includes in ``assets``); every actuator must be ``ctrllimited`` with ``ctrlrange="-1 1"``.
 
     Arguments:
-        xml_path: path of the MJCF model; its actuators take controls in [-1, 1].
+        xml_path: path of the MJCF model.
+        xml: the MJCF model as text, instead of ``xml_path``.
+        assets: files the text includes or loads (meshes, textures, ``<include>`` files), by
+            the name it uses for them, e.g. ``{"./common/materials.xml": b"<mujoco>..."}``.
         image_size: side H = W of the rendered square image, in pixels.
         camera: name of the MJCF camera that renders observations.
         frame_skip: physics steps per action; ``dt = frame_skip * model.opt.timestep``.
@@ -49,8 +57,10 @@ class MujocoEnv(EnvBase):
 
     def __init__(
         self,
-        xml_path: str | Path,
+        xml_path: str | Path | None = None,
         *,
+        xml: str | None = None,
+        assets: dict[str, bytes] | None = None,
         image_size: int = 64,
         camera: str = "top",
         frame_skip: int = 1,
@@ -58,7 +68,10 @@ class MujocoEnv(EnvBase):
         device: str | torch.device = "cpu",
     ) -> None:
         super().__init__(device=device)
-        self._model = _load_model(Path(xml_path), image_size, self.tessellation)
+        if (xml_path is None) == (xml is None):
+            raise ValueError(f"{type(self).__name__}: give the MJCF model as xml_path or as xml, not both or neither")
+        source = type(self).__name__ if xml_path is None else str(xml_path)
+        self._model = _load_model(xml_path, xml, assets, image_size, self.tessellation)
         self._data = mujoco.MjData(self._model)
         self._scratch = mujoco.MjData(self._model)  # for render_state, leaves the episode alone
         self._renderer: mujoco.Renderer | None = None
@@ -68,13 +81,13 @@ class MujocoEnv(EnvBase):
         self._rng = np.random.default_rng(seed)
         if self._model.nu != len(self.action_names):
             raise ValueError(
-                f"{xml_path} has {self._model.nu} actuators, expected {len(self.action_names)}"
+                f"{source} has {self._model.nu} actuators, expected {len(self.action_names)}"
             )
         model = self._model  # MuJoCo must clamp every control to [-1, 1] (see advance)
         in_range = np.array_equal(model.actuator_ctrlrange, np.tile([-1.0, 1.0], (model.nu, 1)))
         clamps = not model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CLAMPCTRL
         if not (model.actuator_ctrllimited.all() and in_range and clamps):
-            raise ValueError(f"{xml_path}: every actuator must be ctrllimited with ctrlrange=\"-1 1\"")
+            raise ValueError(f"{source}: every actuator must be ctrllimited with ctrlrange=\"-1 1\"")
         self._make_specs()
 
     # ----- what a subclass provides -------------------------------------------------------
@@ -250,11 +263,15 @@ class MujocoEnv(EnvBase):
 COARSE_TESSELLATION = (12, 6)
 
 
-def _load_model(xml_path: Path, image_size: int, tessellation: tuple[int, int] | None) -> mujoco.MjModel:
-    """Compile the MJCF with cheap software-rendering settings for ``image_size`` images: no
-    shadows, no multisampling, an offscreen buffer of the image size, and ``tessellation``
-    (slices, stacks) where given."""
-    model = mujoco.MjModel.from_xml_path(str(xml_path))
+def _load_model(xml_path: str | Path | None, xml: str | None, assets: dict[str, bytes] | None, image_size: int,
+                tessellation: tuple[int, int] | None) -> mujoco.MjModel:
+    """Compile the MJCF (the file ``xml_path``, or the text ``xml`` with its ``assets``) with
+    cheap software-rendering settings for ``image_size`` images: no shadows, no multisampling,
+    an offscreen buffer of the image size, and ``tessellation`` (slices, stacks) where given."""
+    if xml is None:
+        model = mujoco.MjModel.from_xml_path(str(xml_path))
+    else:
+        model = mujoco.MjModel.from_xml_string(xml, assets or {})
     model.vis.quality.shadowsize = 0
     model.vis.quality.offsamples = 0
     if tessellation is not None:
