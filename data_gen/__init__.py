@@ -1,6 +1,7 @@
 """MuJoCo environments, the random action scheme and the on-disk sequence datasets.
 
-``make_env`` / ``ENVS`` pick an environment by name; ``generate_dataset``
+``make_env`` picks an environment by name (a built-in one of ``ENVS``, ``dmc:DOMAIN`` or
+``package.module:Class``, see ``data_gen.registry``); ``generate_dataset``
 (``data_gen.recording``) / ``load_dataset`` write and read the format documented in
 ``data_gen.dataset``; ``SequenceDataModule`` serves training windows from it. Everything but
 the registry is imported on first use, so the CLI answers bad arguments at once and rendering

@@ -4,6 +4,10 @@
         [--workers W] [--shard i/n] [--image-size 64] [--actions random_walk|uniform]
         [--chunk-episodes 8]
 
+NAME is a built-in environment (``pointmass``, ``reacher2``, ...), ``dmc:DOMAIN`` (a dm_control
+suite domain, ``data_gen.dmc``) or ``package.module:Class`` (your own ``MujocoEnv`` subclass,
+``docs/own_robot.md``); see ``data_gen.registry``.
+
 ``--workers W`` renders in W processes (this one and W - 1 forked workers). A killed run
 leaves ``DIR.partial/``, never ``DIR``: the same command again continues from the finished
 chunks and gives the same data as an uninterrupted run. ``--shard i/n`` records only shard
@@ -19,7 +23,7 @@ import time
 from pathlib import Path
 
 from data_gen.policies import ACTION_SCHEMES
-from data_gen.registry import ENVS
+from data_gen.registry import NAME_FORMS, UnknownEnvError, import_path
 from data_gen.workers import start_worker_server
 from nvae.errors import OneLineArgumentParser, exit_on_user_error
 
@@ -35,7 +39,7 @@ def shard(text: str) -> tuple[int, int]:
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     """Command-line arguments; bad values exit with status 2 and a one-line message."""
     parser = OneLineArgumentParser(prog="python -m data_gen", description=__doc__.splitlines()[0])
-    parser.add_argument("--env", required=True, help=f"one of: {', '.join(sorted(ENVS))}")
+    parser.add_argument("--env", required=True, help=f"the environment: {NAME_FORMS}")
     parser.add_argument("--episodes", type=int, required=True, help="number of episodes N")
     parser.add_argument("--steps", type=int, required=True, help="actions per episode T")
     parser.add_argument("--seed", type=int, default=0, help="dataset seed")
@@ -49,8 +53,10 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--chunk-episodes", type=int, default=8,
                         help="episodes per atomically written chunk (same for every shard)")
     args = parser.parse_args(argv)
-    if args.env not in ENVS:
-        parser.error(f"unknown env {args.env!r}; valid names: {', '.join(sorted(ENVS))}")
+    try:
+        import_path(args.env)  # the form only: a module:Class is imported by generate_dataset
+    except UnknownEnvError as error:
+        parser.error(str(error))
     for name in ("episodes", "steps", "workers", "image_size", "chunk_episodes"):
         if getattr(args, name) < 1:
             parser.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")

@@ -43,7 +43,7 @@ from data_gen.dataset import (
 )
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.policies import ACTION_SCHEMES, sample_actions, scheme_description
-from data_gen.registry import ENVS, make_env
+from data_gen.registry import env_class, make_env
 from data_gen.workers import worker_pool
 from nvae.errors import UserError
 
@@ -103,7 +103,8 @@ def generate_dataset(
     chunks already in ``out.partial`` (see the module docstring).
 
     Arguments:
-        env: registry name of the environment (see ``data_gen.ENVS``).
+        env: the environment's name (a built-in name, ``dmc:DOMAIN`` or
+            ``package.module:Class``, see ``data_gen.registry``), recorded in ``meta.json``.
         episodes: number of episodes N.
         steps: actions per episode T (each episode has T+1 frames).
         seed: dataset seed; episode i uses ``SeedSequence([seed, i])``.
@@ -169,8 +170,7 @@ def generate_dataset(
 def _check_arguments(env: str, actions: str, shard: tuple[int, int] | None, out: Path,
                      **counts: int) -> None:
     """Raise a UserError naming the first bad argument of :func:`generate_dataset`."""
-    if env not in ENVS:
-        raise UserError(f"unknown env {env!r}; valid names: {', '.join(sorted(ENVS))}")
+    env_class(env)  # an UnknownEnvError (a UserError) names what is wrong with the name
     if actions not in ACTION_SCHEMES:
         raise UserError(f"unknown action scheme {actions!r}; valid schemes: {', '.join(ACTION_SCHEMES)}")
     for name, value in counts.items():

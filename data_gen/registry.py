@@ -1,13 +1,26 @@
-"""Environments by name, as lazily imported ``"module:Class"`` strings.
+"""Environments by name: the built-in robots, dm_control suite domains and your own classes.
 
-Importing this module is cheap (no MuJoCo, torch or torchrl), so the CLI can check its
-arguments before the heavy imports.
+``--data.env`` (``python -m data_gen --env``) takes three forms of name:
+
+* a built-in name, a key of ``ENVS`` (``pointmass``, ``reacher2``, ...);
+* ``dmc:DOMAIN``, a dm_control suite domain of ``DMC_DOMAINS`` (``dmc:point_mass``,
+  ``dmc:reacher``), built from the domain's own MJCF (``data_gen.dmc``);
+* ``package.module:Class``, any subclass of ``data_gen.mujoco_env.MujocoEnv`` that Python can
+  import (its directory on ``sys.path``, e.g. through ``PYTHONPATH``), see ``docs/own_robot.md``.
+
+Every name stands for a ``"module:Class"`` string that is imported on first use, so importing
+this module is cheap (no MuJoCo, torch or torchrl) and the CLI can check its arguments before
+the heavy imports. The name itself is what datasets (``meta.json``'s ``env``) and checkpoints
+(the DataModule's ``env`` hyper-parameter) record, so an evaluation rebuilds the environment
+from the checkpoint alone (a user's module must be importable there too).
 """
 
 from __future__ import annotations
 
 import importlib
 from typing import TYPE_CHECKING
+
+from nvae.errors import UserError
 
 if TYPE_CHECKING:
     from data_gen.mujoco_env import MujocoEnv
@@ -26,36 +39,95 @@ ENVS: dict[str, str] = {
     "fetch": "data_gen.fetch:FetchEnv",
 }
 
+DMC_PREFIX = "dmc:"
+DMC_DOMAINS: dict[str, str] = {
+    "point_mass": "data_gen.dmc:PointMassDmcEnv",
+    "reacher": "data_gen.dmc:ReacherDmcEnv",
+}
+
+NAME_FORMS = (f"a built-in name ({', '.join(sorted(ENVS))}), "
+              f"{DMC_PREFIX}DOMAIN for a dm_control suite domain "
+              f"({', '.join(DMC_PREFIX + domain for domain in sorted(DMC_DOMAINS))}), "
+              "or package.module:Class for your own MujocoEnv subclass")
+
+
+class UnknownEnvError(UserError, ValueError):
+    """An environment name that names no environment (a :class:`nvae.errors.UserError`, so
+    entry points report it on one line)."""
+
+
+def import_path(name: str) -> str:
+    """The ``"module:Class"`` string that the environment name ``name`` stands for.
+
+    Checks the form of the name only; nothing is imported.
+
+    Raises:
+        UnknownEnvError: ``name`` is none of the three forms (the message lists them), or an
+        unknown dm_control domain.
+    """
+    if name in ENVS:
+        return ENVS[name]
+    if name.startswith(DMC_PREFIX):
+        domain = name[len(DMC_PREFIX):]
+        if domain not in DMC_DOMAINS:
+            raise UnknownEnvError(f"unknown dm_control domain {domain!r} in env {name!r}; available: "
+                                  f"{', '.join(DMC_PREFIX + d for d in sorted(DMC_DOMAINS))} "
+                                  "(a new domain is a subclass of data_gen.dmc.DmcEnv)")
+        return DMC_DOMAINS[domain]
+    module, colon, cls = name.partition(":")
+    if colon and all(part.isidentifier() for part in module.split(".")) and cls.isidentifier():
+        return name
+    raise UnknownEnvError(f"unknown env {name!r}; valid names: {NAME_FORMS}")
+
 
 def env_class(name: str) -> type[MujocoEnv]:
-    """The environment class registered under ``name``.
+    """The environment class that ``name`` names (see the module docstring).
 
     Arguments:
-        name: a key of ``ENVS``.
+        name: a built-in name, ``dmc:DOMAIN`` or ``package.module:Class``.
 
     Returns:
         the class, imported on first use.
 
     Raises:
-        ValueError: ``name`` is not registered (the message lists the valid names).
+        UnknownEnvError: ``name`` names no environment: an unknown name, a module that cannot
+        be imported, a class that is missing or not a ``MujocoEnv`` subclass.
     """
-    if name not in ENVS:
-        raise ValueError(f"unknown env {name!r}; valid names: {', '.join(sorted(ENVS))}")
-    module, cls = ENVS[name].split(":")
-    return getattr(importlib.import_module(module), cls)
+    module_name, _, class_name = import_path(name).partition(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as error:
+        if error.name is None or not (module_name + ".").startswith(error.name + "."):
+            raise  # the module exists but imports something missing: its own traceback says what
+        raise UnknownEnvError(f"env {name!r}: cannot import module {module_name!r} ({error}); "
+                              "is its directory on PYTHONPATH?") from None
+    cls = getattr(module, class_name, None)
+    if cls is None:
+        raise UnknownEnvError(f"env {name!r}: module {module_name!r} has no {class_name!r}")
+    from data_gen.mujoco_env import MujocoEnv  # heavy (torchrl): only once a class is found
+
+    if not (isinstance(cls, type) and issubclass(cls, MujocoEnv)):
+        raise UnknownEnvError(f"env {name!r}: {class_name!r} is not a subclass of data_gen.mujoco_env.MujocoEnv")
+    return cls
 
 
 def make_env(name: str, **kwargs) -> MujocoEnv:
-    """Construct the environment registered under ``name``.
+    """Construct the environment that ``name`` names.
 
     Arguments:
-        name: a key of ``ENVS``.
+        name: a built-in name, ``dmc:DOMAIN`` or ``package.module:Class``.
         **kwargs: constructor arguments (e.g. ``image_size``, ``seed``).
 
     Returns:
         a new environment.
 
     Raises:
-        ValueError: ``name`` is not registered (the message lists the valid names).
+        UnknownEnvError: ``name`` names no environment (see :func:`env_class`).
     """
     return env_class(name)(**kwargs)
+
+
+def file_name(name: str) -> str:
+    """``name`` as part of a file or directory name: ``dmc:point_mass`` -> ``dmc_point_mass``,
+    ``my_robots.arm:ArmEnv`` -> ``my_robots.arm_ArmEnv``; built-in names are unchanged."""
+    return name.replace(":", "_")
