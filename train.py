@@ -7,7 +7,11 @@
     python train.py fit --help           # every option
 
 ``--data.env NAME`` reads that environment's settings from ``configs/envs/NAME.yaml`` first (as
-the first ``--config``), so every option given here overrides them.
+the first ``--config``), so every option given here overrides them; NAME is a built-in name,
+``dmc:DOMAIN`` (a dm_control suite domain, settings in ``configs/envs/dmc_DOMAIN.yaml``) or
+``package.module:Class`` (your own robot, ``docs/own_robot.md``; no settings file, pass yours
+with ``--config``). ``--data.path DIR`` trains on an existing dataset directory instead (format in
+``data_gen.dataset``), with the settings of the environment its ``meta.json`` names, if any.
 
 LightningCLI conventions: ``--model`` picks a class from ``models`` (NVAE, VAE, VRNN, E2C; each takes
 ``--model.posterior diagonal|full|flow``), ``--data.*`` configures the
@@ -39,7 +43,9 @@ from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
 from data_gen import SequenceDataModule
-from data_gen.registry import env_class
+from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_dt, data_image_size
+from data_gen.dataset import read_meta
+from data_gen.registry import DMC_PREFIX, ENVS, file_name
 from models import LatentModel, decoder_refit, model_classes
 from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState, prepare_fit
@@ -74,22 +80,21 @@ CALLBACK_DEFAULTS = [
 PLUGINS_DEFAULT = [{"class_path": "models.resume.AtomicCheckpointIO"}]
 
 ENV_CONFIGS = Path(__file__).resolve().parent / "configs" / "envs"
-DEFAULT_ENV = "pointmass"
 
 
-def env_of(args: list[str]) -> str:
-    """The environment a command line trains on: the last ``--data.env`` given, else the last
-    ``data.env`` of its ``--config`` files, else the default."""
-    env, configs = None, []
+def data_option(args: list[str], key: str) -> str | None:
+    """The last value of ``--data.KEY`` on a command line, else of ``data.KEY`` in its last
+    ``--config`` file that sets it; None if neither does."""
+    value, configs = None, []
     for i, arg in enumerate(args):
         name, equals, inline = arg.partition("=")
-        value = inline if equals else (args[i + 1] if i + 1 < len(args) else "")
-        if name == "--data.env":
-            env = value
+        given = inline if equals else (args[i + 1] if i + 1 < len(args) else "")
+        if name == f"--data.{key}":
+            value = given
         elif name in ("--config", "-c"):
-            configs.append(value)
-    if env is not None:
-        return env
+            configs.append(given)
+    if value is not None:
+        return value
     import yaml
 
     for path in reversed(configs):
@@ -97,27 +102,42 @@ def env_of(args: list[str]) -> str:
             data = (yaml.safe_load(Path(path).read_text()) or {}).get("data")
         except (OSError, yaml.YAMLError, AttributeError):
             continue  # the CLI reports an unreadable config itself
-        if isinstance(data, dict) and "env" in data:
-            return str(data["env"])
-    return DEFAULT_ENV
+        if isinstance(data, dict) and data.get(key) is not None:
+            return str(data[key])
+    return None
+
+
+def env_of(args: list[str]) -> str | None:
+    """The environment a command line trains on: the last ``--data.env`` given (or set in its
+    ``--config`` files), else that of the dataset ``--data.path`` names (None if it names none,
+    or if it cannot be read: the DataModule reports that), else the default."""
+    env, path = data_option(args, "env"), data_option(args, "path")
+    if env is not None or path is None:
+        return env or DEFAULT_ENV
+    try:
+        return read_meta(path).get("env")
+    except UserError:
+        return None
+
+
+def env_config(env: str | None) -> Path | None:
+    """The settings file of an environment: ``configs/envs/NAME.yaml`` for a built-in name,
+    ``configs/envs/dmc_DOMAIN.yaml`` for ``dmc:DOMAIN``; None for ``package.module:Class`` (pass
+    your own with ``--config``), for no environment, and where the file does not exist."""
+    if env is None or not (env in ENVS or env.startswith(DMC_PREFIX)):
+        return None
+    path = ENV_CONFIGS / f"{file_name(env)}.yaml"
+    return path if path.is_file() else None
 
 
 def with_env_config(args: list[str]) -> list[str]:
-    """``fit`` arguments with the environment's settings (``configs/envs/<env>.yaml``) read
-    first, as the first ``--config``, so that every option given on the command line or in
-    another config file overrides them."""
+    """``fit`` arguments with the environment's settings (:func:`env_config`) read first, as the
+    first ``--config``, so that every option given on the command line or in another config
+    file overrides them."""
     if not args or args[0] != "fit":
         return args
-    path = ENV_CONFIGS / f"{env_of(args[1:])}.yaml"
-    return ["fit", "--config", str(path), *args[1:]] if path.is_file() else args
-
-
-def env_dt(env: str) -> float:
-    return env_class(env)().dt
-
-
-def env_action_dim(env: str) -> int:
-    return len(env_class(env).action_names)
+    path = env_config(env_of(args[1:]))
+    return ["fit", "--config", str(path), *args[1:]] if path is not None else args
 
 
 def model_names() -> list[str]:
@@ -163,9 +183,9 @@ class TrainCLI(LightningCLI):
                 "trainer.plugins": PLUGINS_DEFAULT,
             }
         )
-        parser.link_arguments("data.image_size", "model.init_args.image_size")
-        parser.link_arguments("data.env", "model.init_args.dt", compute_fn=env_dt)
-        parser.link_arguments("data.env", "model.init_args.action_dim", compute_fn=env_action_dim)
+        parser.link_arguments(("data.image_size", "data.path"), "model.init_args.image_size", compute_fn=data_image_size)
+        parser.link_arguments(("data.env", "data.path"), "model.init_args.dt", compute_fn=data_dt)
+        parser.link_arguments(("data.env", "data.path"), "model.init_args.action_dim", compute_fn=data_action_dim)
         parser.add_lightning_class_args(LastCheckpoint, "checkpoint")
         parser.add_lightning_class_args(CollapseMonitor, "collapse")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")

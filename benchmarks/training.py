@@ -36,12 +36,11 @@ import lightning as L
 import torch
 
 from data_gen import SequenceDataModule
-from data_gen.datamodule import WindowDataset
+from data_gen.datamodule import WindowDataset, data_action_dim, data_dt
 from benchmarks.machine import StealMeter, machine, steal_text, write_results
 from models import NVAE
 from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState
-from train import env_action_dim, env_dt
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -50,7 +49,7 @@ def build_model(args: argparse.Namespace, **overrides) -> NVAE:
     """The default NVAE for the benchmark's environment and image size (with the NVAE arguments
     ``overrides``), seeded identically."""
     torch.manual_seed(0)
-    return NVAE(image_size=args.image_size, dt=env_dt(args.env), action_dim=env_action_dim(args.env), **overrides)
+    return NVAE(image_size=args.image_size, dt=data_dt(args.env), action_dim=data_action_dim(args.env), **overrides)
 
 
 def in_memory_batches(datamodule: SequenceDataModule, count: int, seed: int = 0) -> list[dict[str, torch.Tensor]]:

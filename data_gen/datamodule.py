@@ -26,7 +26,38 @@ from torch.utils.data import DataLoader, Dataset
 
 from data_gen.dataset import dataset_name, load_dataset
 from data_gen.recording import generate_dataset
+from data_gen.registry import env_class
 from nvae.errors import UserError
+
+DEFAULT_ENV = "pointmass"
+
+
+def data_dt(env: str | None, path: str | None = None) -> float:
+    """Seconds per action Δt of the data a run trains on: the dataset's at ``path`` where given,
+    else the environment's (default ``pointmass``)."""
+    if path is not None:
+        return float(checked_meta(path)["dt"])
+    return env_class(env or DEFAULT_ENV)().dt
+
+
+def data_action_dim(env: str | None, path: str | None = None) -> int:
+    """Action size A of the data a run trains on: the dataset's at ``path`` where given, else the
+    environment's (default ``pointmass``)."""
+    if path is not None:
+        return len(checked_meta(path)["action_names"])
+    return len(env_class(env or DEFAULT_ENV).action_names)
+
+
+def data_image_size(image_size: int, path: str | None) -> int:
+    """Image side of the data a run trains on: the dataset's at ``path`` where given, else
+    ``image_size``."""
+    return int(checked_meta(path)["image_size"]) if path is not None else image_size
+
+
+def checked_meta(path: str) -> dict:
+    """The ``meta.json`` of the dataset at ``path``, after :func:`data_gen.dataset.load_dataset`'s
+    checks but the checksums (a one-line UserError for any problem)."""
+    return load_dataset(path, verify=False)[1]
 
 
 class WindowDataset(Dataset):
@@ -81,10 +112,19 @@ def batch_as_is(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
 
 
 class SequenceDataModule(LightningDataModule):
-    """Generates (once, cached under ``root``) and serves windows of recorded episodes.
+    """Generates (once, cached under ``root``) and serves windows of recorded episodes, or
+    serves those of an existing dataset directory (``path``).
+
+    With ``path``, nothing is generated: the dataset there (written by ``python -m data_gen``
+    or from your own recordings, format in ``data_gen.dataset``) is checked as a generated one
+    is, and its ``meta.json`` gives the environment (None where it names none), the image size,
+    the episode count and length, the seed and the action scheme, which replace the arguments
+    of those names in this module's hyper-parameters (and so in the checkpoints).
 
     Arguments:
-        env: registry name of the environment (see ``data_gen.ENVS``).
+        env: the environment: a built-in name, ``dmc:DOMAIN`` or ``package.module:Class`` (see
+            ``data_gen.registry``); default ``pointmass``, or with ``path`` the dataset's own
+            (giving another one is an error).
         episodes: number of recorded episodes N.
         steps: actions per episode T.
         seed: dataset seed.
@@ -100,11 +140,16 @@ class SequenceDataModule(LightningDataModule):
             memory-mapped files, for datasets larger than RAM).
         verify: check the dataset's sha256 checksums in ``setup`` (one read of the whole
             dataset); sizes, shapes, dtypes and counts are always checked.
+        path: an existing dataset directory to train on instead of generating one.
+
+    Raises:
+        UserError: a non-positive count, or a ``path`` that holds no dataset or one of another
+        env than ``env``.
     """
 
     def __init__(
         self,
-        env: str = "pointmass",
+        env: str | None = None,
         episodes: int = 1000,
         steps: int = 30,
         seed: int = 0,
@@ -118,6 +163,7 @@ class SequenceDataModule(LightningDataModule):
         num_workers: int = 0,
         in_memory: bool = True,
         verify: bool = True,
+        path: str | None = None,
     ) -> None:
         super().__init__()
         for name, value in {"episodes": episodes, "steps": steps, "seq_len": seq_len,
@@ -128,6 +174,15 @@ class SequenceDataModule(LightningDataModule):
             raise UserError(f"--data.num_workers must be >= 0, got {num_workers}")
         if not 0 <= val_fraction < 1:
             raise UserError(f"--data.val_fraction must be in [0, 1), got {val_fraction}")
+        if path is None:
+            env = env or DEFAULT_ENV
+        else:  # the dataset's own values, recorded below by save_hyperparameters (it reads these locals)
+            meta = checked_meta(path)  # setup verifies the checksums too
+            if env is not None and env != meta.get("env"):
+                raise UserError(f"--data.env {env} differs from the env of the dataset {path} "
+                                f"({meta.get('env')}); leave --data.env out with --data.path")
+            env, image_size, episodes, steps = meta.get("env"), meta["image_size"], meta["episodes"], meta["steps"]
+            seed, actions = meta.get("seed"), meta.get("actions")
         self.save_hyperparameters()
         self.meta: dict | None = None
         self._train: TensorDict | None = None
@@ -135,14 +190,18 @@ class SequenceDataModule(LightningDataModule):
 
     @property
     def path(self) -> Path:
-        """Directory of the cached dataset."""
+        """Directory of the dataset: ``path`` where given, else the cached one under ``root``."""
         h = self.hparams
+        if h.path is not None:
+            return Path(h.path)
         return Path(h.root) / dataset_name(h.env, h.episodes, h.steps, h.seed, h.image_size, h.actions)
 
     def prepare_data(self) -> None:
-        """Generate the dataset unless it is already cached (an interrupted generation
-        continues from its finished chunks)."""
+        """Generate the dataset unless it is already cached or given as ``path`` (an interrupted
+        generation continues from its finished chunks)."""
         h = self.hparams
+        if h.path is not None:
+            return
         if self.path.exists():
             print(f"Reusing dataset {self.path}")
             return

@@ -64,16 +64,21 @@ import torch
 from tensordict import TensorDict
 from tqdm import tqdm
 
+from data_gen.registry import file_name
 from nvae.errors import UserError
 
 FORMAT_VERSION = 2
 CHUNK_EPISODES = 8
+#: the keys of ``meta.json`` that every dataset has (a dataset of your own recordings too)
+REQUIRED_META = ("format_version", "dt", "image_size", "state_names", "state_low", "state_high",
+                 "action_names", "episodes", "steps", "chunk_episodes", "arrays")
 CHUNK_KEYS = ("pixels", "state", "action")  # recorded per chunk; ee_pos is derived from state
 
 
 def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int, actions: str = "random_walk") -> str:
-    """Stable cache directory name, e.g. ``pointmass-e1000-t30-s0-64px-random_walk``."""
-    return f"{env}-e{episodes}-t{steps}-s{seed}-{image_size}px-{actions}"
+    """Stable cache directory name, e.g. ``pointmass-e1000-t30-s0-64px-random_walk`` (a ``:`` in
+    the environment's name becomes ``_``: ``dmc_point_mass-e1000-...``)."""
+    return f"{file_name(env)}-e{episodes}-t{steps}-s{seed}-{image_size}px-{actions}"
 
 
 def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dict]:
@@ -97,31 +102,45 @@ def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dic
         line, with the command that regenerates it).
     """
     path = Path(path)
-    meta = _read_meta(path)
-    redo = _regenerate_command(meta, path)
+    meta = read_meta(path)
+    remedy = _remedy(meta, path)
     if meta.get("format_version") != FORMAT_VERSION:
         raise UserError(f"{path} has format_version {meta.get('format_version')}, expected "
-                        f"{FORMAT_VERSION}; regenerate with: {redo}")
-    try:
-        layout = _expected_layout(meta)
-        recorded, chunk_episodes = meta["arrays"], meta["chunk_episodes"]
-    except KeyError as err:
-        raise UserError(f"{path / 'meta.json'} lacks {err}; regenerate with: {redo}") from None
+                        f"{FORMAT_VERSION}; {remedy}")
+    problem = _meta_problem(meta)
+    if problem:
+        raise UserError(f"{path / 'meta.json'} {problem}; {remedy}")
     if meta["episodes"] < 1:
-        raise UserError(f"{path} is empty (0 episodes); regenerate with: {redo}")
+        raise UserError(f"{path} is empty (0 episodes); {remedy}")
     arrays = {}
-    for key, (shape, dtype) in layout.items():
+    for key, (shape, dtype) in _expected_layout(meta).items():
         file = path / "data" / f"{key}.npy"
-        problem = _array_problem(file, shape, dtype, recorded.get(key, {}), chunk_episodes,
-                                 verify)
+        problem = _array_problem(file, shape, dtype, meta["arrays"].get(key, {}),
+                                 meta["chunk_episodes"], verify)
         if problem:
-            raise UserError(f"{path}: {problem}; regenerate with: {redo}")
+            raise UserError(f"{path}: {problem}; {remedy}")
         arrays[key] = torch.from_numpy(np.load(file, mmap_mode="c"))
     return TensorDict(arrays, batch_size=[meta["episodes"]]), meta
 
 
-def _read_meta(path: Path) -> dict:
-    """``path/meta.json``, or a UserError saying why there is none and what to run."""
+def _meta_problem(meta: dict) -> str | None:
+    """What ``meta.json`` lacks or gets wrong before its arrays are looked at, or None."""
+    missing = [key for key in REQUIRED_META if key not in meta]
+    if missing:
+        return f"lacks {', '.join(repr(key) for key in missing)}"
+    names = len(meta["state_names"])
+    if not len(meta["state_low"]) == len(meta["state_high"]) == names:
+        return (f"has {names} state_names but {len(meta['state_low'])} state_low and "
+                f"{len(meta['state_high'])} state_high")
+    if not (isinstance(meta["dt"], (int, float)) and meta["dt"] > 0):
+        return f"has dt {meta['dt']!r}, expected seconds per action > 0"
+    return None
+
+
+def read_meta(path: str | Path) -> dict:
+    """``path/meta.json`` as a dict (not checked; :func:`load_dataset` checks it), or a
+    UserError saying why there is none and what to run."""
+    path = Path(path)
     try:
         return json.loads((path / "meta.json").read_text())
     except (OSError, json.JSONDecodeError) as err:
@@ -134,7 +153,8 @@ def _read_meta(path: Path) -> dict:
                             f"finish it with: {generate_command(plan, path)}") from None
         what = "does not exist" if not path.exists() else f"has no readable meta.json ({err})"
         raise UserError(f"{path} {what}; generate it with: python -m data_gen --env ENV "
-                        f"--episodes N --steps T --seed S --out {path}") from None
+                        f"--episodes N --steps T --seed S --out {path} (or write your own "
+                        "recordings in the format of data_gen/dataset.py)") from None
 
 
 def _array_problem(file: Path, shape: tuple[int, ...], dtype: np.dtype, recorded: dict,
@@ -234,6 +254,10 @@ def generate_command(plan: dict, path: Path) -> str:
             + f" --out {path}")
 
 
-def _regenerate_command(meta: dict, path: Path) -> str:
-    """Remove the dataset described by ``meta`` and build it again."""
-    return f"rm -rf {path} && {generate_command(meta, path)}"
+def _remedy(meta: dict, path: Path) -> str:
+    """What to do about a bad dataset: for one that ``python -m data_gen`` wrote (it records the
+    env, seed and action scheme), the command that removes it and builds it again; for other
+    recordings, to write them again in this format."""
+    if all(meta.get(key) is not None for key in ("env", "seed", "actions")):
+        return f"regenerate with: rm -rf {path} && {generate_command(meta, path)}"
+    return "write it again in the format of data_gen/dataset.py (docs/own_robot.md)"

@@ -13,30 +13,68 @@ from PIL import Image
 from torch import Tensor, nn
 
 from data_gen import make_env
+from data_gen.dataset import dataset_name
 from data_gen.mujoco_env import MujocoEnv
 from models import CheckpointError, load_checkpoint
 from nvae.errors import OneLineArgumentParser, UserError
 
 
-def load_model_and_env(checkpoint: Path, device: str = "cpu") -> tuple[nn.Module, MujocoEnv, dict]:
+def load_model_and_env(checkpoint: Path, device: str = "cpu", env: str | None = None
+                       ) -> tuple[nn.Module, MujocoEnv | None, dict]:
     """A trained model (eval mode) and a fresh environment of the kind it was trained on.
 
     Arguments:
         checkpoint: Lightning ``.ckpt`` written by ``train.py``.
         device: torch device for the model.
+        env: an environment to evaluate in instead of the checkpoint's (a name as ``--data.env``
+            takes: built-in, ``dmc:DOMAIN`` or ``package.module:Class``); it must take the
+            model's number of actions.
 
     Returns:
-        ``(model, env, data_hparams)``; the env renders images of the training size and
-        ``data_hparams`` are the DataModule's hyper-parameters (``data_hparams["env"]`` names it).
+        ``(model, env, data_hparams)``; the env renders images of the training size, and is
+        None where neither ``env`` nor the checkpoint names one (a model trained on recordings
+        made without a simulator, ``--data.path``); ``data_hparams`` are the DataModule's
+        hyper-parameters as the checkpoint records them (``data_hparams["env"]`` names the
+        environment it was trained on).
     """
     model, data_hparams = load_checkpoint(checkpoint, device=device)
     if "env" not in data_hparams:
         raise CheckpointError(f"checkpoint {checkpoint} records no environment (not written by train.py)")
+    name = env or data_hparams["env"]
+    if name is None:
+        return model, None, data_hparams
     try:
-        env = make_env(data_hparams["env"], image_size=data_hparams.get("image_size", model.image_size))
+        made = make_env(name, image_size=data_hparams.get("image_size", model.image_size))
     except ValueError as error:
+        if env is not None:
+            raise UserError(f"--data.env {env}: {' '.join(str(error).split())}") from None
         raise CheckpointError(f"checkpoint {checkpoint}: {error}") from None
-    return model, env, data_hparams
+    if len(made.action_names) != model.action_dim:
+        made.close()
+        raise UserError(f"env {name!r} has {len(made.action_names)} actions, the model of {checkpoint} takes "
+                        f"{model.action_dim}")
+    return model, made, data_hparams
+
+
+def require_env(env: MujocoEnv | None, program: str, checkpoint: Path, data_hparams: dict,
+                alternative: str = "") -> MujocoEnv:
+    """``env``, or a one-line :class:`UserError` saying that ``program`` needs an environment,
+    which the checkpoint does not name, and how to give one (and ``alternative``, if any)."""
+    if env is not None:
+        return env
+    raise UserError(f"{program} needs an environment to run the robot in, and {checkpoint} names none (it was "
+                    f"trained on {data_hparams.get('path')}, a dataset recorded without a simulator); pass "
+                    f"--data.env NAME (a built-in name, dmc:DOMAIN or package.module:Class){alternative}")
+
+
+def training_dataset(data_hparams: dict) -> Path:
+    """The dataset directory a checkpoint was trained on: its ``--data.path``, else the cached
+    dataset under ``--data.root`` (see :class:`data_gen.datamodule.SequenceDataModule`)."""
+    if data_hparams.get("path") is not None:
+        return Path(data_hparams["path"])
+    h = data_hparams
+    return Path(h.get("root", "data")) / dataset_name(h["env"], h["episodes"], h["steps"], h["seed"], h["image_size"],
+                                                      h.get("actions", "random_walk"))
 
 
 def to_jsonable(value: Any) -> Any:
@@ -146,7 +184,7 @@ def device_name(text: str) -> str:
 
 def base_parser(prog: str, description: str) -> argparse.ArgumentParser:
     """Parser with the arguments every evaluation takes: CKPT, ``--out``, ``--device``,
-    ``--tensorboard``; its errors are one line (exit status 2)."""
+    ``--tensorboard`` and ``--data.env`` (as ``env``); its errors are one line (exit status 2)."""
     parser = OneLineArgumentParser(prog=prog, description=description)
     parser.add_argument("checkpoint", type=Path, metavar="CKPT", help="Lightning checkpoint from train.py")
     parser.add_argument("--out", type=Path, required=True, help="output directory (created)")
@@ -155,6 +193,9 @@ def base_parser(prog: str, description: str) -> argparse.ArgumentParser:
     parser.add_argument("--tensorboard", type=Path, default=None, metavar="DIR",
                         help="also add the figures and headline numbers to the TensorBoard event files in DIR "
                              "(e.g. the run's runs/nvae/version_0)")
+    parser.add_argument("--data.env", dest="env", default=None, metavar="NAME",
+                        help="evaluate in this environment instead of the checkpoint's: a built-in name, dmc:DOMAIN "
+                             "or package.module:Class (default: the one the checkpoint records)")
     return parser
 
 
@@ -182,9 +223,9 @@ def writable_dir(path: Path) -> Path:
     return path
 
 
-def load_for_cli(checkpoint: Path, device: str) -> tuple[nn.Module, MujocoEnv, dict]:
+def load_for_cli(checkpoint: Path, device: str, env: str | None = None) -> tuple[nn.Module, MujocoEnv | None, dict]:
     """:func:`load_model_and_env` for an entry point: a missing, unreadable or foreign
-    checkpoint, or an unavailable device, raises a one-line :class:`UserError`."""
+    checkpoint, an unknown ``env`` or an unavailable device raises a one-line :class:`UserError`."""
     if device.startswith("cuda") and not torch.cuda.is_available():
         raise UserError(f"--device {device}: CUDA is not available on this machine; valid: cpu")
-    return load_model_and_env(checkpoint, device)
+    return load_model_and_env(checkpoint, device, env)

@@ -51,6 +51,7 @@ from eval.common import (
     non_negative_float,
     positive_float,
     positive_int,
+    require_env,
     save_figure,
     save_gif,
     to_jsonable,
@@ -263,10 +264,11 @@ def main(argv: list[str] | None = None) -> dict:
     ki = _term_gain(parser, terms, "i", args.ki)
     kd = _term_gain(parser, terms, "d", args.kd)
     writable_dir(args.out)
-    model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
+    model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
+    env = require_env(env, "eval.control", args.checkpoint, data_hparams)
     metrics = run_control(model, env, args.out, controller=args.controller, episodes=args.episodes,
                           horizon=args.horizon, kp=args.kp, ki=ki, kd=kd, tolerance=args.tolerance, seed=args.seed,
-                          gif=args.gif, env_name=data_hparams["env"], u_max=args.u_max, oracle=args.oracle,
+                          gif=args.gif, env_name=args.env or data_hparams["env"], u_max=args.u_max, oracle=args.oracle,
                           oracle_terms=args.oracle_terms, tensorboard=args.tensorboard, oracle_space=args.oracle_space)
     line = (f"{args.controller.upper()} control, {args.episodes} episodes x {args.horizon} steps: success "
             f"{metrics['success_rate']:.0%} (< {metrics['tolerance_m']:.3g}); final error "

@@ -2,11 +2,18 @@
 
     python -m eval.latent_map CKPT --out DIR [--grid 20] [--max-states 4096] [--neighbours 10]
         [--kl-sequences 16] [--kl-steps 10] [--seed 0] [--device cpu] [--tensorboard RUN_DIR]
+        [--data.env NAME] [--data.path DATASET]
 
 States: the cell centres of a regular grid over the state box when ``grid**S ≤ max-states``,
 else ``max-states`` uniform samples from ``--seed``; training states are continuous uniform
 samples, so neither set holds a training state. Every state is rendered at rest and encoded,
-x = E[q(x | I)]. Writes to DIR:
+x = E[q(x | I)].
+
+With ``--data.path DATASET`` (needed where no simulator is known: a model trained on recordings
+made without one) the frames and true states come from that dataset instead
+(:func:`dataset_held_out`): ``max-states`` frames evenly spaced over its validation episodes if
+the model was trained on it (the same split as training), else over all its episodes, and the
+held-out sequences are its first episodes. Writes to DIR:
 
 * ``latent_map.png``: pairwise panels of the true space (joint space, and end-effector space
   for arms), and of the latent means, all coloured by a smooth gradient over the true space;
@@ -26,12 +33,16 @@ x = E[q(x | I)]. Writes to DIR:
   predicts, frames I_{t+1} of the fresh sequences above their one-step predictions).
 """
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
+from tensordict import TensorDict
 from torch import nn
 
+from data_gen.dataset import load_dataset
 from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.rendering import render_states
@@ -42,13 +53,15 @@ from eval.common import (
     load_for_cli,
     log_to_tensorboard,
     positive_int,
+    require_env,
     save_figure,
     to_jsonable,
+    training_dataset,
     writable_dir,
     write_json,
 )
 from nvae.encoding import encode_frames
-from nvae.errors import exit_on_user_error
+from nvae.errors import UserError, exit_on_user_error
 from nvae.figures import image_rows_figure, latent_map_figure
 from nvae.images import pixels_to_tensor, tensor_to_pixels
 from nvae.metrics import (
@@ -143,11 +156,76 @@ def sample_columns(count: int, columns: int) -> np.ndarray:
     return np.unique(np.linspace(0, count - 1, min(count, columns)).round().astype(int))
 
 
+@dataclass
+class HeldOut:
+    """What a latent map is drawn from: frames, their true states and the state box.
+
+    Attributes:
+        pixels: uint8 ``(N, H, W, 3)`` frames.
+        states: ``(N, S)`` their true states.
+        state_low, state_high: ``(S,)`` box of the states (colours and ranges of the figure).
+        state_names: ``S`` axis names.
+        sampling: how the frames were chosen (``"grid"``, ``"uniform"``, ``"dataset"``).
+        grid: points per axis of a grid, else None.
+        ee_pos: ``(N, 3 E)`` end-effector positions of the states, or None.
+        sequences: a batch of sequences for the held-out loss terms and one-step predictions
+            (``pixels (B, T+1, H, W, 3)``, ``state (B, T+1, S)``, ``action (B, T, A)``), or None.
+        source: where the frames come from, in words (recorded as ``source`` in the metrics).
+    """
+
+    pixels: np.ndarray
+    states: np.ndarray
+    state_low: np.ndarray
+    state_high: np.ndarray
+    state_names: list[str]
+    sampling: str
+    grid: int | None = None
+    ee_pos: np.ndarray | None = None
+    sequences: dict[str, torch.Tensor] | None = None
+    source: str = "rendered states"
+
+
+def rendered_held_out(env: MujocoEnv, grid: int = 20, max_states: int = 4096, kl_sequences: int = 16,
+                      kl_steps: int = 10, seed: int = 0) -> HeldOut:
+    """Held-out states of the simulator (:func:`heldout_states`), each rendered at rest, and
+    ``kl_sequences`` fresh random-action sequences of ``kl_steps`` transitions (none for 0)."""
+    states, sampling = heldout_states(env, grid, max_states, seed)
+    return HeldOut(pixels=render_states(env, states), states=states, state_low=env.state_low,
+                   state_high=env.state_high, state_names=list(env.state_names), sampling=sampling,
+                   grid=grid if sampling == "grid" else None, ee_pos=end_effector_positions(env, states),
+                   sequences=heldout_episodes(env, kl_sequences, kl_steps) if kl_sequences > 0 else None)
+
+
+def dataset_held_out(episodes: TensorDict, meta: dict, max_states: int = 4096, kl_sequences: int = 16,
+                     kl_steps: int = 10, source: str = "dataset frames") -> HeldOut:
+    """Frames of recorded episodes with their true states: ``max_states`` frames evenly spaced over
+    all of them (all if fewer), and the first ``kl_steps`` transitions of the first
+    ``kl_sequences`` episodes as sequences (none for 0).
+
+    Arguments:
+        episodes: TensorDict, batch [N], laid out as in ``data_gen.dataset``.
+        meta: the dataset's ``meta.json`` (state box and names).
+        source: where the episodes come from, in words.
+    """
+    pixels, states = episodes["pixels"].flatten(0, 1), episodes["state"].flatten(0, 1)
+    chosen = sample_columns(len(pixels), max_states)
+    ee_pos = episodes["ee_pos"].flatten(0, 1)[chosen].numpy() if "ee_pos" in episodes.keys() else None
+    sequences = None
+    if kl_sequences > 0:
+        steps = min(kl_steps, episodes["action"].shape[1])
+        sequences = {"pixels": episodes["pixels"][:kl_sequences, :steps + 1], "state": episodes["state"][:kl_sequences, :steps + 1],
+                     "action": episodes["action"][:kl_sequences, :steps]}
+    return HeldOut(pixels=pixels[chosen].numpy(), states=states[chosen].numpy(), state_low=np.asarray(meta["state_low"]),
+                   state_high=np.asarray(meta["state_high"]), state_names=list(meta["state_names"]), sampling="dataset",
+                   ee_pos=ee_pos, sequences=sequences, source=source)
+
+
 def run_latent_map(
     model: nn.Module,
-    env: MujocoEnv,
+    env: MujocoEnv | None,
     out_dir: Path,
     *,
+    held_out: HeldOut | None = None,
     grid: int = 20,
     env_name: str | None = None,
     max_states: int = 4096,
@@ -157,14 +235,17 @@ def run_latent_map(
     seed: int = 0,
     tensorboard: Path | None = None,
 ) -> dict:
-    """Encode held-out states, write ``latent_map.png`` and ``metrics.json`` (see the module doc).
+    """Encode held-out frames, write ``latent_map.png`` and ``metrics.json`` (see the module doc).
 
     Arguments:
         model: trained model in eval mode (``encode``, ``latent_dim``, ``loss_terms``).
-        env: environment the model was trained on (renders the states).
+        env: environment the model was trained on, which renders the held-out states (see
+            :func:`rendered_held_out`); None with ``held_out``.
         out_dir: output directory, created if missing.
+        held_out: the frames to map instead (e.g. a dataset's, :func:`dataset_held_out`); then
+            ``grid``, ``max_states``, ``kl_sequences`` and ``kl_steps`` are unused.
         grid: states per axis of the grid.
-        env_name: name recorded in the JSON (default: the env's class name).
+        env_name: name recorded in the JSON (default: the env's class name, or None).
         max_states: largest grid; above it, this many uniform samples instead.
         neighbours: k of the local-smoothness score.
         kl_sequences: fresh sequences for the held-out loss terms (0: skip them).
@@ -176,20 +257,23 @@ def run_latent_map(
         The metrics written to ``metrics.json``, as plain Python (lists, floats).
     """
     writable_dir(out_dir)
-    states, sampling = heldout_states(env, grid, max_states, seed)
-    pixels = render_states(env, states)
+    if held_out is None:
+        held_out = rendered_held_out(env, grid, max_states, kl_sequences, kl_steps, seed)
+        env_name = env_name or type(env).__name__
+    states, pixels = held_out.states, held_out.pixels
     latents = encode_frames(model, pixels, progress="encoding held-out states")
     decoded = decoded_frames(model, latents)
     states_t = latents.new_tensor(states)
     corr = correlation_matrix(latents, states_t)
     match = match_axes(corr)
     metrics = {
-        "env": env_name or type(env).__name__,
+        "env": env_name,
         "model": type(model).__name__,
-        "sampling": sampling,
-        "grid": grid if sampling == "grid" else None,
+        "sampling": held_out.sampling,
+        "source": held_out.source,
+        "grid": held_out.grid,
         "num_states": len(states),
-        "state_names": list(env.state_names),
+        "state_names": held_out.state_names,
         "latent_dim": latents.shape[1],
         "pearson": match.abs_r,
         "pearson_mean": float(match.abs_r.mean()),
@@ -203,15 +287,14 @@ def run_latent_map(
         "reconstruction_gain": pixel_gain(decoded, pixels),
         "prediction_gain": None,
     }
-    ee_pos = end_effector_positions(env, states)
-    if ee_pos is not None:
-        ee_t = latents.new_tensor(ee_pos)
+    if held_out.ee_pos is not None:
+        ee_t = latents.new_tensor(held_out.ee_pos)
         metrics["ee_r2"] = affine_r2(latents, ee_t)
         metrics["ee_local_smoothness"] = local_smoothness(latents, ee_t, metrics["local_smoothness_k"])
     columns = sample_columns(len(states), 10)
     rows = {"held-out frame": pixels[columns], "decoded E[q(x|I)]": decoded[columns]}
-    if kl_sequences > 0:
-        batch = heldout_episodes(env, kl_sequences, kl_steps)
+    if held_out.sequences is not None:
+        batch = held_out.sequences
         metrics.update(heldout_loss_terms(model, batch, seed))
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(seed)
@@ -222,7 +305,8 @@ def run_latent_map(
             rows.update({"frame I_{t+1}": predictions["target"][steps],
                          "predicted from t": predictions["prediction"][steps]})
     order = latent_axis_order(match, latents.shape[1])
-    fig = latent_map_figure(states, latents.numpy(), env.state_low, env.state_high, env.state_names, order, ee_pos)
+    fig = latent_map_figure(states, latents.numpy(), held_out.state_low, held_out.state_high, held_out.state_names,
+                            order, held_out.ee_pos)
     gains = f"reconstruction gain {metrics['reconstruction_gain']:.3f}" + (
         "" if metrics["prediction_gain"] is None else f", prediction gain {metrics['prediction_gain']:.3f}")
     reconstructions = image_rows_figure(rows, f"held-out frames and their decodings: {gains}")
@@ -241,6 +325,28 @@ def run_latent_map(
     return metrics
 
 
+def dataset_for_model(path: Path, model: nn.Module, data_hparams: dict) -> tuple[TensorDict, dict, str]:
+    """The episodes of the dataset at ``path`` that a latent map of ``model`` may use as held out:
+    its validation episodes if the model was trained on it (the DataModule's split), else all.
+
+    Returns:
+        ``(episodes, meta, description)``, e.g. ``"data/x, validation episodes 38..39"``.
+
+    Raises:
+        UserError: not a dataset (see :func:`data_gen.dataset.load_dataset`), or one whose image
+        or action size differs from the model's.
+    """
+    episodes, meta = load_dataset(path)
+    if meta["image_size"] != model.image_size or len(meta["action_names"]) != model.action_dim:
+        raise UserError(f"the dataset {path} has {meta['image_size']} px images and {len(meta['action_names'])} "
+                        f"actions, the model takes {model.image_size} px and {model.action_dim}")
+    count = len(episodes)
+    n_val = math.ceil(data_hparams.get("val_fraction", 0.0) * count)
+    if path.resolve() == training_dataset(data_hparams).resolve() and 0 < n_val < count:
+        return episodes[count - n_val:], meta, f"{path}, validation episodes {count - n_val}..{count - 1}"
+    return episodes, meta, f"{path}, episodes 0..{count - 1}"
+
+
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = base_parser("python -m eval.latent_map",
@@ -250,17 +356,27 @@ def main(argv: list[str] | None = None) -> dict:
     add("--neighbours", type=positive_int, default=10, help="k of the local-smoothness score (default: 10)")
     add("--kl-sequences", type=int, default=16, help="fresh sequences for the held-out KL (0: skip; default: 16)")
     add("--kl-steps", type=positive_int, default=10, help="transitions per held-out sequence (default: 10)")
+    add("--data.path", dest="data_path", type=Path, default=None, metavar="DATASET",
+        help="map the frames and true states of this dataset instead of rendering states (its validation episodes "
+             "if the model was trained on it); needed where the checkpoint names no simulator")
     args = parser.parse_args(argv)
     if args.kl_sequences < 0 or args.kl_steps < 2:
         parser.error("--kl-sequences must be >= 0 and --kl-steps >= 2")
     writable_dir(args.out)
-    model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
-    metrics = run_latent_map(model, env, args.out, grid=args.grid, env_name=data_hparams["env"],
+    model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
+    held_out = None
+    if args.data_path is not None:
+        episodes, meta, source = dataset_for_model(args.data_path, model, data_hparams)
+        held_out = dataset_held_out(episodes, meta, args.max_states, args.kl_sequences, args.kl_steps, source)
+    else:
+        require_env(env, "eval.latent_map", args.checkpoint, data_hparams,
+                    alternative=", or --data.path DATASET to map a dataset's frames")
+    metrics = run_latent_map(model, env, args.out, held_out=held_out, grid=args.grid, env_name=args.env or data_hparams["env"],
                              max_states=args.max_states, neighbours=args.neighbours, kl_sequences=args.kl_sequences,
                              kl_steps=args.kl_steps, seed=args.seed, tensorboard=args.tensorboard)
     pearson = ", ".join(f"{name}={r:.3f}" for name, r in zip(metrics["state_names"], metrics["pearson"]))
     kl = metrics.get("transition_prior_kl")
-    print(f"latent map of {metrics['num_states']} held-out states: |r| {pearson}; affine R² {metrics['r2']:.3f}; "
+    print(f"latent map of {metrics['num_states']} held-out states ({metrics['source']}): |r| {pearson}; affine R² {metrics['r2']:.3f}; "
           f"local smoothness {metrics['local_smoothness']:.3f}; reconstruction gain {metrics['reconstruction_gain']:.3f}"
           + ("" if metrics["prediction_gain"] is None else f", prediction gain {metrics['prediction_gain']:.3f}")
           + ("" if kl is None else f"; held-out transition KL {kl:.3g} nats/step"))

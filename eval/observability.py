@@ -38,6 +38,7 @@ from eval.common import (
     load_for_cli,
     log_to_tensorboard,
     positive_float,
+    require_env,
     save_figure,
     to_jsonable,
     writable_dir,
@@ -147,9 +148,10 @@ def main(argv: list[str] | None = None) -> dict:
     add("--rtol", type=positive_float, default=1e-3, help="rank threshold relative to the largest σ (default: 1e-3)")
     args = parser.parse_args(argv)
     writable_dir(args.out)
-    model, env, data_hparams = load_for_cli(args.checkpoint, args.device)
+    model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
+    env = require_env(env, "eval.observability", args.checkpoint, data_hparams)
     metrics = run_observability(model, env, args.out, grid=args.grid, max_states=args.max_states, rtol=args.rtol,
-                                seed=args.seed, env_name=data_hparams["env"], tensorboard=args.tensorboard)
+                                seed=args.seed, env_name=args.env or data_hparams["env"], tensorboard=args.tensorboard)
     print(f"decoder Jacobian at {metrics['num_states']} held-out states: full rank {metrics['full_rank_fraction']:.0%} "
           f"(rank histogram {metrics['rank_histogram']}), mean singular values "
           f"{[round(v, 4) for v in metrics['singular_values_mean']]}, median condition {metrics['condition_median']}")

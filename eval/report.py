@@ -7,7 +7,7 @@ import lightning as L
 
 from eval.common import load_model_and_env
 from eval.control import run_control
-from eval.latent_map import run_latent_map
+from eval.latent_map import dataset_held_out, run_latent_map
 from models.resume import LAST_FILE
 
 
@@ -15,18 +15,27 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
     """Evaluate the run's best checkpoint (latent map, and P control from pixels with the paper's
     Kp = 8 per latent width over ``control_episodes`` random start/goal pairs of
     ``control_horizon`` steps; no oracle, run ``python -m eval.control`` for it) into
-    ``<run>/eval`` and print a summary.
+    ``<run>/eval`` and print a summary. A dataset that names no environment (``--data.path`` of
+    recordings made without a simulator) gives the latent map of its validation episodes and no
+    control.
 
     Returns:
-        ``{"latent_map": metrics, "control": metrics}`` (control omitted for 0 episodes).
+        ``{"latent_map": metrics, "control": metrics}`` (control omitted for 0 episodes or no env).
     """
     last = Path(trainer.checkpoint_callback.dirpath) / LAST_FILE
     checkpoint = trainer.checkpoint_callback.best_model_path or str(last)
     run_dir = Path(trainer.log_dir)
     out_dir = run_dir / "eval"
     model, env, data_hparams = load_model_and_env(Path(checkpoint), device=str(trainer.strategy.root_device))
-    results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", env_name=data_hparams["env"])}
-    if control_episodes > 0:
+    held_out = None
+    if env is None:
+        datamodule = trainer.datamodule
+        first, val = len(datamodule.train_episodes()), datamodule.val_episodes()
+        held_out = dataset_held_out(val, datamodule.meta,
+                                    source=f"{datamodule.path}, validation episodes {first}..{first + len(val) - 1}")
+    results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", held_out=held_out,
+                                            env_name=data_hparams["env"])}
+    if control_episodes > 0 and env is not None:
         results["control"] = run_control(
             model, env, out_dir / "control", episodes=control_episodes, horizon=control_horizon,
             env_name=data_hparams["env"], oracle=False,
@@ -44,7 +53,9 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
         f"affine R2 {results['latent_map']['r2']:.3f}, reconstruction gain "
         f"{results['latent_map']['reconstruction_gain']:.3f}",
     ]
-    if "control" in results:
+    if env is None:
+        lines.append("P control         none: the dataset names no environment to run (see docs/own_robot.md)")
+    elif "control" in results:
         control = results["control"]
         lines.append(
             f"P control         success {control['success_rate']:.0%} of {control['episodes']} episodes, "

@@ -80,7 +80,8 @@ class ControlLogger(L.Callback):
     paper's Kp = 8 per latent workspace width) and log ``val/control_success`` and
     ``val/control_final_error`` (median final true-state distance), so that training progress
     shows as controllability, not only as loss. Skipped for models whose latent size differs
-    from the action size (latent axis i drives action i).
+    from the action size (latent axis i drives action i), and for datasets that name no
+    environment to run (``--data.path`` of recordings made without a simulator).
 
     Arguments:
         episodes: random start/goal pairs per validation (the same pairs every time).
@@ -102,6 +103,8 @@ class ControlLogger(L.Callback):
         if trainer.sanity_checking or self.episodes < 1:
             return
         hparams = trainer.datamodule.hparams
+        if hparams.env is None:
+            return
         if self._env is None:
             self._env = make_env(hparams.env, image_size=hparams.image_size)
         if pl_module.latent_dim != len(self._env.action_names):

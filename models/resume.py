@@ -22,8 +22,8 @@ from lightning.fabric.utilities.seed import seed_everything
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
+from data_gen.datamodule import DEFAULT_ENV, data_action_dim
 from data_gen.dataset import dataset_name
-from data_gen.registry import env_class
 from models import CheckpointError, load_checkpoint
 from nvae.errors import UserError
 
@@ -182,10 +182,11 @@ def check_resumable(path: Path, config) -> None:
     if model.image_size != config.data.image_size:
         raise UserError(f"{path} was trained on {model.image_size} px images, this run's data are "
                         f"{config.data.image_size} px; resume with --data.image_size {model.image_size}")
-    action_dim = len(env_class(config.data.env).action_names)
+    action_dim = data_action_dim(config.data.env, config.data.path)
     if model.hparams.get("action_dim", action_dim) != action_dim:
+        data = f"the dataset {config.data.path}" if config.data.path else f"env {config.data.env or DEFAULT_ENV!r}"
         raise UserError(f"{path} was trained with {model.hparams.action_dim} action dimensions, "
-                        f"env {config.data.env!r} has {action_dim}")
+                        f"{data} has {action_dim}")
 
 
 def logger_init_args(config):
@@ -225,9 +226,11 @@ def prepare_fit(config) -> None:
         root = Path(config.trainer.default_root_dir or os.getcwd())
         require_writable(root, "output directory", "--trainer.default_root_dir")
     data = config.data
-    dataset = Path(data.root) / dataset_name(data.env, data.episodes, data.steps, data.seed, data.image_size, data.actions)
-    if not dataset.exists():
-        require_writable(Path(data.root), "dataset directory", "--data.root")
+    if data.path is None:  # a dataset to generate unless it is cached
+        dataset = Path(data.root) / dataset_name(data.env or DEFAULT_ENV, data.episodes, data.steps, data.seed,
+                                                 data.image_size, data.actions)
+        if not dataset.exists():
+            require_writable(Path(data.root), "dataset directory", "--data.root")
     if config.ckpt_path is None:
         return
     if config.ckpt_path == "last":
