@@ -14,7 +14,7 @@ import mujoco
 import numpy as np
 import torch
 
-from data_gen.mujoco_env import COARSE_TESSELLATION, MujocoEnv
+from data_gen.mujoco_env import COARSE_TESSELLATION, MujocoEnv, state_joint_addresses
 
 
 class ArticulatedEnv(MujocoEnv):
@@ -71,14 +71,8 @@ class ArticulatedEnv(MujocoEnv):
 
     def _check_joints(self) -> np.ndarray:
         """qpos addresses of the state joints, after checking the state box against the MJCF."""
-        model = self._model
-        if model.njnt != len(self.state_names):
-            raise ValueError(f"{type(self).__name__}: the MJCF has {model.njnt} joints, "
+        if self._model.njnt != len(self.state_names):
+            raise ValueError(f"{type(self).__name__}: the MJCF has {self._model.njnt} joints, "
                              f"expected {len(self.state_names)}")
-        ids = [model.joint(name).id for name in self.state_names]
-        ranges = model.jnt_range[ids]
-        if not (model.jnt_limited[ids].all() and np.allclose(ranges[:, 0], self.state_low)
-                and np.allclose(ranges[:, 1], self.state_high)):
-            raise ValueError(f"{type(self).__name__}: hinge ranges {ranges.tolist()} differ "
-                             f"from the state box {self.state_low} .. {self.state_high}")
-        return model.jnt_qposadr[ids]
+        return state_joint_addresses(self._model, self.state_names, self.state_low, self.state_high,
+                                     type(self).__name__)

@@ -254,6 +254,28 @@ class MujocoEnv(EnvBase):
         super().close(raise_if_closed=raise_if_closed)
 
 
+def state_joint_addresses(model: mujoco.MjModel, names: tuple[str, ...], low: np.ndarray, high: np.ndarray,
+                          owner: str) -> np.ndarray:
+    """qpos addresses of the joints ``names``, after checking that each is a hinge or a slide
+    (one coordinate) limited to exactly [low, high] (radians for hinges, metres for slides).
+
+    Raises:
+        ValueError: a joint is missing, of another type, unlimited, or has other limits.
+    """
+    try:
+        ids = [model.joint(name).id for name in names]
+    except KeyError as error:
+        raise ValueError(f"{owner}: the MJCF has no joint {error}") from None
+    one_coordinate = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
+    if not all(int(model.jnt_type[i]) in one_coordinate for i in ids):
+        raise ValueError(f"{owner}: every state joint must be a hinge or a slide")
+    ranges = model.jnt_range[ids]
+    if not (model.jnt_limited[ids].all() and np.allclose(ranges[:, 0], low) and np.allclose(ranges[:, 1], high)):
+        raise ValueError(f"{owner}: joint ranges {ranges.tolist()} (limited: {model.jnt_limited[ids].tolist()}) "
+                         f"differ from the state box {np.asarray(low).tolist()} .. {np.asarray(high).tolist()}")
+    return model.jnt_qposadr[ids]
+
+
 # Coarse tessellation for the arms (``tessellation = COARSE_TESSELLATION``). At 64 × 64 a link is
 # a few pixels wide, and software rendering of many capsules is bound by vertices: 12 slices ×
 # 6 stacks rendered the 15-geom Panda 3.2× and reacher2 2.2× as fast as MuJoCo's 28 × 16, with

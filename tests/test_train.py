@@ -230,10 +230,11 @@ def test_every_step_variant_trains_through_train_py(tmp_path, variant):
 
 
 def test_every_environment_has_a_settings_file():
-    from data_gen.registry import ENVS
+    from data_gen.registry import DMC_DOMAINS, ENVS
     from train import ENV_CONFIGS
 
-    assert sorted(p.stem for p in ENV_CONFIGS.glob("*.yaml")) == sorted(ENVS)
+    names = [*ENVS, *(f"dmc:{domain}" for domain in DMC_DOMAINS)]
+    assert sorted(p.stem for p in ENV_CONFIGS.glob("*.yaml")) == sorted(name.replace(":", "_") for name in names)
 
 
 def test_the_environment_is_found_on_the_command_line_or_in_a_config(tmp_path):
