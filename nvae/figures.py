@@ -198,31 +198,42 @@ def trajectories_figure(
         state_names: ``S`` axis names.
         latent_axes: the two latent axes drawn on the left.
 
+    A one-dimensional latent or state is drawn against the control step instead (the goal at
+    the last step).
+
     Returns:
         A two-panel figure.
     """
     fig, (ax_latent, ax_true) = _figure(2)
     i, j = latent_axes
+    one_latent, one_state = np.asarray(latent_goals).shape[1] == 1, np.asarray(state_goals).shape[1] == 1
     panels = [
-        (ax_latent, latent_trajs, np.asarray(latent_goals)[:, [i, j]], (i, j)),
-        (ax_true, state_trajs, np.asarray(state_goals)[:, :2], (0, 1)),
+        (ax_latent, latent_trajs, latent_goals, (0, None) if one_latent else (i, j)),
+        (ax_true, state_trajs, state_goals, (0, None) if one_state else (0, 1)),
     ]
     for ax, trajs, goals, (a, b) in panels:
-        for k, (traj, goal) in enumerate(zip(trajs, goals)):
+        for k, (traj, goal) in enumerate(zip(trajs, np.asarray(goals))):
             traj, color = np.asarray(traj), f"C{k % 10}"
-            ax.plot(traj[:, a], traj[:, b], "-", color=color, lw=1.2, alpha=0.8)
-            ax.plot(traj[0, a], traj[0, b], "o", color=color, ms=7, mfc="none", mew=1.5)
-            ax.plot(goal[0], goal[1], "*", color=color, ms=13, mec="k", mew=0.6)
-    ax_latent.set(title="latent trajectory (o start, * encoded goal)", xlabel=f"$x_{i}$", ylabel=f"$x_{j}$",
-                  aspect="equal")
-    ax_latent.set_adjustable("datalim")
+            xs, ys = (np.arange(len(traj)), traj[:, a]) if b is None else (traj[:, a], traj[:, b])
+            ax.plot(xs, ys, "-", color=color, lw=1.2, alpha=0.8)
+            ax.plot(xs[0], ys[0], "o", color=color, ms=7, mfc="none", mew=1.5)
+            ax.plot(xs[-1] if b is None else goal[a], goal[a] if b is None else goal[b], "*", color=color, ms=13,
+                    mec="k", mew=0.6)
+    ax_latent.set(title="latent trajectory (o start, * encoded goal)",
+                  xlabel="control step" if one_latent else f"$x_{i}$", ylabel="$x_0$" if one_latent else f"$x_{j}$")
+    if not one_latent:
+        ax_latent.set(aspect="equal")
+        ax_latent.set_adjustable("datalim")
     ax_latent.locator_params(nbins=5)
     low, high = np.asarray(low), np.asarray(high)
     margin = 0.04 * (high - low)
-    ax_true.set(title="true trajectory (o start, * goal)", xlabel=state_names[0], ylabel=state_names[1],
-                aspect="equal", xlim=(low[0] - margin[0], high[0] + margin[0]),
-                ylim=(low[1] - margin[1], high[1] + margin[1]))
-    ax_true.add_patch(Rectangle(low[:2], *(high - low)[:2], fill=False, ls=":", color="0.5"))
+    ax_true.set(title="true trajectory (o start, * goal)")
+    if one_state:
+        ax_true.set(xlabel="control step", ylabel=state_names[0], ylim=(low[0] - margin[0], high[0] + margin[0]))
+    else:
+        ax_true.set(xlabel=state_names[0], ylabel=state_names[1], aspect="equal",
+                    xlim=(low[0] - margin[0], high[0] + margin[0]), ylim=(low[1] - margin[1], high[1] + margin[1]))
+        ax_true.add_patch(Rectangle(low[:2], *(high - low)[:2], fill=False, ls=":", color="0.5"))
     return fig
 
 
