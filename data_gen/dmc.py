@@ -37,9 +37,9 @@ Against the built-in point mass: a ball of radius 1 cm (ours 4 cm), about 2 pixe
 64; mass 0.3 kg, damping 1 N s/m and gear 0.1 N (ours 0.1 kg, the same damping and gear): the
 same terminal speed of 0.1 m/s with a velocity time constant of 0.3 s (ours 0.1 s), so a full
 action held for 0.5 s moves it 2.6 cm (ours 4 cm); a dark textured floor, walls and a skybox
-(ours a plain light square); the camera 0.75 m up (ours 0.9 m). The reacher is
-inertia-dominated (joint damping 0.01 N m s, gear 0.05 N m: a full torque spins the shoulder up
-to about 6 rad/s), unlike the damping-dominated built-in reachers (1 rad/s).
+(ours a plain light square); the camera 0.75 m up (ours 0.9 m). The reacher is far less damped
+(joint damping 0.01 N m s, gear 0.05 N m: a full torque drives the shoulder towards 5 rad/s
+within about half a second) than the damping-dominated built-in reachers (1 rad/s within a step).
 
 A new domain is a subclass of :class:`DmcEnv` that names it, its joints, actuators, limits and
 Δt, registered in ``data_gen.registry.DMC_DOMAINS``. dm_control is an optional dependency
