@@ -4,7 +4,8 @@ with ``data_gen.chunks``).
 Format (``format_version`` 2). A finished dataset is a directory ``DIR/`` holding
 
 * ``DIR/meta.json``: a JSON object with
-    ``format_version`` (int, 2), ``env`` (registry name), ``dt`` (seconds per action),
+    ``format_version`` (int, 2), ``env`` (the environment's name, see ``data_gen.registry``,
+    or null for recordings without a simulator), ``dt`` (seconds per action),
     ``image_size`` (H = W), ``state_names``, ``state_low``, ``state_high`` (lists, length S),
     ``action_names``, ``action_low``, ``action_high`` (lists, length A), ``episodes`` (N),
     ``steps`` (T, actions per episode), ``frames`` (N (T+1)), ``seed``, ``actions`` (the
@@ -25,9 +26,18 @@ Format (``format_version`` 2). A finished dataset is a directory ``DIR/`` holdin
                                           (``data_gen.kinematics``), for colouring latent
                                           maps in task space.
 
-Every episode starts at rest at a state drawn uniformly from [state_low, state_high], then
-follows random actions of the dataset's scheme (``data_gen.policies``). Episode i of a
-dataset with seed s draws its initial state and then its actions from
+Your own recordings (another simulator, a real camera with joint encoders) in this format train
+with ``python train.py fit --data.path DIR``: write the three arrays with ``np.save`` and a
+``meta.json`` with at least the keys of ``REQUIRED_META`` (the other keys above are optional;
+``env``, if given, names a simulator that reproduces the recordings), with one sha256 per C
+episodes of each array. ``docs/examples/write_dataset.py`` writes one with plain numpy;
+``docs/own_robot.md`` says how it is trained on and evaluated. :func:`load_dataset` checks such
+a dataset as it checks a generated one.
+
+Every episode of a generated dataset starts at rest at a state drawn uniformly from
+[state_low, state_high], then follows random actions of the dataset's scheme
+(``data_gen.policies``). Episode i of a dataset with seed s draws its initial state and then
+its actions from
 ``np.random.default_rng(np.random.SeedSequence([s, i]))``, so the data depend neither on how
 episodes are split over worker processes nor on how the work is split into runs or shards.
 
