@@ -31,6 +31,7 @@ from pathlib import Path
 import yaml
 
 from benchmarks.machine import machine
+from data_gen.registry import file_name
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
@@ -172,7 +173,7 @@ def markdown(summary: dict) -> str:
     arguments = "\n".join(f"- `{name}`: `{' '.join(['python -m experiments.seeds --env', summary['env'], '--variant', name, *args])}`"
                           for name, args in variants.items())
     return (
-        f"# {summary['env']}: the recipe of `configs/envs/{summary['env']}.yaml` over seeds\n\n"
+        f"# {summary['env']}: the recipe of `configs/envs/{file_name(summary['env'])}.yaml` over seeds\n\n"
         f"Measured on {summary['machine']}, runs finished between {min(r['finished'] for r in runs)} and "
         f"{max(r['finished'] for r in runs)} ({minutes:.0f} min in all). Each wall time is `python train.py fit` "
         f"from an empty dataset cache to the printed summary: dataset, training and evaluation.\n\n"
@@ -198,10 +199,10 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--env", default="pointmass", help="environment name (default: pointmass)")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--variant", default="default", help="name of these training arguments in the table")
-    parser.add_argument("--out", type=Path, default=None, help="results directory (default: results/ENV_seeds)")
+    parser.add_argument("--out", type=Path, default=None, help="results directory (default: results/ENV_seeds, a : in ENV as _)")
     parser.add_argument("--report", action="store_true", help="only rebuild results.md from results.json")
     args, train_args = parser.parse_known_args(argv)
-    out = (args.out or ROOT / "results" / f"{args.env}_seeds").resolve()
+    out = (args.out or ROOT / "results" / f"{file_name(args.env)}_seeds").resolve()
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"
     if path.exists():
