@@ -3,7 +3,7 @@
     python -m eval.control CKPT --out DIR [--controller p|pi|pd|pid|oracle] [--episodes 50]
         [--horizon 100] [--kp 8] [--ki 2] [--kd 0.5] [--u-max 1] [--tolerance 0.05] [--seed 0]
         [--no-oracle] [--oracle-terms p|pi|pd|pid] [--oracle-space auto|task|joint] [--device cpu]
-        [--tensorboard RUN_DIR] [--no-gif]
+        [--tensorboard RUN_DIR] [--no-gif] [--data.env NAME]
 
 Runs ``--episodes`` episodes of :mod:`data_gen.rollout` from uniform random start/goal pairs
 (reproducible from the seed): PID from pixels on e_t = (x_goal − x_t) / w_x, the error in

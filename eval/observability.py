@@ -1,7 +1,7 @@
 """Observability of the learned latent: the decoder Jacobian ∂I/∂x over the true state space.
 
     python -m eval.observability CKPT --out DIR [--grid 15] [--max-states 1024] [--rtol 1e-3]
-        [--seed 0] [--device cpu] [--tensorboard RUN_DIR]
+        [--seed 0] [--device cpu] [--tensorboard RUN_DIR] [--data.env NAME]
 
 The study's future work (seed 001): treat the decoder as the output map of the latent system,
 I = d(x), and its Jacobian C(x) = ∂ vec d(x) / ∂x, a (3·H·W) × D matrix, as the output matrix

@@ -22,7 +22,7 @@ from lightning.fabric.utilities.seed import seed_everything
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
-from data_gen.datamodule import DEFAULT_ENV, data_action_dim
+from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_image_size
 from data_gen.dataset import dataset_name
 from models import CheckpointError, load_checkpoint
 from nvae.errors import UserError
@@ -179,9 +179,10 @@ def check_resumable(path: Path, config) -> None:
     if type(model) is not expected:
         raise UserError(f"{path} is a checkpoint of {type(model).__name__}, not {expected.__name__}; "
                         f"resume it with --model {type(model).__name__}")
-    if model.image_size != config.data.image_size:
+    image_size = data_image_size(config.data.image_size, config.data.path)
+    if model.image_size != image_size:
         raise UserError(f"{path} was trained on {model.image_size} px images, this run's data are "
-                        f"{config.data.image_size} px; resume with --data.image_size {model.image_size}")
+                        f"{image_size} px; resume with --data.image_size {model.image_size}")
     action_dim = data_action_dim(config.data.env, config.data.path)
     if model.hparams.get("action_dim", action_dim) != action_dim:
         data = f"the dataset {config.data.path}" if config.data.path else f"env {config.data.env or DEFAULT_ENV!r}"
