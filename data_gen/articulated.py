@@ -10,14 +10,11 @@ draws a valid configuration uniformly and the simulator's joint limits keep it t
 ``data_gen.kinematics`` builds a pytorch-kinematics chain from the same MJCF text.
 """
 
-import tempfile
-from pathlib import Path
-
 import mujoco
 import numpy as np
 import torch
 
-from data_gen.mujoco_env import COARSE_TESSELLATION, MujocoEnv
+from data_gen.mujoco_env import COARSE_TESSELLATION, MujocoEnv, state_joint_addresses
 
 
 class ArticulatedEnv(MujocoEnv):
@@ -56,11 +53,8 @@ class ArticulatedEnv(MujocoEnv):
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
-        with tempfile.TemporaryDirectory() as tmp:  # MujocoEnv compiles from a file
-            path = Path(tmp) / "model.xml"
-            path.write_text(mjcf)
-            super().__init__(path, image_size=image_size, camera=camera,
-                             frame_skip=frame_skip, seed=seed, device=device)
+        super().__init__(xml=mjcf, image_size=image_size, camera=camera, frame_skip=frame_skip,
+                         seed=seed, device=device)
         self.mjcf = mjcf
         self._qpos_adr = self._check_joints()
         for site in self.end_effectors:
@@ -77,14 +71,8 @@ class ArticulatedEnv(MujocoEnv):
 
     def _check_joints(self) -> np.ndarray:
         """qpos addresses of the state joints, after checking the state box against the MJCF."""
-        model = self._model
-        if model.njnt != len(self.state_names):
-            raise ValueError(f"{type(self).__name__}: the MJCF has {model.njnt} joints, "
+        if self._model.njnt != len(self.state_names):
+            raise ValueError(f"{type(self).__name__}: the MJCF has {self._model.njnt} joints, "
                              f"expected {len(self.state_names)}")
-        ids = [model.joint(name).id for name in self.state_names]
-        ranges = model.jnt_range[ids]
-        if not (model.jnt_limited[ids].all() and np.allclose(ranges[:, 0], self.state_low)
-                and np.allclose(ranges[:, 1], self.state_high)):
-            raise ValueError(f"{type(self).__name__}: hinge ranges {ranges.tolist()} differ "
-                             f"from the state box {self.state_low} .. {self.state_high}")
-        return model.jnt_qposadr[ids]
+        return state_joint_addresses(self._model, self.state_names, self.state_low, self.state_high,
+                                     type(self).__name__)
