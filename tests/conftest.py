@@ -84,9 +84,9 @@ def exit_stderr(main, argv: list[str], capsys) -> str:
 
 
 def error_line(main, argv: list[str], capsys) -> str:
-    """The one ``error: `` line of the stderr of ``main(argv)``, which must exit with status 2
-    (other lines, Lightning's for instance, may surround it)."""
-    lines = [line for line in exit_stderr(main, argv, capsys).splitlines() if line.startswith("error: ")]
+    """The one line with ``error: `` of the stderr of ``main(argv)``, which must exit with status 2
+    (other lines, Lightning's for instance, may surround it; argparse prefixes the program's name)."""
+    lines = [line for line in exit_stderr(main, argv, capsys).splitlines() if "error: " in line]
     assert len(lines) == 1, lines
     return lines[0]
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from conftest import ROOT, tiny_train_args
+from conftest import ROOT, error_line, tiny_train_args
 from data_gen import SequenceDataModule
 from data_gen.datamodule import WindowDataset
 from data_gen.dataset import dataset_name, load_dataset
@@ -81,16 +81,6 @@ def recording(tmp_path_factory) -> Path:
     return out
 
 
-def one_line_error(capsys, main, argv: list[str]) -> str:
-    """The one-line ``error:`` message of an entry point that must exit with status 2."""
-    with pytest.raises(SystemExit) as exit_info:
-        main(argv)
-    assert exit_info.value.code == 2
-    lines = [line for line in capsys.readouterr().err.splitlines() if "error: " in line]
-    assert len(lines) == 1, lines
-    return lines[0]
-
-
 def test_the_numpy_example_trains_and_is_evaluated_from_its_frames(recording, tmp_path, capsys):
     from eval import control, latent_map
     from models import load_checkpoint
@@ -111,9 +101,9 @@ def test_the_numpy_example_trains_and_is_evaluated_from_its_frames(recording, tm
     assert metrics["state_names"] == ["x", "y"] and len(metrics["pearson"]) == 2
     assert metrics["transition_prior_kl"] is not None and (tmp_path / "map" / "latent_map.png").is_file()
 
-    message = one_line_error(capsys, control.main, [str(checkpoint), "--out", str(tmp_path / "control")])
+    message = error_line(control.main, capsys=capsys, argv=[str(checkpoint), "--out", str(tmp_path / "control")])
     assert "eval.control needs an environment" in message and "--data.env" in message
-    message = one_line_error(capsys, latent_map.main, [str(checkpoint), "--out", str(tmp_path / "map2")])
+    message = error_line(latent_map.main, capsys=capsys, argv=[str(checkpoint), "--out", str(tmp_path / "map2")])
     assert "eval.latent_map needs an environment" in message and "--data.path" in message
 
 
@@ -126,16 +116,16 @@ def test_a_bad_dataset_directory_is_a_one_line_error(recording, tmp_path, capsys
     shutil.copytree(recording, broken)
     meta = json.loads((broken / "meta.json").read_text())
     (broken / "meta.json").write_text(json.dumps({k: v for k, v in meta.items() if k != "dt"}))
-    message = one_line_error(capsys, main, [*tiny_train_args(tmp_path), "--data.path", str(broken)])
+    message = error_line(main, capsys=capsys, argv=[*tiny_train_args(tmp_path), "--data.path", str(broken)])
     assert "lacks 'dt'" in message and "write it again in the format of data_gen/dataset.py" in message
 
     (broken / "meta.json").write_text(json.dumps(meta))
     with open(broken / "data" / "state.npy", "r+b") as file:
         file.truncate(file.seek(0, 2) - 4)
-    message = one_line_error(capsys, main, [*tiny_train_args(tmp_path), "--data.path", str(broken)])
+    message = error_line(main, capsys=capsys, argv=[*tiny_train_args(tmp_path), "--data.path", str(broken)])
     assert "state.npy is truncated" in message
 
-    message = one_line_error(capsys, main, [*tiny_train_args(tmp_path), "--data.path", str(tmp_path / "nothing")])
+    message = error_line(main, capsys=capsys, argv=[*tiny_train_args(tmp_path), "--data.path", str(tmp_path / "nothing")])
     assert "does not exist" in message
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ARTICULATED, ROOT, tiny_train_args
+from conftest import ARTICULATED, ROOT, error_line, tiny_train_args
 from data_gen import ENVS, make_env
 from data_gen.registry import UnknownEnvError, env_class, import_path
 
@@ -27,17 +27,9 @@ def test_unknown_env_lists_valid_names():
     with pytest.raises(ValueError, match="pointmass"):
         make_env("no-such-robot")
     assert "pointmass" in ENVS
+
+
 ARM = "my_robots.one_link_arm:OneLinkArmEnv"
-
-
-def one_line_error(capsys, main, argv: list[str]) -> str:
-    """The one-line ``error:`` message of an entry point that must exit with status 2."""
-    with pytest.raises(SystemExit) as exit_info:
-        main(argv)
-    assert exit_info.value.code == 2
-    lines = [line for line in capsys.readouterr().err.splitlines() if "error: " in line]
-    assert len(lines) == 1, lines
-    return lines[0]
 
 
 @pytest.fixture
@@ -60,9 +52,9 @@ def test_unknown_env_is_one_line_listing_the_names_and_forms(capsys, tmp_path, t
     from train import main as train_main
 
     messages = [
-        one_line_error(capsys, data_gen_main, ["--env", "nope", "--episodes", "1", "--steps", "1", "--out", str(tmp_path / "d")]),
-        one_line_error(capsys, train_main, [*tiny_train_args(tmp_path), "--data.env", "nope"]),
-        one_line_error(capsys, latent_map_main, [str(tiny_checkpoint), "--out", str(tmp_path / "m"), "--data.env", "nope"]),
+        error_line(data_gen_main, capsys=capsys, argv=["--env", "nope", "--episodes", "1", "--steps", "1", "--out", str(tmp_path / "d")]),
+        error_line(train_main, capsys=capsys, argv=[*tiny_train_args(tmp_path), "--data.env", "nope"]),
+        error_line(latent_map_main, capsys=capsys, argv=[str(tiny_checkpoint), "--out", str(tmp_path / "m"), "--data.env", "nope"]),
     ]
     for message in messages:
         assert "unknown env 'nope'" in message, message
