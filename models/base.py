@@ -198,7 +198,7 @@ class LatentModel(L.LightningModule):
         ``lr``."""
         groups, claimed = [], set()
         for name, lr in self.module_learning_rates().items():
-            params = list(getattr(self, name).parameters())
+            params = list(self.get_submodule(name).parameters())
             claimed |= {id(p) for p in params}
             groups.append({"params": params, "lr": self.hparams.lr if lr is None else lr})
         rest = [p for p in self.parameters() if id(p) not in claimed]
