@@ -32,6 +32,20 @@ from nvae.errors import UserError
 DEFAULT_ENV = "pointmass"
 
 
+def dataset_directory(root: str | Path, env: str | None, episodes: int, steps: int, seed: int, image_size: int,
+                      actions: str = "random_walk", path: str | Path | None = None) -> Path:
+    """The directory of the dataset a :class:`SequenceDataModule` of these arguments reads:
+    ``path`` where given, else the cached ``root/dataset_name(...)`` (env default ``pointmass``)."""
+    if path is not None:
+        return Path(path)
+    return Path(root) / dataset_name(env or DEFAULT_ENV, episodes, steps, seed, image_size, actions)
+
+
+def validation_count(val_fraction: float, episodes: int) -> int:
+    """Episodes held out for validation: the last ceil(val_fraction · N) of N."""
+    return math.ceil(val_fraction * episodes)
+
+
 def data_dt(env: str | None, path: str | None = None) -> float:
     """Seconds per action Δt of the data a run trains on: the dataset's at ``path`` where given,
     else the environment's (default ``pointmass``)."""
@@ -192,9 +206,7 @@ class SequenceDataModule(LightningDataModule):
     def path(self) -> Path:
         """Directory of the dataset: ``path`` where given, else the cached one under ``root``."""
         h = self.hparams
-        if h.path is not None:
-            return Path(h.path)
-        return Path(h.root) / dataset_name(h.env, h.episodes, h.steps, h.seed, h.image_size, h.actions)
+        return dataset_directory(h.root, h.env, h.episodes, h.steps, h.seed, h.image_size, h.actions, h.path)
 
     def prepare_data(self) -> None:
         """Generate the dataset unless it is already cached or given as ``path`` (an interrupted
@@ -218,7 +230,7 @@ class SequenceDataModule(LightningDataModule):
         data, meta = load_dataset(self.path, verify=self.hparams.verify)
         if self.hparams.in_memory:
             data = data.to_tensordict()  # copy out of the memory map into RAM
-        n_val = math.ceil(self.hparams.val_fraction * len(data))
+        n_val = validation_count(self.hparams.val_fraction, len(data))
         if n_val >= len(data):
             raise UserError(f"val_fraction={self.hparams.val_fraction} leaves no training "
                             f"episodes out of {len(data)}")

@@ -13,7 +13,7 @@ from PIL import Image
 from torch import Tensor, nn
 
 from data_gen import make_env
-from data_gen.dataset import dataset_name
+from data_gen.datamodule import dataset_directory
 from data_gen.mujoco_env import MujocoEnv
 from models import CheckpointError, load_checkpoint
 from nvae.errors import OneLineArgumentParser, UserError
@@ -70,11 +70,9 @@ def require_env(env: MujocoEnv | None, program: str, checkpoint: Path, data_hpar
 def training_dataset(data_hparams: dict) -> Path:
     """The dataset directory a checkpoint was trained on: its ``--data.path``, else the cached
     dataset under ``--data.root`` (see :class:`data_gen.datamodule.SequenceDataModule`)."""
-    if data_hparams.get("path") is not None:
-        return Path(data_hparams["path"])
     h = data_hparams
-    return Path(h.get("root", "data")) / dataset_name(h["env"], h["episodes"], h["steps"], h["seed"], h["image_size"],
-                                                      h.get("actions", "random_walk"))
+    return dataset_directory(h.get("root", "data"), h["env"], h["episodes"], h["steps"], h["seed"], h["image_size"],
+                             h.get("actions", "random_walk"), h.get("path"))
 
 
 def to_jsonable(value: Any) -> Any:

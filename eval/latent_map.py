@@ -33,7 +33,6 @@ held-out sequences are its first episodes. Writes to DIR:
   predicts, frames I_{t+1} of the fresh sequences above their one-step predictions).
 """
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,6 +41,7 @@ import torch
 from tensordict import TensorDict
 from torch import nn
 
+from data_gen.datamodule import validation_count
 from data_gen.dataset import load_dataset
 from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
@@ -341,7 +341,7 @@ def dataset_for_model(path: Path, model: nn.Module, data_hparams: dict) -> tuple
         raise UserError(f"the dataset {path} has {meta['image_size']} px images and {len(meta['action_names'])} "
                         f"actions, the model takes {model.image_size} px and {model.action_dim}")
     count = len(episodes)
-    n_val = math.ceil(data_hparams.get("val_fraction", 0.0) * count)
+    n_val = validation_count(data_hparams.get("val_fraction", 0.0), count)
     if path.resolve() == training_dataset(data_hparams).resolve() and 0 < n_val < count:
         return episodes[count - n_val:], meta, f"{path}, validation episodes {count - n_val}..{count - 1}"
     return episodes, meta, f"{path}, episodes 0..{count - 1}"

@@ -22,8 +22,7 @@ from lightning.fabric.utilities.seed import seed_everything
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
-from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_image_size
-from data_gen.dataset import dataset_name
+from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_image_size, dataset_directory
 from models import CheckpointError, load_checkpoint
 from nvae.errors import UserError
 
@@ -228,8 +227,8 @@ def prepare_fit(config) -> None:
         require_writable(root, "output directory", "--trainer.default_root_dir")
     data = config.data
     if data.path is None:  # a dataset to generate unless it is cached
-        dataset = Path(data.root) / dataset_name(data.env or DEFAULT_ENV, data.episodes, data.steps, data.seed,
-                                                 data.image_size, data.actions)
+        dataset = dataset_directory(data.root, data.env, data.episodes, data.steps, data.seed, data.image_size,
+                                    data.actions)
         if not dataset.exists():
             require_writable(Path(data.root), "dataset directory", "--data.root")
     if config.ckpt_path is None:
