@@ -68,7 +68,17 @@ def data_image_size(image_size: int, path: str | None) -> int:
     return int(checked_meta(path)["image_size"]) if path is not None else image_size
 
 
-def checked_meta(path: str) -> dict:
+def check_cached_dt(path: str | Path, env: str) -> None:
+    """Raise a UserError if the cached dataset at ``path`` was recorded at another Δt than the
+    environment ``env`` now has (its name does not hold Δt, so a changed environment would
+    otherwise train on stale frames)."""
+    recorded, now = float(checked_meta(path)["dt"]), data_dt(env)
+    if not math.isclose(recorded, now, rel_tol=1e-6):
+        raise UserError(f"the cached dataset {path} was recorded at dt = {recorded:g} s, but {env} now steps "
+                        f"{now:g} s per action; delete that directory to record it again")
+
+
+def checked_meta(path: str | Path) -> dict:
     """The ``meta.json`` of the dataset at ``path``, after :func:`data_gen.dataset.load_dataset`'s
     checks but the checksums (a one-line UserError for any problem)."""
     return load_dataset(path, verify=False)[1]
@@ -215,6 +225,7 @@ class SequenceDataModule(LightningDataModule):
         if h.path is not None:
             return
         if self.path.exists():
+            check_cached_dt(self.path, h.env)
             print(f"Reusing dataset {self.path}")
             return
         print(f"Generating dataset {self.path} ({h.episodes} episodes x {h.steps} steps)")

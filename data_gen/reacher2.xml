@@ -6,15 +6,16 @@
   "fingertip" at the end of the forearm: reach 0.24 m.
   Limits (hinge ranges = the environment's state box): shoulder +-160 deg, elbow 0..160 deg
   (it bends one way only, so the two links never fold onto each other).
-  Physics constants, chosen so that one action of dt = 0.1 s moves a joint a few degrees:
+  Physics constants:
     joint damping b = 0.1 N m s/rad, motor gear g = 0.1 N m per unit of ctrl in [-1, 1]
-      ->  terminal speed g/b = 1 rad/s, about 5.7 deg per full-torque step;
+      ->  terminal speed g/b = 1 rad/s, 0.5 rad (29 deg) per full-torque step of dt = 0.5 s;
     shoulder inertia about 1.3e-3 kg m^2 -> velocity time constant I/b ~ 0.013 s << dt, so
       motion is damping-dominated: each torque moves mostly its own joint.
   No gravity (the arm moves in the horizontal plane) and no contacts (contype = conaffinity
   = 0): the joint limits are the only constraints; they are soft, pushed against a limit a
   joint presses in by a fraction of a degree.
-  Integration: timestep 0.01 s, the environment repeats each action 10 substeps (0.1 s).
+  Integration: timestep 0.01 s, the environment repeats each action 50 substeps (dt = 0.5 s;
+  why: data_gen/reacher.py).
 -->
 <mujoco model="reacher2">
   <compiler angle="degree"/>

@@ -19,7 +19,7 @@ w_x = 2√3 σ_x, σ_x the per-axis std of the latent means of random valid stat
 box, w_x is exactly the width of that image, so e_t ∈ [−1, 1] like the actions. The paper's
 gains are the defaults (:data:`PAPER_GAINS`), in these units, and the rescaling for Δt is the
 discretisation itself: Ki multiplies ∫e dt and Kd de/dt in seconds, so continuous-time gains
-keep their meaning at the environment's Δt (0.5 s point mass, 0.1 s reachers, 0.05 s Panda).
+keep their meaning at the environment's Δt (0.5 s point mass and reachers, 0.1 s double reacher and fetch, 0.05 s Panda).
 On the point mass this is Kp ≈ 2.3 per latent std, in the range (0.25-2 per std) that worked in
 feasibility runs; a full action there moves the ball 4 cm of the 60 cm box per step, so the
 unsaturated loop removes about half the error each step.

@@ -69,6 +69,18 @@ def test_datamodule_generates_when_missing(tmp_path):
     assert len(dm.train_dataloader()) == 2  # 1 train episode x 2 starts, batches of 1
 
 
+def test_a_cached_dataset_of_another_dt_is_refused(tmp_path):
+    dm = SequenceDataModule(episodes=2, steps=3, seed=0, seq_len=2, batch_size=1,
+                            val_fraction=0.5, root=str(tmp_path), workers=1)
+    dm.prepare_data()
+    dm.prepare_data()  # the same Δt: reused
+    meta_file = dm.path / "meta.json"
+    meta = json.loads(meta_file.read_text())
+    meta_file.write_text(json.dumps({**meta, "dt": meta["dt"] / 5}))  # as recorded before a change of Δt
+    with pytest.raises(UserError, match=r"recorded at dt = 0.1 s, but pointmass now steps 0.5 s"):
+        dm.prepare_data()
+
+
 EXAMPLE = ROOT / "docs" / "examples" / "write_dataset.py"
 
 
