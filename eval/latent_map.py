@@ -30,7 +30,9 @@ held-out sequences are its first episodes. Writes to DIR:
   the one-step predictions of the fresh sequences (frame I_{t+1} decoded from the transition's
   prediction from t; null for models without one);
 * ``reconstructions.png``: held-out frames above their decodings (and, where the model
-  predicts, frames I_{t+1} of the fresh sequences above their one-step predictions).
+  predicts, frames I_{t+1} of the fresh sequences above their one-step predictions);
+* ``latents.npz``: the held-out ``states (N, S)`` and their latent means ``latents (N, D)``, for
+  scores of parts of the state space (e.g. :func:`nvae.metrics.binned_scores`).
 """
 
 from dataclasses import dataclass
@@ -310,8 +312,10 @@ def run_latent_map(
     gains = f"reconstruction gain {metrics['reconstruction_gain']:.3f}" + (
         "" if metrics["prediction_gain"] is None else f", prediction gain {metrics['prediction_gain']:.3f}")
     reconstructions = image_rows_figure(rows, f"held-out frames and their decodings: {gains}")
+    np.savez_compressed(out_dir / "latents.npz", states=states, latents=latents.numpy())
     metrics["files"] = {"figure": save_figure(fig, out_dir / "latent_map.png").name,
-                        "reconstructions": save_figure(reconstructions, out_dir / "reconstructions.png").name}
+                        "reconstructions": save_figure(reconstructions, out_dir / "reconstructions.png").name,
+                        "latents": "latents.npz"}
     metrics = to_jsonable(metrics)
     write_json(metrics, out_dir / "metrics.json")
     scalars = {"pearson_mean": metrics["pearson_mean"], "pearson_min": min(metrics["pearson"]),

@@ -169,18 +169,38 @@ def reconstruction_gain(decoded: Tensor, targets: Tensor) -> float:
     return float(1 - error / baseline) if baseline > 0 else float("nan")
 
 
+def local_smoothness_per_state(latents: Tensor, states: Tensor, k: int = 10) -> Tensor:
+    """For each state, the fraction of its true neighbours that stay its neighbours in latent space.
+
+    With N_k^s(i) the k nearest neighbours of state i in the true space and N_k^z(i) those of
+    its latent mean in latent space (Euclidean, each space standardised per axis over all N
+    states so that no axis dominates by its units), the score of state i is
+    |N_k^s(i) ∩ N_k^z(i)| / k.
+
+    Arguments:
+        latents: ``(N, D)`` latent means.
+        states: ``(N, S)`` true states.
+        k: neighbourhood size, ``1 ≤ k < N``.
+
+    Returns:
+        ``(N,)`` float64 scores in [0, 1].
+    """
+    if not 1 <= k < len(states):
+        raise ValueError(f"k must be in 1..{len(states) - 1}, got {k}")
+    true_nn, latent_nn = (_neighbours(_standardise(a.double()), k) for a in (states, latents))
+    shared = (true_nn[:, :, None] == latent_nn[:, None, :]).any(-1).sum(-1)
+    return shared.double() / k
+
+
 def local_smoothness(latents: Tensor, states: Tensor, k: int = 10) -> float:
     """Fraction of each state's true neighbours that stay its neighbours in latent space.
 
-    With N_k^s(i) the k nearest neighbours of state i in the true space and N_k^z(i) those of
-    its latent mean in latent space (Euclidean, each space standardised per axis so that no
-    axis dominates by its units),
+        smoothness = 1/N Σ_i |N_k^s(i) ∩ N_k^z(i)| / k,
 
-        smoothness = 1/N Σ_i |N_k^s(i) ∩ N_k^z(i)| / k.
-
-    1 means the encoder keeps every neighbourhood (a smooth, untangled map, up to any monotone
-    warping); a random map scores about k / (N - 1). Local patches of smoothness that are
-    glued together in the wrong order score high inside the patches and low at their seams.
+    the mean of :func:`local_smoothness_per_state`. 1 means the encoder keeps every
+    neighbourhood (a smooth, untangled map, up to any monotone warping); a random map scores
+    about k / (N - 1). Local patches of smoothness that are glued together in the wrong order
+    score high inside the patches and low at their seams.
 
     Arguments:
         latents: ``(N, D)`` latent means.
@@ -190,11 +210,65 @@ def local_smoothness(latents: Tensor, states: Tensor, k: int = 10) -> float:
     Returns:
         The score in [0, 1].
     """
-    if not 1 <= k < len(states):
-        raise ValueError(f"k must be in 1..{len(states) - 1}, got {k}")
-    true_nn, latent_nn = (_neighbours(_standardise(a.double()), k) for a in (states, latents))
-    shared = (true_nn[:, :, None] == latent_nn[:, None, :]).any(-1).sum(-1)
-    return float(shared.double().mean() / k)
+    return float(local_smoothness_per_state(latents, states, k).mean())
+
+
+class BinnedScores(NamedTuple):
+    """Local smoothness and per-axis |r| of the states in each bin of one true axis.
+
+    Attributes:
+        edges: ``(B + 1,)`` bin edges along the binned axis.
+        counts: ``(B,)`` long, states per bin.
+        smoothness: ``(B,)`` mean of :func:`local_smoothness_per_state` over the bin's states
+            (NaN for an empty bin).
+        abs_r: ``(B, S)`` :func:`pearson_per_axis` of the bin's states alone (NaN for a bin of
+            fewer than 3 states).
+    """
+
+    edges: Tensor
+    counts: Tensor
+    smoothness: Tensor
+    abs_r: Tensor
+
+
+def binned_scores(latents: Tensor, states: Tensor, axis: int, low: float, high: float, bins: int,
+                  k: int = 10) -> BinnedScores:
+    """Local smoothness and |r| per bin of the true axis ``axis``: where in the state space the map is good.
+
+    The states are split into ``bins`` equal bins of [low, high] along ``axis`` (bin b holds
+    edges_b ≤ s < edges_{b+1}; the last bin also holds s = high). A bin's smoothness is the mean
+    over its states of their neighbourhood overlap, the neighbours found among all N states (so
+    that the bins' smoothness averaged with weights ``counts`` is :func:`local_smoothness`); its
+    |r| is that of the axis matching of its states alone, so the binned axis's own |r| is taken
+    over the bin's narrow range.
+
+    Arguments:
+        latents: ``(N, D)`` latent means.
+        states: ``(N, S)`` true states.
+        axis: the true axis to bin along, ``0 ≤ axis < S``.
+        low, high: the range of the bins, ``low < high``.
+        bins: number of bins, ≥ 1.
+        k: neighbourhood size of the smoothness, ``1 ≤ k < N``.
+
+    Returns:
+        A :class:`BinnedScores`.
+    """
+    if not 0 <= axis < states.shape[1] or bins < 1 or not low < high:
+        raise ValueError(f"need 0 <= axis < {states.shape[1]}, bins >= 1 and low < high; got {axis=}, {bins=}, "
+                         f"{low=}, {high=}")
+    per_state = local_smoothness_per_state(latents, states, k)
+    edges = torch.linspace(low, high, bins + 1, dtype=torch.float64)
+    which = torch.bucketize(states[:, axis].double(), edges[1:-1], right=True)
+    counts = torch.bincount(which, minlength=bins)
+    smoothness = torch.full((bins,), float("nan"), dtype=torch.float64)
+    abs_r = torch.full((bins, states.shape[1]), float("nan"), dtype=torch.float64)
+    for b in range(bins):
+        chosen = which == b
+        if counts[b] > 0:
+            smoothness[b] = per_state[chosen].mean()
+        if counts[b] > 2:
+            abs_r[b] = pearson_per_axis(latents[chosen], states[chosen]).double()
+    return BinnedScores(edges, counts, smoothness, abs_r)
 
 
 def _standardise(a: Tensor) -> Tensor:

@@ -30,8 +30,9 @@ def encoded_grid(model, env, grid: int) -> tuple[np.ndarray, np.ndarray, torch.T
 
 
 def test_run_latent_map_writes_figure_and_metrics(trained, tmp_path):
-    """The correlations and the reconstruction gain are those of the 4 × 4 grid's latent means;
-    the prediction gain that of the one-step predictions of 16 fresh sequences of 10 steps."""
+    """The correlations and the reconstruction gain are those of the 4 × 4 grid's latent means
+    (saved beside the states in latents.npz); the prediction gain that of the one-step
+    predictions of 16 fresh sequences of 10 steps."""
     model, env, _ = trained
     metrics = run_latent_map(model, env, tmp_path, grid=4)
     saved = json.loads((tmp_path / "metrics.json").read_text())
@@ -43,6 +44,9 @@ def test_run_latent_map_writes_figure_and_metrics(trained, tmp_path):
     states, pixels, latents = encoded_grid(model, env, 4)
     np.testing.assert_allclose(saved["correlation_matrix"], correlation_matrix(latents, torch.as_tensor(states)),
                                rtol=1e-5, atol=1e-6)
+    encoded = np.load(tmp_path / saved["files"]["latents"])
+    np.testing.assert_array_equal(encoded["states"], states)
+    np.testing.assert_allclose(encoded["latents"], latents, rtol=1e-5, atol=1e-6)
     assert saved["reconstruction_gain"] == pytest.approx(pixel_gain(decoded_frames(model, latents), pixels))
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(0)

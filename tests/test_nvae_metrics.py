@@ -1,5 +1,5 @@
 """nvae.metrics on inputs with known answers: axis matching, affine R², correlations, local
-smoothness, reconstruction gain, the Jacobian spectrum."""
+smoothness (also binned along one true axis), reconstruction gain, the Jacobian spectrum."""
 
 import pytest
 import torch
@@ -7,10 +7,12 @@ import torch
 from nvae.metrics import (
     affine_r2,
     affine_r2_per_axis,
+    binned_scores,
     correlation_matrix,
     jacobian_spectrum,
     latent_axis_order,
     local_smoothness,
+    local_smoothness_per_state,
     match_axes,
     pearson_per_axis,
     reconstruction_gain,
@@ -68,6 +70,31 @@ def test_local_smoothness_of_warped_and_scrambled_maps(states):
     assert local_smoothness(states, states, k=5) == pytest.approx(1.0)
     scrambled = states[torch.randperm(len(states), generator=torch.Generator().manual_seed(5))]
     assert local_smoothness(scrambled, states, k=5) < 0.05
+
+
+def test_binned_scores_find_where_the_map_is_scrambled(states):
+    """A map that is exact for x < 0.1 and scrambled above (the latents of those states shuffled
+    among themselves, so that each latent axis keeps its spread): the bins below are smooth with
+    |r| = 1, the top bin is not; the bins' weighted mean is the global smoothness."""
+    latents = states.clone()
+    high = torch.nonzero(states[:, 0] >= 0.1).squeeze(1)
+    latents[high] = states[high[torch.randperm(len(high), generator=torch.Generator().manual_seed(6))]]
+    binned = binned_scores(latents, states, axis=0, low=-0.3, high=0.3, bins=3, k=5)
+    assert torch.allclose(binned.edges, torch.tensor([-0.3, -0.1, 0.1, 0.3], dtype=torch.float64))
+    assert binned.counts.sum() == len(states) and binned.counts[2] == len(high)
+    assert binned.smoothness[0] == pytest.approx(1.0) and binned.smoothness[2] < 0.2
+    assert torch.allclose(binned.abs_r[0], torch.ones(2, dtype=torch.float64))
+    assert (binned.abs_r[2] < 0.3).all()
+    weighted = (binned.smoothness * binned.counts).sum() / binned.counts.sum()
+    assert float(weighted) == pytest.approx(local_smoothness(latents, states, k=5))
+    assert local_smoothness_per_state(latents, states, k=5).shape == (len(states),)
+
+
+def test_binned_scores_leave_empty_bins_unscored(states):
+    binned = binned_scores(states, states, axis=1, low=-0.3, high=0.9, bins=4, k=5)  # no state above 0.3
+    assert binned.counts[-2:].tolist() == [0, 0] and binned.smoothness[-2:].isnan().all()
+    with pytest.raises(ValueError, match="axis"):
+        binned_scores(states, states, axis=2, low=0.0, high=1.0, bins=2)
 
 
 def test_reconstruction_gain_on_known_answers():
