@@ -21,18 +21,11 @@ from data_gen.rollout import PAPER_GAINS
 from eval.common import load_model_and_env
 from eval.control import run_control
 from benchmarks.machine import machine, write_results
+from experiments.seeds import best_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("p", "pi", "pid")
 GAINS = {name: tuple(PAPER_GAINS[f"k{term}"] if term in name else 0.0 for term in "pid") for name in CONTROLLERS}
-
-
-def best_checkpoint(run_dir: Path) -> Path:
-    """The ``best-step=K.ckpt`` of a run (the lowest held-out negative ELBO)."""
-    found = sorted((run_dir / "checkpoints").glob("best-*.ckpt"))
-    if not found:
-        raise SystemExit(f"error: no best-*.ckpt in {run_dir / 'checkpoints'}; run experiments.seeds first")
-    return found[-1]
 
 
 def main(argv: list[str] | None = None) -> list[dict]:

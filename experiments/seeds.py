@@ -36,8 +36,10 @@ from data_gen.registry import file_name
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
 CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/prediction_gain")
-FIGURES = [("latent_map", "latent_map.png"), ("latent_map", "reconstructions.png"), ("control", "trajectories.png"),
-           ("control", "errors.png")]
+FIGURES = [  # (file under the run's eval/, name after the run's prefix in DIR/figures)
+    ("latent_map/latent_map.png", "latent_map.png"), ("latent_map/reconstructions.png", "reconstructions.png"),
+    ("control/trajectories.png", "trajectories.png"), ("control/errors.png", "errors.png"),
+]
 
 
 def scalar_curve(run_dir: Path, tag: str) -> list[tuple[int, float]]:
@@ -81,6 +83,50 @@ def from_root(path: Path) -> Path:
     return path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
 
 
+def figure_prefix(name: str, seed: int) -> str:
+    """The name of a run's figures in DIR/figures: ``NAME-seedS_latent_map.png``, ..."""
+    return f"{name}-seed{seed}"
+
+
+def copy_figures(eval_dir: Path, figures: list[tuple[str, str]], out: Path, prefix: str) -> dict[str, str]:
+    """Copy each ``(source, name)`` of ``figures`` from ``eval_dir/source`` to
+    ``out/figures/PREFIX_name``; returns ``{source: path relative to out}``."""
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    copied = {}
+    for source, name in figures:
+        target = Path("figures") / f"{prefix}_{name}"
+        shutil.copy(eval_dir / source, out / target)
+        copied[source] = target.as_posix()
+    return copied
+
+
+def best_checkpoint(run_dir: Path) -> Path:
+    """The ``best-step=K.ckpt`` of a run (the lowest held-out negative ELBO)."""
+    found = sorted((run_dir / "checkpoints").glob("best-*.ckpt"))
+    if not found:
+        raise SystemExit(f"error: no best-*.ckpt in {run_dir / 'checkpoints'}; train the run first")
+    return found[-1]
+
+
+def finished_run(runs: dict, key: str, train_args: list[str], path: Path,
+                 remedy: str = "name these arguments with another --variant") -> dict | None:
+    """The run ``key`` of ``runs`` (as read from ``path``) if it has finished, else None.
+
+    Raises:
+        SystemExit: it finished with other training arguments than ``train_args`` (the message
+            ends with ``remedy``).
+    """
+    done = runs.get(key)
+    if done is not None and done["train_args"] != train_args:
+        raise SystemExit(f"error: {key} in {path} was run with {done['train_args']}, not {train_args}; {remedy}")
+    return done
+
+
+def error_text(value: float, unit: str) -> str:
+    """An error in the state's unit: millimetres for metres, else three decimals and the unit."""
+    return f"{value * 1000:.1f} mm" if unit == "m" else f"{value:.3f} {unit}"
+
+
 def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -> dict:
     """Run ``train.py`` for one seed from an empty dataset cache; return its timing and metrics."""
     out.mkdir(parents=True, exist_ok=True)
@@ -106,10 +152,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         subprocess.run(command, cwd=ROOT, stdout=stream, stderr=subprocess.STDOUT, check=True)
     seconds = time.perf_counter() - start
     shutil.rmtree(cache, ignore_errors=True)  # hundreds of MB; the seed regenerates it
-    figures = out / "figures"
-    figures.mkdir(exist_ok=True)
-    for part, figure in FIGURES:
-        shutil.copy(run_dir / "eval" / part / figure, figures / f"{name}-seed{seed}_{figure}")
+    figures = copy_figures(run_dir / "eval", FIGURES, out, figure_prefix(name, seed))
     latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
     control = json.loads((run_dir / "eval" / "control" / "metrics.json").read_text())
     curves = {tag: scalar_curve(run_dir, tag) for tag in CURVES}
@@ -130,6 +173,8 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "prediction_gain": latent_map["prediction_gain"],
         "success_rate": control["success_rate"],
         "final_error_median": control["final_error_median"],
+        "steady_state_error": control["steady_state_error"],
+        "final_bias": control["final_bias"],
         "ee_final_error_median_m": control.get("ee_final_error_median"),
         "episodes": control["episodes"],
         "tolerance": control["tolerance_m"],
@@ -138,6 +183,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "controllable_from_step": controllable_from(curves["val/control_success"], CONTROLLABLE),
         "first_controllable_step": first_step_at_least(curves["val/control_success"], CONTROLLABLE),
         "run_dir": str(run_dir.relative_to(out)),
+        "figures": figures,
         "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
     }
 
@@ -152,7 +198,7 @@ def table(runs: list[dict], unit: str) -> str:
         "|" + "---|" * (11 + len(names)),
     ]
     for r in runs:
-        error = f"{r['final_error_median'] * 1000:.1f} mm" if unit == "m" else f"{r['final_error_median']:.3f} {unit}"
+        error = error_text(r["final_error_median"], unit)
         if r.get("ee_final_error_median_m") is not None:
             error += f" (end effector {r['ee_final_error_median_m'] * 1000:.1f} mm)"
         prediction = "n/a" if r["prediction_gain"] is None else f"{r['prediction_gain']:.3f}"
@@ -216,11 +262,8 @@ def main(argv: list[str] | None = None) -> dict:
         return summary
     for seed in args.seeds:
         key = f"{args.variant}/seed{seed}"
-        done = summary["runs"].get(key)
+        done = finished_run(summary["runs"], key, train_args, path)
         if done is not None:
-            if done["train_args"] != train_args:
-                raise SystemExit(f"error: {key} in {path} was run with {done['train_args']}, not {train_args}; "
-                                 "name these arguments with another --variant")
             print(f"{key}: done ({done['success_rate']:.0%} P success), skipped", flush=True)
             continue
         print(f"{key} ...", flush=True)

@@ -23,6 +23,8 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     assert len(run["pearson"]) == 2 and run["curves"]["val/control_success"]
     assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == sorted(
         f"default-seed0_{name}" for _, name in seeds.FIGURES)
+    assert run["figures"]["latent_map/latent_map.png"] == "figures/default-seed0_latent_map.png"
+    assert run["steady_state_error"] >= 0 and len(run["final_bias"]) == 2
     assert not (tmp_path / "cache-default-0").exists()
     table = (tmp_path / "results.md").read_text()
     assert "| default | 0 |" in table
