@@ -1,0 +1,646 @@
+"""Every claim of the study, tested with numbers on every robot over seeds: one command, one table.
+
+    python -m experiments.study [--envs NAME ...] [--seeds 0 1 2] [--variants NAME ...]
+        [--out results/study] [TRAIN_ARGS ...]     # e.g. --trainer.max_steps 1000
+    python -m experiments.study --report            # rebuild RESULTS.md from results.json alone
+
+The study (*On the Limitations of Proportional Control from Pixels via Physical Latent Spaces*)
+backs each claim with a picture; :data:`CLAIMS` states each one with the numbers that test it
+and a verdict rule. For every (environment, variant, seed), environments in the study's order
+and every seed of one environment before the next (so that the table fills row by row), this
+
+1. trains with :func:`experiments.seeds.run_seed`: ``python train.py fit --data.env ENV`` with
+   the environment's settings (``configs/envs/ENV.yaml``), then the variant's arguments
+   (:data:`VARIANTS`), then TRAIN_ARGS, from an empty dataset cache. ``train.py`` evaluates the
+   best checkpoint: the latent map (|r| per axis after axis matching, affine R², local
+   smoothness, reconstruction gain) and P control from pixels;
+2. evaluates that checkpoint further, in this process: PI control from pixels and the
+   true-state oracle on the same start/goal pairs as the P evaluation (:func:`evaluate_pi`), and,
+   where a claim speaks of the base angle, the latent map's smoothness and |r| per bin of it
+   (:func:`base_angle_bins`);
+3. adds the run to ``OUT/results.json`` (keyed ``ENV/VARIANT/seedS``), rebuilds ``OUT/RESULTS.md``
+   and keeps the latent map, reconstructions and the P and PI control figures in ``OUT/figures``.
+
+A run already in results.json is not run again (one that ran with other training arguments is
+an error), so the study can be completed over several sittings, and a results.json committed
+part-way is valid. RESULTS.md states the machine, the dates and each run's wall time, and holds
+one row per claim: each seed's numbers, their mean ± sd, the verdict of the claim's rule (with the
+thresholds of :data:`THRESHOLDS`) and links to the figures. OUT defaults to ``results/study``.
+"""
+
+import inspect
+import json
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from benchmarks.machine import machine
+from data_gen.registry import env_class
+from data_gen.rollout import PAPER_GAINS
+from eval.common import load_model_and_env
+from eval.control import run_control
+from experiments.seeds import ROOT, best_checkpoint, copy_figures, error_text, figure_prefix, finished_run, run_seed
+from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
+from nvae.metrics import binned_scores
+
+RESULTS_JSON, RESULTS_MD = "results.json", "RESULTS.md"
+PI_EVAL = "control_pi"  # the PI evaluation's folder under the run's eval/
+PI_FIGURES = [(f"{PI_EVAL}/trajectories.png", "pi_trajectories.png"), (f"{PI_EVAL}/errors.png", "pi_errors.png")]
+
+# ----- what is run ------------------------------------------------------------------------
+
+# The variants of each environment, in the study's order: extra `train.py fit` arguments where a
+# claim compares settings, applied after configs/envs/ENV.yaml and before the command's TRAIN_ARGS.
+VARIANTS: dict[str, dict[str, list[str]]] = {
+    "pointmass": {"default": []},
+    "pointmass_gravity": {"default": [], "acceleration_bias": ["--model.acceleration_bias", "true"]},
+    "reacher2": {"future": ["--model.reconstruction", "future"], "present": ["--model.reconstruction", "present"]},
+    "reacher3": {"default": []},
+    "double_reacher": {"default": []},
+    "fetch": {"default": []},
+    "panda": {"default": []},
+    "panda_planar2": {"default": []},
+    "panda_base3": {"default": []},
+    "panda_base45": {"default": []},
+    "panda_base_elbow": {"default": []},
+}
+BASE_AXIS = {"panda_base3": "joint1"}  # environments whose claim is scored per bin of the base angle
+
+
+def run_key(env: str, variant: str, seed: int) -> str:
+    """The key of a run in results.json: ``ENV/VARIANT/seedS``."""
+    return f"{env}/{variant}/seed{seed}"
+
+
+def planned_runs(envs: list[str], variants: list[str] | None, seeds: list[int]) -> list[tuple[str, str, int]]:
+    """The ``(env, variant, seed)`` runs to make, in the order that fills the table row by row:
+    environments in the study's order, then each one's variants in :data:`VARIANTS` order, then seeds.
+
+    Arguments:
+        envs: environment names, keys of :data:`VARIANTS`.
+        variants: variant names to run (None: all); an environment none of whose variants is
+            named is left out.
+        seeds: the seeds.
+
+    Raises:
+        UserError: an unknown environment, or a variant that none of ``envs`` has.
+    """
+    unknown = [e for e in envs if e not in VARIANTS]
+    if unknown:
+        raise UserError(f"unknown environment {unknown[0]!r}; valid: {', '.join(VARIANTS)}")
+    names = list(dict.fromkeys(v for e in envs for v in VARIANTS[e]))
+    unknown = [v for v in variants or [] if v not in names]
+    if unknown:
+        raise UserError(f"unknown variant {unknown[0]!r} for {', '.join(envs)}; valid: {', '.join(names)}")
+    return [(env, variant, seed) for env in VARIANTS if env in envs for variant in VARIANTS[env]
+            if variants is None or variant in variants for seed in dict.fromkeys(seeds)]
+
+
+# ----- evaluating a trained run -------------------------------------------------------------
+
+
+def control_numbers(metrics: dict) -> dict:
+    """The numbers of an ``eval.control`` summary that the study reports: success rate, median
+    final error, steady-state error (mean error over the last 10% of the horizon), the mean final
+    error per axis (``final_bias``) and, for arms, the median end-effector final error."""
+    keys = ("success_rate", "final_error_median", "steady_state_error", "final_bias", "ee_final_error_median")
+    return {key: metrics[key] for key in keys if key in metrics}
+
+
+def evaluate_pi(run_dir: Path, env: str) -> tuple[dict, dict]:
+    """PI control from pixels and the true-state oracle, for the run's best checkpoint, on the
+    start/goal pairs of ``train.py``'s P evaluation (the same episodes, horizon, tolerance and
+    seed), into ``run_dir/eval/control_pi``.
+
+    The gains are the paper's, Kp = 8 and Ki = 2 per latent width; the oracle is that of
+    :func:`eval.oracle.make_oracle` with PI terms (resolved motion rate control on the arms).
+
+    Returns:
+        ``(pi, oracle)``: the :func:`control_numbers` of each (the oracle's with its ``kind``).
+    """
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    model, environment, _ = load_model_and_env(best_checkpoint(run_dir))
+    try:
+        metrics = run_control(model, environment, run_dir / "eval" / PI_EVAL, controller="pi",
+                              episodes=config["eval_episodes"], horizon=config["eval_horizon"], ki=PAPER_GAINS["ki"],
+                              gif=False, env_name=env)
+    finally:
+        environment.close()
+    oracle = metrics["oracle"]
+    return control_numbers(metrics), {"kind": oracle["oracle_kind"], **control_numbers(oracle)}
+
+
+def base_angle_bins(run_dir: Path, env: str) -> dict:
+    """Local smoothness and |r| of the run's latent map per bin of the base angle: the held-out
+    states and latent means of ``eval/latent_map/latents.npz`` split into ``BASE_BINS`` equal bins
+    of the base joint's range (:func:`nvae.metrics.binned_scores`, the latent map's k).
+
+    Returns:
+        ``{"axis", "edges", "counts", "smoothness", "pearson" (per bin, per true axis)}`` as plain
+        lists, None for a bin without a score.
+    """
+    cls, axis = env_class(env), BASE_AXIS[env]
+    index = list(cls.state_names).index(axis)
+    latent_map = run_dir / "eval" / "latent_map"
+    encoded = np.load(latent_map / "latents.npz")
+    k = json.loads((latent_map / "metrics.json").read_text())["local_smoothness_k"]
+    binned = binned_scores(torch.as_tensor(encoded["latents"]), torch.as_tensor(encoded["states"]), index,
+                           float(cls.state_low[index]), float(cls.state_high[index]), int(BASE_BINS.value), k)
+
+    def plain(values: torch.Tensor) -> list:
+        return [plain(v) if v.dim() else (None if torch.isnan(v) else round(float(v), 4)) for v in values]
+
+    return {"axis": axis, "edges": [round(float(e), 4) for e in binned.edges], "counts": binned.counts.tolist(),
+            "smoothness": plain(binned.smoothness), "pearson": plain(binned.abs_r)}
+
+
+def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: list[str]) -> dict:
+    """Train and evaluate one (env, variant, seed) as the module doc says; returns its results."""
+    name = f"{env}-{variant}"
+    result = run_seed(env, seed, out, name, train_args)
+    run_dir = out / result["run_dir"]
+    start = time.perf_counter()
+    pi, oracle = evaluate_pi(run_dir, env)
+    result["figures"].update(copy_figures(run_dir / "eval", PI_FIGURES, out, figure_prefix(name, seed)))
+    extra = {"base_bins": base_angle_bins(run_dir, env)} if env in BASE_AXIS else {}
+    return {**result, "env": env, "variant": variant, "state_unit": env_class(env).state_unit,
+            "pi": pi, "oracle": oracle, **extra,
+            "evaluation_seconds": round(time.perf_counter() - start, 1), "machine": machine()}
+
+
+# ----- verdict rules ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """A named constant of the verdict rules, and why it has this value."""
+
+    name: str
+    value: float
+    reason: str
+
+
+P_CONTROLLABLE = Threshold(
+    "P_CONTROLLABLE", 0.9, "P-control success from pixels (random start/goal pairs, tolerance 5% of the state "
+    "box's largest side) that makes a latent P-controllable: a controller that misses more than one goal in ten is "
+    "not one to rely on, and the point mass clears it with room (100% on every seed, results/pointmass_seeds)")
+DISENTANGLED = Threshold(
+    "DISENTANGLED", 0.9, "worst-axis |r| (after axis matching) of a disentangled latent: every true axis has its own "
+    "latent axis that follows it almost linearly (at most 19% of its variance unexplained); public reproductions "
+    "report 0.98-0.99, a lost joint scores about 0.1 (results/reacher2_seeds)")
+SMOOTH = Threshold(
+    "SMOOTH", 0.6, "local smoothness (k = 10 nearest neighbours) of a smooth latent map: on average 6 of a state's "
+    "10 true neighbours stay its latent neighbours; P-controllable point-mass maps score 0.84-0.91 (ties on the "
+    "held-out grid keep even an exact map below 1), reacher2's map that folds the elbow away 0.28-0.34 "
+    "(results/pointmass_seeds, results/reacher2_seeds)")
+PI_REMOVES = Threshold(
+    "PI_REMOVES", 0.5, "PI removes P's steady-state error where its own steady-state error (mean error over the "
+    "last 10% of the horizon) on the same pairs is at most this share of P's: the integral term must take away "
+    "most of the offset, not a difference of noise")
+BASE_BINS = Threshold(
+    "BASE_BINS", 5, "bins of the base angle for panda_base3: 36° each over its ±90°, so the middle bin "
+    "(|base| < 18°) is near base = 0 and the two outermost (|base| > 54°) are far from it, about 800 of the "
+    "4096 held-out states each")
+THRESHOLDS = (P_CONTROLLABLE, DISENTANGLED, SMOOTH, PI_REMOVES, BASE_BINS)
+
+REPRODUCED, NOT_REPRODUCED, MIXED, NOT_RUN = "reproduced", "not reproduced", "mixed", "not yet run"
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A claim's verdict (reproduced, not reproduced, mixed, not yet run) and the reason, in words."""
+
+    verdict: str
+    reason: str
+
+
+def p_controllable(run: dict) -> bool:
+    """P success from pixels ≥ P_CONTROLLABLE."""
+    return run["success_rate"] >= P_CONTROLLABLE.value
+
+
+def disentangled(run: dict) -> bool:
+    """Worst-axis |r| ≥ DISENTANGLED."""
+    return min(run["pearson"]) >= DISENTANGLED.value
+
+
+def smooth(run: dict) -> bool:
+    """Local smoothness ≥ SMOOTH."""
+    return run["local_smoothness"] >= SMOOTH.value
+
+
+def pi_removes_offset(run: dict) -> bool:
+    """PI's steady-state error ≤ PI_REMOVES × P's, on the same pairs."""
+    return run["pi"]["steady_state_error"] <= PI_REMOVES.value * run["steady_state_error"]
+
+
+def zero_bin(edges: list[float]) -> int | None:
+    """The index of the bin of ``edges`` that holds 0 (None if none does)."""
+    return next((b for b in range(len(edges) - 1) if edges[b] <= 0 < edges[b + 1]), None)
+
+
+def middle_bin_smoothness(run: dict) -> float | None:
+    """Local smoothness of the base-angle bin that holds base = 0 (None if not measured)."""
+    bins = run.get("base_bins")
+    index = None if bins is None else zero_bin(bins["edges"])
+    return None if index is None else bins["smoothness"][index]
+
+
+def outer_bin_smoothness(run: dict) -> float | None:
+    """The higher local smoothness of the two outermost base-angle bins (None if not measured)."""
+    bins = run.get("base_bins")
+    scored = [] if bins is None else [s for s in (bins["smoothness"][0], bins["smoothness"][-1]) if s is not None]
+    return max(scored) if scored else None
+
+
+def smooth_only_near_zero(run: dict) -> bool:
+    """Smoothness ≥ SMOOTH in the bin that holds base = 0 and < SMOOTH in both outermost bins."""
+    middle, outer = middle_bin_smoothness(run), outer_bin_smoothness(run)
+    return middle is not None and outer is not None and middle >= SMOOTH.value > outer
+
+
+P_TEXT = f"P success ≥ {P_CONTROLLABLE.value:.0%}"
+NOT_P_TEXT = f"P success < {P_CONTROLLABLE.value:.0%}"
+SMOOTH_TEXT = f"smoothness ≥ {SMOOTH.value}"
+R_TEXT = f"worst |r| ≥ {DISENTANGLED.value}"
+
+
+def seeds_text(count: int) -> str:
+    """``1 seed``, ``3 seeds``."""
+    return f"{count} seed" + ("" if count == 1 else "s")
+
+
+def every_seed(runs: list[dict], test: Callable[[dict], bool], what: str) -> Verdict:
+    """Reproduced if ``test`` holds on every seed's run, not reproduced if on none, mixed if on
+    some; not yet run without runs. The reason says on how many seeds ``what`` held, and which
+    seeds it did not hold on."""
+    if not runs:
+        return Verdict(NOT_RUN, "no seed has run")
+    failed = [str(r["seed"]) for r in runs if not test(r)]
+    held = len(runs) - len(failed)
+    verdict = REPRODUCED if not failed else NOT_REPRODUCED if held == 0 else MIXED
+    reason = f"{what} on {held} of {seeds_text(len(runs))}" + (f" (not on seed {', '.join(failed)})" if failed and held else "")
+    return Verdict(verdict, reason)
+
+
+def pointmass_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if the latent is P-controllable (P_CONTROLLABLE) and smooth (SMOOTH) on every
+    seed, not reproduced if on none, mixed otherwise."""
+    return every_seed(runs.get("default", []), lambda r: p_controllable(r) and smooth(r), f"{P_TEXT} and {SMOOTH_TEXT}")
+
+
+def gravity_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if, without acceleration_bias, the latent forms (worst |r| ≥ DISENTANGLED) and
+    PI's steady-state error is at most PI_REMOVES × P's on every seed, not reproduced if on none,
+    mixed otherwise; the acceleration_bias variant is reported beside it, not judged (the study
+    has no latent gravity)."""
+    return every_seed(runs.get("default", []), lambda r: disentangled(r) and pi_removes_offset(r),
+                      f"{R_TEXT} and PI steady-state error ≤ {PI_REMOVES.value} × P's")
+
+
+def reacher2_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if reconstruction=future is P-controllable (P_CONTROLLABLE) on every seed and
+    reconstruction=present on none; not reproduced if future is P-controllable on no seed; mixed
+    otherwise; not yet run until both variants have a seed."""
+    future = every_seed(runs.get("future", []), p_controllable, P_TEXT)
+    present = every_seed(runs.get("present", []), lambda r: not p_controllable(r), NOT_P_TEXT)
+    reason = f"future: {future.reason}; present: {present.reason}"
+    if NOT_RUN in (future.verdict, present.verdict):
+        return Verdict(NOT_RUN, reason)
+    if future.verdict == NOT_REPRODUCED:
+        return Verdict(NOT_REPRODUCED, reason)
+    both = future.verdict == present.verdict == REPRODUCED
+    return Verdict(REPRODUCED if both else MIXED, reason)
+
+
+def reacher3_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if the latent is neither smooth (smoothness < SMOOTH) nor disentangled (worst
+    |r| < DISENTANGLED) on every seed, not reproduced if on none, mixed otherwise."""
+    return every_seed(runs.get("default", []), lambda r: not smooth(r) and not disentangled(r),
+                      f"smoothness < {SMOOTH.value} and worst |r| < {DISENTANGLED.value}")
+
+
+def smooth_disentangled_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if the latent is smooth (SMOOTH) and disentangled (worst |r| ≥ DISENTANGLED) on
+    every seed, not reproduced if on none, mixed otherwise."""
+    return every_seed(runs.get("default", []), lambda r: smooth(r) and disentangled(r), f"{SMOOTH_TEXT} and {R_TEXT}")
+
+
+def p_controllable_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if P success reaches P_CONTROLLABLE on every seed, not reproduced if on none,
+    mixed otherwise."""
+    return every_seed(runs.get("default", []), p_controllable, P_TEXT)
+
+
+def fails_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if P success stays below P_CONTROLLABLE on every seed (the latent fails at its
+    purpose), not reproduced if on none, mixed otherwise."""
+    return every_seed(runs.get("default", []), lambda r: not p_controllable(r), NOT_P_TEXT)
+
+
+def base3_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if, on every seed, the latent map is smooth (SMOOTH) in the base-angle bin that
+    holds base = 0 and not in either outermost bin (BASE_BINS bins), not reproduced if on none,
+    mixed otherwise; not yet run while a run lacks the binned scores."""
+    default = runs.get("default", [])
+    if any("base_bins" not in r for r in default):
+        return Verdict(NOT_RUN, "smoothness by base angle not yet measured on every seed")
+    return every_seed(default, smooth_only_near_zero,
+                      f"smoothness ≥ {SMOOTH.value} in the bin holding base = 0 and < {SMOOTH.value} in both outermost")
+
+
+def smooth_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if the latent is smooth (SMOOTH) on every seed, not reproduced if on none,
+    mixed otherwise."""
+    return every_seed(runs.get("default", []), smooth, SMOOTH_TEXT)
+
+
+# ----- the claims and their numbers -----------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Number:
+    """A number of a run shown in the claims table: its label, how it is read from a run's
+    results, and its format (``"ratio"``, ``"percent"`` or ``"error"``, in the state's unit);
+    ``per_axis`` numbers are lists, one value per true axis."""
+
+    label: str
+    value: Callable[[dict], float | list[float] | None]
+    kind: str = "ratio"
+    per_axis: bool = False
+
+
+NUMBERS = {
+    "|r|": Number("|r|", lambda r: r["pearson"], per_axis=True),
+    "worst |r|": Number("worst |r|", lambda r: min(r["pearson"])),
+    "R²": Number("affine R²", lambda r: r["r2"]),
+    "smoothness": Number("smoothness", lambda r: r["local_smoothness"]),
+    "P": Number("P success", lambda r: r["success_rate"], "percent"),
+    "P steady": Number("P steady-state error", lambda r: r["steady_state_error"], "error"),
+    "PI": Number("PI success", lambda r: r["pi"]["success_rate"], "percent"),
+    "PI steady": Number("PI steady-state error", lambda r: r["pi"]["steady_state_error"], "error"),
+    "middle bin": Number("smoothness, bin holding base 0", middle_bin_smoothness),
+    "outer bins": Number("smoothness, better outermost bin", outer_bin_smoothness),
+}
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One claim of the study: its environment, the claim in words, the keys of :data:`NUMBERS`
+    that test it, and its verdict rule (a function of ``{variant: [run of each seed]}``)."""
+
+    env: str
+    claim: str
+    numbers: tuple[str, ...]
+    verdict: Callable[[dict[str, list[dict]]], Verdict]
+
+
+CLAIMS = (
+    Claim("pointmass", "smooth latent, P-controllable (with KL annealing)", ("worst |r|", "R²", "smoothness", "P"),
+          pointmass_verdict),
+    Claim("pointmass_gravity", "the latent forms despite gravity; P leaves a steady-state error, PI removes it",
+          ("worst |r|", "P", "P steady", "PI", "PI steady"), gravity_verdict),
+    Claim("reacher2", "P-controllable when the frame one step ahead is reconstructed; reconstructing the present "
+          "frame gives separate locally smooth patches", ("|r|", "smoothness", "P"), reacher2_verdict),
+    Claim("reacher3", "fails: little local smoothness, no disentanglement", ("|r|", "smoothness", "P"),
+          reacher3_verdict),
+    Claim("double_reacher", "smooth and disentangled (two arms, 4 joints)", ("|r|", "smoothness", "P"),
+          smooth_disentangled_verdict),
+    Claim("fetch", "P-controllable (end-effector coordinates)", ("|r|", "P"), p_controllable_verdict),
+    Claim("panda", "fails (7 joints)", ("|r|", "P"), fails_verdict),
+    Claim("panda_planar2", "P-controllable (shoulder and elbow, orthogonal camera)", ("|r|", "P"),
+          p_controllable_verdict),
+    Claim("panda_base3", "smooth only near base = 0", ("middle bin", "outer bins", "worst |r|"), base3_verdict),
+    Claim("panda_base45", "smooth (static perspective is fine)", ("|r|", "smoothness", "P"), smooth_verdict),
+    Claim("panda_base_elbow", "smooth (dynamic perspective is fine)", ("|r|", "smoothness", "P"), smooth_verdict),
+)
+assert [c.env for c in CLAIMS] == list(VARIANTS), "one claim per environment, in the order of VARIANTS"
+
+
+def claim_runs(claim: Claim, runs: dict[str, dict]) -> dict[str, list[dict]]:
+    """The finished runs of a claim's environment: ``{variant: [runs in seed order]}`` for every
+    variant of :data:`VARIANTS` (an empty list where none has run)."""
+    return {variant: sorted((r for r in runs.values() if r["env"] == claim.env and r["variant"] == variant),
+                            key=lambda r: r["seed"]) for variant in VARIANTS[claim.env]}
+
+
+# ----- RESULTS.md --------------------------------------------------------------------------
+
+
+def table_row(cells: list[str]) -> str:
+    """A Markdown table row, with the ``|`` inside cells (as in \\|r\\|) escaped."""
+    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+
+def formatted(value: float | None, kind: str, unit: str) -> str:
+    """A number as the tables show it: ``0.997``, ``98%``, ``8.4 mm`` / ``0.125 rad``; n/a for None."""
+    if value is None:
+        return "n/a"
+    return error_text(value, unit) if kind == "error" else f"{value:.0%}" if kind == "percent" else f"{value:.3f}"
+
+
+def seed_values(label: str, values: list[float | None], kind: str, unit: str) -> str:
+    """``LABEL: v0, v1, v2 (mean ± sd)``: each seed's value, and over seeds their mean and sample
+    standard deviation (left out for fewer than two measured seeds)."""
+    text = f"{label}: {', '.join(formatted(v, kind, unit) for v in values)}"
+    measured = [v for v in values if v is not None]
+    if len(measured) >= 2:
+        text += f" ({formatted(statistics.mean(measured), kind, unit)} ± {formatted(statistics.stdev(measured), kind, unit)})"
+    return text
+
+
+def number_lines(number: Number, runs: list[dict]) -> list[str]:
+    """The lines of one number of a claim's row over its runs (one line per true axis for a
+    per-axis number)."""
+    unit = runs[0]["state_unit"]
+    values = [number.value(r) for r in runs]
+    if not number.per_axis:
+        return [seed_values(number.label, values, number.kind, unit)]
+    return [seed_values(f"{number.label} {name}", [v[i] for v in values], number.kind, unit)
+            for i, name in enumerate(runs[0]["state_names"])]
+
+
+def links(runs: list[dict], source: str) -> str:
+    """Links to one figure of each run, labelled by seed."""
+    return " ".join(f"[{r['seed']}]({r['figures'][source]})" for r in runs if source in r["figures"])
+
+
+def claim_row(claim: Claim, runs: dict[str, dict]) -> str:
+    """The claims table's row of one claim: its numbers per variant and seed, verdict, reason, figures."""
+    by_variant = claim_runs(claim, runs)
+    verdict = claim.verdict(by_variant)
+    numbers, figures = [], []
+    for variant, chosen in by_variant.items():
+        if not chosen:
+            continue
+        named = f"{variant}, " if len(by_variant) > 1 else ""
+        numbers.append(f"*{named}{'seed' if len(chosen) == 1 else 'seeds'} {', '.join(str(r['seed']) for r in chosen)}:*")
+        numbers += [line for key in claim.numbers for line in number_lines(NUMBERS[key], chosen)]
+        figures.append(f"{named}latent map {links(chosen, 'latent_map/latent_map.png')}; "
+                       f"P {links(chosen, 'control/trajectories.png')}; PI {links(chosen, PI_FIGURES[0][0])}")
+    return table_row([claim.env, claim.claim, "<br>".join(numbers) or "n/a", f"**{verdict.verdict}**", verdict.reason,
+                      "<br>".join(figures) or "n/a"])
+
+
+def run_order(run: dict) -> tuple:
+    """Sort key of a run: the study's order of environments and variants, then the seed."""
+    envs = list(VARIANTS)
+    env_index = envs.index(run["env"]) if run["env"] in envs else len(envs)
+    variants = list(VARIANTS.get(run["env"], {}))
+    variant_index = variants.index(run["variant"]) if run["variant"] in variants else len(variants)
+    return env_index, run["env"], variant_index, run["variant"], run["seed"]
+
+
+def run_row(run: dict) -> str:
+    """The runs table's row of one run."""
+    unit, pi, oracle = run["state_unit"], run["pi"], run["oracle"]
+    minutes = (run["wall_seconds"] + run["evaluation_seconds"]) / 60
+    figures = " ".join(f"[{label}]({run['figures'][source]})" for label, source in (
+        ("map", "latent_map/latent_map.png"), ("reconstructions", "latent_map/reconstructions.png"),
+        ("P", "control/trajectories.png"), ("PI", PI_FIGURES[0][0])) if source in run["figures"])
+    cells = [
+        run["env"], run["variant"], str(run["seed"]), f"{minutes:.1f} min ({run['wall_seconds'] / 60:.1f} in train.py)",
+        run["finished"], str(run["optimizer_steps"]), ", ".join(f"{p:.3f}" for p in run["pearson"]),
+        f"{run['r2']:.3f}", f"{run['local_smoothness']:.3f}", f"{run['reconstruction_gain']:.3f}",
+        *(f"{c['success_rate']:.0%}, {error_text(c['final_error_median'], unit)}, {error_text(c['steady_state_error'], unit)}"
+          for c in (run, pi)),
+        f"{oracle['kind']}: {oracle['success_rate']:.0%}, {error_text(oracle['final_error_median'], unit)}",
+        figures,
+    ]
+    return table_row(cells)
+
+
+def bins_table(run: dict) -> list[str]:
+    """Lines of the base-angle table of one run: each bin's range, states, smoothness and |r|."""
+    bins, names = run["base_bins"], run["state_names"]
+    lines = [f"{run['env']}/{run['variant']}, seed {run['seed']}:", "",
+             f"| {bins['axis']} (°) | states | smoothness | " + " | ".join(f"\\|r\\| {n}" for n in names) + " |",
+             "|" + "---|" * (3 + len(names))]
+    for b, count in enumerate(bins["counts"]):
+        low, high = (np.degrees(bins["edges"][b + i]) for i in (0, 1))
+        cells = [f"{low:.0f} to {high:.0f}", str(count), formatted(bins["smoothness"][b], "ratio", ""),
+                 *(formatted(r, "ratio", "") for r in bins["pearson"][b])]
+        lines.append(table_row(cells))
+    return lines + [""]
+
+
+def first_paragraph(function: Callable) -> str:
+    """The first paragraph of a function's docstring, on one line."""
+    return " ".join(inspect.getdoc(function).split("\n\n")[0].split())
+
+
+def markdown(summary: dict) -> str:
+    """RESULTS.md from the runs of results.json alone (the same JSON gives the same bytes): where
+    and when, the claims table, every run, the base-angle bins, the variants and the verdict rules."""
+    runs = summary["runs"]
+    ordered = sorted(runs.values(), key=run_order)
+    if ordered:
+        minutes = sum(r["wall_seconds"] + r["evaluation_seconds"] for r in ordered) / 60
+        when = (f"Measured on {'; '.join(sorted({r['machine'] for r in ordered}))}. {len(ordered)} runs finished "
+                f"between {min(r['finished'] for r in ordered)} and {max(r['finished'] for r in ordered)} "
+                f"({minutes:.0f} min in all).")
+    else:
+        when = "No run has finished yet."
+    lines = [
+        "# The study, reproduced with numbers",
+        "",
+        "Every claim of *On the Limitations of Proportional Control from Pixels via Physical Latent Spaces*, tested "
+        "on its robot over seeds by `python -m experiments.study`; this file is rebuilt from `results.json` alone by "
+        "`python -m experiments.study --report` and never edited by hand.",
+        "",
+        when + " A run's wall time is `python train.py fit` from an empty dataset cache to its printed summary "
+        "(dataset, training, decoder refit, latent map, P control) plus the PI and oracle evaluation.",
+        "",
+        "## Claims",
+        "",
+        "| environment | the study's claim | numbers (each seed, then mean ± sd) | verdict | why | figures (by seed) |",
+        "|---|---|---|---|---|---|",
+        *(claim_row(claim, runs) for claim in CLAIMS),
+        "",
+        "## Runs",
+        "",
+        "P, PI and oracle: success, median final error and steady-state error (mean error over the last 10% of the "
+        "horizon) on the same start/goal pairs; the oracle drives the true state (resolved motion rate control on "
+        "the arms, PI on the state elsewhere).",
+        "",
+        "| environment | variant | seed | wall time | finished | steps | \\|r\\| per axis | affine R² | smoothness | "
+        "reconstruction gain | P | PI | oracle | figures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        *(run_row(r) for r in ordered),
+        "",
+    ]
+    binned = [r for r in ordered if "base_bins" in r]
+    if binned:
+        lines += ["## Smoothness and |r| by base angle", "",
+                  "Held-out states of the latent map in bins of the base angle; a bin's smoothness is the mean "
+                  "neighbour overlap of its states (neighbours among all states), its |r| that of its states alone.",
+                  "", *(line for r in binned for line in bins_table(r))]
+    lines += ["## Variants", "", "`train.py fit` arguments after `configs/envs/ENV.yaml` (then those given to the "
+              "command, listed per run in results.json):", ""]
+    lines += [f"- {env} `{variant}`: " + (f"`{' '.join(args)}`" if args else "none")
+              for env, variants in VARIANTS.items() for variant, args in variants.items() if len(variants) > 1]
+    lines += ["- every other environment: `default`, none", "", "## Verdict rules", "",
+              "A verdict is *reproduced* where the claim's test holds on every seed, *not reproduced* where it holds "
+              "on none, *mixed* in between, and *not yet run* without results. Thresholds:", ""]
+    lines += [f"- `{t.name}` = {t.value:g}: {t.reason}." for t in THRESHOLDS]
+    lines += ["", "Rules:", ""] + [f"- {c.env}: {first_paragraph(c.verdict)}" for c in CLAIMS]
+    return "\n".join(lines) + "\n"
+
+
+def write(summary: dict, out: Path) -> None:
+    """Write results.json, then RESULTS.md rebuilt from the written JSON."""
+    text = json.dumps(summary, indent=2) + "\n"
+    (out / RESULTS_JSON).write_text(text)
+    (out / RESULTS_MD).write_text(markdown(json.loads(text)))
+
+
+# ----- the command -------------------------------------------------------------------------
+
+
+def progress_line(key: str, run: dict) -> str:
+    """One line on a finished run: time, worst |r|, smoothness, P, PI and oracle success."""
+    return (f"{key}: {(run['wall_seconds'] + run['evaluation_seconds']) / 60:.1f} min, worst |r| "
+            f"{min(run['pearson']):.3f}, smoothness {run['local_smoothness']:.3f}, P {run['success_rate']:.0%}, "
+            f"PI {run['pi']['success_rate']:.0%}, oracle {run['oracle']['success_rate']:.0%}")
+
+
+@exit_on_user_error
+def main(argv: list[str] | None = None) -> dict:
+    parser = OneLineArgumentParser(prog="python -m experiments.study", description=__doc__.splitlines()[0])
+    parser.add_argument("--envs", nargs="+", default=list(VARIANTS), metavar="NAME",
+                        help=f"environments (default: all, {' '.join(VARIANTS)})")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--variants", nargs="+", default=None, metavar="NAME",
+                        help="variants to run (default: every variant of each environment)")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "study", help="results directory")
+    parser.add_argument("--report", action="store_true", help=f"only rebuild {RESULTS_MD} from {RESULTS_JSON}")
+    args, train_args = parser.parse_known_args(argv)
+    plan = planned_runs(args.envs, args.variants, args.seeds)
+    out = args.out.resolve()
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / RESULTS_JSON
+    summary = json.loads(path.read_text()) if path.exists() else {"runs": {}}
+    if args.report:
+        write(summary, out)
+        return summary
+    for count, (env, variant, seed) in enumerate(plan, 1):
+        key, arguments = run_key(env, variant, seed), [*VARIANTS[env][variant], *train_args]
+        done = finished_run(summary["runs"], key, arguments, path, remedy=f"write to another --out than {out}")
+        if done is not None:
+            print(f"[{count}/{len(plan)}] {key}: done, skipped", flush=True)
+            continue
+        print(f"[{count}/{len(plan)}] {key} ...", flush=True)
+        summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments)
+        write(summary, out)
+        print(f"[{count}/{len(plan)}] {progress_line(key, summary['runs'][key])}", flush=True)
+    return summary
+
+
+if __name__ == "__main__":
+    main()
