@@ -198,7 +198,7 @@ SMOOTH = Threshold(
     "SMOOTH", 0.6, "local smoothness (k = 10 nearest neighbours) of a smooth latent map: on average 6 of a state's "
     "10 true neighbours stay its latent neighbours; P-controllable point-mass maps score 0.84-0.91 (ties on the "
     "held-out grid keep even an exact map below 1), reacher2's map that folds the elbow away 0.28-0.34 "
-    "(results/pointmass_seeds, results/reacher2_seeds)")
+    "(results/pointmass_seeds*, results/reacher2_seeds*)")
 PI_REMOVES = Threshold(
     "PI_REMOVES", 0.5, "PI removes P's steady-state error where its own steady-state error (mean error over the "
     "last 10% of the horizon) on the same pairs is at most this share of P's: the integral term must take away "
@@ -285,7 +285,9 @@ def every_seed(runs: list[dict], test: Callable[[dict], bool], what: str) -> Ver
     failed = [str(r["seed"]) for r in runs if not test(r)]
     held = len(runs) - len(failed)
     verdict = REPRODUCED if not failed else NOT_REPRODUCED if held == 0 else MIXED
-    reason = f"{what} on {held} of {seeds_text(len(runs))}" + (f" (not on seed {', '.join(failed)})" if failed and held else "")
+    reason = f"{what} on {held} of {seeds_text(len(runs))}"
+    if failed and held:
+        reason += f" (not on seed {', '.join(failed)})"
     return Verdict(verdict, reason)
 
 
@@ -352,7 +354,8 @@ def base3_verdict(runs: dict[str, list[dict]]) -> Verdict:
     if any("base_bins" not in r for r in default):
         return Verdict(NOT_RUN, "smoothness by base angle not yet measured on every seed")
     return every_seed(default, smooth_only_near_zero,
-                      f"smoothness ≥ {SMOOTH.value} in the bin holding base = 0 and < {SMOOTH.value} in both outermost")
+                      f"smoothness ≥ {SMOOTH.value} in the bin holding base = 0 and < {SMOOTH.value} in both "
+                      "outermost")
 
 
 def smooth_verdict(runs: dict[str, list[dict]]) -> Verdict:
@@ -420,7 +423,6 @@ CLAIMS = (
     Claim("panda_base45", "smooth (static perspective is fine)", ("|r|", "smoothness", "P"), smooth_verdict),
     Claim("panda_base_elbow", "smooth (dynamic perspective is fine)", ("|r|", "smoothness", "P"), smooth_verdict),
 )
-assert [c.env for c in CLAIMS] == list(VARIANTS), "one claim per environment, in the order of VARIANTS"
 
 
 def claim_runs(claim: Claim, runs: dict[str, dict]) -> dict[str, list[dict]]:
@@ -451,7 +453,8 @@ def seed_values(label: str, values: list[float | None], kind: str, unit: str) ->
     text = f"{label}: {', '.join(formatted(v, kind, unit) for v in values)}"
     measured = [v for v in values if v is not None]
     if len(measured) >= 2:
-        text += f" ({formatted(statistics.mean(measured), kind, unit)} ± {formatted(statistics.stdev(measured), kind, unit)})"
+        mean, sd = statistics.mean(measured), statistics.stdev(measured)
+        text += f" ({formatted(mean, kind, unit)} ± {formatted(sd, kind, unit)})"
     return text
 
 
@@ -480,7 +483,8 @@ def claim_row(claim: Claim, runs: dict[str, dict]) -> str:
         if not chosen:
             continue
         named = f"{variant}, " if len(by_variant) > 1 else ""
-        numbers.append(f"*{named}{'seed' if len(chosen) == 1 else 'seeds'} {', '.join(str(r['seed']) for r in chosen)}:*")
+        seed_list = ", ".join(str(r["seed"]) for r in chosen)
+        numbers.append(f"*{named}{'seed' if len(chosen) == 1 else 'seeds'} {seed_list}:*")
         numbers += [line for key in claim.numbers for line in number_lines(NUMBERS[key], chosen)]
         figures.append(f"{named}latent map {links(chosen, 'latent_map/latent_map.png')}; "
                        f"P {links(chosen, 'control/trajectories.png')}; PI {links(chosen, PI_FIGURES[0][0])}")
@@ -508,8 +512,8 @@ def run_row(run: dict) -> str:
         run["env"], run["variant"], str(run["seed"]), f"{minutes:.1f} min ({run['wall_seconds'] / 60:.1f} in train.py)",
         run["finished"], str(run["optimizer_steps"]), ", ".join(f"{p:.3f}" for p in run["pearson"]),
         f"{run['r2']:.3f}", f"{run['local_smoothness']:.3f}", f"{run['reconstruction_gain']:.3f}",
-        *(f"{c['success_rate']:.0%}, {error_text(c['final_error_median'], unit)}, {error_text(c['steady_state_error'], unit)}"
-          for c in (run, pi)),
+        *(f"{c['success_rate']:.0%}, {error_text(c['final_error_median'], unit)}, "
+          f"{error_text(c['steady_state_error'], unit)}" for c in (run, pi)),
         f"{oracle['kind']}: {oracle['success_rate']:.0%}, {error_text(oracle['final_error_median'], unit)}",
         figures,
     ]
@@ -583,9 +587,10 @@ def markdown(summary: dict) -> str:
                   "", *(line for r in binned for line in bins_table(r))]
     lines += ["## Variants", "", "`train.py fit` arguments after `configs/envs/ENV.yaml` (then those given to the "
               "command, listed per run in results.json):", ""]
+    plain = [env for env, variants in VARIANTS.items() if variants == {"default": []}]
     lines += [f"- {env} `{variant}`: " + (f"`{' '.join(args)}`" if args else "none")
-              for env, variants in VARIANTS.items() for variant, args in variants.items() if len(variants) > 1]
-    lines += ["- every other environment: `default`, none", "", "## Verdict rules", "",
+              for env, variants in VARIANTS.items() if env not in plain for variant, args in variants.items()]
+    lines += [f"- {', '.join(plain)}: `default`, none", "", "## Verdict rules", "",
               "A verdict is *reproduced* where the claim's test holds on every seed, *not reproduced* where it holds "
               "on none, *mixed* in between, and *not yet run* without results. Thresholds:", ""]
     lines += [f"- `{t.name}` = {t.value:g}: {t.reason}." for t in THRESHOLDS]
@@ -627,7 +632,7 @@ def main(argv: list[str] | None = None) -> dict:
     path = out / RESULTS_JSON
     summary = json.loads(path.read_text()) if path.exists() else {"runs": {}}
     if args.report:
-        write(summary, out)
+        (out / RESULTS_MD).write_text(markdown(summary))
         return summary
     for count, (env, variant, seed) in enumerate(plan, 1):
         key, arguments = run_key(env, variant, seed), [*VARIANTS[env][variant], *train_args]

@@ -48,6 +48,10 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
     assert json.loads((tmp_path / "results.json").read_text())["runs"].keys() == summary["runs"].keys()
 
 
+def test_one_claim_per_environment_in_the_order_of_the_variants():
+    assert [claim.env for claim in study.CLAIMS] == list(study.VARIANTS)
+
+
 def test_planned_runs_fill_the_table_row_by_row():
     """Environments in the study's order whatever the order given, each one's variants in turn,
     every seed of a variant before the next; an environment without a named variant is left out."""
