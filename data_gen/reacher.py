@@ -40,8 +40,9 @@ class _PlanarReacher(ArticulatedEnv):
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
+        skip = self.default_frame_skip if frame_skip is None else frame_skip
         super().__init__((HERE / self.xml_name).read_text(), image_size=image_size,
-                         camera="top", frame_skip=frame_skip or self.default_frame_skip, seed=seed, device=device)
+                         camera="top", frame_skip=skip, seed=seed, device=device)
 
 
 class Reacher2Env(_PlanarReacher):

@@ -4,9 +4,10 @@
 # NVAE's A, B, C held at their initial values (A = 0, B = -1/s, C = 1) for the whole run, a
 # decoder refit of 10000 steps, and a control horizon of 50 steps (25 s; a full-torque step turns
 # a joint by 0.5 rad, so any goal is at most 11 steps away).
-# Why the transition is held: released at step 200 (the point-mass default), C fell from 1 to 0.15
-# and the spread of the latent means from 0.45 to 0.03 by step 1000, and P control from pixels
-# fell from 100% to 50% of the validation rollouts (docs/results.md, "reacher2").
+# Why the transition is held: released at step 200 (the point-mass default, variant learned-abc of
+# the table), C fell on every seed (to 0.15 on seed 0, with the spread of the latent means from
+# 0.45 to 0.03 by step 1000), and seed 0's P control from pixels fell from 100% to 50% of the
+# validation rollouts (70% of 50 pairs in the evaluation; docs/results.md, "reacher2").
 data:
   env: reacher2
 model:
