@@ -28,7 +28,7 @@ class ArticulatedEnv(MujocoEnv):
         mjcf: the MJCF model as text (kept as ``self.mjcf`` for the kinematic chain).
         image_size: side of the square image in pixels.
         camera: name of the MJCF camera that renders observations.
-        frame_skip: physics steps per action.
+        frame_skip: physics steps per action (None: the class's ``default_frame_skip``).
         seed: seed of the initial-state generator.
         device: torch device of the returned tensors.
 
@@ -49,7 +49,7 @@ class ArticulatedEnv(MujocoEnv):
         *,
         image_size: int = 64,
         camera: str = "top",
-        frame_skip: int = 1,
+        frame_skip: int | None = None,
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:

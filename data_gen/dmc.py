@@ -95,7 +95,6 @@ class DmcEnv(MujocoEnv):
     """
 
     domain: str
-    default_frame_skip: int
     #: geoms made invisible: the task's target marker (see the module doc)
     hidden_geoms: tuple[str, ...] = ("target",)
 
@@ -109,7 +108,7 @@ class DmcEnv(MujocoEnv):
     ) -> None:
         xml, assets = domain_model(self.domain)
         super().__init__(xml=xml, assets=assets, image_size=image_size, camera="fixed",
-                         frame_skip=self.default_frame_skip if frame_skip is None else frame_skip,
+                         frame_skip=frame_skip,
                          seed=seed, device=device)
         model, owner = self._model, f"{type(self).__name__} (dmc:{self.domain})"
         actuators = tuple(model.actuator(i).name for i in range(model.nu))

@@ -48,12 +48,13 @@ class FetchEnv(MujocoEnv):
     tessellation = COARSE_TESSELLATION
     state_low = np.array([0.3, -0.25, 0.1, 0.0])
     state_high = np.array([0.65, 0.25, 0.4, 0.08])
+    default_frame_skip = 20
 
     def __init__(
         self,
         *,
         image_size: int = 64,
-        frame_skip: int = 20,
+        frame_skip: int | None = None,
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:

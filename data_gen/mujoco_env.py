@@ -41,7 +41,8 @@ class MujocoEnv(EnvBase):
             the name it uses for them, e.g. ``{"./common/materials.xml": b"<mujoco>..."}``.
         image_size: side H = W of the rendered square image, in pixels.
         camera: name of the MJCF camera that renders observations.
-        frame_skip: physics steps per action; ``dt = frame_skip * model.opt.timestep``.
+        frame_skip: physics steps per action, ``dt = frame_skip * model.opt.timestep``; None
+            takes the class's ``default_frame_skip``.
         seed: seed of the environment's numpy Generator (initial states); None = entropy.
         device: torch device of the returned tensors.
     """
@@ -54,6 +55,8 @@ class MujocoEnv(EnvBase):
     state_unit: str = "m"
     #: (slices, stacks) of capsule/sphere tessellation; None keeps the MJCF's (MuJoCo: 28 × 16)
     tessellation: tuple[int, int] | None = None
+    #: physics steps per action when the constructor is given none
+    default_frame_skip: int = 1
 
     def __init__(
         self,
@@ -63,11 +66,14 @@ class MujocoEnv(EnvBase):
         assets: dict[str, bytes] | None = None,
         image_size: int = 64,
         camera: str = "top",
-        frame_skip: int = 1,
+        frame_skip: int | None = None,
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
         super().__init__(device=device)
+        frame_skip = self.default_frame_skip if frame_skip is None else frame_skip
+        if not (isinstance(frame_skip, int) and frame_skip >= 1):
+            raise ValueError(f"{type(self).__name__}: frame_skip must be an integer >= 1, got {frame_skip!r}")
         if (xml_path is None) == (xml is None):
             raise ValueError(f"{type(self).__name__}: give the MJCF model as xml_path or as xml, not both or neither")
         source = type(self).__name__ if xml_path is None else str(xml_path)

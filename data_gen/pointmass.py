@@ -30,12 +30,13 @@ class PointMassEnv(MujocoEnv):
     action_names = ("fx", "fy")
     state_low = np.array([-0.3, -0.3])
     state_high = np.array([0.3, 0.3])
+    default_frame_skip = 25
 
     def __init__(
         self,
         *,
         image_size: int = 64,
-        frame_skip: int = 25,
+        frame_skip: int | None = None,
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:

@@ -30,7 +30,7 @@ class PointMassGravityEnv(PointMassEnv):
         self,
         *,
         image_size: int = 64,
-        frame_skip: int = 25,
+        frame_skip: int | None = None,
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:

@@ -5,14 +5,17 @@ joints (terminal speed 1 rad/s, velocity time constant about 0.013 s), no gravit
 straight-down camera "top" that keeps the whole arm in view. State: joint angles in radians.
 Limits and physics constants are documented in the MJCF files.
 
-Δt is 0.5 s (50 physics steps) for the two- and three-link reachers and 0.1 s for the double
+Δt is 0.5 s (50 physics steps) for the two- and three-link reachers and 0.4 s for the double
 reacher. At 0.5 s the reachers are in the regime in which the point mass learns on every seed:
 a full-torque step turns a joint by 0.5 rad, 9% of the shoulder's 320° (the ball: 4 cm of its
 60 cm), and the Newtonian prior's initial velocity decay per step, 1 − Δt·d = 0.5 with the
 default damping d = 1/s, is the point mass's. At 0.1 s a step turns a joint by 0.1 rad (the
 fingertip moves about 1 px) and that decay is 0.9, a velocity that lingers ten steps while the
 joint's follows the torque within one; there the elbow was lost on every seed tried
-(docs/results.md, "reacher2").
+(docs/results.md, "reacher2"). The double reacher's joints have a quarter of the range, so a
+0.5 s step would turn its shoulder by a third of its 90°; 0.4 s keeps a full-torque step within
+a quarter of every joint's range (0.4 rad: 25% of the shoulder's, 19% of the elbow's; reacher2's
+elbow: 18%), with a decay of 0.6.
 """
 
 from pathlib import Path
@@ -30,7 +33,6 @@ class _PlanarReacher(ArticulatedEnv):
     action (the class's ``default_frame_skip`` unless given)."""
 
     xml_name: str
-    default_frame_skip: int
 
     def __init__(
         self,
@@ -40,9 +42,8 @@ class _PlanarReacher(ArticulatedEnv):
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
-        skip = self.default_frame_skip if frame_skip is None else frame_skip
         super().__init__((HERE / self.xml_name).read_text(), image_size=image_size,
-                         camera="top", frame_skip=skip, seed=seed, device=device)
+                         camera="top", frame_skip=frame_skip, seed=seed, device=device)
 
 
 class Reacher2Env(_PlanarReacher):
@@ -85,12 +86,12 @@ class DoubleReacherEnv(_PlanarReacher):
     by 180 deg). State (a_shoulder, a_elbow, b_shoulder, b_elbow); ``ee_pos`` holds the two
     fingertips, a then b.
 
-    Arguments: as :class:`Reacher2Env`, but the default ``frame_skip`` is 10 (dt = 0.1 s; not yet
-    measured at 0.5 s, where a full-torque step would turn a shoulder by a third of its 90°).
+    Arguments: as :class:`Reacher2Env`, but the default ``frame_skip`` is 40 (dt = 0.4 s; see the
+    module docstring).
     """
 
     xml_name = "double_reacher.xml"
-    default_frame_skip = 10
+    default_frame_skip = 40
     state_names = ("a_shoulder", "a_elbow", "b_shoulder", "b_elbow")
     action_names = ("a_shoulder", "a_elbow", "b_shoulder", "b_elbow")
     state_low = np.radians([15.0, 0.0, 15.0, 0.0])

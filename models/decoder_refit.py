@@ -64,7 +64,7 @@ def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, 
     optimiser = torch.optim.Adam(decoder.parameters(), lr=lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, T_max=max(steps, 1))
     generator = torch.Generator().manual_seed(seed)
-    for _ in tqdm(range(steps), desc="decoder refit", unit="step", leave=False, disable=not progress):
+    for _ in tqdm(range(steps), desc="decoder refit", unit="step", leave=False, disable=None if progress else True):
         index = torch.randint(len(x), (batch_size,), generator=generator)
         images = pixels_to_tensor(train_pixels[index]).to(model.device)
         with torch.autocast(model.device.type, dtype=torch.bfloat16, enabled=precision == "bf16-mixed"):

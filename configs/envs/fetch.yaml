@@ -1,4 +1,16 @@
-# Status: UNTESTED. The point-mass settings (the code's defaults); Δt comes from the environment.
-# No setting is known yet to make this environment P-controllable from pixels.
+# Fetch-style arm (study Table 1): end-effector x, y, z and the gripper's opening, velocity
+# servos, Δt = 0.1 s (the environment's: a full action moves x, y, z by 4-7% of their ranges and
+# the gripper by 25% of its 8 cm, so a longer step would slam the gripper from limit to limit).
+# Status: UNTESTED GUESS, measured by the study (results/study). reacher2's settings (configs/envs/
+# reacher2.yaml) with the Newtonian prior's damping d = 5/s, so that its initial velocity decay per
+# step, 1 − Δt·d, is 0.5 as on the point mass and reacher2 (at d = 1/s it would be 0.9, the decay
+# at which reacher2 lost its elbow); a control horizon of 100 steps (10 s, 4 crossings of y).
 data:
   env: fetch
+model:
+  transition_warmup_steps: 1000
+  initial_damping: 5.0
+trainer:
+  max_steps: 1000
+decoder_refit_steps: 10000
+eval_horizon: 100
