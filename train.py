@@ -17,8 +17,9 @@ LightningCLI conventions: ``--model`` picks a class from ``models`` (NVAE, VAE, 
 ``--model.posterior diagonal|full|flow``), ``--data.*`` configures the
 dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint's decoder is
 refit on its frozen latents (``--decoder_refit_steps``, see :mod:`models.decoder_refit`), the
-checkpoint is evaluated (latent map and closed-loop P control from pixels) and the paths of
-everything are printed.
+checkpoint is evaluated (latent map and closed-loop P control from pixels; ``--eval_axes matched``
+drives each action from the latent axis matched to it, for models without a Newtonian latent, see
+``eval.control``) and the paths of everything are printed.
 
 Interrupted runs (SIGKILL included) resume where their ``last.ckpt`` was written, logging into the
 same run directory so that the TensorBoard curves continue:
@@ -38,6 +39,7 @@ import re
 import sys
 import warnings
 from pathlib import Path
+from typing import Literal
 
 import torch
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
@@ -202,6 +204,10 @@ class TrainCLI(LightningCLI):
         parser.add_lightning_class_args(CollapseMonitor, "collapse")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
         parser.add_argument("--eval_horizon", type=int, default=100, help="control steps per episode evaluated after fit")
+        parser.add_argument("--eval_axes", type=Literal["model", "matched"], default="model",
+                            help="latent axis of each action in the control evaluated after fit: the model's own "
+                                 "(axis i drives action i, the NVAE's) or matched to the actions on the true states "
+                                 "of the validation episodes (VAE, VRNN, E2C; see eval.control)")
         parser.add_argument("--decoder_refit_steps", type=int, default=decoder_refit.STEPS,
                             help="steps of the decoder refit on the frozen latents of the best checkpoint after fit (0: none)")
 
@@ -239,7 +245,7 @@ class TrainCLI(LightningCLI):
                                              device=self.trainer.strategy.root_device, precision=self.trainer.precision)
             print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
                   f"{record['val_reconstruction_gain_before']:.3f} -> {record['val_reconstruction_gain_after']:.3f}")
-        report_run(self.trainer, config.eval_episodes, config.eval_horizon)
+        report_run(self.trainer, config.eval_episodes, config.eval_horizon, config.eval_axes)
 
 
 @exit_on_user_error

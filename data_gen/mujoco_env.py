@@ -184,7 +184,11 @@ class MujocoEnv(EnvBase):
 
     def observe(self) -> tuple[np.ndarray, np.ndarray]:
         """The current frame: pixels uint8 (H, W, 3) and state float32 (S,)."""
-        return self._render(self._data), self.read_state(self._data).astype(np.float32)
+        return self._render(self._data), self.current_state()
+
+    def current_state(self) -> np.ndarray:
+        """The true state of the current episode, float32 (S,), without rendering."""
+        return self.read_state(self._data).astype(np.float32)
 
     # ----- torchrl hooks ------------------------------------------------------------------
 

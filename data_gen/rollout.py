@@ -8,8 +8,11 @@ one ``env.dt`` (:func:`run_episode`). The pixel controller (:class:`LatentPID`) 
     u_t = clip(Kp e_t + Ki Σ_{j≤t} e_j Δt + Kd (e_t − e_{t−1}) / Δt, −u_max, u_max),
     e_t = (x_goal − x_t) / w_x                                   (elementwise, study eq. 2)
 
-Latent axis i drives action axis i (the NVAE's diagonal C ties them). Any :class:`Policy` runs
-in the same loop, e.g. the true-state oracles of ``eval.oracle``.
+Latent axis i drives action axis i (the NVAE's diagonal C ties them); for a model whose latent
+axes are not tied to the actions, :class:`LatentPID` takes the latent axis and sign of each
+action instead (``eval.control --axes matched`` matches them to the state axis that each action
+drives, :func:`driven_state_axes`). Any :class:`Policy` runs in the same loop, e.g. the
+true-state oracles of ``eval.oracle``.
 
 Gains and their units. Jaques et al. (2021) use Kp = 8, Ki = 2, Kd = 0.5 on raw latents, but
 a latent's scale is arbitrary (latent std 0.3-2 between runs of the same model), so raw gains
@@ -43,11 +46,16 @@ from data_gen.mujoco_env import MujocoEnv
 from data_gen.rendering import encode_states
 from nvae.control import PIDController
 from nvae.encoding import decode_latent, encode_pixels, torch_threads
+from nvae.errors import UserError
 from nvae.figures import rollout_frame
 
 PAPER_GAINS = {"kp": 8.0, "ki": 2.0, "kd": 0.5}  # Jaques et al. 2021, here per latent width (module doc)
 WIDTH_PER_STD = 2.0 * math.sqrt(3.0)  # width of a uniform distribution in standard deviations
 STEADY_STATE_FRACTION = 0.1
+# An action drives a state axis of its own where it moves that axis at least this many times as
+# far as any other in one step; every built-in environment clears it by 7x or more (reacher3's
+# shoulder, which swings the other links, is the closest; tests/test_data_gen_rollout.py).
+DRIVEN_DOMINANCE = 2.0
 
 
 class Policy(Protocol):
@@ -78,11 +86,65 @@ def latent_width(model: nn.Module, env: MujocoEnv, rng: np.random.Generator, num
     return (WIDTH_PER_STD * sigma).clamp_min(torch.finfo(torch.float32).tiny)
 
 
-class LatentPID:
-    """The pixel controller: PID on e_t = (x_goal − x_t) / w_x, x from the encoder."""
+def driven_state_axes(env: MujocoEnv, num_states: int = 8, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The state axis that each action drives, and the direction it drives it in, measured in the
+    simulator.
 
-    def __init__(self, model: nn.Module, pid: PIDController, width: Tensor):
+    From each of ``num_states`` uniform random states at rest (from ``seed``), action a alone is
+    held at +1 and at −1 for one step; its response R_a is the mean over the states of the central
+    difference (Δs(+e_a) − Δs(−e_a)) / 2 in widths of the state box (so that a constant drift such
+    as gravity cancels). Action a drives the state axis σ(a) = argmax_s |R_as|, in the direction
+    sign R_aσ(a).
+
+    Returns:
+        ``(σ (A,) int, direction (A,) ±1.0)``.
+
+    Raises:
+        UserError: the actions do not drive the state axes one-to-one: an action moves no axis,
+            moves another axis more than 1 / DRIVEN_DOMINANCE as far as its own, or drives the
+            same axis as another action.
+    """
+    rng = np.random.default_rng(seed)
+    width = env.state_high - env.state_low
+    response = np.zeros((len(env.action_names), len(env.state_names)))
+    for start in (env.sample_state(rng) for _ in range(num_states)):
+        for a, sign in np.ndindex(len(env.action_names), 2):
+            env.place(start)
+            env.advance(np.eye(len(env.action_names), dtype=np.float32)[a] * (1 - 2 * sign))
+            response[a] += (1 - 2 * sign) * (env.current_state() - start) / (2 * width * num_states)
+    axes = np.abs(response).argmax(1)
+    for a, name in enumerate(env.action_names):
+        own, others = abs(response[a, axes[a]]), np.delete(np.abs(response[a]), axes[a])
+        if own == 0 or (others.size and others.max() * DRIVEN_DOMINANCE > own):
+            raise UserError(f"{type(env).__name__}: action {name!r} drives no state axis of its own (one-step "
+                            f"response per state axis {np.round(response[a], 4).tolist()} in state-box widths)")
+    if len(set(axes.tolist())) < len(axes):
+        raise UserError(f"{type(env).__name__}: actions {list(env.action_names)} drive the state axes "
+                        f"{[env.state_names[s] for s in axes]}, not one each")
+    return axes, np.sign(response[np.arange(len(axes)), axes])
+
+
+class LatentPID:
+    """The pixel controller: PID on e_t = (x_goal − x_t) / w_x, x from the encoder, action a on
+    latent axis ``axes[a]`` with sign ``signs[a]``,
+
+        e_{t,a} = signs_a (x_goal − x_t)_{axes_a} / w_{axes_a},
+
+    by default latent axis a with sign +1 (the NVAE's).
+
+    Arguments:
+        model: the trained model.
+        pid: the PID law on the A-dimensional error.
+        width: ``(D,)`` latent widths w_x (:func:`latent_width`).
+        axes: ``(A,)`` latent axis of each action (default: 0 … D−1, which needs D = A).
+        signs: ``(A,)`` ±1 per action (default: +1).
+    """
+
+    def __init__(self, model: nn.Module, pid: PIDController, width: Tensor, axes: Tensor | None = None,
+                 signs: Tensor | None = None):
         self.model, self.pid, self.width = model, pid, width
+        self.axes = torch.arange(len(width)) if axes is None else torch.as_tensor(axes, dtype=torch.long)
+        self.signs = torch.ones(len(self.axes)) if signs is None else torch.as_tensor(signs, dtype=torch.float32)
         self.x_goal: Tensor | None = None
 
     def reset(self, goal: np.ndarray, x_goal: Tensor) -> None:
@@ -90,7 +152,7 @@ class LatentPID:
         self.pid.reset()
 
     def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
-        return self.pid((self.x_goal - x_t) / self.width)
+        return self.pid(self.signs * ((self.x_goal - x_t) / self.width)[..., self.axes])
 
 
 def run_episode(

@@ -4,7 +4,7 @@ import argparse
 import json
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
@@ -13,7 +13,8 @@ from PIL import Image
 from torch import Tensor, nn
 
 from data_gen import make_env
-from data_gen.datamodule import dataset_directory
+from data_gen.datamodule import dataset_directory, validation_count
+from data_gen.dataset import load_dataset
 from data_gen.mujoco_env import MujocoEnv
 from models import CheckpointError, load_checkpoint
 from nvae.errors import OneLineArgumentParser, UserError
@@ -123,6 +124,56 @@ def heldout_episodes(env: MujocoEnv, episodes: int, steps: int, actions: str = "
 
     recorded = [record_episode(env, seed, k, steps, actions) for k in range(episodes)]
     return {key: torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state", "action")}
+
+
+class Episodes(NamedTuple):
+    """Recorded episodes with their true states, and where they come from.
+
+    Attributes:
+        pixels: uint8 ``(N, T+1, H, W, 3)``.
+        state: ``(N, T+1, S)``.
+        source: where they come from, in words.
+    """
+
+    pixels: Tensor
+    state: Tensor
+    source: str
+
+
+def validation_episodes(env: MujocoEnv, data_hparams: dict) -> Episodes:
+    """The validation episodes of the dataset a checkpoint was trained on: its last
+    ceil(val_fraction · N) episodes, the DataModule's split.
+
+    They are read from the dataset directory (:func:`training_dataset`) where it is still there;
+    else a generated dataset's are recorded again in ``env`` (episode k of a dataset of seed S is
+    :func:`data_gen.recording.record_episode` of ``(S, k)``, so they are the same episodes).
+
+    Arguments:
+        env: the environment the checkpoint was trained on, at its image size.
+        data_hparams: the DataModule's hyper-parameters, as the checkpoint records them.
+
+    Raises:
+        UserError: the checkpoint was trained without validation episodes, or on a dataset of
+            ``--data.path`` that is no longer there.
+    """
+    from data_gen.recording import record_episode
+
+    h = data_hparams
+    count = h["episodes"]
+    first = count - validation_count(h.get("val_fraction", 0.0), count)
+    if first == count:
+        raise UserError("the checkpoint was trained without validation episodes (--data.val_fraction 0)")
+    path = training_dataset(h)
+    name = f"validation episodes {first}..{count - 1} of {path}"
+    if (path / "meta.json").is_file():
+        episodes, _ = load_dataset(path, verify=False)
+        return Episodes(episodes["pixels"][first:], episodes["state"][first:], name)
+    if h.get("path") is not None:
+        raise UserError(f"the dataset the checkpoint was trained on, {path}, is not there")
+    recorded = [record_episode(env, h["seed"], k, h["steps"], h.get("actions", "random_walk"))
+                for k in range(first, count)]
+    return Episodes(*(torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state")),
+                    f"{name}, recorded again")
 
 
 # ----- TensorBoard ----------------------------------------------------------------------

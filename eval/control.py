@@ -1,14 +1,23 @@
 """Closed-loop control from pixels: drive the simulated robot to the state shown in a goal image.
 
-    python -m eval.control CKPT --out DIR [--controller p|pi|pd|pid|oracle] [--episodes 50]
-        [--horizon 100] [--kp 8] [--ki 2] [--kd 0.5] [--u-max 1] [--tolerance 0.05] [--seed 0]
-        [--no-oracle] [--oracle-terms p|pi|pd|pid] [--oracle-space auto|task|joint] [--device cpu]
-        [--tensorboard RUN_DIR] [--no-gif] [--data.env NAME]
+    python -m eval.control CKPT --out DIR [--controller p|pi|pd|pid|oracle] [--axes model|matched]
+        [--episodes 50] [--horizon 100] [--kp 8] [--ki 2] [--kd 0.5] [--u-max 1] [--tolerance 0.05]
+        [--seed 0] [--no-oracle] [--oracle-terms p|pi|pd|pid] [--oracle-space auto|task|joint]
+        [--device cpu] [--tensorboard RUN_DIR] [--no-gif] [--data.env NAME]
 
 Runs ``--episodes`` episodes of :mod:`data_gen.rollout` from uniform random start/goal pairs
 (reproducible from the seed): PID from pixels on e_t = (x_goal − x_t) / w_x, the error in
 latent workspace widths, with the paper's gains in those units (the control law and the
 gains' units are documented there).
+
+Which latent axis drives which action (:func:`control_axes`, recorded as ``axes`` in the JSON):
+``--axes model`` (the default) drives action a from latent axis a, as the NVAE's diagonal C
+ties them (latent_dim must equal the number of actions). ``--axes matched`` is for models
+without a Newtonian latent (VAE, VRNN, E2C), whose latent axes no action is tied to: the same law
+acts on the latent axes matched to the actions, by the Hungarian method on |r| between the
+latent means and the true states of the checkpoint's validation episodes, with the sign of the
+matched correlation. It reads the true state (of the validation frames, not during control),
+which the record says (``uses_true_state``); latent_dim ≥ the number of actions.
 
 ``--controller oracle`` (and, unless ``--no-oracle``, an oracle run beside every model run, on
 the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state instead:
@@ -39,12 +48,14 @@ last 10% of the horizon), ``within_tolerance_pct`` (% of steps 1..T inside the t
 from pathlib import Path
 
 import numpy as np
-from torch import nn
+import torch
+from torch import Tensor, nn
 from tqdm import tqdm
 
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.rollout import PAPER_GAINS, LatentPID, control_task, run_episode, summarise
+from data_gen.rollout import PAPER_GAINS, LatentPID, control_task, driven_state_axes, run_episode, summarise
 from eval.common import (
+    Episodes,
     base_parser,
     load_for_cli,
     log_to_tensorboard,
@@ -55,17 +66,22 @@ from eval.common import (
     save_figure,
     save_gif,
     to_jsonable,
+    validation_episodes,
     writable_dir,
     write_json,
 )
+from eval.latent_map import sample_columns
 from eval.oracle import make_oracle
 from nvae.control import PIDController
-from nvae.encoding import torch_threads
+from nvae.encoding import encode_frames, torch_threads
 from nvae.errors import UserError, exit_on_user_error
 from nvae.figures import errors_figure, trajectories_figure
+from nvae.metrics import correlation_matrix, match_axes
 
 PID_TERMS = ("p", "pi", "pd", "pid")
 CONTROLLERS = (*PID_TERMS, "oracle")
+AXES = ("model", "matched")
+MATCHING_FRAMES = 4096  # at most this many validation frames, evenly spaced, are matched
 SHOWN_EPISODES = 5
 
 
@@ -85,6 +101,65 @@ def check_gains(controller: str, kp: float, ki: float, kd: float) -> dict[str, f
         if term[1] not in controller and gain != 0:
             raise UserError(f"controller {controller!r} has no {term[1].upper()} term, but {term}={gain}")
     return gains
+
+
+def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validation: Episodes | None = None
+                 ) -> tuple[Tensor, Tensor, dict]:
+    """The latent axis and the sign that drive each action, and their record for ``metrics.json``.
+
+    ``"model"``: action a is driven by latent axis a with sign +1 (the NVAE's diagonal C ties
+    them); needs latent_dim = A.
+
+    ``"matched"``: each action a drives one state axis σ(a) in the direction d_a = ±1
+    (:func:`data_gen.rollout.driven_state_axes`, which refuses an environment whose actions do
+    not drive the state axes one-to-one). The latent means of at most :data:`MATCHING_FRAMES`
+    frames of ``validation`` (evenly spaced) are correlated with their true states
+    (:func:`nvae.metrics.correlation_matrix`), latent axes are assigned to the driven state axes
+    by the Hungarian method on |r| (:func:`nvae.metrics.match_axes`), and action a is driven by
+    the latent axis ℓ(a) matched to σ(a) with sign sign(r_ℓ(a)σ(a)) · d_a. This uses the true
+    state of the validation frames (the record says so); needs latent_dim ≥ A.
+
+    Returns:
+        ``(ℓ (A,) long, signs (A,), record)``: the record has ``mode``, ``uses_true_state`` and
+        ``per_action`` (each action's ``latent_axis`` and ``sign``; matched: also its
+        ``state_axis``, ``direction`` and the matched correlation ``r``), and, matched, the
+        ``source`` and number of ``frames`` matched on and the ``method``.
+
+    Raises:
+        UserError: an unknown ``axes``, a latent_dim that does not fit it, or ``"matched"``
+            without ``validation`` episodes or with actions that do not drive state axes one-to-one.
+    """
+    names, latent_dim = list(env.action_names), model.latent_dim
+    if axes not in AXES:
+        raise UserError(f"unknown axes {axes!r}; valid: {', '.join(AXES)}")
+    if axes == "model":
+        if latent_dim != len(names):
+            raise UserError(f"latent axis i drives action i: need latent_dim {latent_dim} == {len(names)} actions "
+                            "(use --axes matched, or --controller oracle)")
+        record = {"mode": "model", "uses_true_state": False,
+                  "per_action": [{"action": name, "latent_axis": a, "sign": 1.0} for a, name in enumerate(names)]}
+        return torch.arange(latent_dim), torch.ones(latent_dim), record
+    if latent_dim < len(names):
+        raise UserError(f"--axes matched gives each of the {len(names)} actions a latent axis of its own: need "
+                        f"latent_dim {latent_dim} >= {len(names)}")
+    if validation is None:
+        raise UserError("--axes matched needs the validation episodes of the checkpoint's dataset")
+    state_axes, directions = driven_state_axes(env)
+    pixels, states = validation.pixels.flatten(0, 1), validation.state.flatten(0, 1)
+    chosen = sample_columns(len(pixels), MATCHING_FRAMES)
+    latents = encode_frames(model, pixels[chosen].numpy(), progress="encoding validation frames")
+    corr = correlation_matrix(latents, states[chosen].to(latents))[:, state_axes]  # (D, A)
+    match = match_axes(corr)
+    signs = match.signs * torch.as_tensor(directions, dtype=match.signs.dtype)
+    per_action = [{"action": name, "state_axis": env.state_names[s], "direction": float(d), "latent_axis": int(l),
+                   "r": float(corr[l, a]), "sign": float(sign)}
+                  for a, (name, s, d, l, sign) in enumerate(zip(names, state_axes, directions, match.perm, signs))]
+    record = {"mode": "matched", "uses_true_state": True, "source": validation.source, "frames": len(chosen),
+              "method": "Hungarian matching of |Pearson r| between the latent means and the true states of the "
+                        "validation frames (nvae.metrics.match_axes); each action's sign is the matched r's times "
+                        "the direction the action drives its state axis (data_gen.rollout.driven_state_axes)",
+              "per_action": per_action}
+    return match.perm, signs.float(), record
 
 
 def run_control(
@@ -107,12 +182,14 @@ def run_control(
     oracle_terms: str | None = None,
     tensorboard: Path | None = None,
     oracle_space: str = "auto",
+    axes: str = "model",
+    validation: Episodes | None = None,
 ) -> dict:
     """Closed-loop control over random start/goal pairs; writes metrics, figures and a GIF.
 
     Arguments:
-        model: trained model in eval mode; needs ``latent_dim == len(env.action_names)`` unless
-            ``controller == "oracle"``.
+        model: trained model in eval mode; needs ``latent_dim == len(env.action_names)`` with
+            ``axes="model"`` and at least that with ``"matched"`` (unless ``controller == "oracle"``).
         env: environment the model was trained on.
         out_dir: output directory, created if missing.
         controller: ``"p"``, ``"pi"``, ``"pd"``, ``"pid"`` (from pixels) or ``"oracle"``; the
@@ -133,6 +210,10 @@ def run_control(
         oracle_space: ``"auto"`` (task space for arms, else state space), ``"task"`` or
             ``"joint"`` (PID on the true state error, arms included).
         tensorboard: TensorBoard log directory to add figures and numbers to, or None.
+        axes: which latent axis drives each action, ``"model"`` or ``"matched"`` (see
+            :func:`control_axes`; unused by the oracle).
+        validation: the episodes ``"matched"`` matches on, the checkpoint's validation episodes
+            (:func:`eval.common.validation_episodes`).
 
     Returns:
         The metrics written to ``metrics.json``, as plain Python (lists, floats).
@@ -144,11 +225,14 @@ def run_control(
                         f"{horizon=}, {u_max=}, {tolerance=}")
     oracle_terms = oracle_terms or (controller if controller in PID_TERMS else "p")
     gains = check_gains(oracle_terms if controller == "oracle" else controller, kp, ki, kd)
-    if controller != "oracle" and model.latent_dim != len(env.action_names):
-        raise UserError(f"latent axis i drives action i: need latent_dim {model.latent_dim} == "
-                        f"{len(env.action_names)} actions (use --controller oracle)")
+    if controller == "oracle":
+        latent_axes, signs, axes_record = torch.arange(model.latent_dim), torch.ones(model.latent_dim), None
+    else:
+        latent_axes, signs, axes_record = control_axes(model, env, axes, validation)
     writable_dir(out_dir)
     width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed)
+    order = [*latent_axes.tolist(), *(d for d in range(model.latent_dim) if d not in latent_axes.tolist())][:2]
+    shown_axes = (order[0], order[-1])  # the latent panel: the axes of the first two actions
 
     def evaluate(policy, name: str, prefix: str, with_gif: bool) -> tuple[dict, dict]:
         with torch_threads(1):
@@ -158,10 +242,11 @@ def run_control(
         states, latents = np.stack([r["states"] for r in runs]), np.stack([r["latents"] for r in runs])
         latent_goals = np.stack([r["latent_goal"] for r in runs])
         summary, errors = summarise(env, starts, goals, states, tolerance_m)
-        summary["final_latent_error_mean"] = float(
-            np.linalg.norm((latents[:, -1] - latent_goals) / width.numpy(), axis=-1).mean())
+        controlled = latent_axes.numpy()
+        summary["final_latent_error_mean"] = float(np.linalg.norm(
+            (latents[:, -1, controlled] - latent_goals[:, controlled]) / width.numpy()[controlled], axis=-1).mean())
         files, figures = _write_outputs(out_dir, prefix, env, runs, states, latents, latent_goals, goals, errors,
-                                        tolerance_m)
+                                        tolerance_m, shown_axes)
         summary["files"] = files
         return summary, figures
 
@@ -171,8 +256,8 @@ def run_control(
         metrics = {"controller": "oracle", "oracle_kind": kind, **metrics}
     else:
         pid = PIDController(**gains, dt=env.dt, u_max=u_max)
-        metrics, figures = evaluate(LatentPID(model, pid, width), controller.upper(), "", gif)
-        metrics = {"controller": controller, **metrics}
+        metrics, figures = evaluate(LatentPID(model, pid, width, latent_axes, signs), controller.upper(), "", gif)
+        metrics = {"controller": controller, "axes": axes_record, **metrics}
         if oracle:
             policy, kind = make_oracle(env, oracle_space, oracle_terms, kp, ki, kd, u_max)
             oracle_metrics, _ = evaluate(policy, "oracle", "oracle_", False)
@@ -213,8 +298,10 @@ def _write_outputs(
     goals: np.ndarray,
     errors: np.ndarray,
     tolerance_m: float,
+    latent_axes: tuple[int, int],
 ) -> tuple[dict[str, str], dict]:
-    """Save the trajectory arrays, both figures and (if recorded) the GIF; returns file names and figures."""
+    """Save the trajectory arrays, both figures (the latent panel on ``latent_axes``) and (if
+    recorded) the GIF; returns file names and figures."""
     shown = slice(0, SHOWN_EPISODES)
     actions = np.stack([r["actions"] for r in runs])
     np.savez_compressed(out_dir / f"{prefix}trajectories.npz", states=states, latents=latents,
@@ -222,7 +309,7 @@ def _write_outputs(
     files = {"arrays": f"{prefix}trajectories.npz"}
     figures = {
         "trajectories": trajectories_figure(latents[shown], states[shown], latent_goals[shown], goals[shown],
-                                            env.state_low, env.state_high, env.state_names),
+                                            env.state_low, env.state_high, env.state_names, latent_axes),
         "errors": errors_figure(errors, env.dt, tolerance_m, unit="state units"),
     }
     for name, fig in figures.items():
@@ -241,6 +328,10 @@ def main(argv: list[str] | None = None) -> dict:
     add = parser.add_argument
     add("--controller", choices=CONTROLLERS, default="p",
         help="PID terms from pixels, or 'oracle' (true state) (default: p)")
+    add("--axes", choices=AXES, default="model",
+        help="latent axis of each action: the model's own (latent axis i drives action i, the NVAE's), or 'matched' "
+             "to the actions' state axes on the true states of the validation episodes (VAE, VRNN, E2C) "
+             "(default: model)")
     add("--episodes", type=positive_int, default=50, help="random start/goal pairs (default: 50)")
     add("--horizon", type=positive_int, default=100, help="control steps per episode (default: 100)")
     add("--kp", type=non_negative_float, default=PAPER_GAINS["kp"],
@@ -266,14 +357,25 @@ def main(argv: list[str] | None = None) -> dict:
     writable_dir(args.out)
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
     env = require_env(env, "eval.control", args.checkpoint, data_hparams)
+    validation = None
+    if args.axes == "matched" and args.controller != "oracle":
+        if args.env not in (None, data_hparams["env"]):
+            raise UserError(f"--axes matched matches on the validation episodes of the checkpoint's environment, "
+                            f"{data_hparams['env']}, not --data.env {args.env}")
+        validation = validation_episodes(env, data_hparams)
     metrics = run_control(model, env, args.out, controller=args.controller, episodes=args.episodes,
                           horizon=args.horizon, kp=args.kp, ki=ki, kd=kd, tolerance=args.tolerance, seed=args.seed,
                           gif=args.gif, env_name=args.env or data_hparams["env"], u_max=args.u_max, oracle=args.oracle,
-                          oracle_terms=args.oracle_terms, tensorboard=args.tensorboard, oracle_space=args.oracle_space)
+                          oracle_terms=args.oracle_terms, tensorboard=args.tensorboard, oracle_space=args.oracle_space,
+                          axes=args.axes, validation=validation)
     line = (f"{args.controller.upper()} control, {args.episodes} episodes x {args.horizon} steps: success "
             f"{metrics['success_rate']:.0%} (< {metrics['tolerance_m']:.3g}); final error "
             f"mean {metrics['final_error_mean']:.4f}, median {metrics['final_error_median']:.4f}, "
             f"p90 {metrics['final_error_p90']:.4f}; steady state {metrics['steady_state_error']:.4f}")
+    if (metrics.get("axes") or {}).get("mode") == "matched":
+        line += "\nmatched axes (true state of {frames} frames of the {source}): ".format(**metrics["axes"]) + ", ".join(
+            f"{a['action']} <- {'+' if a['sign'] > 0 else '-'}x{a['latent_axis']} (|r| {abs(a['r']):.3f} with "
+            f"{a['state_axis']})" for a in metrics["axes"]["per_action"])
     if "oracle" in metrics:
         line += (f"\noracle ({metrics['oracle']['oracle_kind']}): success {metrics['oracle']['success_rate']:.0%}, "
                  f"final error median {metrics['oracle']['final_error_median']:.4f}")

@@ -29,6 +29,9 @@ held-out sequences are its first episodes. Writes to DIR:
   decoded from x = E[q(x | I)], against their mean frame, and ``prediction_gain``: the same for
   the one-step predictions of the fresh sequences (frame I_{t+1} decoded from the transition's
   prediction from t; null for models without one);
+  ``posterior_correlation``: how much the posterior couples its latent axes on held-out frames,
+  the mean |off-diagonal correlation| of Cov q(x | I) (:func:`posterior_correlation`: exact for
+  the Gaussian posteriors, 0 for the diagonal one; from samples for a flow);
 * ``reconstructions.png``: held-out frames above their decodings (and, where the model
   predicts, frames I_{t+1} of the fresh sequences above their one-step predictions);
 * ``latents.npz``: the held-out ``states (N, S)`` and their latent means ``latents (N, D)``, for
@@ -62,6 +65,7 @@ from eval.common import (
     writable_dir,
     write_json,
 )
+from nvae.distributions import latent_covariance
 from nvae.encoding import encode_frames
 from nvae.errors import UserError, exit_on_user_error
 from nvae.figures import image_rows_figure, latent_map_figure
@@ -73,8 +77,11 @@ from nvae.metrics import (
     latent_axis_order,
     local_smoothness,
     match_axes,
+    mean_abs_correlation,
     reconstruction_gain,
 )
+
+POSTERIOR_FRAMES, POSTERIOR_SAMPLES = 256, 1024  # of posterior_correlation
 
 
 def grid_states(low: np.ndarray, high: np.ndarray, grid: int) -> np.ndarray:
@@ -151,6 +158,41 @@ def heldout_predictions(model: nn.Module, batch: dict[str, torch.Tensor]) -> dic
     if rows is None:
         return None
     return {name: tensor_to_pixels(images.flatten(0, 1)).cpu().numpy() for name, images in rows.items()}
+
+
+@torch.no_grad()
+def posterior_correlation(model: nn.Module, pixels: np.ndarray, max_frames: int = POSTERIOR_FRAMES,
+                          num_samples: int = POSTERIOR_SAMPLES, seed: int = 0, batch_size: int = 16) -> dict:
+    """How much the posterior couples its latent axes on held-out frames: the mean over at most
+    ``max_frames`` evenly spaced frames I of :func:`nvae.metrics.mean_abs_correlation` of
+    Cov q(x | I) (:func:`nvae.distributions.latent_covariance`).
+
+    The covariance is exact for the Gaussian posteriors (so the diagonal one scores 0); a flow's is
+    estimated from ``num_samples`` samples per frame (seeded by ``seed``), and the sample
+    correlations of a posterior that couples nothing still average about √(2 / (π K)), 0.025 for
+    K = 1024: differences below that floor are noise.
+
+    Arguments:
+        model: trained model with ``encode`` and ``latent_dim``.
+        pixels: uint8 ``(N, H, W, 3)`` held-out frames.
+
+    Returns:
+        ``{"posterior_correlation": value (None for a one-axis latent), "posterior_correlation_frames":
+        frames used, "posterior_correlation_samples": K (None where exact)}``.
+    """
+    frames = pixels[sample_columns(len(pixels), max_frames)]
+    if model.latent_dim < 2:
+        return {"posterior_correlation": None, "posterior_correlation_frames": len(frames),
+                "posterior_correlation_samples": None}
+    values, samples = [], None
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        for start in range(0, len(frames), batch_size):
+            q = model.encode(torch.as_tensor(frames[start:start + batch_size]).to(model.device))
+            covariance, samples = latent_covariance(q, num_samples)
+            values.append(mean_abs_correlation(covariance).cpu())
+    return {"posterior_correlation": float(torch.cat(values).mean()), "posterior_correlation_frames": len(frames),
+            "posterior_correlation_samples": samples}
 
 
 def sample_columns(count: int, columns: int) -> np.ndarray:
@@ -288,6 +330,7 @@ def run_latent_map(
         "latent_std": latents.std(0),
         "reconstruction_gain": pixel_gain(decoded, pixels),
         "prediction_gain": None,
+        **posterior_correlation(model, pixels, seed=seed),
     }
     if held_out.ee_pos is not None:
         ee_t = latents.new_tensor(held_out.ee_pos)

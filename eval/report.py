@@ -5,16 +5,18 @@ from pathlib import Path
 
 import lightning as L
 
-from eval.common import load_model_and_env
+from eval.common import load_model_and_env, validation_episodes
 from eval.control import run_control
 from eval.latent_map import dataset_held_out, run_latent_map
 from models.resume import LAST_FILE
 
 
-def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: int = 100) -> dict:
+def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: int = 100,
+               control_axes: str = "model") -> dict:
     """Evaluate the run's best checkpoint (latent map, and P control from pixels with the paper's
     Kp = 8 per latent width over ``control_episodes`` random start/goal pairs of
-    ``control_horizon`` steps; no oracle, run ``python -m eval.control`` for it) into
+    ``control_horizon`` steps, on the latent axes ``control_axes`` of
+    :func:`eval.control.control_axes`; no oracle, run ``python -m eval.control`` for it) into
     ``<run>/eval`` and print a summary. A dataset that names no environment (``--data.path`` of
     recordings made without a simulator) gives the latent map of its validation episodes and no
     control.
@@ -36,9 +38,10 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
     results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", held_out=held_out,
                                             env_name=data_hparams["env"])}
     if control_episodes > 0 and env is not None:
+        validation = validation_episodes(env, data_hparams) if control_axes == "matched" else None
         results["control"] = run_control(
             model, env, out_dir / "control", episodes=control_episodes, horizon=control_horizon,
-            env_name=data_hparams["env"], oracle=False,
+            env_name=data_hparams["env"], oracle=False, axes=control_axes, validation=validation,
         )
     frames = trainer.global_step * trainer.world_size * data_hparams["batch_size"] * (data_hparams["seq_len"] + 1)
     lines = [
@@ -58,7 +61,8 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
     elif "control" in results:
         control = results["control"]
         lines.append(
-            f"P control         success {control['success_rate']:.0%} of {control['episodes']} episodes, "
+            f"P control         success {control['success_rate']:.0%} of {control['episodes']} episodes "
+            f"({control['axes']['mode']} axes), "
             f"final error median {control['final_error_median']:.4f} {env.state_unit}"
             + ("" if control.get("ee_final_error_median") is None
                else f" (end effector {control['ee_final_error_median'] * 1000:.1f} mm)")

@@ -3,6 +3,8 @@
     python -m experiments.study [--envs NAME ...] [--seeds 0 1 2] [--variants NAME ...]
         [--out results/study] [TRAIN_ARGS ...]     # e.g. --trainer.max_steps 1000
     python -m experiments.study --report            # rebuild RESULTS.md from results.json alone
+    python -m experiments.study --envs pointmass reacher2 --variants nvae nvae_fixed nvae_full vae vrnn e2c
+    python -m experiments.study --envs reacher3 panda_base3 panda --variants diagonal full flow
 
 The study (*On the Limitations of Proportional Control from Pixels via Physical Latent Spaces*)
 backs each claim with a picture; :data:`CLAIMS` states each one with the numbers that test it
@@ -11,15 +13,27 @@ and every seed of one environment before the next (so that the table fills row b
 
 1. trains with :func:`experiments.seeds.run_seed`: ``python train.py fit --data.env ENV`` with
    the environment's settings (``configs/envs/ENV.yaml``), then the variant's arguments
-   (:data:`VARIANTS`), then TRAIN_ARGS, from an empty dataset cache. ``train.py`` evaluates the
-   best checkpoint: the latent map (|r| per axis after axis matching, affine R², local
-   smoothness, reconstruction gain) and P control from pixels;
+   (:data:`VARIANTS`, or a named variant's), then TRAIN_ARGS, from an empty dataset cache.
+   ``train.py`` evaluates the best checkpoint: the latent map (|r| per axis after axis matching,
+   affine R², local smoothness, reconstruction gain, posterior correlation) and P control from
+   pixels;
 2. evaluates that checkpoint further, in this process: PI control from pixels and the
    true-state oracle on the same start/goal pairs as the P evaluation (:func:`evaluate_pi`), and,
    where a claim speaks of the base angle, the latent map's smoothness and |r| per bin of it
    (:func:`base_angle_bins`);
 3. adds the run to ``OUT/results.json`` (keyed ``ENV/VARIANT/seedS``), rebuilds ``OUT/RESULTS.md``
    and keeps the latent map, reconstructions and the P and PI control figures in ``OUT/figures``.
+
+Beside the claims, :data:`COMPARISONS` compare named variants on the same data, budget and
+evaluation, each in a table of its own: the paper's baselines on pointmass and reacher2 (the NVAE,
+its fixed and full A, B, C, the VAE, VRNN and E2C; the last three P-controlled on the latent axes
+matched to the actions, ``eval.control --axes matched``, with a verdict on the paper's claim that
+only the NVAE is P-controllable) and richer posteriors (diagonal, full, flow) on reacher3,
+panda_base3 and panda, with the posterior's correlation and ``eval.observability`` of seed 0.
+Named variants run only when ``--variants`` names them, so a plain run makes the claims'
+variants alone; a row that is a claim's own run (the baselines' NVAE, the diagonal posterior)
+shares that run instead of making it again. Each comparison's latent maps are drawn side by side
+in ``OUT/figures``.
 
 A run already in results.json is not run again (one that ran with other training arguments is
 an error), so the study can be completed over several sittings, and a results.json committed
@@ -39,19 +53,23 @@ from pathlib import Path
 import numpy as np
 import torch
 import yaml
+from PIL import Image
 
 from benchmarks.machine import machine
 from data_gen.registry import env_class
 from data_gen.rollout import PAPER_GAINS
-from eval.common import load_model_and_env
+from eval.common import load_model_and_env, save_figure, validation_episodes
 from eval.control import run_control
+from eval.observability import run_observability
 from experiments.seeds import ROOT, best_checkpoint, copy_figures, error_text, figure_prefix, finished_run, run_seed
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
+from nvae.figures import side_by_side_figure
 from nvae.metrics import binned_scores
 
 RESULTS_JSON, RESULTS_MD = "results.json", "RESULTS.md"
 PI_EVAL = "control_pi"  # the PI evaluation's folder under the run's eval/
 PI_FIGURES = [(f"{PI_EVAL}/trajectories.png", "pi_trajectories.png"), (f"{PI_EVAL}/errors.png", "pi_errors.png")]
+OBSERVABILITY_FIGURE = ("observability/observability.png", "observability.png")
 
 # ----- what is run ------------------------------------------------------------------------
 
@@ -72,6 +90,39 @@ VARIANTS: dict[str, dict[str, list[str]]] = {
 }
 BASE_AXIS = {"panda_base3": "joint1"}  # environments whose claim is scored per bin of the base angle
 
+# Beside the claims' variants, the named variants of the comparisons (:data:`COMPARISONS`: the
+# paper's baselines, richer posteriors), which run only when --variants names them.
+MATCHED = ["--eval_axes", "matched"]  # P control on the latent axes matched to the actions (eval.control)
+
+
+def baseline_variants(nvae: str) -> dict[str, list[str] | str]:
+    """The paper's baselines on an environment whose NVAE is its claim variant ``nvae``: the NVAE
+    with fixed and with full A, B, C, and the VAE, VRNN and E2C, whose latent axes no action is
+    tied to (so their P control acts on the axes matched to the actions)."""
+    return {"nvae": nvae, "nvae_fixed": ["--model.transition", "fixed"], "nvae_full": ["--model.transition", "full"],
+            "vae": ["--config", "configs/vae.yaml", *MATCHED], "vrnn": ["--config", "configs/vrnn.yaml", *MATCHED],
+            "e2c": ["--config", "configs/e2c.yaml", *MATCHED]}
+
+
+OBSERVED_SEED = 0  # the seed whose checkpoint eval.observability evaluates, where a comparison asks for it
+
+
+def named_variants() -> dict[str, dict[str, list[str] | str]]:
+    """The named variants of every environment (:class:`Comparison`), in table order."""
+    return {env: variants for comparison in COMPARISONS for env, variants in comparison.variants.items()}
+
+
+def shared_variant(env: str, variant: str) -> str:
+    """The variant whose runs ``variant`` of ``env`` is: the claim variant that a named variant
+    shares, else ``variant`` itself."""
+    named = named_variants().get(env, {}).get(variant)
+    return named if isinstance(named, str) else variant
+
+
+def variant_args(env: str, variant: str) -> list[str]:
+    """The ``train.py fit`` arguments of a run's variant, a claim variant or a named one."""
+    return VARIANTS[env][variant] if variant in VARIANTS[env] else named_variants()[env][variant]
+
 
 def run_key(env: str, variant: str, seed: int) -> str:
     """The key of a run in results.json: ``ENV/VARIANT/seedS``."""
@@ -79,13 +130,15 @@ def run_key(env: str, variant: str, seed: int) -> str:
 
 
 def planned_runs(envs: list[str], variants: list[str] | None, seeds: list[int]) -> list[tuple[str, str, int]]:
-    """The ``(env, variant, seed)`` runs to make, in the order that fills the table row by row:
-    environments in the study's order, then each one's variants in :data:`VARIANTS` order, then seeds.
+    """The ``(env, variant, seed)`` runs to make, in the order that fills the tables row by row:
+    environments in the study's order, then each one's variants (the claims' in :data:`VARIANTS`
+    order, then the named ones of :data:`COMPARISONS`), then seeds. A named variant that shares a
+    claim variant's runs plans those (once, in the claim variant's place).
 
     Arguments:
         envs: environment names, keys of :data:`VARIANTS`.
-        variants: variant names to run (None: all); an environment none of whose variants is
-            named is left out.
+        variants: variant names to run (None: every claim variant, and no named one); an
+            environment none of whose variants is named is left out.
         seeds: the seeds.
 
     Raises:
@@ -94,12 +147,17 @@ def planned_runs(envs: list[str], variants: list[str] | None, seeds: list[int]) 
     unknown = [e for e in envs if e not in VARIANTS]
     if unknown:
         raise UserError(f"unknown environment {unknown[0]!r}; valid: {', '.join(VARIANTS)}")
-    names = list(dict.fromkeys(v for e in envs for v in VARIANTS[e]))
+    named = named_variants()
+    names = list(dict.fromkeys(v for e in envs for v in [*VARIANTS[e], *named.get(e, {})]))
     unknown = [v for v in variants or [] if v not in names]
     if unknown:
         raise UserError(f"unknown variant {unknown[0]!r} for {', '.join(envs)}; valid: {', '.join(names)}")
-    return [(env, variant, seed) for env in VARIANTS if env in envs for variant in VARIANTS[env]
-            if variants is None or variant in variants for seed in dict.fromkeys(seeds)]
+    plan = []
+    for env in (e for e in VARIANTS if e in envs):
+        order = [*VARIANTS[env], *named.get(env, {})]
+        chosen = {shared_variant(env, v) for v in (VARIANTS[env] if variants is None else variants) if v in order}
+        plan += [(env, variant, seed) for variant in order if variant in chosen for seed in dict.fromkeys(seeds)]
+    return plan
 
 
 # ----- evaluating a trained run -------------------------------------------------------------
@@ -115,21 +173,25 @@ def control_numbers(metrics: dict) -> dict:
 
 def evaluate_pi(run_dir: Path, env: str) -> tuple[dict, dict]:
     """PI control from pixels and the true-state oracle, for the run's best checkpoint, on the
-    start/goal pairs of ``train.py``'s P evaluation (the same episodes, horizon, tolerance and
-    seed), into ``run_dir/eval/control_pi``.
+    start/goal pairs of ``train.py``'s P evaluation (the same episodes, horizon, tolerance, seed
+    and latent axes, ``--eval_axes``), into ``run_dir/eval/control_pi``.
 
     The gains are the paper's, Kp = 8 and Ki = 2 per latent width; the oracle is that of
     :func:`eval.oracle.make_oracle` with PI terms (resolved motion rate control on the arms).
+    Matched axes are matched on the validation episodes recorded again (the study removes each
+    run's dataset; they are the same episodes, :func:`eval.common.validation_episodes`).
 
     Returns:
         ``(pi, oracle)``: the :func:`control_numbers` of each (the oracle's with its ``kind``).
     """
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
-    model, environment, _ = load_model_and_env(best_checkpoint(run_dir))
+    axes = config.get("eval_axes", "model")
+    model, environment, data_hparams = load_model_and_env(best_checkpoint(run_dir))
     try:
+        validation = validation_episodes(environment, data_hparams) if axes == "matched" else None
         metrics = run_control(model, environment, run_dir / "eval" / PI_EVAL, controller="pi",
                               episodes=config["eval_episodes"], horizon=config["eval_horizon"], ki=PAPER_GAINS["ki"],
-                              gif=False, env_name=env)
+                              gif=False, env_name=env, axes=axes, validation=validation)
     finally:
         environment.close()
     oracle = metrics["oracle"]
@@ -172,6 +234,28 @@ def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: lis
     return {**result, "env": env, "variant": variant, "state_unit": env_class(env).state_unit,
             "pi": pi, "oracle": oracle, **extra,
             "evaluation_seconds": round(time.perf_counter() - start, 1), "machine": machine()}
+
+
+def evaluate_observability(run: dict, out: Path) -> dict:
+    """``eval.observability`` of a run's best checkpoint (the decoder Jacobian's rank and
+    condition over held-out states) into its ``eval/observability``, the figure copied to
+    ``OUT/figures``.
+
+    Returns:
+        The run with its figure added and ``observability``: ``full_rank_fraction``,
+        ``condition_median``, ``rank_histogram`` and ``seconds``.
+    """
+    run_dir, start = out / run["run_dir"], time.perf_counter()
+    model, environment, _ = load_model_and_env(best_checkpoint(run_dir))
+    try:
+        metrics = run_observability(model, environment, run_dir / "eval" / "observability", env_name=run["env"])
+    finally:
+        environment.close()
+    figures = copy_figures(run_dir / "eval", [OBSERVABILITY_FIGURE], out,
+                           figure_prefix(f"{run['env']}-{run['variant']}", run["seed"]))
+    numbers = {key: metrics[key] for key in ("full_rank_fraction", "condition_median", "rank_histogram")}
+    return {**run, "figures": {**run["figures"], **figures},
+            "observability": {**numbers, "seconds": round(time.perf_counter() - start, 1)}}
 
 
 # ----- verdict rules ----------------------------------------------------------------------
@@ -364,6 +448,34 @@ def smooth_verdict(runs: dict[str, list[dict]]) -> Verdict:
     return every_seed(runs.get("default", []), smooth, SMOOTH_TEXT)
 
 
+BASELINE_RIVALS = ("nvae_full", "vae", "vrnn", "e2c")  # the models that the paper finds not P-controllable
+
+
+def baselines_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if the NVAE (diagonal A, B, C) reaches P_CONTROLLABLE on every seed and the
+    Full-NVAE, VAE, VRNN and E2C on none; not reproduced if the NVAE reaches it on no seed or one
+    of the others on every seed; mixed otherwise; not yet run until each of the five has a seed.
+    The NVAE with fixed A, B, C is reported beside them, not judged (the paper's claim does not
+    name it)."""
+    judged = {"nvae": every_seed(runs.get("nvae", []), p_controllable, P_TEXT),
+              **{name: every_seed(runs.get(name, []), lambda r: not p_controllable(r), NOT_P_TEXT)
+                 for name in BASELINE_RIVALS}}
+    reason = "; ".join(f"{name}: {verdict.reason}" for name, verdict in judged.items())
+    verdicts = [verdict.verdict for verdict in judged.values()]
+    for decisive in (NOT_RUN, NOT_REPRODUCED):
+        if decisive in verdicts:
+            return Verdict(decisive, reason)
+    return Verdict(REPRODUCED if set(verdicts) == {REPRODUCED} else MIXED, reason)
+
+
+def overall_verdict(verdicts: dict[str, Verdict]) -> Verdict:
+    """The verdict over environments: not yet run if it is on one of them, else the common
+    verdict where all agree, else mixed."""
+    reason = "; ".join(f"{env}: {verdict.verdict}" for env, verdict in verdicts.items())
+    kinds = {verdict.verdict for verdict in verdicts.values()}
+    return Verdict(NOT_RUN if NOT_RUN in kinds else kinds.pop() if len(kinds) == 1 else MIXED, reason)
+
+
 # ----- the claims and their numbers -----------------------------------------------------------
 
 
@@ -390,6 +502,11 @@ NUMBERS = {
     "PI steady": Number("PI steady-state error", lambda r: r["pi"]["steady_state_error"], "error"),
     "middle bin": Number("smoothness, bin holding base 0", middle_bin_smoothness),
     "outer bins": Number("smoothness, better outermost bin", outer_bin_smoothness),
+    "reconstruction gain": Number("reconstruction gain", lambda r: r["reconstruction_gain"]),
+    "P error": Number("P median final error", lambda r: r["final_error_median"], "error"),
+    "oracle": Number("oracle success", lambda r: r["oracle"]["success_rate"], "percent"),
+    "oracle error": Number("oracle median final error", lambda r: r["oracle"]["final_error_median"], "error"),
+    "posterior correlation": Number("posterior correlation", lambda r: r.get("posterior_correlation")),
 }
 
 
@@ -425,6 +542,70 @@ CLAIMS = (
 )
 
 
+@dataclass(frozen=True)
+class Comparison:
+    """Named variants compared on the same data, training budget and evaluation, in a table of
+    their own. They run only when ``--variants`` names them; a plain run makes the claims'
+    variants alone.
+
+    Attributes:
+        title: the table's heading.
+        about: what the table compares and how, a paragraph of RESULTS.md.
+        variants: ``{env: {variant: arguments}}`` in the table's order; the arguments are
+            ``train.py fit`` arguments as in :data:`VARIANTS`, or the name of the claim variant
+            whose runs the row shares (the claim's run is the row's, and is not run twice).
+        labels: each variant in words.
+        numbers: keys of :data:`NUMBERS`, the table's columns.
+        claim: the claim its runs test, in words, or None.
+        verdict: the claim's rule, a function of ``{variant: [runs in seed order]}`` of one
+            environment, or None.
+        observability: also run ``eval.observability`` on each row's checkpoint of seed
+            :data:`OBSERVED_SEED`.
+    """
+
+    title: str
+    about: str
+    variants: dict[str, dict[str, list[str] | str]]
+    labels: dict[str, str]
+    numbers: tuple[str, ...]
+    claim: str | None = None
+    verdict: Callable[[dict[str, list[dict]]], Verdict] | None = None
+    observability: bool = False
+
+
+POSTERIOR_VARIANTS = {"diagonal": "default", "full": ["--model.posterior", "full"], "flow": ["--model.posterior", "flow"]}
+COMPARED = ("worst |r|", "R²", "smoothness", "reconstruction gain", "P", "P error", "oracle", "oracle error")
+COMPARISONS = (
+    Comparison(
+        "Baselines",
+        "The NVAE against the paper's baselines, on the same data, training budget and evaluation "
+        "(`configs/envs/ENV.yaml`). P control of the VAE, VRNN and E2C, whose latent axes no action is tied to, "
+        "acts on the latent axes matched to the actions (`--eval_axes matched`, `eval.control --axes matched`): "
+        "each action drives one state axis (measured in the simulator, `data_gen.rollout.driven_state_axes`), and "
+        "latent axes are assigned to those state axes by Hungarian matching of |r| between the latent means and the "
+        "true states of the run's validation episodes (`nvae.metrics.match_axes`), with the sign of the matched "
+        "correlation. This matching uses the true state, which the NVAE's P control does not: the NVAE rows use "
+        "the model's own axes (latent axis i drives action i).",
+        {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("future")},
+        {"nvae": "NVAE (diagonal A, B, C)", "nvae_fixed": "NVAE, fixed A = 0, B = 0, C = 1",
+         "nvae_full": "Full-NVAE (full A, B, C)", "vae": "VAE", "vrnn": "VRNN", "e2c": "E2C"},
+        COMPARED, "only the NVAE gives a latent space that is P-controllable from pixels (Jaques et al. 2021)",
+        baselines_verdict),
+    Comparison(
+        "Posteriors",
+        "The NVAE with richer posteriors where its diagonal one fails. Posterior correlation: the mean "
+        "|off-diagonal correlation| of Cov q(x | I) over held-out frames of the latent map "
+        "(`eval.latent_map.posterior_correlation`): exact for the Gaussians (0 for the diagonal one), from 1024 "
+        "samples per frame for the flow (whose floor for uncoupled axes is about 0.025), to show whether the "
+        "posterior used its extra freedom. Observability: `eval.observability` of the checkpoint of seed 0, the "
+        "share of held-out states where the decoder Jacobian has full rank and its median condition number.",
+        {env: POSTERIOR_VARIANTS for env in ("reacher3", "panda_base3", "panda")},
+        {"diagonal": "diagonal Gaussian", "full": "full-covariance Gaussian",
+         "flow": "normalising flow (2 MAF transforms)"},
+        (*COMPARED, "posterior correlation"), observability=True),
+)
+
+
 def claim_runs(claim: Claim, runs: dict[str, dict]) -> dict[str, list[dict]]:
     """The finished runs of a claim's environment: ``{variant: [runs in seed order]}`` for every
     variant of :data:`VARIANTS` (an empty list where none has run)."""
@@ -447,15 +628,20 @@ def formatted(value: float | None, kind: str, unit: str) -> str:
     return error_text(value, unit) if kind == "error" else f"{value:.0%}" if kind == "percent" else f"{value:.3f}"
 
 
-def seed_values(label: str, values: list[float | None], kind: str, unit: str) -> str:
-    """``LABEL: v0, v1, v2 (mean ± sd)``: each seed's value, and over seeds their mean and sample
-    standard deviation (left out for fewer than two measured seeds)."""
-    text = f"{label}: {', '.join(formatted(v, kind, unit) for v in values)}"
+def seed_cell(values: list[float | None], kind: str, unit: str) -> str:
+    """``v0, v1, v2 (mean ± sd)``: each seed's value, and over seeds their mean and sample
+    standard deviation (left out for fewer than two measured seeds); n/a without seeds."""
+    text = ", ".join(formatted(v, kind, unit) for v in values) or "n/a"
     measured = [v for v in values if v is not None]
     if len(measured) >= 2:
         mean, sd = statistics.mean(measured), statistics.stdev(measured)
         text += f" ({formatted(mean, kind, unit)} ± {formatted(sd, kind, unit)})"
     return text
+
+
+def seed_values(label: str, values: list[float | None], kind: str, unit: str) -> str:
+    """``LABEL: v0, v1, v2 (mean ± sd)``, see :func:`seed_cell`."""
+    return f"{label}: {seed_cell(values, kind, unit)}"
 
 
 def number_lines(number: Number, runs: list[dict]) -> list[str]:
@@ -493,10 +679,11 @@ def claim_row(claim: Claim, runs: dict[str, dict]) -> str:
 
 
 def run_order(run: dict) -> tuple:
-    """Sort key of a run: the study's order of environments and variants, then the seed."""
+    """Sort key of a run: the study's order of environments and variants (the claims', then the
+    named ones), then the seed."""
     envs = list(VARIANTS)
     env_index = envs.index(run["env"]) if run["env"] in envs else len(envs)
-    variants = list(VARIANTS.get(run["env"], {}))
+    variants = [*VARIANTS.get(run["env"], {}), *named_variants().get(run["env"], {})]
     variant_index = variants.index(run["variant"]) if run["variant"] in variants else len(variants)
     return env_index, run["env"], variant_index, run["variant"], run["seed"]
 
@@ -531,6 +718,120 @@ def bins_table(run: dict) -> list[str]:
         cells = [f"{low:.0f} to {high:.0f}", str(count), formatted(bins["smoothness"][b], "ratio", ""),
                  *(formatted(r, "ratio", "") for r in bins["pearson"][b])]
         lines.append(table_row(cells))
+    return lines + [""]
+
+
+def comparison_rows(comparison: Comparison, env: str, runs: dict[str, dict]) -> dict[str, list[dict]]:
+    """``{variant: its runs in seed order}`` of one environment of a comparison, every variant of
+    it (an empty list where none has run); a row that shares a claim variant has that one's runs."""
+    return {variant: sorted((r for r in runs.values() if r["env"] == env and r["variant"] == shared_variant(env, variant)),
+                            key=lambda r: r["seed"]) for variant in comparison.variants[env]}
+
+
+def axes_text(run: dict) -> str:
+    """The latent axis of each action in a run's P control: ``model's``, or the matched one with
+    its sign and |r|, ``fx ← −x1 (|r| 0.99)``."""
+    axes = run.get("control_axes") or {"mode": "model"}
+    if axes["mode"] != "matched":
+        return "model's"
+    return ", ".join(f"{a['action']} ← {'+' if a['sign'] > 0 else '−'}x{a['latent_axis']} (|r| {abs(a['r']):.2f})"
+                     for a in axes["per_action"])
+
+
+def observability_text(runs: list[dict]) -> str:
+    """Full-rank share and median condition number of the decoder Jacobian of the run of seed
+    :data:`OBSERVED_SEED`, with a link to its figure; n/a where not measured."""
+    run = next((r for r in runs if r["seed"] == OBSERVED_SEED and "observability" in r), None)
+    if run is None:
+        return "n/a"
+    numbers, condition = run["observability"], run["observability"]["condition_median"]
+    figure = run["figures"].get(OBSERVABILITY_FIGURE[0])
+    return (f"full rank {numbers['full_rank_fraction']:.0%}, median condition "
+            f"{'n/a' if condition is None else f'{condition:.3g}'}" + ("" if figure is None else f" ([figure]({figure}))"))
+
+
+def arguments_text(env: str, variant: str, comparison: Comparison) -> str:
+    """A row's ``train.py fit`` arguments, or the claim variant whose runs it shares."""
+    named = comparison.variants[env][variant]
+    if isinstance(named, str):
+        given = VARIANTS[env][named]
+        return f"the claim's `{named}` runs" + (f" (`{' '.join(given)}`)" if given else "")
+    return f"`{' '.join(named)}`"
+
+
+def matches_axes(comparison: Comparison) -> bool:
+    """Whether a variant of the comparison controls on matched axes (then its table shows each
+    run's axes)."""
+    return any(MATCHED[0] in named for variants in comparison.variants.values() for named in variants.values()
+               if not isinstance(named, str))
+
+
+def comparison_row(comparison: Comparison, env: str, variant: str, chosen: list[dict]) -> str:
+    """The row of one variant of one environment in a comparison's table."""
+    unit = chosen[0]["state_unit"] if chosen else ""
+    numbers = [seed_cell([NUMBERS[key].value(r) for r in chosen], NUMBERS[key].kind, unit) for key in comparison.numbers]
+    axes = ["<br>".join(f"seed {r['seed']}: {axes_text(r)}" for r in chosen) or "n/a"] if matches_axes(comparison) else []
+    observed = [observability_text(chosen)] if comparison.observability else []
+    figures = (f"latent map {links(chosen, 'latent_map/latent_map.png')}; P {links(chosen, 'control/trajectories.png')}"
+               if chosen else "n/a")
+    return table_row([env, f"`{variant}`", comparison.labels[variant], arguments_text(env, variant, comparison),
+                      ", ".join(str(r["seed"]) for r in chosen) or "not yet run", *numbers, *axes, *observed, figures])
+
+
+def latent_maps_path(comparison: Comparison, env: str) -> str:
+    """Where the side-by-side latent maps of one environment of a comparison are, under OUT."""
+    return f"figures/{comparison.title.lower()}-{env}_latent_maps.png"
+
+
+def has_named_runs(comparison: Comparison, env: str, runs: dict[str, dict]) -> bool:
+    """Whether a row of ``env`` that has runs of its own (not a claim variant's) has run: then the
+    side-by-side latent maps are drawn and linked."""
+    return any(chosen for variant, chosen in comparison_rows(comparison, env, runs).items()
+               if not isinstance(comparison.variants[env][variant], str))
+
+
+def latent_maps_figure(comparison: Comparison, env: str, runs: dict[str, dict], out: Path) -> Path | None:
+    """One latent map per row of a comparison side by side, each of its lowest seed (the saved
+    ``latent_map.png`` of the run, from ``OUT/figures``), into :func:`latent_maps_path`; None
+    (and no file) where no row has one."""
+    images, source = {}, "latent_map/latent_map.png"
+    for variant, chosen in comparison_rows(comparison, env, runs).items():
+        run = next((r for r in chosen if (out / r["figures"].get(source, "missing")).is_file()), None)
+        if run is not None:
+            label = f"{comparison.labels[variant]}, seed {run['seed']}"
+            images[label] = np.asarray(Image.open(out / run["figures"][source]))
+    if not images:
+        return None
+    path = out / latent_maps_path(comparison, env)
+    save_figure(side_by_side_figure(images, f"{env}: latent map of each model"), path)
+    return path
+
+
+def comparison_section(comparison: Comparison, runs: dict[str, dict]) -> list[str]:
+    """The lines of a comparison in RESULTS.md: what it compares, the command, the table (each
+    seed's numbers, then mean ± sd), the side-by-side latent maps and, where it tests a claim, the
+    verdict per environment and over all of them."""
+    envs = list(comparison.variants)
+    names = list(dict.fromkeys(v for variants in comparison.variants.values() for v in variants))
+    extra = [*(["control axes (per seed)"] if matches_axes(comparison) else []),
+             *([f"observability (seed {OBSERVED_SEED})"] if comparison.observability else [])]
+    lines = [f"## {comparison.title}", "", comparison.about, "",
+             f"`python -m experiments.study --envs {' '.join(envs)} --variants {' '.join(names)}`", "",
+             table_row(["environment", "variant", "model", "arguments", "seeds",
+                        *(NUMBERS[key].label for key in comparison.numbers), *extra, "figures (by seed)"]),
+             "|" + "---|" * (6 + len(comparison.numbers) + len(extra))]
+    lines += [comparison_row(comparison, env, variant, chosen) for env in envs
+              for variant, chosen in comparison_rows(comparison, env, runs).items()]
+    drawn = [env for env in envs if has_named_runs(comparison, env, runs)]
+    if drawn:
+        lines += ["", "Latent maps side by side (each row's lowest seed): "
+                  + ", ".join(f"[{env}]({latent_maps_path(comparison, env)})" for env in drawn) + "."]
+    if comparison.verdict is not None:
+        verdicts = {env: comparison.verdict(comparison_rows(comparison, env, runs)) for env in envs}
+        overall = overall_verdict(verdicts)
+        lines += ["", f"Verdict on the claim that {comparison.claim}:", "",
+                  *(f"- {env}: **{v.verdict}**: {v.reason}" for env, v in verdicts.items()),
+                  f"- over {', '.join(envs)}: **{overall.verdict}**"]
     return lines + [""]
 
 
@@ -579,6 +880,7 @@ def markdown(summary: dict) -> str:
         *(run_row(r) for r in ordered),
         "",
     ]
+    lines += [line for comparison in COMPARISONS for line in comparison_section(comparison, runs)]
     binned = [r for r in ordered if "base_bins" in r]
     if binned:
         lines += ["## Smoothness and |r| by base angle", "",
@@ -590,11 +892,21 @@ def markdown(summary: dict) -> str:
     plain = [env for env, variants in VARIANTS.items() if variants == {"default": []}]
     lines += [f"- {env} `{variant}`: " + (f"`{' '.join(args)}`" if args else "none")
               for env, variants in VARIANTS.items() if env not in plain for variant, args in variants.items()]
-    lines += [f"- {', '.join(plain)}: `default`, none", "", "## Verdict rules", "",
+    lines += [f"- {', '.join(plain)}: `default`, none", "", "Named variants, run only when `--variants` names them:", ""]
+    for comparison in COMPARISONS:
+        for variant in dict.fromkeys(v for variants in comparison.variants.values() for v in variants):
+            given = {env: variants[variant] for env, variants in comparison.variants.items() if variant in variants}
+            shared = [f"{env} `{named}`" for env, named in given.items() if isinstance(named, str)]
+            text = (f"the runs of {', '.join(shared)}" if shared else
+                    ", ".join(dict.fromkeys(f"`{' '.join(named)}`" for named in given.values())))
+            lines.append(f"- {', '.join(given)} `{variant}` ({comparison.title}): {text}")
+    lines += ["", "## Verdict rules", "",
               "A verdict is *reproduced* where the claim's test holds on every seed, *not reproduced* where it holds "
               "on none, *mixed* in between, and *not yet run* without results. Thresholds:", ""]
     lines += [f"- `{t.name}` = {t.value:g}: {t.reason}." for t in THRESHOLDS]
     lines += ["", "Rules:", ""] + [f"- {c.env}: {first_paragraph(c.verdict)}" for c in CLAIMS]
+    lines += [f"- {c.title}, per environment: {first_paragraph(c.verdict)} Over environments: "
+              f"{first_paragraph(overall_verdict)}" for c in COMPARISONS if c.verdict is not None]
     return "\n".join(lines) + "\n"
 
 
@@ -622,11 +934,14 @@ def main(argv: list[str] | None = None) -> dict:
                         help=f"environments (default: all, {' '.join(VARIANTS)})")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--variants", nargs="+", default=None, metavar="NAME",
-                        help="variants to run (default: every variant of each environment)")
+                        help="variants to run, the claims' or the comparisons' named ones (default: every claim "
+                             "variant of each environment, no named one)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "study", help="results directory")
     parser.add_argument("--report", action="store_true", help=f"only rebuild {RESULTS_MD} from {RESULTS_JSON}")
     args, train_args = parser.parse_known_args(argv)
     plan = planned_runs(args.envs, args.variants, args.seeds)
+    observed = {(env, shared_variant(env, variant), OBSERVED_SEED) for c in COMPARISONS if c.observability
+                for env, variants in c.variants.items() for variant in variants if variant in (args.variants or [])}
     out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS_JSON
@@ -635,15 +950,27 @@ def main(argv: list[str] | None = None) -> dict:
         (out / RESULTS_MD).write_text(markdown(summary))
         return summary
     for count, (env, variant, seed) in enumerate(plan, 1):
-        key, arguments = run_key(env, variant, seed), [*VARIANTS[env][variant], *train_args]
+        key, arguments = run_key(env, variant, seed), [*variant_args(env, variant), *train_args]
         done = finished_run(summary["runs"], key, arguments, path, remedy=f"write to another --out than {out}")
         if done is not None:
             print(f"[{count}/{len(plan)}] {key}: done, skipped", flush=True)
-            continue
-        print(f"[{count}/{len(plan)}] {key} ...", flush=True)
-        summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments)
-        write(summary, out)
-        print(f"[{count}/{len(plan)}] {progress_line(key, summary['runs'][key])}", flush=True)
+        else:
+            print(f"[{count}/{len(plan)}] {key} ...", flush=True)
+            summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments)
+            write(summary, out)
+            print(f"[{count}/{len(plan)}] {progress_line(key, summary['runs'][key])}", flush=True)
+        if (env, variant, seed) in observed and "observability" not in summary["runs"][key]:
+            if (out / summary["runs"][key]["run_dir"] / "checkpoints").is_dir():
+                print(f"[{count}/{len(plan)}] {key}: observability ...", flush=True)
+                summary["runs"][key] = evaluate_observability(summary["runs"][key], out)
+                write(summary, out)
+            else:  # runs/ is not committed: a run made on another machine is evaluated there
+                print(f"[{count}/{len(plan)}] {key}: observability not measured, its checkpoints are not in "
+                      f"{out / 'runs'}", flush=True)
+        for comparison in COMPARISONS:
+            if env in comparison.variants and has_named_runs(comparison, env, summary["runs"]) and (
+                    done is None or not (out / latent_maps_path(comparison, env)).is_file()):
+                latent_maps_figure(comparison, env, summary["runs"], out)
     return summary
 
 

@@ -168,6 +168,22 @@ def latent_mean(q: Distribution, num_samples: int = 64) -> Tensor:
         return q.sample((num_samples,)).mean(0)
 
 
+def latent_covariance(q: Distribution, num_samples: int = 1024) -> tuple[Tensor, int | None]:
+    """Cov_q[x] ``(..., D, D)``: exact for a Gaussian (diagonal or full covariance), else the
+    sample covariance of ``num_samples`` samples (a flow),
+    1/(K − 1) Σ_k (x_k − x̄)(x_k − x̄)ᵀ.
+
+    Returns:
+        The covariance, and the number of samples it was estimated from (None where exact).
+    """
+    exact = _as_multivariate(q)
+    if isinstance(exact, MultivariateNormal):
+        return exact.covariance_matrix, None
+    x = q.sample((num_samples,))
+    centred = x - x.mean(0)
+    return torch.einsum("k...i,k...j->...ij", centred, centred) / (num_samples - 1), num_samples
+
+
 def at_least_float32(t: Tensor) -> Tensor:
     """``t`` in float32 if it is in a narrower float type (bf16 or fp16 under mixed precision),
     unchanged otherwise: torch's triangular solves, which a ``MultivariateNormal`` needs, have no

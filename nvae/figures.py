@@ -315,3 +315,25 @@ def image_rows_figure(rows: dict[str, np.ndarray], title: str = "") -> Figure:
     if title:
         fig.suptitle(title, fontsize=10)
     return fig
+
+
+def side_by_side_figure(images: dict[str, np.ndarray], title: str = "", width: float = 4.0) -> Figure:
+    """Images side by side, one panel each, titled with its key (e.g. the latent map of each model).
+
+    Arguments:
+        images: name → uint8 image ``(H, W, 3)`` or ``(H, W, 4)``; sizes may differ.
+        title: figure title.
+        width: inches per panel.
+
+    Returns:
+        The figure.
+    """
+    aspect = max(image.shape[0] / image.shape[1] for image in images.values())
+    fig, axes = _figure(len(images), width=width, height=width * aspect + 0.5)
+    for ax, (name, image) in zip(axes, images.items()):
+        ax.imshow(image)
+        ax.set_axis_off()
+        ax.set_title(name, fontsize=10)
+    if title:
+        fig.suptitle(title, fontsize=11)
+    return fig

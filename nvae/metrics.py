@@ -74,6 +74,30 @@ def match_axes(corr: Tensor) -> AxisMatch:
     return AxisMatch(perm, signs, abs_r)
 
 
+def mean_abs_correlation(covariance: Tensor) -> Tensor:
+    """Mean |off-diagonal correlation| of covariance matrices: how much a posterior couples its
+    latent axes.
+
+        ρ̄ = 2 / (D (D − 1)) Σ_{i<j} |Σ_ij| / √(Σ_ii Σ_jj)
+
+    0 for a diagonal covariance (the diagonal posterior's, by construction), 1 where every pair of
+    axes is perfectly dependent; an axis of zero variance counts as uncorrelated.
+
+    Arguments:
+        covariance: ``(..., D, D)`` covariance matrices, ``D ≥ 2``.
+
+    Returns:
+        ``(...)`` values in [0, 1].
+    """
+    if covariance.shape[-1] < 2:
+        raise ValueError(f"need D >= 2 latent axes for an off-diagonal correlation, got {covariance.shape[-1]}")
+    cov = covariance.double()
+    std = cov.diagonal(dim1=-2, dim2=-1).clamp_min(0).sqrt()
+    corr = cov / (std[..., :, None] * std[..., None, :]).clamp_min(torch.finfo(torch.float64).tiny)
+    i, j = torch.triu_indices(cov.shape[-1], cov.shape[-1], 1)
+    return corr[..., i, j].abs().mean(-1).clamp_max(1.0).to(covariance.dtype)
+
+
 def latent_axis_order(match: AxisMatch, latent_dim: int) -> list[int]:
     """Latent axes in the order of the true axes they are matched to, then the unmatched ones
     (the panel order of latent maps).

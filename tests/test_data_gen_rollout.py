@@ -1,6 +1,7 @@
 """data_gen.rollout: one closed-loop episode under any policy, the summary on known answers, the
 seeded task and the training-time check, on the real point mass, with an untrained model and with
-an encoder that reads the ball's position off the image (P control from it reaches every goal)."""
+an encoder that reads the ball's position off the image (P control from it reaches every goal);
+the state axis each action drives, in every environment."""
 
 import math
 from types import SimpleNamespace
@@ -12,8 +13,10 @@ from torch import Tensor
 from torch.distributions import Distribution, Independent, Normal
 
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.rollout import LatentPID, control_task, quick_control, run_episode, summarise
+from data_gen.registry import DMC_DOMAINS, DMC_PREFIX, ENVS, make_env
+from data_gen.rollout import LatentPID, control_task, driven_state_axes, quick_control, run_episode, summarise
 from nvae.control import PIDController
+from nvae.errors import UserError
 
 
 class StandStill:
@@ -82,6 +85,58 @@ def test_latent_pid_is_zero_at_the_goal_and_measured_in_widths():
     policy.reset(np.zeros(2), x_goal)
     assert torch.equal(policy(torch.zeros(2), x_goal), torch.zeros(2))
     torch.testing.assert_close(policy(torch.zeros(2), torch.tensor([0.0, 0.9])), torch.tensor([0.5, 0.2]))
+
+
+def test_latent_pid_acts_on_the_given_axes_with_their_signs():
+    """Action 0 on latent axis 2 with sign −1, action 1 on latent axis 0: e = (−0.5 / 2, 1 / 1)."""
+    policy = LatentPID(model=None, pid=PIDController(kp=1.0, dt=0.5), width=torch.tensor([1.0, 4.0, 2.0]),
+                       axes=torch.tensor([2, 0]), signs=torch.tensor([-1.0, 1.0]))
+    policy.reset(np.zeros(2), torch.tensor([1.0, 0.0, 0.5]))
+    torch.testing.assert_close(policy(torch.zeros(2), torch.zeros(3)), torch.tensor([-0.25, 1.0]))
+
+
+@pytest.mark.parametrize("name", [*ENVS, *(DMC_PREFIX + domain for domain in DMC_DOMAINS)])
+def test_every_action_drives_its_own_state_axis_forward(name):
+    """The claim that matched-axis control rests on: in every environment, action i drives state
+    axis i in the positive direction, and moves it at least DRIVEN_DOMINANCE times as far as any
+    other axis (else driven_state_axes refuses)."""
+    env = make_env(name, image_size=16)
+    try:
+        axes, directions = driven_state_axes(env)
+    finally:
+        env.close()
+    assert axes.tolist() == list(range(len(env.action_names))) and directions.tolist() == [1.0] * len(axes)
+
+
+class SharedAxis:
+    """A two-action robot whose actions both push state axis 0 (an environment matched-axis
+    control must refuse), or, ``swapped``, push axes 1 and 0 (one each, backwards for action 0)."""
+
+    state_names, action_names = ("a", "b"), ("u", "v")
+    state_low, state_high = np.zeros(2), np.ones(2)
+
+    def __init__(self, swapped: bool = False):
+        self.swapped, self.state = swapped, np.zeros(2)
+
+    def sample_state(self, rng):
+        return rng.uniform(0.4, 0.6, 2).astype(np.float32)
+
+    def place(self, state):
+        self.state = np.array(state)
+
+    def advance(self, action):
+        self.state = self.state + 0.1 * (np.array([action[1], -action[0]]) if self.swapped
+                                         else np.array([action.sum(), 0.0]))
+
+    def current_state(self):
+        return self.state.astype(np.float32)
+
+
+def test_driven_state_axes_finds_a_permutation_and_refuses_a_shared_axis():
+    axes, directions = driven_state_axes(SharedAxis(swapped=True))
+    assert axes.tolist() == [1, 0] and directions.tolist() == [-1.0, 1.0]
+    with pytest.raises(UserError, match=r"drive the state axes \['a', 'a'\], not one each"):
+        driven_state_axes(SharedAxis())
 
 
 def test_summarise_on_known_trajectories():

@@ -1,15 +1,20 @@
 """eval.control on the tiny trained checkpoint: the run writes its figures, GIF and metrics and is
-reproducible from its seed; the command line sets the paper's gains, clips actions and rejects
-bad options on one line."""
+reproducible from its seed; control on matched axes records its matching, on the validation
+episodes read back or recorded again; the command line sets the paper's gains, clips actions and
+rejects bad options on one line."""
 
 import json
 
 import numpy as np
 import pytest
-from conftest import exit_stderr, run_python
+import torch
+from conftest import TINY_NETWORKS, exit_stderr, run_python
 
 from eval import control
+from eval.common import validation_episodes
 from eval.control import run_control
+from models import NVAE, VAE
+from nvae.errors import UserError
 
 
 def test_run_control_writes_figures_gif_and_metrics(trained, tmp_path):
@@ -34,6 +39,44 @@ def test_control_is_reproducible_from_seed(trained, tmp_path):
     first = run_control(model, env, tmp_path / "a", episodes=1, horizon=2, seed=3, gif=False)
     second = run_control(model, env, tmp_path / "b", episodes=1, horizon=2, seed=3, gif=False)
     assert first["per_episode"] == second["per_episode"]
+
+
+def test_matched_axes_control_records_its_matching(trained, tiny_checkpoint, tmp_path, capsys):
+    """The validation episodes (the last 2 of 8) read from the dataset equal those recorded again
+    without it; matched control gives each action its own latent axis with the sign of the
+    matched r, says that it read the true state, and runs for a latent larger than the actions
+    (where the model's own axes are refused); the CLI prints the matching."""
+    model, env, data_hparams = trained
+    validation = validation_episodes(env, data_hparams)
+    again = validation_episodes(env, {**data_hparams, "root": str(tmp_path / "no-dataset")})
+    assert validation.source.startswith("validation episodes 6..7 of ") and again.source.endswith(", recorded again")
+    assert torch.equal(validation.state, again.state) and torch.equal(validation.pixels, again.pixels)
+    metrics = run_control(model, env, tmp_path / "run", axes="matched", validation=validation, episodes=1, horizon=2,
+                          gif=False, oracle=False)
+    axes = json.loads((tmp_path / "run" / "metrics.json").read_text())["axes"]
+    assert axes == metrics["axes"] and axes["mode"] == "matched" and axes["uses_true_state"] is True
+    assert axes["frames"] == 2 * 7 and axes["source"] == validation.source
+    per_action = axes["per_action"]
+    assert [a["action"] for a in per_action] == list(env.action_names)
+    assert [a["state_axis"] for a in per_action] == list(env.state_names)
+    assert sorted(a["latent_axis"] for a in per_action) == [0, 1]
+    assert all(a["sign"] == (1.0 if a["r"] >= 0 else -1.0) and a["direction"] == 1.0 for a in per_action)
+    assert run_control(model, env, tmp_path / "own", episodes=1, horizon=1, gif=False, oracle=False)["axes"] == {
+        "mode": "model", "uses_true_state": False,
+        "per_action": [{"action": name, "latent_axis": a, "sign": 1.0} for a, name in enumerate(env.action_names)]}
+    wide = VAE(image_size=env.image_size, latent_dim=3, action_dim=2, **TINY_NETWORKS).eval()
+    with pytest.raises(UserError, match="need latent_dim 3 == 2 actions"):
+        run_control(wide, env, tmp_path / "wide", episodes=1, horizon=1)
+    wide_axes = run_control(wide, env, tmp_path / "wide", axes="matched", validation=validation, episodes=1, horizon=1,
+                            gif=False, oracle=False)["axes"]
+    assert len({a["latent_axis"] for a in wide_axes["per_action"]}) == 2
+    narrow = NVAE(image_size=env.image_size, latent_dim=1, action_dim=2, transition="full", **TINY_NETWORKS).eval()
+    with pytest.raises(UserError, match="need latent_dim 1 >= 2"):
+        run_control(narrow, env, tmp_path / "narrow", axes="matched", validation=validation)
+    capsys.readouterr()
+    control.main([str(tiny_checkpoint), "--out", str(tmp_path / "cli"), "--axes", "matched", "--episodes", "1",
+                  "--horizon", "1", "--no-gif", "--no-oracle"])
+    assert "matched axes (true state of 14 frames of the validation episodes 6..7 of " in capsys.readouterr().out
 
 
 def test_control_cli_end_to_end(tiny_checkpoint, tmp_path):

@@ -16,8 +16,10 @@ from eval.latent_map import (
     heldout_loss_terms,
     heldout_predictions,
     pixel_gain,
+    posterior_correlation,
     run_latent_map,
 )
+from conftest import SIZE, tiny_model
 from nvae.encoding import encode_frames
 from nvae.metrics import correlation_matrix, local_smoothness
 
@@ -41,6 +43,7 @@ def test_run_latent_map_writes_figure_and_metrics(trained, tmp_path):
     for key in ["pearson", "r2", "correlation_matrix", "axis_matching", "grid", "env"]:
         assert key in saved
     assert len(saved["pearson"]) == len(env.state_names) and saved["grid"] == 4 and metrics["num_states"] == 16
+    assert saved["posterior_correlation"] == 0.0 and saved["posterior_correlation_samples"] is None  # diagonal
     states, pixels, latents = encoded_grid(model, env, 4)
     np.testing.assert_allclose(saved["correlation_matrix"], correlation_matrix(latents, torch.as_tensor(states)),
                                rtol=1e-5, atol=1e-6)
@@ -52,6 +55,23 @@ def test_run_latent_map_writes_figure_and_metrics(trained, tmp_path):
         torch.manual_seed(0)
         predictions = heldout_predictions(model, heldout_episodes(env, 16, 10))
     assert saved["prediction_gain"] == pytest.approx(pixel_gain(predictions["prediction"], predictions["target"]))
+
+
+def test_posterior_correlation_exact_for_gaussians_and_sampled_for_a_flow():
+    """The diagonal posterior couples nothing by construction; a full covariance (untrained, so
+    its Cholesky factor's lower triangle is not zero) is measured exactly on the evenly spaced
+    frames, a flow from its samples, reproducibly from the seed."""
+    pixels = torch.randint(0, 256, (6, SIZE, SIZE, 3), generator=torch.Generator().manual_seed(0),
+                           dtype=torch.uint8).numpy()
+    assert posterior_correlation(tiny_model("NVAE", "diagonal").eval(), pixels) == {
+        "posterior_correlation": 0.0, "posterior_correlation_frames": 6, "posterior_correlation_samples": None}
+    full = posterior_correlation(tiny_model("NVAE", "full").eval(), pixels, max_frames=4, batch_size=3)
+    assert 0 < full["posterior_correlation"] < 1 and full["posterior_correlation_frames"] == 4
+    assert full["posterior_correlation_samples"] is None
+    flow_model = tiny_model("NVAE", "flow").eval()
+    flow = posterior_correlation(flow_model, pixels, num_samples=256, seed=1)
+    assert 0 < flow["posterior_correlation"] < 1 and flow["posterior_correlation_samples"] == 256
+    assert posterior_correlation(flow_model, pixels, num_samples=256, seed=1) == flow
 
 
 def test_latent_map_cli_end_to_end(trained, tiny_checkpoint, tmp_path, capsys):

@@ -1,7 +1,9 @@
 """experiments.study: the runner on the shrunk default configuration of two environments (it
 trains, evaluates PI control and the oracle, bins panda_base3's map by base angle, writes results
-as each run ends, skips finished runs and rebuilds RESULTS.md from the JSON alone), the order of
-its runs, its one-line errors, and every verdict rule on hand-made results."""
+as each run ends, skips finished runs and rebuilds RESULTS.md from the JSON alone), a named
+variant of the baselines (run only when named, controlled on matched axes, drawn beside the
+others), the observability of the posterior rows, the order of its runs, its one-line errors,
+and every verdict rule on hand-made results."""
 
 import json
 
@@ -48,6 +50,72 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
     assert json.loads((tmp_path / "results.json").read_text())["runs"].keys() == summary["runs"].keys()
 
 
+def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_path, monkeypatch):
+    """The VAE baseline trains and is P- and PI-controlled on the axes matched to the actions (PI
+    on validation episodes recorded again, the dataset being gone, with the same matching); its
+    row, the side-by-side latent maps and the observability of its checkpoint are written, and
+    RESULTS.md is rebuilt byte for byte; a plain run of the environment makes its claim variant
+    alone."""
+    summary = study.main(["--envs", "pointmass", "--variants", "vae", "--out", str(tmp_path), *TINY_STUDY_ARGS])
+    assert list(summary["runs"]) == ["pointmass/vae/seed0"]
+    run = summary["runs"]["pointmass/vae/seed0"]
+    assert run["train_args"][:4] == ["--config", "configs/vae.yaml", "--eval_axes", "matched"]
+    axes = run["control_axes"]
+    assert axes["mode"] == "matched" and axes["uses_true_state"] and axes["source"].startswith("validation episodes 6..7")
+    pi_axes = json.loads((tmp_path / run["run_dir"] / "eval" / "control_pi" / "metrics.json").read_text())["axes"]
+    assert pi_axes["source"].endswith("recorded again")
+    assert [(a["latent_axis"], a["sign"]) for a in pi_axes["per_action"]] == [
+        (a["latent_axis"], a["sign"]) for a in axes["per_action"]]
+    assert run["posterior_correlation"] == 0.0
+    assert (tmp_path / study.latent_maps_path(study.COMPARISONS[0], "pointmass")).stat().st_size > 0
+    report = (tmp_path / "RESULTS.md").read_text()
+    row = next(line for line in report.splitlines() if line.startswith("| pointmass | `vae` | VAE |"))
+    assert "seed 0: fx ← " in row and "[pointmass](figures/baselines-pointmass_latent_maps.png)" in report
+    observed = study.evaluate_observability(run, tmp_path)
+    assert (tmp_path / observed["figures"]["observability/observability.png"]).stat().st_size > 0
+    assert 0 <= observed["observability"]["full_rank_fraction"] <= 1
+    (tmp_path / "RESULTS.md").unlink()
+    study.main(["--out", str(tmp_path), "--report"])
+    assert (tmp_path / "RESULTS.md").read_text() == report
+    made = []
+    monkeypatch.setattr(study, "run_study_seed", lambda env, variant, seed, out, args: made.append((env, variant))
+                        or {**made_run(env, variant, seed), "train_args": args})
+    study.main(["--envs", "pointmass", "--out", str(tmp_path), "--seeds", "0"])
+    assert made == [("pointmass", "default")]
+
+
+def test_observability_of_seed_0_of_each_named_posterior_row(tmp_path, monkeypatch):
+    """Not for a plain run; for seed 0 of each posterior row named, the claim's shared run
+    included, once; not where the run's checkpoints are not there."""
+    monkeypatch.setattr(study, "run_study_seed", lambda env, variant, seed, out, args:
+                        {**made_run(env, variant, seed), "train_args": args})
+    observed = []
+    monkeypatch.setattr(study, "evaluate_observability", lambda run, out: observed.append(run["variant"]) or {
+        **run, "observability": {"full_rank_fraction": 1.0, "condition_median": 2.0, "rank_histogram": [0, 0, 1]}})
+    study.main(["--envs", "reacher3", "--out", str(tmp_path), "--seeds", "0"])
+    assert observed == []
+    for variant in ("default", "flow"):  # the checkpoints that the observability reads
+        (tmp_path / made_run("reacher3", variant)["run_dir"] / "checkpoints").mkdir(parents=True)
+    summary = study.main(["--envs", "reacher3", "--variants", "diagonal", "flow", "--out", str(tmp_path),
+                          "--seeds", "0", "1"])
+    assert list(summary["runs"]) == ["reacher3/default/seed0", "reacher3/default/seed1", "reacher3/flow/seed0",
+                                     "reacher3/flow/seed1"]
+    assert observed == ["default", "flow"]
+    study.main(["--envs", "reacher3", "--variants", "diagonal", "--out", str(tmp_path), "--seeds", "0"])
+    assert observed == ["default", "flow"]
+    monkeypatch.setattr(study, "OBSERVED_SEED", 1)  # seed 1's run has no checkpoints here: skipped
+    summary = study.main(["--envs", "reacher3", "--variants", "full", "--out", str(tmp_path), "--seeds", "1"])
+    assert observed == ["default", "flow"] and "observability" not in summary["runs"]["reacher3/full/seed1"]
+
+
+def test_named_variants_share_claim_variants_without_shadowing_them():
+    for comparison in study.COMPARISONS:
+        for env, variants in comparison.variants.items():
+            assert not set(variants) & set(study.VARIANTS[env]), env
+            assert all(named in study.VARIANTS[env] for named in variants.values() if isinstance(named, str)), env
+            assert set(variants) <= set(comparison.labels), env
+
+
 def test_one_claim_per_environment_in_the_order_of_the_variants():
     assert [claim.env for claim in study.CLAIMS] == list(study.VARIANTS)
 
@@ -63,6 +131,15 @@ def test_planned_runs_fill_the_table_row_by_row():
     assert study.planned_runs(["pointmass", "reacher2"], ["present"], [0]) == [("reacher2", "present", 0)]
 
 
+def test_named_variants_are_planned_only_when_named_and_shared_runs_once():
+    assert study.planned_runs(["pointmass"], None, [0]) == [("pointmass", "default", 0)]
+    assert study.planned_runs(["reacher2", "pointmass"], ["vae", "nvae", "present"], [0]) == [
+        ("pointmass", "default", 0), ("pointmass", "vae", 0), ("reacher2", "future", 0), ("reacher2", "present", 0),
+        ("reacher2", "vae", 0)]
+    assert study.planned_runs(["reacher3", "panda"], ["flow", "diagonal", "default"], [0]) == [
+        ("reacher3", "default", 0), ("reacher3", "flow", 0), ("panda", "default", 0), ("panda", "flow", 0)]
+
+
 def test_unknown_environment_or_variant_is_a_one_line_error(capsys):
     line = error_line(study.main, ["--envs", "pointmass", "reacher9", "--report"], capsys)
     assert "unknown environment 'reacher9'" in line and "pointmass_gravity" in line and "panda_base_elbow" in line
@@ -75,8 +152,9 @@ def test_unknown_environment_or_variant_is_a_one_line_error(capsys):
 
 def made_run(env: str = "pointmass", variant: str = "default", seed: int = 0, *, p: float = 1.0,
              r: tuple[float, ...] = (0.99, 0.98), smoothness: float = 0.9, p_steady: float = 0.008,
-             pi_steady: float = 0.002, bins: list[float] | None = None) -> dict:
-    """A run's results as results.json holds them, with the numbers that the rules read given."""
+             pi_steady: float = 0.002, bins: list[float] | None = None, **extra) -> dict:
+    """A run's results as results.json holds them, with the numbers that the rules read given (and
+    any ``extra`` keys)."""
     control = {"success_rate": p, "final_error_median": 0.01, "steady_state_error": p_steady}
     base_bins = {} if bins is None else {"base_bins": {
         "axis": "joint1", "edges": [-1.5708, -0.9425, -0.3142, 0.3142, 0.9425, 1.5708], "counts": [800] * 5,
@@ -89,7 +167,8 @@ def made_run(env: str = "pointmass", variant: str = "default", seed: int = 0, *,
         "local_smoothness": smoothness, "reconstruction_gain": 0.8, **control, "optimizer_steps": 500,
         "pi": {**control, "steady_state_error": pi_steady}, "oracle": {"kind": "state_pi", **control},
         "wall_seconds": 150.0, "evaluation_seconds": 20.0, "finished": f"2026-12-1{seed}T00:00:00+00:00",
-        "machine": "2 CPU cores", "figures": figures, **base_bins,
+        "machine": "2 CPU cores", "figures": figures, "run_dir": f"runs/{env}-{variant}/seed{seed}/version_0",
+        **base_bins, **extra,
     }
 
 
@@ -132,6 +211,22 @@ VERDICT_CASES = {  # id: (rule, {variant: runs}, expected verdict)
     "base3-unbinned": (study.base3_verdict, {"default": seeds(made_run())}, NOT_RUN),
     "base45-smooth": (study.smooth_verdict, {"default": seeds(GOOD, made_run(smoothness=0.6))}, REPRODUCED),
     "base45-rough": (study.smooth_verdict, {"default": seeds(made_run(smoothness=0.59))}, NOT_REPRODUCED),
+    "baselines-only-nvae": (study.baselines_verdict, {"nvae": seeds(GOOD, GOOD), "nvae_fixed": seeds(GOOD),
+                                                      "nvae_full": seeds(BAD), "vae": seeds(BAD, BAD),
+                                                      "vrnn": seeds(BAD), "e2c": seeds(BAD)}, REPRODUCED),
+    "baselines-fixed-not-judged": (study.baselines_verdict, {"nvae": seeds(GOOD), "nvae_fixed": seeds(BAD),
+                                                             **{m: seeds(BAD) for m in study.BASELINE_RIVALS}},
+                                   REPRODUCED),
+    "baselines-vae-controllable": (study.baselines_verdict, {"nvae": seeds(GOOD), "vae": seeds(GOOD, GOOD),
+                                                             **{m: seeds(BAD) for m in ("nvae_full", "vrnn", "e2c")}},
+                                   NOT_REPRODUCED),
+    "baselines-e2c-once": (study.baselines_verdict, {"nvae": seeds(GOOD), "e2c": seeds(BAD, GOOD),
+                                                     **{m: seeds(BAD) for m in ("nvae_full", "vae", "vrnn")}}, MIXED),
+    "baselines-nvae-fails": (study.baselines_verdict, {"nvae": seeds(BAD, BAD),
+                                                       **{m: seeds(BAD) for m in study.BASELINE_RIVALS}},
+                             NOT_REPRODUCED),
+    "baselines-no-e2c": (study.baselines_verdict, {"nvae": seeds(GOOD), "e2c": [],
+                                                   **{m: seeds(BAD) for m in ("nvae_full", "vae", "vrnn")}}, NOT_RUN),
 }
 
 
@@ -152,13 +247,46 @@ def test_every_claim_is_not_yet_run_without_runs(claim):
     assert claim.verdict({variant: [] for variant in study.VARIANTS[claim.env]}).verdict == NOT_RUN
 
 
+def test_baselines_verdict_over_environments():
+    """The overall verdict is the environments' where they agree, mixed where they do not, not yet
+    run while one of them is; the reason of one names each model's seeds."""
+    verdicts = {verdict: study.Verdict(verdict, "") for verdict in (REPRODUCED, NOT_REPRODUCED, MIXED, NOT_RUN)}
+    cases = [((REPRODUCED, REPRODUCED), REPRODUCED), ((NOT_REPRODUCED, NOT_REPRODUCED), NOT_REPRODUCED),
+             ((REPRODUCED, NOT_REPRODUCED), MIXED), ((REPRODUCED, MIXED), MIXED), ((NOT_RUN, REPRODUCED), NOT_RUN)]
+    for (first, second), expected in cases:
+        assert study.overall_verdict({"a": verdicts[first], "b": verdicts[second]}).verdict == expected
+    reason = study.baselines_verdict(VERDICT_CASES["baselines-e2c-once"][1]).reason
+    assert reason.startswith("nvae: P success ≥ 90% on 1 of 1 seed; nvae_full: P success < 90% on 1 of 1 seed")
+    assert reason.endswith("e2c: P success < 90% on 1 of 2 seeds (not on seed 1)")
+
+
 def test_report_of_hand_made_results():
     """One row per claim with each seed's numbers and their mean ± sd; claims without runs are
     not yet run; the same results give the same bytes whatever the order of the runs."""
+    matched = {"mode": "matched", "uses_true_state": True, "per_action": [
+        {"action": "fx", "state_axis": "x", "direction": 1.0, "latent_axis": 1, "r": -0.97, "sign": -1.0},
+        {"action": "fy", "state_axis": "y", "direction": 1.0, "latent_axis": 0, "r": 0.95, "sign": 1.0}]}
+    observability = {"full_rank_fraction": 0.75, "condition_median": 12.5, "rank_histogram": [0, 1, 3]}
     runs = [made_run(seed=0), made_run(seed=1, p=0.96), made_run("reacher2", "future", 0, p=0.5),
-            made_run("panda_base3", "default", 0, r=(0.9, 0.8, 0.7), bins=[0.3, 0.5, 0.8, 0.5, 0.4])]
+            made_run("panda_base3", "default", 0, r=(0.9, 0.8, 0.7), bins=[0.3, 0.5, 0.8, 0.5, 0.4]),
+            made_run("pointmass", "vae", 0, p=0.2, control_axes=matched),
+            made_run("reacher3", "full", 0, r=(0.9, 0.8, 0.7), posterior_correlation=0.31,
+                     observability=observability)]
+    runs[-1]["figures"]["observability/observability.png"] = "figures/reacher3-full-seed0_observability.png"
     summary = {"runs": {study.run_key(r["env"], r["variant"], r["seed"]): r for r in runs}}
     report = study.markdown(summary)
+    baselines = report.split("## Baselines")[1].split("## Posteriors")[0]
+    rows = {tuple(line.split(" | ")[:2]): line for line in baselines.splitlines() if line.startswith("| ")}
+    assert "the claim's `default` runs" in rows["| pointmass", "`nvae`"]
+    assert "| 0, 1 | " in rows["| pointmass", "`nvae`"] and "100%, 96% (98% ± 3%)" in rows["| pointmass", "`nvae`"]
+    assert "seed 0: fx ← −x1 (\\|r\\| 0.97), fy ← +x0 (\\|r\\| 0.95)" in rows["| pointmass", "`vae`"]
+    assert "| not yet run | n/a |" in rows["| reacher2", "`e2c`"]
+    assert "- pointmass: **not yet run**: nvae: P success ≥ 90% on 2 of 2 seeds; nvae_full: no seed has run" in baselines
+    assert "[pointmass](figures/baselines-pointmass_latent_maps.png)" in baselines and "[reacher2](" not in baselines
+    posteriors = report.split("## Posteriors")[1].split("## ")[0]
+    full = next(line for line in posteriors.splitlines() if line.startswith("| reacher3 | `full` |"))
+    assert "| 0.310 | full rank 75%, median condition 12.5 ([figure](figures/reacher3-full-seed0_observability.png))" \
+        in full and "control axes" not in posteriors
     claims = report.split("## Runs")[0].splitlines()
     rows = {line.split(" | ")[0][2:]: line for line in claims if line.startswith("| ")}
     assert "P success: 100%, 96% (98% ± 3%)" in rows["pointmass"] and "**reproduced**" in rows["pointmass"]

@@ -1,5 +1,6 @@
 """nvae.distributions: the posterior heads (diagonal, full-covariance, flow), their initial
-spread, and the KL terms (closed form, and the Monte-Carlo fallback)."""
+spread, the KL terms (closed form, and the Monte-Carlo fallback) and the posterior covariance
+(exact, and from samples)."""
 
 import math
 
@@ -13,8 +14,10 @@ from nvae.distributions import (
     FullGaussianHead,
     diagonal_gaussian,
     kl_term,
+    latent_covariance,
     posterior_head,
 )
+from nvae.metrics import mean_abs_correlation
 
 
 def test_kl_closed_form_by_hand_and_monte_carlo_fallback():
@@ -116,3 +119,25 @@ def test_flow_head_learns_dependent_axes():
     assert abs(torch.corrcoef(x.T)[0, 1]) > 0.05
     p = diagonal_gaussian(torch.zeros(2), torch.ones(2))
     assert kl_term(q, p, x.unsqueeze(1))[1].mean() > 0
+
+
+def test_latent_covariance_exact_for_gaussians_and_from_samples_otherwise():
+    """A diagonal and a full Gaussian give their covariance exactly; a distribution without one
+    (an affine image of a Gaussian with correlation 0.6, which keeps it) gives the sample
+    covariance, whose correlation is 0.6 up to sampling noise; a flow at initialisation (the
+    identity on its diagonal Gaussian) couples nothing, up to the noise floor √(2 / (π K))."""
+    diagonal = diagonal_gaussian(torch.zeros(4, 2), torch.tensor([1.0, 2.0]).expand(4, 2))
+    covariance, samples = latent_covariance(diagonal)
+    assert samples is None and torch.equal(covariance, torch.diag(torch.tensor([1.0, 4.0])).expand(4, 2, 2))
+    cov = torch.tensor([[1.0, 1.2], [1.2, 4.0]])  # ρ = 1.2 / (1 · 2) = 0.6
+    full = torch.distributions.MultivariateNormal(torch.zeros(3, 2), cov)
+    assert latent_covariance(full)[1] is None and mean_abs_correlation(latent_covariance(full)[0]).tolist() == \
+        pytest.approx([0.6] * 3)
+    torch.manual_seed(0)
+    shifted = torch.distributions.TransformedDistribution(
+        full, [torch.distributions.AffineTransform(1.0, 3.0, event_dim=1)])
+    covariance, samples = latent_covariance(shifted, num_samples=4096)
+    assert samples == 4096 and covariance.shape == (3, 2, 2)
+    assert mean_abs_correlation(covariance).tolist() == pytest.approx([0.6] * 3, abs=0.04)
+    covariance, samples = latent_covariance(FlowHead(8, 3)(torch.randn(16, 8)), num_samples=1024)
+    assert samples == 1024 and mean_abs_correlation(covariance).mean().item() < 2 * math.sqrt(2 / (math.pi * 1024))

@@ -1,5 +1,6 @@
-"""nvae.metrics on inputs with known answers: axis matching, affine R², correlations, local
-smoothness (also binned along one true axis), reconstruction gain, the Jacobian spectrum."""
+"""nvae.metrics on inputs with known answers: axis matching, affine R², correlations (also within
+a covariance), local smoothness (also binned along one true axis), reconstruction gain, the
+Jacobian spectrum."""
 
 import pytest
 import torch
@@ -14,6 +15,7 @@ from nvae.metrics import (
     local_smoothness,
     local_smoothness_per_state,
     match_axes,
+    mean_abs_correlation,
     pearson_per_axis,
     reconstruction_gain,
 )
@@ -120,3 +122,16 @@ def test_jacobian_spectrum_rank_and_condition():
     spectrum = jacobian_spectrum(jac)
     assert spectrum.rank.tolist() == [3, 3, 2, 2]
     assert torch.isfinite(spectrum.condition[:2]).all() and torch.isinf(spectrum.condition[2:]).all()
+
+
+def test_mean_abs_correlation_of_known_covariances():
+    """0 for diagonal covariances; the mean |ρ| of the pairs otherwise (here ρ = 0.5, −0.2, 0 with
+    standard deviations 1, 2, 3); batched over leading dimensions."""
+    assert mean_abs_correlation(torch.diag_embed(torch.tensor([[1.0, 4.0], [0.1, 9.0]]))).tolist() == [0.0, 0.0]
+    std = torch.tensor([1.0, 2.0, 3.0])
+    corr = torch.tensor([[1.0, 0.5, -0.2], [0.5, 1.0, 0.0], [-0.2, 0.0, 1.0]])
+    cov = corr * std[:, None] * std[None, :]
+    assert mean_abs_correlation(cov).item() == pytest.approx(0.7 / 3)
+    assert mean_abs_correlation(torch.stack([cov, torch.eye(3)])).tolist() == pytest.approx([0.7 / 3, 0.0])
+    with pytest.raises(ValueError, match="D >= 2"):
+        mean_abs_correlation(torch.ones(1, 1))
