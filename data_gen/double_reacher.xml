@@ -12,8 +12,8 @@
   shared pivot and the two arms never overlap. (Found by a grid search over boxes
   [lo, hi] x [0, e] for the largest area meeting that margin.)
   Physics constants as in reacher2.xml (damping 0.1 N m s/rad, gear 0.1 N m: terminal speed
-  1 rad/s, 0.4 rad per full-torque step of 0.4 s), no gravity, no contacts, timestep 0.01 s,
-  40 substeps per action (dt = 0.4 s; why: data_gen/reacher.py).
+  1 rad/s, 0.2 rad per full-torque step of 0.2 s), no gravity, no contacts, timestep 0.01 s,
+  20 substeps per action (dt = 0.2 s; why: data_gen/reacher.py).
 -->
 <mujoco model="double_reacher">
   <compiler angle="degree"/>

@@ -123,7 +123,12 @@ class MujocoEnv(EnvBase):
     @property
     def dt(self) -> float:
         """Seconds of simulated time per action."""
-        return self._frame_skip * float(self._model.opt.timestep)
+        return self._frame_skip * self.timestep
+
+    @property
+    def timestep(self) -> float:
+        """Seconds of one physics step, the MJCF's ``timestep``."""
+        return float(self._model.opt.timestep)
 
     @property
     def image_size(self) -> int:

@@ -25,8 +25,8 @@
   Physics: no gravity (as if gravity-compensated) and no contacts; every joint has damping
   b = 200 N m s/rad and a torque motor of gear 300 N m per unit of ctrl in [-1, 1]: terminal
   speed 1.5 rad/s (the real arm's limits are 2.2-2.6 rad/s), 2.5-4 deg in 0.05 s from rest
-  (the shoulder, moving the most inertia, is the slowest). Integration: timestep 0.005 s, 100
-  substeps per action (dt = 0.5 s; why: data_gen/panda.py).
+  (the shoulder, moving the most inertia, is the slowest). Integration: timestep 0.005 s, 50
+  substeps per action (dt = 0.25 s; why: data_gen/panda.py).
   Camera "side": horizontal, looking along +y from 2.54 m, orthogonal to the x-z plane the
   arm moves in at q1 = q3 = 0; it frames |x| <= 1.05 m and z = 0.45 +- 1.05 m at y = 0: the
   whole workspace within the joint limits (the hand reaches |x| <= 0.93 m, z -0.32..1.27 m).

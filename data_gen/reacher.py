@@ -5,17 +5,23 @@ joints (terminal speed 1 rad/s, velocity time constant about 0.013 s), no gravit
 straight-down camera "top" that keeps the whole arm in view. State: joint angles in radians.
 Limits and physics constants are documented in the MJCF files.
 
-Δt is 0.5 s (50 physics steps) for the two- and three-link reachers and 0.4 s for the double
-reacher. At 0.5 s the reachers are in the regime in which the point mass learns on every seed:
-a full-torque step turns a joint by 0.5 rad, 9% of the shoulder's 320° (the ball: 4 cm of its
-60 cm), and the Newtonian prior's initial velocity decay per step, 1 − Δt·d = 0.5 with the
-default damping d = 1/s, is the point mass's. At 0.1 s a step turns a joint by 0.1 rad (the
-fingertip moves about 1 px) and that decay is 0.9, a velocity that lingers ten steps while the
-joint's follows the torque within one; there the elbow was lost on every seed tried
-(docs/results.md, "reacher2"). The double reacher's joints have a quarter of the range, so a
-0.5 s step would turn its shoulder by a third of its 90°; 0.4 s keeps a full-torque step within
-a quarter of every joint's range (0.4 rad: 25% of the shoulder's, 19% of the elbow's; reacher2's
-elbow: 18%), with a decay of 0.6.
+How Δt is chosen. With the joints' speed proportional to the action, a step moves joint i by
+u_i·δ_i, δ_i the full-action step, and P control from pixels with gain Kp per latent width
+(about the joint's range R_i) shrinks the error e_i per step by the factor 1 − Kp·δ_i/R_i: it
+converges without overshoot for Kp·δ_i/R_i ≤ 1, oscillates while it decays below 2, and not at
+all beyond. With the paper's Kp = 8, that bounds a full-action step by an eighth of each joint's
+range. From below, the latent needs motion to learn from: the point mass moves 7% of its box per
+step, and reacher2 at Δt = 0.1 s, 1.8% of its shoulder's range (about 1 px at the fingertip),
+lost its elbow on every seed. The Newtonian prior's initial velocity decay per step,
+1 − Δt·d, is set to 0.5 (the point mass's and reacher2's, where both learn) by the damping d of
+``configs/envs``.
+
+* reacher2: 0.5 s (50 physics steps), measured (docs/results.md, "reacher2"): 0.5 rad per
+  full-torque step, 9% of the shoulder's 320° and 18% of the elbow's 160° (Kp·δ/R = 1.4: P
+  overshoots and settles; 98% of 50 pairs on 3 seeds), decay 0.5 at d = 1/s.
+* reacher3: 0.25 s: 0.25 rad, 13% of the elbow's and the wrist's 110° and 4.5% of the shoulder's
+  (at 0.5 s, Kp·δ/R = 2.1 on the elbow and the wrist: P cannot converge there).
+* double reacher: 0.2 s: 0.2 rad, 13% of the shoulder's 90° and 10% of the elbow's 120°.
 """
 
 from pathlib import Path
@@ -68,11 +74,12 @@ class Reacher2Env(_PlanarReacher):
 class Reacher3Env(_PlanarReacher):
     """Three identical links: shoulder +-160 deg, elbow and wrist 0..110 deg (never folds).
 
-    Arguments: as :class:`Reacher2Env`.
+    Arguments: as :class:`Reacher2Env`, but the default ``frame_skip`` is 25 (dt = 0.25 s; see the
+    module docstring).
     """
 
     xml_name = "reacher3.xml"
-    default_frame_skip = 50
+    default_frame_skip = 25
     state_names = ("shoulder", "elbow", "wrist")
     action_names = ("shoulder", "elbow", "wrist")
     state_low = np.radians([-160.0, 0.0, 0.0])
@@ -86,12 +93,12 @@ class DoubleReacherEnv(_PlanarReacher):
     by 180 deg). State (a_shoulder, a_elbow, b_shoulder, b_elbow); ``ee_pos`` holds the two
     fingertips, a then b.
 
-    Arguments: as :class:`Reacher2Env`, but the default ``frame_skip`` is 40 (dt = 0.4 s; see the
+    Arguments: as :class:`Reacher2Env`, but the default ``frame_skip`` is 20 (dt = 0.2 s; see the
     module docstring).
     """
 
     xml_name = "double_reacher.xml"
-    default_frame_skip = 40
+    default_frame_skip = 20
     state_names = ("a_shoulder", "a_elbow", "b_shoulder", "b_elbow")
     action_names = ("a_shoulder", "a_elbow", "b_shoulder", "b_elbow")
     state_low = np.radians([15.0, 0.0, 15.0, 0.0])

@@ -9,8 +9,8 @@
   link stays at least 3.8 cm from the first one (2 cm would make the capsules touch), so the
   arm never folds onto itself; at 120 deg each the links would meet.
   Physics constants as in reacher2.xml (damping 0.1 N m s/rad, gear 0.1 N m: terminal speed
-  1 rad/s, 0.5 rad per full-torque step of 0.5 s), no gravity, no contacts, timestep 0.01 s,
-  50 substeps per action (dt = 0.5 s, as reacher2).
+  1 rad/s, 0.25 rad per full-torque step of 0.25 s), no gravity, no contacts, timestep 0.01 s,
+  25 substeps per action (dt = 0.25 s; why: data_gen/reacher.py).
 -->
 <mujoco model="reacher3">
   <compiler angle="degree"/>

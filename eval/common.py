@@ -2,6 +2,7 @@
 
 import argparse
 import json
+import math
 import tempfile
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -45,7 +46,7 @@ def load_model_and_env(checkpoint: Path, device: str = "cpu", env: str | None = 
     if name is None:
         return model, None, data_hparams
     try:
-        made = make_env(name, image_size=data_hparams.get("image_size", model.image_size))
+        made = env_at_dt(name, model.dt, image_size=data_hparams.get("image_size", model.image_size))
     except ValueError as error:
         if env is not None:
             raise UserError(f"--data.env {env}: {' '.join(str(error).split())}") from None
@@ -55,6 +56,30 @@ def load_model_and_env(checkpoint: Path, device: str = "cpu", env: str | None = 
         raise UserError(f"env {name!r} has {len(made.action_names)} actions, the model of {checkpoint} takes "
                         f"{model.action_dim}")
     return model, made, data_hparams
+
+
+def env_at_dt(name: str, dt: float, **kwargs) -> MujocoEnv:
+    """The environment ``name`` stepping ``dt`` seconds per action, the Δt a model was trained at:
+    the environment's own where it matches, else ``frame_skip = dt / timestep`` physics steps (an
+    environment whose default Δt changed since the model was trained is run as it was then).
+
+    Raises:
+        UserError: ``dt`` is no whole number of the environment's physics steps, or the environment
+            takes no ``frame_skip``.
+    """
+    made = make_env(name, **kwargs)
+    if math.isclose(made.dt, dt, rel_tol=1e-6):
+        return made
+    skip = dt / made.timestep
+    made.close()
+    if not math.isclose(skip, round(skip), rel_tol=1e-6) or round(skip) < 1:
+        raise UserError(f"the model was trained at Δt = {dt:g} s, which is no whole number of {name}'s physics "
+                        f"steps of {made.timestep:g} s")
+    try:
+        return make_env(name, frame_skip=round(skip), **kwargs)
+    except TypeError:
+        raise UserError(f"the model was trained at Δt = {dt:g} s and {name} steps {made.dt:g} s without a "
+                        "frame_skip argument to change it") from None
 
 
 def require_env(env: MujocoEnv | None, program: str, checkpoint: Path, data_hparams: dict,

@@ -235,9 +235,10 @@ def run_control(
     shown_axes = (order[0], order[-1])  # the latent panel: the axes of the first two actions
 
     def evaluate(policy, name: str, prefix: str, with_gif: bool) -> tuple[dict, dict]:
+        bar = tqdm(pairs, desc=f"{name} episodes", unit="ep", disable=None)  # None: only on a terminal
         with torch_threads(1):
             runs = [run_episode(model, env, policy, start, goal, horizon, record_frames=with_gif and k == 0)
-                    for k, (start, goal) in enumerate(tqdm(pairs, desc=f"{name} episodes", unit="ep"))]
+                    for k, (start, goal) in enumerate(bar)]
         starts, goals = np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
         states, latents = np.stack([r["states"] for r in runs]), np.stack([r["latents"] for r in runs])
         latent_goals = np.stack([r["latent_goal"] for r in runs])

@@ -21,6 +21,7 @@ machine. DIR defaults to ``results/ENV_seeds``.
 
 import argparse
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -31,6 +32,7 @@ from pathlib import Path
 import yaml
 
 from benchmarks.machine import machine
+from data_gen.datamodule import data_dt
 from data_gen.registry import file_name
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -109,8 +111,10 @@ def best_checkpoint(run_dir: Path) -> Path:
 
 
 def finished_run(runs: dict, key: str, train_args: list[str], path: Path,
-                 remedy: str = "name these arguments with another --variant") -> dict | None:
-    """The run ``key`` of ``runs`` (as read from ``path``) if it has finished, else None.
+                 remedy: str = "name these arguments with another --variant", dt: float | None = None) -> dict | None:
+    """The run ``key`` of ``runs`` (as read from ``path``) if it has finished, else None. A run
+    recorded at another Δt than ``dt``, the environment's now (its step changed since), counts
+    as not finished: it is run again and replaces the record.
 
     Raises:
         SystemExit: it finished with other training arguments than ``train_args`` (the message
@@ -119,6 +123,10 @@ def finished_run(runs: dict, key: str, train_args: list[str], path: Path,
     done = runs.get(key)
     if done is not None and done["train_args"] != train_args:
         raise SystemExit(f"error: {key} in {path} was run with {done['train_args']}, not {train_args}; {remedy}")
+    if done is not None and dt is not None and not math.isclose(done.get("dt", dt), dt):
+        print(f"{key} in {path} was recorded at Δt = {done['dt']:g} s, the environment now steps {dt:g} s: "
+              "running it again", flush=True)
+        return None
     return done
 
 
@@ -180,6 +188,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "control_axes": control.get("axes"),
         "episodes": control["episodes"],
         "tolerance": control["tolerance_m"],
+        "dt": control["dt"],
         "final_coefficients": coefficients,
         "curves": curves,
         "controllable_from_step": controllable_from(curves["val/control_success"], CONTROLLABLE),
@@ -264,7 +273,7 @@ def main(argv: list[str] | None = None) -> dict:
         return summary
     for seed in args.seeds:
         key = f"{args.variant}/seed{seed}"
-        done = finished_run(summary["runs"], key, train_args, path)
+        done = finished_run(summary["runs"], key, train_args, path, dt=data_dt(args.env))
         if done is not None:
             print(f"{key}: done ({done['success_rate']:.0%} P success), skipped", flush=True)
             continue

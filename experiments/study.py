@@ -36,7 +36,7 @@ shares that run instead of making it again. Each comparison's latent maps are dr
 in ``OUT/figures``.
 
 A run already in results.json is not run again (one that ran with other training arguments is
-an error), so the study can be completed over several sittings, and a results.json committed
+an error; one recorded at another Δt than the environment's now is run again), so the study can be completed over several sittings, and a results.json committed
 part-way is valid. RESULTS.md states the machine, the dates and each run's wall time, and holds
 one row per claim: each seed's numbers, their mean ± sd, the verdict of the claim's rule (with the
 thresholds of :data:`THRESHOLDS`) and links to the figures. OUT defaults to ``results/study``.
@@ -56,6 +56,7 @@ import yaml
 from PIL import Image
 
 from benchmarks.machine import machine
+from data_gen.datamodule import data_dt
 from data_gen.registry import env_class
 from data_gen.rollout import PAPER_GAINS
 from eval.common import load_model_and_env, save_figure, validation_episodes
@@ -951,7 +952,8 @@ def main(argv: list[str] | None = None) -> dict:
         return summary
     for count, (env, variant, seed) in enumerate(plan, 1):
         key, arguments = run_key(env, variant, seed), [*variant_args(env, variant), *train_args]
-        done = finished_run(summary["runs"], key, arguments, path, remedy=f"write to another --out than {out}")
+        done = finished_run(summary["runs"], key, arguments, path, remedy=f"write to another --out than {out}",
+                            dt=data_dt(env))
         if done is not None:
             print(f"[{count}/{len(plan)}] {key}: done, skipped", flush=True)
         else:

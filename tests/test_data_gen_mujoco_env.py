@@ -113,9 +113,9 @@ def test_actuators_outside_minus_one_one_are_refused(tmp_path, monkeypatch):
 @pytest.mark.parametrize("name", sorted(ENVS))
 def test_frame_skip_defaults_to_the_class_and_can_be_given(name):
     default = make_env(name)
-    assert default.dt == pytest.approx(default.default_frame_skip * default._model.opt.timestep)
+    assert default.dt == pytest.approx(default.default_frame_skip * default.timestep)
     given = make_env(name, frame_skip=default.default_frame_skip + 1)
-    assert given.dt == pytest.approx((default.default_frame_skip + 1) * default._model.opt.timestep)
+    assert given.dt == pytest.approx((default.default_frame_skip + 1) * default.timestep)
     with pytest.raises(ValueError, match="frame_skip must be an integer >= 1"):
         make_env(name, frame_skip=0)
 

@@ -4,10 +4,13 @@ every command, and a crafted checkpoint's payload does not run."""
 
 from pathlib import Path
 
+import pytest
 import torch
 from conftest import exit_stderr
 
 from eval import control, latent_map, observability
+from eval.common import env_at_dt
+from nvae.errors import UserError
 
 
 def test_bad_checkpoints_and_outputs_fail_with_one_line(tiny_checkpoint, tmp_path, capsys):
@@ -55,3 +58,10 @@ def test_crafted_checkpoint_is_refused_and_its_payload_does_not_run(tiny_checkpo
     assert not marker.exists()
     torch.load(crafted, weights_only=False)  # the payload is real: unpickled without the guard, it runs
     assert marker.exists()
+
+
+def test_env_at_dt_runs_the_environment_at_the_models_step():
+    assert env_at_dt("pointmass", 0.5).dt == pytest.approx(0.5)  # its own
+    assert env_at_dt("pointmass", 0.2).dt == pytest.approx(0.2)  # 10 physics steps of 0.02 s
+    with pytest.raises(UserError, match="no whole number"):
+        env_at_dt("pointmass", 0.03)

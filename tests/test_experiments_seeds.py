@@ -40,3 +40,12 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     seeds.main(["--env", "pointmass", "--out", str(tmp_path), "--report"])
     assert (tmp_path / "results.md").read_text() == table
     assert json.loads((tmp_path / "results.json").read_text())["runs"].keys() == {"default/seed0"}
+
+
+def test_a_run_recorded_at_another_dt_is_not_finished(tmp_path):
+    runs = {"default/seed0": {"train_args": [], "dt": 0.5}, "old/seed0": {"train_args": []}}
+    path = tmp_path / "results.json"
+    assert seeds.finished_run(runs, "default/seed0", [], path, dt=0.5) is runs["default/seed0"]
+    assert seeds.finished_run(runs, "default/seed0", [], path, dt=0.25) is None
+    assert seeds.finished_run(runs, "old/seed0", [], path, dt=0.25) is runs["old/seed0"]  # recorded before Δt was
+    assert seeds.finished_run(runs, "missing/seed0", [], path, dt=0.5) is None

@@ -1,11 +1,13 @@
-# Panda, shoulder q2 and elbow q4 with the base fixed at 45° (a static perspective); Δt = 0.5 s (the environment's; why: data_gen/panda.py).
+# Panda, shoulder q2 and elbow q4 with the base fixed at 45° (a static perspective);
+# Δt = 0.25 s (the environment's; why: data_gen/panda.py).
 # Status: UNTESTED GUESS, measured by the study (results/study). reacher2's settings (configs/envs/
-# reacher2.yaml): the same Δt, and a full-torque step turns a moving joint by 13-25% of its range
-# (reacher2: 9-18%), so the control horizon is reacher2's 50 steps.
+# reacher2.yaml) with the prior's damping d = 2/s, so that its initial velocity decay per step,
+# 1 − Δt·d, is 0.5 as on reacher2; a full-torque step turns a moving joint by 6-12% of its range.
 data:
   env: panda_base45
 model:
   transition_warmup_steps: 1000
+  initial_damping: 2.0
 trainer:
   max_steps: 1000
 decoder_refit_steps: 10000
