@@ -697,7 +697,8 @@ def run_row(run: dict) -> str:
         ("map", "latent_map/latent_map.png"), ("reconstructions", "latent_map/reconstructions.png"),
         ("P", "control/trajectories.png"), ("PI", PI_FIGURES[0][0])) if source in run["figures"])
     cells = [
-        run["env"], run["variant"], str(run["seed"]), f"{minutes:.1f} min ({run['wall_seconds'] / 60:.1f} in train.py)",
+        run["env"], run["variant"], str(run["seed"]), f"{run['dt']:g} s" if "dt" in run else "n/a",
+        f"{minutes:.1f} min ({run['wall_seconds'] / 60:.1f} in train.py)",
         run["finished"], str(run["optimizer_steps"]), ", ".join(f"{p:.3f}" for p in run["pearson"]),
         f"{run['r2']:.3f}", f"{run['local_smoothness']:.3f}", f"{run['reconstruction_gain']:.3f}",
         *(f"{c['success_rate']:.0%}, {error_text(c['final_error_median'], unit)}, "
@@ -875,9 +876,9 @@ def markdown(summary: dict) -> str:
         "horizon) on the same start/goal pairs; the oracle drives the true state (resolved motion rate control on "
         "the arms, PI on the state elsewhere).",
         "",
-        "| environment | variant | seed | wall time | finished | steps | \\|r\\| per axis | affine R² | smoothness | "
+        "| environment | variant | seed | Δt | wall time | finished | steps | \\|r\\| per axis | affine R² | smoothness | "
         "reconstruction gain | P | PI | oracle | figures |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         *(run_row(r) for r in ordered),
         "",
     ]
