@@ -1,12 +1,15 @@
 """A fetch-like arm controlled in end-effector coordinates (the study's "fetch").
 
 State (x, y, z, grip): the world position of the site "grip" between the fingertips, in
-metres, and the opening between the fingers (0 .. 0.08 m). Actions (x, y, z, grip) in
+metres, and the opening between the fingers (0 .. 0.16 m). Actions (x, y, z, grip) in
 [-1, 1] command end-effector velocities of up to 0.25 m/s along the world axes and an
 opening speed of up to 0.2 m/s; the simulator turns them into joint torques (Cartesian
 velocity servos on the site, see ``fetch.xml``), so the inverse kinematics happens in the
 simulator as with Gym Fetch's mocap target. dt = 0.1 s (20 physics steps of 0.005 s): a
-full action moves the end effector about 2 cm.
+full action moves the end effector 2.5 cm (4-8% of each side of the workspace) and the
+opening 2 cm (12.5% of its range, so that P control with Kp = 8 has a loop gain Kp·δ/R of 1
+on the gripper, as on the arms in ``data_gen/reacher.py``). The fingers are long, red and
+open up to 16 cm, so that the opening spans several pixels at 64 × 64.
 
 The workspace is the box x 0.3..0.65, y -0.25..0.25, z 0.1..0.4 m above a table, well inside
 the arm's reach (0.8 m from the shoulder at (0, 0, 0.5)). Near a face of the box (or of
@@ -47,7 +50,7 @@ class FetchEnv(MujocoEnv):
     action_names = ("x", "y", "z", "grip")
     tessellation = COARSE_TESSELLATION
     state_low = np.array([0.3, -0.25, 0.1, 0.0])
-    state_high = np.array([0.65, 0.25, 0.4, 0.08])
+    state_high = np.array([0.65, 0.25, 0.4, 0.16])
     default_frame_skip = 20
 
     def __init__(

@@ -15,12 +15,15 @@
   Cartesian force to joint torques through the site Jacobian, the inverse kinematics "in the
   simulator"); gear 4 gives a commanded speed of 0.25 m/s per unit of ctrl, 2.5 cm per
   full action of dt = 0.1 s. The fourth drives the left finger, gear 10: 0.1 m/s of finger
-  travel, so the opening (twice the finger travel) changes by 2 cm per full action.
+  travel, so the opening (twice the finger travel, 0 .. 0.16 m) changes by 2 cm per full
+  action. The fingers are red boxes 7 cm long under a 20 cm palm, large enough to be seen
+  opening at 64 x 64 pixels.
   No gravity (the study's fetch was not subject to it) and no contacts.
   Integration: timestep 0.005 s, the environment repeats each action 20 substeps (0.1 s) and
   scales it down near the faces of the workspace box so the end effector stays inside.
-  Camera "front": from (1.6, -1.1, 1.1), the front right and above, looking at (0.3, 0, 0.4)
-  so the whole arm stays in view; the table top
+  Camera "front": from (1.25, -0.85, 0.95), the front right and above, looking at
+  (0.35, 0, 0.4) so the whole arm stays in view and the gripper is as large as it can be; the
+  image's horizontal axis runs mostly along world y, the fingers' axis at yaw 0; the table top
   under the workspace gives a depth cue.
 -->
 <mujoco model="fetch">
@@ -44,12 +47,13 @@
     <material name="arm" rgba="0.9 0.9 0.9 1" specular="0.1"/>
     <material name="joint" rgba="0.2 0.3 0.6 1" specular="0"/>
     <material name="gripper" rgba="0.15 0.15 0.15 1" specular="0"/>
+    <material name="finger" rgba="0.85 0.2 0.15 1" specular="0"/>
   </asset>
 
   <worldbody>
     <light name="light" pos="1 -1 2" dir="-0.4 0.4 -1" directional="true" castshadow="false"
            diffuse="0.4 0.4 0.4"/>
-    <camera name="front" pos="1.6 -1.1 1.1" xyaxes="0.6459 0.7634 0 -0.2902 0.2456 0.9249"
+    <camera name="front" pos="1.25 -0.85 0.95" xyaxes="0.6866 0.7270 0 -0.2952 0.2788 0.9139"
             fovy="45"/>
     <site name="origin" pos="0 0 0" size="0.01" group="3"/>
     <!-- Boxes, not planes: a plane is drawn as a fine grid, 3x slower in software GL. -->
@@ -72,20 +76,20 @@
             <joint name="wrist" range="-2.0 3.2"/>
             <geom name="wrist" type="capsule" fromto="0 0 0 0 0 -0.07" size="0.025"
                   material="gripper"/>
-            <geom name="palm" type="box" size="0.02 0.06 0.01" pos="0 0 -0.08"
+            <geom name="palm" type="box" size="0.02 0.1 0.01" pos="0 0 -0.08"
                   material="gripper"/>
             <site name="grip" pos="0 0 -0.12" size="0.01" group="3"/>
             <body name="left_finger" pos="0 0 -0.115">
-              <joint name="left_finger" type="slide" axis="0 1 0" range="0 0.04"
+              <joint name="left_finger" type="slide" axis="0 1 0" range="0 0.08"
                      damping="1.0"/>
-              <geom name="left_finger" type="box" size="0.01 0.006 0.025" pos="0 0.006 0"
-                    material="gripper"/>
+              <geom name="left_finger" type="box" size="0.015 0.01 0.035" pos="0 0.01 0"
+                    material="finger"/>
             </body>
             <body name="right_finger" pos="0 0 -0.115">
-              <joint name="right_finger" type="slide" axis="0 -1 0" range="0 0.04"
+              <joint name="right_finger" type="slide" axis="0 -1 0" range="0 0.08"
                      damping="1.0"/>
-              <geom name="right_finger" type="box" size="0.01 0.006 0.025" pos="0 -0.006 0"
-                    material="gripper"/>
+              <geom name="right_finger" type="box" size="0.015 0.01 0.035" pos="0 -0.01 0"
+                    material="finger"/>
             </body>
           </body>
         </body>
