@@ -19,6 +19,7 @@ import math
 from pathlib import Path
 from typing import Literal
 
+import numpy as np
 import torch
 from lightning import LightningDataModule
 from tensordict import TensorDict
@@ -68,14 +69,23 @@ def data_image_size(image_size: int, path: str | None) -> int:
     return int(checked_meta(path)["image_size"]) if path is not None else image_size
 
 
-def check_cached_dt(path: str | Path, env: str) -> None:
-    """Raise a UserError if the cached dataset at ``path`` was recorded at another Δt than the
-    environment ``env`` now has (its name does not hold Δt, so a changed environment would
-    otherwise train on stale frames)."""
-    recorded, now = float(checked_meta(path)["dt"]), data_dt(env)
-    if not math.isclose(recorded, now, rel_tol=1e-6):
-        raise UserError(f"the cached dataset {path} was recorded at dt = {recorded:g} s, but {env} now steps "
-                        f"{now:g} s per action; delete that directory to record it again")
+def check_cached_dataset(path: str | Path, env: str) -> None:
+    """Raise a UserError if the cached dataset at ``path`` was recorded with another Δt, other
+    state names or another state box than the environment ``env`` has now (its name holds
+    none of them, so a changed environment would otherwise train on stale frames)."""
+    meta, now = checked_meta(path), env_class(env)
+    remedy = "delete that directory to record it again"
+    recorded_dt, dt = float(meta["dt"]), now().dt
+    if not math.isclose(recorded_dt, dt, rel_tol=1e-6):
+        raise UserError(f"the cached dataset {path} was recorded at dt = {recorded_dt:g} s, but {env} now steps "
+                        f"{dt:g} s per action; {remedy}")
+    if list(meta["state_names"]) != list(now.state_names):
+        raise UserError(f"the cached dataset {path} was recorded with states {meta['state_names']}, but {env} now "
+                        f"has {list(now.state_names)}; {remedy}")
+    for key in ("state_low", "state_high"):
+        if not np.allclose(meta[key], getattr(now, key), rtol=1e-6, atol=1e-9):
+            raise UserError(f"the cached dataset {path} was recorded with {key} {meta[key]}, but {env} now has "
+                            f"{np.asarray(getattr(now, key)).tolist()}; {remedy}")
 
 
 def checked_meta(path: str | Path) -> dict:
@@ -225,7 +235,7 @@ class SequenceDataModule(LightningDataModule):
         if h.path is not None:
             return
         if self.path.exists():
-            check_cached_dt(self.path, h.env)
+            check_cached_dataset(self.path, h.env)
             print(f"Reusing dataset {self.path}")
             return
         print(f"Generating dataset {self.path} ({h.episodes} episodes x {h.steps} steps)")

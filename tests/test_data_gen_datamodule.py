@@ -81,6 +81,18 @@ def test_a_cached_dataset_of_another_dt_is_refused(tmp_path):
         dm.prepare_data()
 
 
+def test_a_cached_dataset_of_another_state_box_is_refused(tmp_path):
+    dm = SequenceDataModule(episodes=2, steps=3, seed=0, seq_len=2, batch_size=1,
+                            val_fraction=0.5, root=str(tmp_path), workers=1)
+    dm.prepare_data()
+    meta_file = dm.path / "meta.json"
+    meta = json.loads(meta_file.read_text())
+    high = [2 * v for v in meta["state_high"]]  # as recorded before the environment's box changed
+    meta_file.write_text(json.dumps({**meta, "state_high": high}))
+    with pytest.raises(UserError, match=r"recorded with state_high .* but pointmass now has"):
+        dm.prepare_data()
+
+
 EXAMPLE = ROOT / "docs" / "examples" / "write_dataset.py"
 
 
