@@ -215,6 +215,7 @@ class TrainCLI(LightningCLI):
         super().parse_arguments(parser, args)
         if self.config.get("subcommand") == "fit":
             prepare_fit(self.config.fit)
+            control_logger_axes(self.config.fit)
 
     def instantiate_classes(self) -> None:
         """Build the model, data and trainer; a constructor's rejection of its arguments (a
@@ -246,6 +247,14 @@ class TrainCLI(LightningCLI):
             print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
                   f"{record['val_reconstruction_gain_before']:.3f} -> {record['val_reconstruction_gain_after']:.3f}")
         report_run(self.trainer, config.eval_episodes, config.eval_horizon, config.eval_axes)
+
+
+def control_logger_axes(config) -> None:
+    """Give the training-time control check (``models.callbacks.ControlLogger``) the latent axes
+    of ``--eval_axes``, so that ``val/control_success`` measures the control evaluated after fit."""
+    for callback in config.trainer.callbacks or []:
+        if callback.class_path == "models.callbacks.ControlLogger":
+            callback.init_args.axes = config.eval_axes
 
 
 @exit_on_user_error

@@ -267,17 +267,17 @@ def control_task(
 
 def quick_control(
     model: nn.Module, env: MujocoEnv, episodes: int = 4, horizon: int = 30, kp: float = PAPER_GAINS["kp"],
-    tolerance: float = 0.05, seed: int = 0,
+    tolerance: float = 0.05, seed: int = 0, axes: Tensor | None = None, signs: Tensor | None = None,
 ) -> dict:
     """P control from pixels over a few random start/goal pairs, no files: the training-time
     check of :class:`models.callbacks.ControlLogger`. Same law, units and success criterion as
-    :func:`eval.control.run_control`.
+    :func:`eval.control.run_control`; ``axes`` and ``signs`` as in :class:`LatentPID`.
 
     Returns:
         ``{"success_rate", "final_error_median", "steady_state_error", ...}`` (see :func:`summarise`).
     """
     width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed, width_states=64)
-    policy = LatentPID(model, PIDController(kp, dt=env.dt), width)
+    policy = LatentPID(model, PIDController(kp, dt=env.dt), width, axes, signs)
     with torch_threads(1):
         states = np.stack([run_episode(model, env, policy, start, goal, horizon)["states"] for start, goal in pairs])
     summary, _ = summarise(env, np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs]), states, tolerance_m)

@@ -4,6 +4,8 @@ closed-loop control success.
 Drawn in callbacks, not inside the models, and only at validation.
 """
 
+from typing import Literal
+
 import lightning as L
 import numpy as np
 import torch
@@ -79,9 +81,9 @@ class ControlLogger(L.Callback):
     environment (:func:`data_gen.rollout.quick_control`: u = clip(Kp (x_goal − x_t) / w_x), the
     paper's Kp = 8 per latent workspace width) and log ``val/control_success`` and
     ``val/control_final_error`` (median final true-state distance), so that training progress
-    shows as controllability, not only as loss. Skipped for models whose latent size differs
-    from the action size (latent axis i drives action i), and for datasets that name no
-    environment to run (``--data.path`` of recordings made without a simulator).
+    shows as controllability, not only as loss. Skipped for datasets that name no environment
+    to run (``--data.path`` of recordings made without a simulator), and for models whose latent
+    size does not fit ``axes``.
 
     Arguments:
         episodes: random start/goal pairs per validation (the same pairs every time).
@@ -90,29 +92,47 @@ class ControlLogger(L.Callback):
         kp: P gain, action per latent width.
         tolerance: success radius, fraction of the largest side of the state box.
         seed: seed of the pairs.
+        axes: the latent axis of each action, as in :func:`eval.control.control_axes`:
+            ``"model"`` (axis i drives action i, the NVAE's; needs latent size = action size) or
+            ``"matched"`` (matched again at each validation to the true states of the validation
+            episodes, for models without the NVAE's tie of axis to action; needs latent size ≥
+            action size). ``train.py --eval_axes`` sets it.
     """
 
     def __init__(self, episodes: int = 4, horizon_seconds: float = 15.0, kp: float = 8.0, tolerance: float = 0.05,
-                 seed: int = 0):
-        self.episodes, self.horizon_seconds, self.kp, self.tolerance, self.seed = (
-            episodes, horizon_seconds, kp, tolerance, seed)
+                 seed: int = 0, axes: Literal["model", "matched"] = "model"):
+        if axes not in ("model", "matched"):
+            raise ValueError(f"unknown axes {axes!r}; valid: model, matched")
+        self.episodes, self.horizon_seconds, self.kp, self.tolerance, self.seed, self.axes = (
+            episodes, horizon_seconds, kp, tolerance, seed, axes)
         self._env = None
 
     @torch.no_grad()
     def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
         if trainer.sanity_checking or self.episodes < 1:
             return
-        hparams = trainer.datamodule.hparams
+        datamodule = trainer.datamodule
+        hparams = datamodule.hparams
         if hparams.env is None:
             return
         if self._env is None:
             self._env = make_env(hparams.env, image_size=hparams.image_size)
-        if pl_module.latent_dim != len(self._env.action_names):
+        actions = len(self._env.action_names)
+        if pl_module.latent_dim != actions and not (self.axes == "matched" and pl_module.latent_dim > actions):
             return
         was_training = pl_module.training
         pl_module.eval()
+        axes = signs = None
+        if self.axes == "matched":
+            from eval.common import Episodes
+            from eval.control import control_axes
+
+            episodes = datamodule.val_episodes()
+            validation = Episodes(episodes["pixels"], episodes["state"], "the validation episodes")
+            axes, signs, _ = control_axes(pl_module, self._env, "matched", validation)
         horizon = max(1, round(self.horizon_seconds / self._env.dt))
-        summary = quick_control(pl_module, self._env, self.episodes, horizon, self.kp, self.tolerance, self.seed)
+        summary = quick_control(pl_module, self._env, self.episodes, horizon, self.kp, self.tolerance, self.seed,
+                                axes, signs)
         pl_module.train(was_training)
         pl_module.log_dict({"val/control_success": summary["success_rate"],
                             "val/control_final_error": summary["final_error_median"]})

@@ -11,6 +11,8 @@ from tensorboard.backend.event_processing.event_accumulator import EventAccumula
 
 from data_gen import SequenceDataModule
 from data_gen.rollout import quick_control
+from eval.common import Episodes
+from eval.control import control_axes
 from models import NVAE, load_checkpoint
 from models.callbacks import ControlLogger, PredictionLogger, image_grid
 from nvae.metrics import reconstruction_gain
@@ -34,6 +36,20 @@ def test_control_logger_logs_the_quick_control_of_its_horizon_at_validation(tiny
     expected = quick_control(model, small_pointmass_env, episodes=1, horizon=3, kp=8.0, tolerance=0.05, seed=0)
     assert float(trainer.callback_metrics["val/control_success"]) == expected["success_rate"]
     assert float(trainer.callback_metrics["val/control_final_error"]) == pytest.approx(expected["final_error_median"])
+
+
+def test_control_logger_on_matched_axes_controls_the_axes_matched_on_the_validation_episodes(
+        tiny_checkpoint, small_pointmass_env):
+    """With ``axes="matched"`` the callback logs the quick control on the latent axes and signs
+    that :func:`eval.control.control_axes` matches on the validation episodes of the dataset."""
+    trainer, model = validate(tiny_checkpoint, ControlLogger(episodes=2, horizon_seconds=1.5, axes="matched"))
+    episodes = trainer.datamodule.val_episodes()
+    axes, signs, _ = control_axes(model, small_pointmass_env, "matched",
+                                  Episodes(episodes["pixels"], episodes["state"], "validation"))
+    expected = quick_control(model, small_pointmass_env, episodes=2, horizon=3, seed=0, axes=axes, signs=signs)
+    assert float(trainer.callback_metrics["val/control_final_error"]) == pytest.approx(expected["final_error_median"])
+    with pytest.raises(ValueError, match="unknown axes 'state'"):
+        ControlLogger(axes="state")
 
 
 def test_prediction_logger_scores_and_draws_one_pass_of_the_model(tiny_checkpoint, tmp_path, monkeypatch):

@@ -169,6 +169,15 @@ def test_bf16_mixed_precision_trains_on_cpu(tmp_path, no_evaluation):
     assert_last_good_checkpoint(tmp_path, 2)
 
 
+def test_eval_axes_also_sets_the_axes_of_the_training_time_control_check(tmp_path, no_evaluation):
+    from models.callbacks import ControlLogger
+
+    for axes in ("matched", "model"):
+        cli = main(fast_train_args(tmp_path / axes, "--trainer.max_steps", "1", "--eval_axes", axes))
+        (logger,) = [c for c in cli.trainer.callbacks if isinstance(c, ControlLogger)]
+        assert logger.axes == axes
+
+
 @pytest.mark.parametrize("variant", TRAINABLE_VARIANTS, ids=lambda v: v.name)
 def test_every_step_variant_trains_through_train_py(tmp_path, variant, no_evaluation):
     """experiments.pointmass_variants trains each variant with these arguments."""
