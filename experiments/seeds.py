@@ -131,8 +131,11 @@ def finished_run(runs: dict, key: str, train_args: list[str], path: Path,
 
 
 def error_text(value: float, unit: str) -> str:
-    """An error in the state's unit: millimetres for metres, else three decimals and the unit."""
-    return f"{value * 1000:.1f} mm" if unit == "m" else f"{value:.3f} {unit}"
+    """An error in the state's unit: millimetres to one decimal for metres, else three decimals
+    and the unit; an error too small for those decimals (but not 0) in two significant digits."""
+    value, unit, decimals = (value * 1000, "mm", 1) if unit == "m" else (value, unit, 3)
+    shown = f"{value:.{decimals}f}"
+    return f"{value:.2g} {unit}" if value != 0 and float(shown) == 0 else f"{shown} {unit}"
 
 
 def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -> dict:
