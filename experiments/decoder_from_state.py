@@ -1,7 +1,8 @@
 """How fast can a decoder learn to draw the robot? Decoders trained from the true state alone.
 
     python -m experiments.decoder_from_state [--env pointmass] [--decoders conv broadcast mlp]
-        [--lrs 1e-3 3e-3 1e-2] [--batches 288 72] [--blurs 0 4] [--steps 1000] [--every 250] [--out DIR]
+        [--lrs 1e-3 3e-3 1e-2] [--schedules constant cosine] [--batches 288 72] [--blurs 0 4]
+        [--steps 1000] [--every 250] [--out DIR]
 
 The best case for any decoder of a 2-D latent: its input is the true state itself, scaled to
 [−1, 1] per axis, so nothing about the latent can be wrong or moving. Each decoder is trained
@@ -16,7 +17,8 @@ two coordinate channels tiled over a 16 × 16 grid, two 1 × 1 convolutions, the
 convolutions to 64 × 64); ``mlp``, two hidden layers of 512 straight to the pixels. With
 ``--blurs S``, the training targets are first blurred by a Gaussian whose σ falls linearly from S
 pixels to 0 over the first half of the steps (coarse to fine: a blurred object is a smoother
-function of the state); the gain is always measured on the sharp held-out frames. With
+function of the state). With ``--schedules cosine``, the learning rate is annealed from its value
+to 0 over the steps (cosine), as in :mod:`models.decoder_refit`, instead of held; the gain is always measured on the sharp held-out frames. With
 ``--latents CKPT ...`` the input is instead each trained model's latent means E[q(x | I)] of the
 same frames (its encoder frozen), each axis standardised over the training frames: can a fresh
 decoder draw from what the model learned, given the steps? (The broadcast decoder needs an image
@@ -101,12 +103,16 @@ def gaussian_blur(images: Tensor, sigma: float) -> Tensor:
     return out
 
 
+SCHEDULES = ("constant", "cosine")  # cosine: annealed to 0 over the steps, as models.decoder_refit does
+
+
 def train_decoder(name: str, lr: float, batch: int, blur: float, steps: int, every: int, data: dict,
-                  seed: int = 0) -> dict:
+                  seed: int = 0, schedule: str = "constant") -> dict:
     """Train one decoder from the true state; its gain every ``every`` steps and its step time."""
     torch.manual_seed(seed)
     decoder = DECODERS[name](data["train_state"].shape[1], data["val_images"].shape[-1])
     optimiser = torch.optim.Adam(decoder.parameters(), lr=lr)
+    annealing = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, T_max=steps) if schedule == "cosine" else None
     generator = torch.Generator().manual_seed(seed)
     curve, seconds = [], 0.0
     for step in range(1, steps + 1):
@@ -117,12 +123,15 @@ def train_decoder(name: str, lr: float, batch: int, blur: float, steps: int, eve
         optimiser.zero_grad()
         loss.backward()
         optimiser.step()
+        if annealing is not None:
+            annealing.step()
         seconds += time.perf_counter() - start
         if step % every == 0:
             with torch.no_grad():
                 decoded = torch.cat([decoder(x) for x in data["val_state"].split(250)])
             curve.append((step, round(reconstruction_gain(decoded, data["val_images"]), 3)))
-    return {"decoder": name, "lr": lr, "batch": batch, "blur": blur, "step_ms": round(1000 * seconds / steps, 1), "gain": curve}
+    return {"decoder": name, "lr": lr, "schedule": schedule, "batch": batch, "blur": blur,
+            "step_ms": round(1000 * seconds / steps, 1), "gain": curve}
 
 
 @torch.no_grad()
@@ -159,10 +168,11 @@ def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | N
 def markdown(summary: dict) -> str:
     steps = [step for step, _ in summary["runs"][0]["gain"]]
     lines = [f"Measured on {summary['machine']} in {summary['minutes']:.1f} min: `{summary['command']}`.", "",
-             "| input | decoder | lr | batch | blur | ms per step | " + " | ".join(f"gain at {s}" for s in steps) + " |",
-             "|" + "---|" * (6 + len(steps))]
+             "| input | decoder | lr | schedule | batch | blur | ms per step | " + " | ".join(f"gain at {s}" for s in steps)
+             + " |", "|" + "---|" * (7 + len(steps))]
     for r in summary["runs"]:
-        lines.append(f"| {r['input']} | {r['decoder']} | {r['lr']:g} | {r['batch']} | {r['blur']:g} | {r['step_ms']} | "
+        lines.append(f"| {r['input']} | {r['decoder']} | {r['lr']:g} | {r.get('schedule', 'constant')} | {r['batch']} | "
+                     f"{r['blur']:g} | {r['step_ms']} | "
                      + " | ".join(f"{g:.3f}" for _, g in r["gain"]) + " |")
     return "\n".join(lines) + "\n"
 
@@ -174,6 +184,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--lrs", type=float, nargs="+", default=[1e-3, 3e-3, 1e-2])
     parser.add_argument("--batches", type=int, nargs="+", default=[288, 72])
     parser.add_argument("--blurs", type=float, nargs="+", default=[0.0], help="initial target blur σ, pixels")
+    parser.add_argument("--schedules", nargs="+", default=["constant"], choices=SCHEDULES,
+                        help="learning rate: constant, or cosine-annealed to 0 over the steps (the decoder refit's)")
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--every", type=int, default=250)
     parser.add_argument("--episodes", type=int, default=1000, help="dataset size (default: the training default)")
@@ -187,9 +199,10 @@ def main(argv: list[str] | None = None) -> dict:
     runs = []
     for source in args.latents or [None]:
         data = load(args.env, args.episodes, args.image_size, args.data_root, source)
-        for name, lr, batch, blur in itertools.product(args.decoders, args.lrs, args.batches, args.blurs):
+        for name, lr, schedule, batch, blur in itertools.product(args.decoders, args.lrs, args.schedules, args.batches,
+                                                                 args.blurs):
             runs.append({"input": "true state" if source is None else str(source),
-                         **train_decoder(name, lr, batch, blur, args.steps, args.every, data)})
+                         **train_decoder(name, lr, batch, blur, args.steps, args.every, data, schedule=schedule)})
             print(json.dumps(runs[-1]), flush=True)
     command = "python -m experiments.decoder_from_state " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = {"machine": machine(), "env": args.env, "command": command.strip(),

@@ -1,6 +1,8 @@
 """experiments.decoder_from_state: the blur, a gain curve per decoder, and decoding a trained
 model's latents instead of the true state."""
 
+import math
+
 import pytest
 import torch
 
@@ -24,7 +26,25 @@ def test_decoder_from_state_records_a_gain_curve_per_decoder(tmp_path):
     assert [(r["decoder"], r["blur"]) for r in summary["runs"]] == [(d, b) for d in ("conv", "broadcast", "mlp")
                                                                      for b in (0.0, 2.0)]
     assert all([step for step, _ in r["gain"]] == [1, 2] for r in summary["runs"])
-    assert "| true state | conv | 0.001 | 4 | 2 |" in (tmp_path / "out" / "results.md").read_text()
+    assert "| true state | conv | 0.001 | constant | 4 | 2 |" in (tmp_path / "out" / "results.md").read_text()
+
+
+def test_decoder_from_state_can_anneal_the_learning_rate_as_the_refit_does(tmp_path, monkeypatch):
+    rates = []
+    step = torch.optim.Adam.step
+
+    def recorded(self, *args, **kwargs):
+        rates.append(self.param_groups[0]["lr"])
+        return step(self, *args, **kwargs)
+
+    monkeypatch.setattr(torch.optim.Adam, "step", recorded)
+    summary = decoder_from_state.main(["--episodes", "8", "--image-size", "16", "--steps", "4", "--every", "4",
+                                       "--decoders", "conv", "--lrs", "1e-2", "--batches", "4",
+                                       "--schedules", "constant", "cosine", "--data-root", str(tmp_path / "data"),
+                                       "--out", str(tmp_path / "out")])
+    assert [r["schedule"] for r in summary["runs"]] == ["constant", "cosine"]
+    assert rates[:4] == pytest.approx([1e-2] * 4)
+    assert rates[4:] == pytest.approx([1e-2 * (1 + math.cos(math.pi * k / 4)) / 2 for k in range(4)])
 
 
 def test_decoder_from_state_can_decode_a_trained_models_latents(tiny_checkpoint, tmp_path):
