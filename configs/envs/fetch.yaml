@@ -1,10 +1,11 @@
-# Fetch-style arm (study Table 1): end-effector x, y, z and the gripper's opening, velocity
-# servos, Δt = 0.1 s (the environment's: a full action moves x, y, z by 4-8% of their ranges and
-# the gripper by 12.5% of its 16 cm, so P control's loop gain Kp·δ/R is at most 1 at Kp = 8).
-# Status: UNTESTED GUESS, measured by the study (results/study). reacher2's settings (configs/envs/
-# reacher2.yaml) with the Newtonian prior's damping d = 5/s, so that its initial velocity decay per
-# step, 1 − Δt·d, is 0.5 as on the point mass and reacher2 (at d = 1/s it would be 0.9, the decay
-# at which reacher2 lost its elbow); a control horizon of 100 steps (10 s, 4 crossings of y).
+# Fetch-style arm (study Table 1): end-effector x, y, z and the gripper's opening, velocity servos,
+# Δt = 0.1 s (the environment's: a full action moves x, y, z by 4-8% of their ranges and the gripper
+# by 12.5% of its 16 cm, so P control's loop gain Kp·δ/R is at most 1 at Kp = 8).
+# Status: UNTESTED GUESS, measured by the study (results/study). reacher2's future-frame settings
+# (configs/envs/reacher2.yaml) with the Newtonian prior's damping d = 5/s, so that its initial
+# velocity decay per step, 1 − Δt·d, is 0.5 as on the point mass and reacher2 (at d = 1/s it would
+# be 0.9, the decay at which reacher2 lost its elbow); a control horizon of 100 steps (10 s, 4
+# crossings of y).
 data:
   env: fetch
 model:

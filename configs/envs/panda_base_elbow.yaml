@@ -1,8 +1,9 @@
-# Panda, base q1 (±90°) and elbow q4, the shoulder fixed upright (a dynamic perspective);
-# Δt = 0.25 s (the environment's; why: data_gen/panda.py).
-# Status: UNTESTED GUESS, measured by the study (results/study). reacher2's settings (configs/envs/
-# reacher2.yaml) with the prior's damping d = 2/s, so that its initial velocity decay per step,
-# 1 − Δt·d, is 0.5 as on reacher2; a full-torque step turns a moving joint by 6-12% of its range.
+# Panda, base q1 (±90°) and elbow q4, the shoulder fixed upright (a dynamic perspective); Δt = 0.25
+# s (the environment's; why: data_gen/panda.py).
+# Status: MEASURED (results/study/RESULTS.md, 3 seeds): P 94-98% of 50 pairs, worst |r| 0.970-0.987,
+# smoothness 0.76-0.78, 6.0-7.0 min a run. reacher2's future-frame settings (configs/envs/
+# reacher2.yaml) with the prior's damping d = 2/s, so that its initial velocity decay per step, 1 −
+# Δt·d, is 0.5 as on reacher2; a full-torque step turns a moving joint by 6-12% of its range.
 data:
   env: panda_base_elbow
 model:
