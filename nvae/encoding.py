@@ -46,14 +46,14 @@ def decode_latent(model: nn.Module, x: Tensor) -> np.ndarray:
 
 def encode_frames(model: nn.Module, pixels: np.ndarray, batch_size: int = 256, progress: str | None = None) -> Tensor:
     """Latent means of uint8 images ``(N, H, W, 3)``, ``batch_size`` per encoder call, with a
-    progress bar labelled ``progress`` on a terminal (none if None).
+    progress bar labelled ``progress`` (none if None).
 
     Returns:
         ``(N, D)`` latent means, on the CPU.
     """
     starts = range(0, len(pixels), batch_size)
     if progress is not None:
-        starts = tqdm(starts, desc=progress, unit="batch", leave=False, disable=None)  # None: only on a terminal
+        starts = tqdm(starts, desc=progress, unit="batch", leave=False)
     return torch.cat([encode_pixels(model, pixels[start:start + batch_size]) for start in starts])
 
 
