@@ -75,7 +75,7 @@ def check_cached_dataset(path: str | Path, env: str) -> None:
     none of them, so a changed environment would otherwise train on stale frames)."""
     meta, now = checked_meta(path), env_class(env)
     remedy = "delete that directory to record it again"
-    recorded_dt, dt = float(meta["dt"]), now().dt
+    recorded_dt, dt = float(meta["dt"]), data_dt(env)
     if not math.isclose(recorded_dt, dt, rel_tol=1e-6):
         raise UserError(f"the cached dataset {path} was recorded at dt = {recorded_dt:g} s, but {env} now steps "
                         f"{dt:g} s per action; {remedy}")

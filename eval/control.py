@@ -53,7 +53,7 @@ from torch import Tensor, nn
 from tqdm import tqdm
 
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.rollout import PAPER_GAINS, LatentPID, control_task, driven_state_axes, run_episode, summarise
+from data_gen.rollout import AXES, PAPER_GAINS, LatentPID, control_task, driven_state_axes, run_episode, summarise
 from eval.common import (
     Episodes,
     base_parser,
@@ -80,7 +80,6 @@ from nvae.metrics import correlation_matrix, match_axes
 
 PID_TERMS = ("p", "pi", "pd", "pid")
 CONTROLLERS = (*PID_TERMS, "oracle")
-AXES = ("model", "matched")
 MATCHING_FRAMES = 4096  # at most this many validation frames, evenly spaced, are matched
 SHOWN_EPISODES = 5
 

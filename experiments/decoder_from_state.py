@@ -18,7 +18,8 @@ convolutions to 64 × 64); ``mlp``, two hidden layers of 512 straight to the pix
 ``--blurs S``, the training targets are first blurred by a Gaussian whose σ falls linearly from S
 pixels to 0 over the first half of the steps (coarse to fine: a blurred object is a smoother
 function of the state). With ``--schedules cosine``, the learning rate is annealed from its value
-to 0 over the steps (cosine), as in :mod:`models.decoder_refit`, instead of held; the gain is always measured on the sharp held-out frames. With
+to 0 over the steps (cosine), as in :mod:`models.decoder_refit`, instead of held. The gain is
+always measured on the sharp held-out frames. With
 ``--latents CKPT ...`` the input is instead each trained model's latent means E[q(x | I)] of the
 same frames (its encoder frozen), each axis standardised over the training frames: can a fresh
 decoder draw from what the model learned, given the steps? (The broadcast decoder needs an image
