@@ -1,7 +1,7 @@
 """How fast can a decoder learn to draw the robot? Decoders trained from the true state alone.
 
     python -m experiments.decoder_from_state [--env pointmass] [--decoders conv broadcast mlp]
-        [--lrs 1e-3 3e-3 1e-2] [--schedules constant cosine] [--batches 288 72] [--blurs 0 4]
+        [--widths 1 2] [--lrs 1e-3 3e-3 1e-2] [--schedules constant cosine] [--batches 288 72] [--blurs 0 4]
         [--steps 1000] [--every 250] [--out DIR]
 
 The best case for any decoder of a 2-D latent: its input is the true state itself, scaled to
@@ -19,7 +19,8 @@ convolutions to 64 × 64); ``mlp``, two hidden layers of 512 straight to the pix
 pixels to 0 over the first half of the steps (coarse to fine: a blurred object is a smoother
 function of the state). With ``--schedules cosine``, the learning rate is annealed from its value
 to 0 over the steps (cosine), as in :mod:`models.decoder_refit`, instead of held. The gain is
-always measured on the sharp held-out frames. With
+always measured on the sharp held-out frames. ``--widths K`` makes every stage of the ``conv``
+and ``fourier`` decoders K times as wide as the models'. With
 ``--latents CKPT ...`` the input is instead each trained model's latent means E[q(x | I)] of the
 same frames (its encoder frozen), each axis standardised over the training frames: can a fresh
 decoder draw from what the model learned, given the steps? (The broadcast decoder needs an image
@@ -28,6 +29,7 @@ size divisible by 16.) Writes
 """
 
 import argparse
+import inspect
 import itertools
 import json
 import sys
@@ -79,12 +81,23 @@ class MLPDecoder(nn.Module):
         return self.net(x).reshape(len(x), 3, self.image_size, self.image_size)
 
 
-def FourierDecoder(latent_dim: int, image_size: int = 64) -> ConvDecoder:
-    """The models' decoder on the positional encoding of its input, as the decoder refit uses it."""
-    return ConvDecoder(latent_dim, image_size, fourier_bands=FOURIER_BANDS)
+MODEL_CHANNELS = inspect.signature(ConvDecoder).parameters["channels"].default  # the models' decoder widths
 
 
-DECODERS = {"conv": ConvDecoder, "fourier": FourierDecoder, "broadcast": BroadcastDecoder, "mlp": MLPDecoder}
+def conv_decoder(latent_dim: int, image_size: int = 64, width: int = 1) -> ConvDecoder:
+    """The models' decoder, its stages ``width`` times as wide."""
+    return ConvDecoder(latent_dim, image_size, channels=tuple(width * c for c in MODEL_CHANNELS))
+
+
+def fourier_decoder(latent_dim: int, image_size: int = 64, width: int = 1) -> ConvDecoder:
+    """The models' decoder on the positional encoding of its input, as the decoder refit uses it,
+    its stages ``width`` times as wide."""
+    return ConvDecoder(latent_dim, image_size, channels=tuple(width * c for c in MODEL_CHANNELS),
+                       fourier_bands=FOURIER_BANDS)
+
+
+DECODERS = {"conv": conv_decoder, "fourier": fourier_decoder, "broadcast": BroadcastDecoder, "mlp": MLPDecoder}
+WIDENED = ("conv", "fourier")  # the decoders that --widths widens
 
 
 def gaussian_blur(images: Tensor, sigma: float) -> Tensor:
@@ -108,10 +121,11 @@ SCHEDULES = ("constant", "cosine")  # cosine: annealed to 0 over the steps, as m
 
 
 def train_decoder(name: str, lr: float, batch: int, blur: float, steps: int, every: int, data: dict,
-                  seed: int = 0, schedule: str = "constant") -> dict:
+                  seed: int = 0, schedule: str = "constant", width: int = 1) -> dict:
     """Train one decoder from the true state; its gain every ``every`` steps and its step time."""
     torch.manual_seed(seed)
-    decoder = DECODERS[name](data["train_state"].shape[1], data["val_images"].shape[-1])
+    sizes = (data["train_state"].shape[1], data["val_images"].shape[-1])
+    decoder = DECODERS[name](*sizes, width=width) if name in WIDENED else DECODERS[name](*sizes)
     optimiser = torch.optim.Adam(decoder.parameters(), lr=lr)
     annealing = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, T_max=steps) if schedule == "cosine" else None
     generator = torch.Generator().manual_seed(seed)
@@ -131,8 +145,9 @@ def train_decoder(name: str, lr: float, batch: int, blur: float, steps: int, eve
             with torch.no_grad():
                 decoded = torch.cat([decoder(x) for x in data["val_state"].split(250)])
             curve.append((step, round(reconstruction_gain(decoded, data["val_images"]), 3)))
-    return {"decoder": name, "lr": lr, "schedule": schedule, "batch": batch, "blur": blur,
-            "step_ms": round(1000 * seconds / steps, 1), "gain": curve}
+    return {"decoder": name, "width": width if name in WIDENED else None, "lr": lr, "schedule": schedule,
+            "batch": batch, "blur": blur,
+            "parameters": sum(p.numel() for p in decoder.parameters()), "step_ms": round(1000 * seconds / steps, 1), "gain": curve}
 
 
 @torch.no_grad()
@@ -169,10 +184,11 @@ def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | N
 def markdown(summary: dict) -> str:
     steps = [step for step, _ in summary["runs"][0]["gain"]]
     lines = [f"Measured on {summary['machine']} in {summary['minutes']:.1f} min: `{summary['command']}`.", "",
-             "| input | decoder | lr | schedule | batch | blur | ms per step | " + " | ".join(f"gain at {s}" for s in steps)
-             + " |", "|" + "---|" * (7 + len(steps))]
+             "| input | decoder | width | lr | schedule | batch | blur | ms per step | "
+             + " | ".join(f"gain at {s}" for s in steps) + " |", "|" + "---|" * (8 + len(steps))]
     for r in summary["runs"]:
-        lines.append(f"| {r['input']} | {r['decoder']} | {r['lr']:g} | {r.get('schedule', 'constant')} | {r['batch']} | "
+        width = f"{r['width']}×" if r.get("width") else "-"
+        lines.append(f"| {r['input']} | {r['decoder']} | {width} | {r['lr']:g} | {r.get('schedule', 'constant')} | {r['batch']} | "
                      f"{r['blur']:g} | {r['step_ms']} | "
                      + " | ".join(f"{g:.3f}" for _, g in r["gain"]) + " |")
     return "\n".join(lines) + "\n"
@@ -187,6 +203,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--blurs", type=float, nargs="+", default=[0.0], help="initial target blur σ, pixels")
     parser.add_argument("--schedules", nargs="+", default=["constant"], choices=SCHEDULES,
                         help="learning rate: constant, or cosine-annealed to 0 over the steps (the decoder refit's)")
+    parser.add_argument("--widths", type=int, nargs="+", default=[1],
+                        help=f"stage widths of the {' and '.join(WIDENED)} decoders, in multiples of the models' "
+                             f"{MODEL_CHANNELS}")
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--every", type=int, default=250)
     parser.add_argument("--episodes", type=int, default=1000, help="dataset size (default: the training default)")
@@ -200,10 +219,13 @@ def main(argv: list[str] | None = None) -> dict:
     runs = []
     for source in args.latents or [None]:
         data = load(args.env, args.episodes, args.image_size, args.data_root, source)
-        for name, lr, schedule, batch, blur in itertools.product(args.decoders, args.lrs, args.schedules, args.batches,
-                                                                 args.blurs):
+        for name, width, lr, schedule, batch, blur in itertools.product(args.decoders, args.widths, args.lrs,
+                                                                        args.schedules, args.batches, args.blurs):
+            if width != 1 and name not in WIDENED:
+                continue
             runs.append({"input": "true state" if source is None else str(source),
-                         **train_decoder(name, lr, batch, blur, args.steps, args.every, data, schedule=schedule)})
+                         **train_decoder(name, lr, batch, blur, args.steps, args.every, data, schedule=schedule,
+                                         width=width)})
             print(json.dumps(runs[-1]), flush=True)
     command = "python -m experiments.decoder_from_state " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = {"machine": machine(), "env": args.env, "command": command.strip(),

@@ -587,7 +587,7 @@ COMPARISONS = (
         "true states of the run's validation episodes (`nvae.metrics.match_axes`), with the sign of the matched "
         "correlation. This matching uses the true state, which the NVAE's P control does not: the NVAE rows use "
         "the model's own axes (latent axis i drives action i).",
-        {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("future")},
+        {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("present")},
         {"nvae": "NVAE (diagonal A, B, C)", "nvae_fixed": "NVAE, fixed A = 0, B = 0, C = 1",
          "nvae_full": "Full-NVAE (full A, B, C)", "vae": "VAE", "vrnn": "VRNN", "e2c": "E2C"},
         COMPARED, "only the NVAE gives a latent space that is P-controllable from pixels (Jaques et al. 2021)",

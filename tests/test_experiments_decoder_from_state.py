@@ -26,7 +26,18 @@ def test_decoder_from_state_records_a_gain_curve_per_decoder(tmp_path):
     assert [(r["decoder"], r["blur"]) for r in summary["runs"]] == [(d, b) for d in ("conv", "broadcast", "mlp")
                                                                      for b in (0.0, 2.0)]
     assert all([step for step, _ in r["gain"]] == [1, 2] for r in summary["runs"])
-    assert "| true state | conv | 0.001 | constant | 4 | 2 |" in (tmp_path / "out" / "results.md").read_text()
+    assert "| true state | conv | 1× | 0.001 | constant | 4 | 2 |" in (tmp_path / "out" / "results.md").read_text()
+
+
+def test_decoder_from_state_widens_only_the_conv_decoders(tmp_path):
+    summary = decoder_from_state.main(["--episodes", "8", "--image-size", "16", "--steps", "1", "--every", "1",
+                                       "--decoders", "fourier", "mlp", "--widths", "1", "2", "--lrs", "1e-3",
+                                       "--batches", "4", "--data-root", str(tmp_path / "data"),
+                                       "--out", str(tmp_path / "out")])
+    assert [(r["decoder"], r["width"]) for r in summary["runs"]] == [("fourier", 1), ("fourier", 2), ("mlp", None)]
+    narrow, wide = (r["parameters"] for r in summary["runs"][:2])
+    assert wide > 2 * narrow
+    assert "| true state | fourier | 2× |" in (tmp_path / "out" / "results.md").read_text()
 
 
 def test_decoder_from_state_can_anneal_the_learning_rate_as_the_refit_does(tmp_path, monkeypatch):
