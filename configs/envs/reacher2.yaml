@@ -1,9 +1,10 @@
 # Two-link reacher (study Table 1): shoulder ±160°, elbow 0..160°, Δt = 0.5 s (the environment's;
 # why 0.5 s and not 0.1 s: data_gen/reacher.py).
-# Status: MEASURED (results/reacher2_seeds). The point-mass recipe with 1000 training steps, the
-# NVAE's A, B, C held at their initial values (A = 0, B = -1/s, C = 1) for the whole run, the
-# present frame reconstructed, a decoder refit of 10000 steps, and a control horizon of 50 steps
-# (25 s; a full-torque step turns a joint by 0.5 rad, so any goal is at most 11 steps away).
+# Status: MEASURED (results/reacher2_seeds). The point-mass recipe with uniform random actions in
+# the data, 1000 training steps, the NVAE's A, B, C held at their initial values (A = 0, B = -1/s,
+# C = 1) for the whole run, the present frame reconstructed, a decoder refit of 10000 steps, and a
+# control horizon of 50 steps (25 s; a full-torque step turns a joint by 0.5 rad, so any goal is at
+# most 11 steps away).
 # Why the present frame: the study's reacher2 rows (results/study, variants future and present,
 # 3 seeds each, otherwise these settings) gave the present frame the better latent on every
 # seed: elbow |r| 0.965-0.980 against 0.926-0.964, local smoothness 0.78-0.80 against
@@ -11,12 +12,19 @@
 # held, the future frame is decoded from the prior's prediction, so its image error reaches the
 # encoder through a fixed model of the motion, while the present frame's reaches it directly.
 # The table of the future frame, ablations included: results/reacher2_seeds_future.
+# Why uniform actions (data.actions): the random walk's persistent pushes leave 43-55% of the
+# frames within 5% of a joint limit (python -m experiments.state_coverage), uniform actions
+# 12-21%, so the data cover the joint box as the held-out grid does. Measured on 3 seeds against
+# the random walk (results/reacher2_seeds, variant random-walk): reconstruction gain 0.724-0.746
+# against 0.644-0.668, P control from pixels 100% on every seed against 96-100%, local
+# smoothness 0.81-0.84 against 0.78-0.80, elbow |r| 0.992/0.960/0.996 against 0.980/0.965/0.978.
 # Why the transition is held: released at step 200 (the point-mass default, variant learned-abc of
 # the table), C fell on every seed (to 0.15 on seed 0, with the spread of the latent means from
 # 0.45 to 0.03 by step 1000), and seed 0's P control from pixels fell from 100% to 50% of the
 # validation rollouts (70% of 50 pairs in the evaluation; docs/results.md, "reacher2").
 data:
   env: reacher2
+  actions: uniform
 model:
   transition_warmup_steps: 1000
   reconstruction: present
