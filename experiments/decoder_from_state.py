@@ -7,9 +7,9 @@
 The best case for any decoder of a 2-D latent: its input is the true state itself, scaled to
 [−1, 1] per axis, so nothing about the latent can be wrong or moving. Each decoder is trained
 with Adam on the squared error (the Gaussian likelihood of σ = 0.1, as in the models) on random
-frames of the first 95% of episodes of the environment's default dataset (recorded into
-``data/`` if missing), and every ``--every`` steps its :func:`nvae.metrics.reconstruction_gain`
-is measured on 1000 frames of the held-out episodes. Decoders: ``conv``, the models'
+frames of the first 95% of episodes of the environment's dataset of the training size, its
+actions ``--actions`` (recorded into ``data/`` if missing), and every ``--every`` steps its
+:func:`nvae.metrics.reconstruction_gain` is measured on 1000 frames of the held-out episodes. Decoders: ``conv``, the models'
 :class:`nvae.networks.ConvDecoder`; ``fourier``, the same on the
 :class:`nvae.networks.FourierFeatures` of its input (the decoder of
 :mod:`models.decoder_refit`); ``broadcast``, a spatial-broadcast decoder (the latent and
@@ -41,6 +41,7 @@ from torch import Tensor, nn
 
 from benchmarks.machine import machine
 from data_gen.datamodule import SequenceDataModule
+from data_gen.policies import ACTION_SCHEMES
 from models.decoder_refit import FOURIER_BANDS
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.encoding import encode_frames
@@ -84,16 +85,16 @@ class MLPDecoder(nn.Module):
 MODEL_CHANNELS = inspect.signature(ConvDecoder).parameters["channels"].default  # the models' decoder widths
 
 
-def conv_decoder(latent_dim: int, image_size: int = 64, width: int = 1) -> ConvDecoder:
+def conv_decoder(latent_dim: int, image_size: int = 64, width: int = 1, fourier_bands: int = 0) -> ConvDecoder:
     """The models' decoder, its stages ``width`` times as wide."""
-    return ConvDecoder(latent_dim, image_size, channels=tuple(width * c for c in MODEL_CHANNELS))
+    return ConvDecoder(latent_dim, image_size, channels=tuple(width * c for c in MODEL_CHANNELS),
+                       fourier_bands=fourier_bands)
 
 
 def fourier_decoder(latent_dim: int, image_size: int = 64, width: int = 1) -> ConvDecoder:
     """The models' decoder on the positional encoding of its input, as the decoder refit uses it,
     its stages ``width`` times as wide."""
-    return ConvDecoder(latent_dim, image_size, channels=tuple(width * c for c in MODEL_CHANNELS),
-                       fourier_bands=FOURIER_BANDS)
+    return conv_decoder(latent_dim, image_size, width, FOURIER_BANDS)
 
 
 DECODERS = {"conv": conv_decoder, "fourier": fourier_decoder, "broadcast": BroadcastDecoder, "mlp": MLPDecoder}
@@ -146,8 +147,8 @@ def train_decoder(name: str, lr: float, batch: int, blur: float, steps: int, eve
                 decoded = torch.cat([decoder(x) for x in data["val_state"].split(250)])
             curve.append((step, round(reconstruction_gain(decoded, data["val_images"]), 3)))
     return {"decoder": name, "width": width if name in WIDENED else None, "lr": lr, "schedule": schedule,
-            "batch": batch, "blur": blur,
-            "parameters": sum(p.numel() for p in decoder.parameters()), "step_ms": round(1000 * seconds / steps, 1), "gain": curve}
+            "batch": batch, "blur": blur, "parameters": sum(p.numel() for p in decoder.parameters()),
+            "step_ms": round(1000 * seconds / steps, 1), "gain": curve}
 
 
 @torch.no_grad()
@@ -162,10 +163,11 @@ def standardised_latents(checkpoint: Path, train_pixels: Tensor, val_pixels: Ten
     return (train - mean) / std, (val - mean) / std
 
 
-def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | None = None) -> dict:
+def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | None = None,
+         actions: str = "random_walk") -> dict:
     """Frames and decoder inputs of a dataset of the environment (recorded into ``root`` if
     missing): true states scaled to [−1, 1], or the standardised latents of a checkpoint."""
-    datamodule = SequenceDataModule(env=env, episodes=episodes, image_size=image_size, root=str(root))
+    datamodule = SequenceDataModule(env=env, episodes=episodes, image_size=image_size, root=str(root), actions=actions)
     datamodule.prepare_data()
     datamodule.setup()
     low, high = (torch.tensor(datamodule.meta[k]) for k in ("state_low", "state_high"))
@@ -209,6 +211,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--steps", type=int, default=1000)
     parser.add_argument("--every", type=int, default=250)
     parser.add_argument("--episodes", type=int, default=1000, help="dataset size (default: the training default)")
+    parser.add_argument("--actions", default="random_walk", choices=ACTION_SCHEMES,
+                        help="action scheme of the dataset (data_gen.policies; default: random_walk)")
     parser.add_argument("--image-size", type=int, default=64)
     parser.add_argument("--data-root", type=Path, default=ROOT / "data")
     parser.add_argument("--latents", type=Path, nargs="+", default=None, metavar="CKPT",
@@ -218,7 +222,7 @@ def main(argv: list[str] | None = None) -> dict:
     started = time.perf_counter()
     runs = []
     for source in args.latents or [None]:
-        data = load(args.env, args.episodes, args.image_size, args.data_root, source)
+        data = load(args.env, args.episodes, args.image_size, args.data_root, source, args.actions)
         for name, width, lr, schedule, batch, blur in itertools.product(args.decoders, args.widths, args.lrs,
                                                                         args.schedules, args.batches, args.blurs):
             if width != 1 and name not in WIDENED:
