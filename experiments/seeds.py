@@ -13,7 +13,8 @@ them), measures the wall time from start to the final printed summary (dataset g
 training and evaluation included), and collects the latent-map and control metrics that
 ``train.py`` wrote and the validation curves of its TensorBoard logs. Each run is written to
 ``DIR/results.json`` (keyed by variant and seed) and ``DIR/results.md`` as soon as it ends,
-with the machine and date; a run already in ``results.json`` is not run again, so an
+with the machine and date; a run already in ``results.json`` is not run again (unless the
+environment's Δt or the settings of its ``configs/envs`` file changed since), so an
 interrupted experiment continues where it stopped. Each seed's latent map, reconstructions and
 control figures are copied to ``DIR/figures``. Runs are sequential, so each has the whole
 machine. DIR defaults to ``results/ENV_seeds``.
@@ -110,11 +111,23 @@ def best_checkpoint(run_dir: Path) -> Path:
     return found[-1]
 
 
+def env_settings(env: str) -> dict | None:
+    """The settings of the environment's file in ``configs/envs`` (:func:`train.env_config`) as
+    parsed, so that editing its comments changes nothing; None where it has none."""
+    from train import env_config
+
+    path = env_config(env)
+    return yaml.safe_load(path.read_text()) if path is not None else None
+
+
 def finished_run(runs: dict, key: str, train_args: list[str], path: Path,
-                 remedy: str = "name these arguments with another --variant", dt: float | None = None) -> dict | None:
+                 remedy: str = "name these arguments with another --variant", dt: float | None = None,
+                 settings: dict | None = None) -> dict | None:
     """The run ``key`` of ``runs`` (as read from ``path``) if it has finished, else None. A run
-    recorded at another Δt than ``dt``, the environment's now (its step changed since), counts
-    as not finished: it is run again and replaces the record.
+    recorded at another Δt than ``dt``, the environment's now (its step changed since), or with
+    other environment settings than ``settings`` (:func:`env_settings` now; its
+    ``configs/envs`` file changed since) counts as not finished: it is run again and replaces the
+    record. A record made before either was recorded is taken as it is.
 
     Raises:
         SystemExit: it finished with other training arguments than ``train_args`` (the message
@@ -125,6 +138,10 @@ def finished_run(runs: dict, key: str, train_args: list[str], path: Path,
         raise SystemExit(f"error: {key} in {path} was run with {done['train_args']}, not {train_args}; {remedy}")
     if done is not None and dt is not None and not math.isclose(done.get("dt", dt), dt):
         print(f"{key} in {path} was recorded at Δt = {done['dt']:g} s, the environment now steps {dt:g} s: "
+              "running it again", flush=True)
+        return None
+    if done is not None and "env_settings" in done and done["env_settings"] != settings:
+        print(f"{key} in {path} was run with other settings of its environment than configs/envs has now: "
               "running it again", flush=True)
         return None
     return done
@@ -158,6 +175,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         *train_args,
     ]
     log = out / f"{name}-seed{seed}.log"
+    settings = env_settings(env)  # as the run reads them, before it starts
     start = time.perf_counter()
     with log.open("w") as stream:
         subprocess.run(command, cwd=ROOT, stdout=stream, stderr=subprocess.STDOUT, check=True)
@@ -173,6 +191,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "variant": name,
         "seed": seed,
         "train_args": train_args,
+        "env_settings": settings,
         "wall_seconds": round(seconds, 1),
         "optimizer_steps": steps,
         "frames_per_step": frames_per_step(run_dir),
@@ -276,7 +295,7 @@ def main(argv: list[str] | None = None) -> dict:
         return summary
     for seed in args.seeds:
         key = f"{args.variant}/seed{seed}"
-        done = finished_run(summary["runs"], key, train_args, path, dt=data_dt(args.env))
+        done = finished_run(summary["runs"], key, train_args, path, dt=data_dt(args.env), settings=env_settings(args.env))
         if done is not None:
             print(f"{key}: done ({done['success_rate']:.0%} P success), skipped", flush=True)
             continue

@@ -36,8 +36,9 @@ shares that run instead of making it again. Each comparison's latent maps are dr
 in ``OUT/figures``.
 
 A run already in results.json is not run again (one that ran with other training arguments is
-an error; one recorded at another Δt than the environment's now is run again), so the study can be completed over several sittings, and a results.json committed
-part-way is valid. RESULTS.md states the machine, the dates and each run's wall time, and holds
+an error; one recorded at another Δt than the environment's now, or with other settings of its
+``configs/envs`` file, is run again), so the study can be completed over several sittings, and
+a results.json committed part-way is valid. RESULTS.md states the machine, the dates and each run's wall time, and holds
 one row per claim: each seed's numbers, their mean ± sd, the verdict of the claim's rule (with the
 thresholds of :data:`THRESHOLDS`) and links to the figures. OUT defaults to ``results/study``.
 """
@@ -62,7 +63,16 @@ from data_gen.rollout import PAPER_GAINS
 from eval.common import load_model_and_env, save_figure, validation_episodes
 from eval.control import run_control
 from eval.observability import run_observability
-from experiments.seeds import ROOT, best_checkpoint, copy_figures, error_text, figure_prefix, finished_run, run_seed
+from experiments.seeds import (
+    ROOT,
+    best_checkpoint,
+    copy_figures,
+    env_settings,
+    error_text,
+    figure_prefix,
+    finished_run,
+    run_seed,
+)
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
 from nvae.figures import side_by_side_figure
 from nvae.metrics import binned_scores
@@ -954,7 +964,7 @@ def main(argv: list[str] | None = None) -> dict:
     for count, (env, variant, seed) in enumerate(plan, 1):
         key, arguments = run_key(env, variant, seed), [*variant_args(env, variant), *train_args]
         done = finished_run(summary["runs"], key, arguments, path, remedy=f"write to another --out than {out}",
-                            dt=data_dt(env))
+                            dt=data_dt(env), settings=env_settings(env))
         if done is not None:
             print(f"[{count}/{len(plan)}] {key}: done, skipped", flush=True)
         else:

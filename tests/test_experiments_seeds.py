@@ -29,6 +29,7 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     run = summary["runs"]["default/seed0"]
     assert run["optimizer_steps"] == 4 and run["frames_per_step"] == 4 * 5 and run["episodes"] == 2
     assert len(run["pearson"]) == 2 and run["curves"]["val/control_success"]
+    assert run["env_settings"] == seeds.env_settings("pointmass") and run["env_settings"]["data"]["env"] == "pointmass"
     assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == sorted(
         f"default-seed0_{name}" for _, name in seeds.FIGURES)
     assert run["figures"]["latent_map/latent_map.png"] == "figures/default-seed0_latent_map.png"
@@ -57,3 +58,16 @@ def test_a_run_recorded_at_another_dt_is_not_finished(tmp_path):
     assert seeds.finished_run(runs, "default/seed0", [], path, dt=0.25) is None
     assert seeds.finished_run(runs, "old/seed0", [], path, dt=0.25) is runs["old/seed0"]  # recorded before Δt was
     assert seeds.finished_run(runs, "missing/seed0", [], path, dt=0.5) is None
+
+
+def test_a_run_made_with_other_environment_settings_is_not_finished(tmp_path):
+    now = seeds.env_settings("reacher2")
+    assert now["data"]["env"] == "reacher2"  # the parsed configs/envs/reacher2.yaml
+    before = {**now, "data": {**now["data"], "actions": "something else"}}
+    runs = {"same/seed0": {"train_args": [], "env_settings": now},
+            "changed/seed0": {"train_args": [], "env_settings": before}, "old/seed0": {"train_args": []}}
+    path = tmp_path / "results.json"
+    assert seeds.finished_run(runs, "same/seed0", [], path, settings=now) is runs["same/seed0"]
+    assert seeds.finished_run(runs, "changed/seed0", [], path, settings=now) is None
+    assert seeds.finished_run(runs, "old/seed0", [], path, settings=now) is runs["old/seed0"]  # recorded before settings were
+    assert seeds.env_settings("my_robots.arm:ArmEnv") is None  # no configs/envs file

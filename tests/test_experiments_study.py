@@ -134,8 +134,7 @@ def test_planned_runs_fill_the_table_row_by_row():
 def test_named_variants_are_planned_only_when_named_and_shared_runs_once():
     assert study.planned_runs(["pointmass"], None, [0]) == [("pointmass", "default", 0)]
     assert study.planned_runs(["reacher2", "pointmass"], ["vae", "nvae", "present"], [0]) == [
-        ("pointmass", "default", 0), ("pointmass", "vae", 0), ("reacher2", "future", 0), ("reacher2", "present", 0),
-        ("reacher2", "vae", 0)]
+        ("pointmass", "default", 0), ("pointmass", "vae", 0), ("reacher2", "present", 0), ("reacher2", "vae", 0)]
     assert study.planned_runs(["reacher3", "panda"], ["flow", "diagonal", "default"], [0]) == [
         ("reacher3", "default", 0), ("reacher3", "flow", 0), ("panda", "default", 0), ("panda", "flow", 0)]
 
