@@ -39,7 +39,7 @@ from pathlib import Path
 import torch
 from torch import Tensor, nn
 
-from benchmarks.machine import machine
+from benchmarks.machine import machine, write_results
 from data_gen.datamodule import SequenceDataModule
 from data_gen.policies import ACTION_SCHEMES
 from models.decoder_refit import FOURIER_BANDS
@@ -234,10 +234,7 @@ def main(argv: list[str] | None = None) -> dict:
     command = "python -m experiments.decoder_from_state " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = {"machine": machine(), "env": args.env, "command": command.strip(),
                "minutes": round((time.perf_counter() - started) / 60, 1), "runs": runs}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (args.out / "results.md").write_text(markdown(summary))
-    print(markdown(summary))
+    write_results(args.out, "results", summary, markdown(summary).splitlines())
     return summary
 
 

@@ -20,7 +20,6 @@ Writes ``OUT/results.json``, ``OUT/results.md`` (with the machine and the time t
 """
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -28,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from benchmarks.machine import machine
+from benchmarks.machine import machine, write_results
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.registry import ENVS, NAME_FORMS, UnknownEnvError, make_env
 from data_gen.rendering import render_states
@@ -122,11 +121,8 @@ def main(argv: list[str] | None = None) -> dict:
     command = "python -m experiments.pixel_visibility " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = {"machine": machine(), "command": command.strip(), "minutes": round((time.perf_counter() - started) / 60, 1),
                "runs": runs}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (args.out / "results.md").write_text(markdown(summary))
+    write_results(args.out, "results", summary, markdown(summary).splitlines())
     figure(summary, args.out / "visibility.png")
-    print(markdown(summary))
     return summary
 
 

@@ -15,7 +15,6 @@ Writes ``OUT/results.json``, ``OUT/results.md`` (with the machine and the time t
 """
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -23,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from benchmarks.machine import machine
+from benchmarks.machine import machine, write_results
 from data_gen.policies import ACTION_SCHEMES
 from data_gen.recording import record_episode
 from data_gen.registry import NAME_FORMS, UnknownEnvError, make_env
@@ -116,11 +115,8 @@ def main(argv: list[str] | None = None) -> dict:
     command = "python -m experiments.state_coverage " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = {"machine": machine(), "command": command.strip(), "minutes": round((time.perf_counter() - started) / 60, 1),
                "episodes": args.episodes, "steps": args.steps, "runs": runs}
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (args.out / "results.md").write_text(markdown(summary))
+    write_results(args.out, "results", summary, markdown(summary).splitlines())
     figure(summary, args.out / "coverage.png")
-    print(markdown(summary))
     return summary
 
 
