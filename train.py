@@ -210,11 +210,16 @@ class TrainCLI(LightningCLI):
                                  "of the validation episodes (VAE, VRNN, E2C; see eval.control)")
         parser.add_argument("--decoder_refit_steps", type=int, default=decoder_refit.STEPS,
                             help="steps of the decoder refit on the frozen latents of the best checkpoint after fit (0: none)")
+        parser.add_argument("--decoder_refit_lr", type=float, default=decoder_refit.LR,
+                            help="initial Adam learning rate of the decoder refit (annealed to 0 along a half cosine)")
+        parser.add_argument("--decoder_refit_stem_hidden", type=int, default=decoder_refit.STEM_HIDDEN,
+                            help="hidden width of the refit decoder's stem (0: a linear stem)")
 
     def parse_arguments(self, parser, args) -> None:
         super().parse_arguments(parser, args)
         if self.config.get("subcommand") == "fit":
             prepare_fit(self.config.fit)
+            check_refit_arguments(self.config.fit)
             control_logger_axes(self.config.fit)
 
     def instantiate_classes(self) -> None:
@@ -243,10 +248,20 @@ class TrainCLI(LightningCLI):
         if config.decoder_refit_steps > 0 and best:
             seed = config.seed_everything if isinstance(config.seed_everything, int) else 0
             record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,
-                                             device=self.trainer.strategy.root_device, precision=self.trainer.precision)
+                                             device=self.trainer.strategy.root_device, precision=self.trainer.precision,
+                                             lr=config.decoder_refit_lr, stem_hidden=config.decoder_refit_stem_hidden)
             print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
                   f"{record['val_reconstruction_gain_before']:.3f} -> {record['val_reconstruction_gain_after']:.3f}")
         report_run(self.trainer, config.eval_episodes, config.eval_horizon, config.eval_axes)
+
+
+def check_refit_arguments(config) -> None:
+    """Reject a decoder refit that would fail only after training: a learning rate that is not
+    positive or a negative stem width."""
+    if config.decoder_refit_lr <= 0:
+        raise UserError(f"--decoder_refit_lr must be positive, got {config.decoder_refit_lr}")
+    if config.decoder_refit_stem_hidden < 0:
+        raise UserError(f"--decoder_refit_stem_hidden must be >= 0, got {config.decoder_refit_stem_hidden}")
 
 
 def control_logger_axes(config) -> None:

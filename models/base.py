@@ -48,6 +48,8 @@ class LatentModel(L.LightningModule):
         encoder_channels, decoder_channels, feature_dim: network widths.
         decoder_fourier_bands: octaves of the positional encoding of the decoder's input
             (:class:`nvae.networks.FourierFeatures`); 0 for none.
+        decoder_stem_hidden: width of the hidden layers of the decoder's stem
+            (:class:`nvae.networks.ConvDecoder`); 0 for a linear stem.
         bn_frames: training frames on which the encoder's batch-norm statistics are re-estimated
             before each validation (:meth:`on_validation_epoch_start`); 0 keeps the running
             averages of training.
@@ -72,6 +74,7 @@ class LatentModel(L.LightningModule):
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
         decoder_fourier_bands: int = 0,
+        decoder_stem_hidden: int = 0,
         bn_frames: int = 2048,
     ):
         super().__init__()
@@ -83,7 +86,8 @@ class LatentModel(L.LightningModule):
         self.encoder = ConvEncoder(image_size, encoder_channels, feature_dim)
         self.posterior = posterior_head(posterior, feature_dim + self.posterior_context_dim(), self.latent_dim,
                                         posterior_init_std)
-        self.decoder = ConvDecoder(self.latent_dim, image_size, decoder_channels, decoder_fourier_bands)
+        self.decoder = ConvDecoder(self.latent_dim, image_size, decoder_channels, decoder_fourier_bands,
+                                   decoder_stem_hidden)
         self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
 
     def posterior_context_dim(self) -> int:

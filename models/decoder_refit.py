@@ -13,7 +13,9 @@ by Adam over random training frames, with the learning rate decayed to 0 along a
 The new decoder is a :class:`nvae.networks.ConvDecoder` of the model's widths on the
 :class:`nvae.networks.FourierFeatures` of the latent, standardised with the mean and std of the
 fitted frames' latents: a network on the latent alone learns the sharp edges of a small moving
-object several times more slowly.
+object several times more slowly. Its stem is linear by default; ``stem_hidden`` gives it two
+hidden layers, which draw a thin arm, whose place in the image is a nonlinear function of its
+joint angles, in fewer steps (at a lower learning rate: it is less stable).
 """
 
 import os
@@ -33,6 +35,7 @@ from nvae.networks import ConvDecoder
 RECORD_KEY = "decoder_refit"
 FOURIER_BANDS = 6
 STEPS, LR, BATCH_SIZE = 3000, 1e-2, 36
+STEM_HIDDEN = 0  # a linear stem
 
 
 @torch.no_grad()
@@ -45,19 +48,20 @@ def decoded_gain(model: LatentModel, pixels: Tensor, latents: Tensor | None = No
 
 
 def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, *, lr: float = LR, batch_size: int = BATCH_SIZE,
-                  fourier_bands: int = FOURIER_BANDS, seed: int = 0, precision: str = "32-true",
-                  progress: bool = True) -> None:
+                  fourier_bands: int = FOURIER_BANDS, stem_hidden: int = STEM_HIDDEN, seed: int = 0,
+                  precision: str = "32-true", progress: bool = True) -> None:
     """Replace ``model.decoder`` by a new decoder fitted to the frozen latent means of
     ``train_pixels`` (uint8 ``(N, H, W, 3)``) in ``steps`` Adam steps of ``batch_size`` random
-    frames (see the module docstring), and record its ``decoder_fourier_bands`` in
-    ``model.hparams``. With ``precision="bf16-mixed"`` the decoder's forward pass runs under
+    frames (see the module docstring), and record its ``decoder_fourier_bands`` and
+    ``decoder_stem_hidden`` in ``model.hparams``. With ``precision="bf16-mixed"`` the decoder's forward pass runs under
     ``torch.autocast`` in bf16 (its weights stay fp32), as training does. The model is left in
     eval mode."""
     model.eval()
     x = encode_frames(model, train_pixels).to(model.device)
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(seed)
-        decoder = ConvDecoder(model.latent_dim, model.image_size, model.hparams.decoder_channels, fourier_bands)
+        decoder = ConvDecoder(model.latent_dim, model.image_size, model.hparams.decoder_channels, fourier_bands,
+                              stem_hidden)
     decoder.encoding.loc.copy_(x.mean(0))
     decoder.encoding.scale.copy_(x.std(0).clamp_min(torch.finfo(x.dtype).eps))
     decoder.to(model.device).train()
@@ -76,25 +80,28 @@ def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, 
         schedule.step()
     model.decoder = decoder.eval()
     model.hparams.decoder_fourier_bands = fourier_bands
+    model.hparams.decoder_stem_hidden = stem_hidden
 
 
 def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = 10_000, seed: int = 0,
-              device: str | torch.device = "cpu", precision: str = "32-true") -> dict:
+              device: str | torch.device = "cpu", precision: str = "32-true", *, lr: float = LR,
+              stem_hidden: int = STEM_HIDDEN) -> dict:
     """:func:`refit_checkpoint` on ``frames`` random frames of the training episodes of a set-up
     :class:`data_gen.datamodule.SequenceDataModule`, scored on the first 1000 frames of its
     validation episodes."""
     train = datamodule.train_episodes()["pixels"].flatten(0, 1)
     chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames]
     val = datamodule.val_episodes()["pixels"].flatten(0, 1)[:1000]
-    return refit_checkpoint(path, train[chosen], val, steps, seed=seed, device=device, precision=precision)
+    return refit_checkpoint(path, train[chosen], val, steps, lr=lr, stem_hidden=stem_hidden, seed=seed, device=device,
+                            precision=precision)
 
 
 def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor, steps: int = STEPS, *, lr: float = LR,
-                     batch_size: int = BATCH_SIZE, seed: int = 0, device: str | torch.device = "cpu",
-                     precision: str = "32-true") -> dict:
+                     batch_size: int = BATCH_SIZE, stem_hidden: int = STEM_HIDDEN, seed: int = 0,
+                     device: str | torch.device = "cpu", precision: str = "32-true") -> dict:
     """Refit the decoder of the checkpoint at ``path`` (see :func:`refit_decoder`) and write it
     back in place, atomically, with a record of the fit under ``"decoder_refit"``: the steps,
-    the learning rate, the batch size and the reconstruction gain of ``val_pixels`` before and
+    the learning rate, the batch size, the stem's hidden width and the reconstruction gain of ``val_pixels`` before and
     after. A checkpoint that already holds the record is left as it is (the stage is not redone
     when a finished run is resumed).
 
@@ -108,12 +115,15 @@ def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor,
     model, _ = load_checkpoint(path, device)
     val_latents = encode_frames(model, val_pixels)  # the encoder is frozen: one encoding serves both scores
     before = decoded_gain(model, val_pixels, val_latents)
-    refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, seed=seed, precision=precision)
-    record = {"steps": steps, "lr": lr, "batch_size": batch_size, "frames": len(train_pixels), "precision": precision,
+    refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, stem_hidden=stem_hidden, seed=seed,
+                  precision=precision)
+    record = {"steps": steps, "lr": lr, "batch_size": batch_size, "stem_hidden": stem_hidden,
+              "frames": len(train_pixels), "precision": precision,
               "val_reconstruction_gain_before": before,
               "val_reconstruction_gain_after": decoded_gain(model, val_pixels, val_latents)}
     checkpoint["state_dict"] = {k: v.cpu() for k, v in model.state_dict().items()}
-    checkpoint["hyper_parameters"]["decoder_fourier_bands"] = model.hparams.decoder_fourier_bands
+    for name in ("decoder_fourier_bands", "decoder_stem_hidden"):
+        checkpoint["hyper_parameters"][name] = model.hparams[name]
     checkpoint[RECORD_KEY] = record
     partial = path.with_name(f".{path.stem}.{os.getpid()}.partial")
     torch.save(checkpoint, partial)

@@ -91,9 +91,12 @@ class FourierFeatures(nn.Module):
 class ConvDecoder(nn.Module):
     """Latents ``(..., latent_dim)`` → mean images ``(..., 3, H, W)``.
 
-    Optionally the :class:`FourierFeatures` of the latent, then a linear layer to a 4×4 map,
-    then stride-2 4×4 transposed convolutions, mirroring :class:`ConvEncoder`. The output is
-    unbounded; it is the mean of the Gaussian image likelihood.
+    Optionally the :class:`FourierFeatures` of the latent, then a stem to a 4×4 map (one linear
+    layer, or with ``stem_hidden`` an MLP of two hidden ELU layers), then stride-2 4×4 transposed
+    convolutions, mirroring :class:`ConvEncoder`. The output is unbounded; it is the mean of the
+    Gaussian image likelihood. The transposed convolutions are local, so where in the image the
+    robot is drawn must already be laid out in the 4×4 map; a linear stem makes that map an
+    affine function of the (encoded) latent, an MLP stem a nonlinear one.
 
     Arguments:
         latent_dim: size of the latent.
@@ -101,11 +104,12 @@ class ConvDecoder(nn.Module):
         channels: widths of the transposed-convolution stages, deep to shallow; the last stage
             outputs the 3 colour channels.
         fourier_bands: octaves of the positional encoding of the latent; 0 feeds the latent to
-            the linear layer as it is.
+            the stem as it is.
+        stem_hidden: width of the stem's two hidden layers; 0 for a linear stem.
     """
 
     def __init__(self, latent_dim: int, image_size: int = 64, channels: tuple[int, ...] = (64, 32, 32, 16),
-                 fourier_bands: int = 0):
+                 fourier_bands: int = 0, stem_hidden: int = 0):
         super().__init__()
         stages = _stages(image_size)
         widths = tuple(channels)[: stages]
@@ -113,10 +117,12 @@ class ConvDecoder(nn.Module):
             raise ValueError(f"need at least {stages} channel widths for this image size, got {channels}")
         if fourier_bands < 0:
             raise ValueError(f"fourier_bands must be >= 0, got {fourier_bands}")
+        if stem_hidden < 0:
+            raise ValueError(f"stem_hidden must be >= 0, got {stem_hidden}")
         encoding = FourierFeatures(latent_dim, fourier_bands) if fourier_bands else None
         stem_in = encoding.out_features if encoding else latent_dim
         self.encoding = encoding
-        self.stem = nn.Sequential(nn.Linear(stem_in, widths[0] * 16), nn.ELU())
+        self.stem = nn.Sequential(*mlp(stem_in, widths[0] * 16, stem_hidden, 2 if stem_hidden else 0), nn.ELU())
         layers: list[nn.Module] = []
         for in_ch, out_ch in zip(widths, widths[1:] + (3,)):
             layers += [nn.ConvTranspose2d(in_ch, out_ch, 4, stride=2, padding=1), nn.ELU()]

@@ -43,3 +43,18 @@ def test_refit_draws_better_leaves_the_rest_alone_and_is_done_once(tiny_checkpoi
     assert refit_checkpoint(path, frames, frames, steps=60, precision=precision) == record
     assert path.stat().st_mtime_ns == written
     assert torch.load(path, weights_only=True)[RECORD_KEY] == record
+
+
+def test_a_refit_decoder_with_an_mlp_stem_is_rebuilt_from_the_checkpoint(tiny_checkpoint, tmp_path):
+    """With ``stem_hidden`` the refit decoder's stem has two hidden layers of that width, the
+    checkpoint records it, and loading rebuilds the same decoder with the same output."""
+    path = tmp_path / "model.ckpt"
+    shutil.copy(tiny_checkpoint, path)
+    frames = _frames(tiny_checkpoint)
+    record = refit_checkpoint(path, frames, frames, steps=40, lr=3e-3, stem_hidden=24)
+    assert record["stem_hidden"] == 24 and record["lr"] == 3e-3
+    refit, _ = load_checkpoint(path)
+    assert refit.hparams.decoder_stem_hidden == 24
+    hidden = [layer.out_features for layer in refit.decoder.stem if isinstance(layer, torch.nn.Linear)]
+    assert hidden[:2] == [24, 24] and len(hidden) == 3
+    assert decoded_gain(refit, frames) == record["val_reconstruction_gain_after"]

@@ -115,6 +115,8 @@ def test_train_fast_dev_run_every_config(config, data_root):
         (["--data.image_size", "abc"], ["data.image_size", "abc"]),
         (["--data.image_size", "24"], ["image_size must be a power of two", "24"]),
         (["--trainer.strategy", "nope"], ["invalid arguments", "nope"]),
+        (["--decoder_refit_lr", "0"], ["--decoder_refit_lr must be positive", "0"]),
+        (["--decoder_refit_stem_hidden", "-1"], ["--decoder_refit_stem_hidden must be >= 0", "-1"]),
     ],
 )
 def test_bad_names_are_one_line_errors(tmp_path, capsys, extra, expected):
