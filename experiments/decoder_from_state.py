@@ -1,6 +1,6 @@
 """How fast can a decoder learn to draw the robot? Decoders trained from the true state alone.
 
-    python -m experiments.decoder_from_state [--env pointmass] [--decoders conv broadcast mlp]
+    python -m experiments.decoder_from_state [--env pointmass] [--decoders conv broadcast mlp fourier fourier-mlp]
         [--widths 1 2] [--lrs 1e-3 3e-3 1e-2] [--schedules constant cosine] [--batches 288 72] [--blurs 0 4]
         [--steps 1000] [--every 250] [--out DIR]
 
@@ -12,7 +12,8 @@ actions ``--actions`` (recorded into ``data/`` if missing), and every ``--every`
 :func:`nvae.metrics.reconstruction_gain` is measured on 1000 frames of the held-out episodes. Decoders: ``conv``, the models'
 :class:`nvae.networks.ConvDecoder`; ``fourier``, the same on the
 :class:`nvae.networks.FourierFeatures` of its input (the decoder of
-:mod:`models.decoder_refit`); ``broadcast``, a spatial-broadcast decoder (the latent and
+:mod:`models.decoder_refit`); ``fourier-mlp``, the same with an MLP stem of two hidden layers of
+``STEM_HIDDEN`` (the refit's ``stem_hidden``); ``broadcast``, a spatial-broadcast decoder (the latent and
 two coordinate channels tiled over a 16 × 16 grid, two 1 × 1 convolutions, then two transposed
 convolutions to 64 × 64); ``mlp``, two hidden layers of 512 straight to the pixels. With
 ``--blurs S``, the training targets are first blurred by a Gaussian whose σ falls linearly from S
@@ -85,20 +86,31 @@ class MLPDecoder(nn.Module):
 MODEL_CHANNELS = inspect.signature(ConvDecoder).parameters["channels"].default  # the models' decoder widths
 
 
-def conv_decoder(latent_dim: int, image_size: int = 64, width: int = 1, fourier_bands: int = 0) -> ConvDecoder:
+def conv_decoder(latent_dim: int, image_size: int = 64, width: int = 1, fourier_bands: int = 0,
+                 stem_hidden: int = 0) -> ConvDecoder:
     """The models' decoder, its stages ``width`` times as wide."""
     return ConvDecoder(latent_dim, image_size, channels=tuple(width * c for c in MODEL_CHANNELS),
-                       fourier_bands=fourier_bands)
+                       fourier_bands=fourier_bands, stem_hidden=stem_hidden)
 
 
-def fourier_decoder(latent_dim: int, image_size: int = 64, width: int = 1) -> ConvDecoder:
+STEM_HIDDEN = 256  # the width of fourier-mlp's stem, that of configs/envs/reacher2.yaml's refit
+
+
+def fourier_decoder(latent_dim: int, image_size: int = 64, width: int = 1, stem_hidden: int = 0) -> ConvDecoder:
     """The models' decoder on the positional encoding of its input, as the decoder refit uses it,
-    its stages ``width`` times as wide."""
-    return conv_decoder(latent_dim, image_size, width, FOURIER_BANDS)
+    its stages ``width`` times as wide, its stem an MLP of two hidden layers of ``stem_hidden``
+    (0: linear)."""
+    return conv_decoder(latent_dim, image_size, width, FOURIER_BANDS, stem_hidden)
 
 
-DECODERS = {"conv": conv_decoder, "fourier": fourier_decoder, "broadcast": BroadcastDecoder, "mlp": MLPDecoder}
-WIDENED = ("conv", "fourier")  # the decoders that --widths widens
+def fourier_mlp_decoder(latent_dim: int, image_size: int = 64, width: int = 1) -> ConvDecoder:
+    """:func:`fourier_decoder` with a stem of two hidden layers of ``STEM_HIDDEN``."""
+    return fourier_decoder(latent_dim, image_size, width, STEM_HIDDEN)
+
+
+DECODERS = {"conv": conv_decoder, "fourier": fourier_decoder, "fourier-mlp": fourier_mlp_decoder,
+            "broadcast": BroadcastDecoder, "mlp": MLPDecoder}
+WIDENED = ("conv", "fourier", "fourier-mlp")  # the decoders that --widths widens
 
 
 def gaussian_blur(images: Tensor, sigma: float) -> Tensor:

@@ -40,6 +40,15 @@ def test_decoder_from_state_widens_only_the_conv_decoders(tmp_path):
     assert "| true state | fourier | 2× |" in (tmp_path / "out" / "results.md").read_text()
 
 
+def test_the_fourier_mlp_decoder_has_the_refits_mlp_stem(tmp_path):
+    summary = decoder_from_state.main(["--episodes", "8", "--image-size", "16", "--steps", "1", "--every", "1",
+                                       "--decoders", "fourier", "fourier-mlp", "--lrs", "1e-3", "--batches", "4",
+                                       "--data-root", str(tmp_path / "data"), "--out", str(tmp_path / "out")])
+    linear, stem = (r["parameters"] for r in summary["runs"])
+    hidden = decoder_from_state.STEM_HIDDEN
+    assert stem - linear > hidden * hidden  # the stem's second hidden layer alone
+
+
 def test_decoder_from_state_can_anneal_the_learning_rate_as_the_refit_does(tmp_path, monkeypatch):
     rates = []
     step = torch.optim.Adam.step
