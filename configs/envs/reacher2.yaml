@@ -18,12 +18,12 @@
 # the random walk (results/reacher2_seeds, variant random-walk): reconstruction gain 0.724-0.746
 # against 0.644-0.668, P control from pixels 100% on every seed against 96-100%, local
 # smoothness 0.81-0.84 against 0.78-0.80, elbow |r| 0.992/0.960/0.996 against 0.980/0.965/0.978.
-# Why the refit decoder has an MLP stem (decoder_refit_*): on the seed-1 checkpoint of the settings
-# before, 20000 refit steps gave a validation reconstruction gain of 0.796 with the stem's two
-# hidden layers of 256 at lr 3e-3, against 0.762 with the linear stem at 3e-3 and 0.751 with 10000
-# linear-stem steps at 1e-2 (the stage before; unclipped at 1e-2, 20000 steps diverged to -0.11,
-# and the MLP stem collapsed at 1e-2 even with clipping). From the true joint angles, 10000 steps
-# at 3e-3 give 0.774 with the MLP stem against 0.742 with the linear one (docs/results.md).
+# Why the refit decoder has an MLP stem (decoder_refit_*): measured on 3 seeds against the refit
+# before (results/reacher2_seeds, variant linear-stem-refit: 10000 linear-stem steps at 1e-2),
+# held-out reconstruction gain 0.763, 0.764, 0.758 against 0.735, 0.746, 0.724; the same latents,
+# so every other number is the same; about 7 min of refit instead of 2.5. Chosen in scratch runs
+# on one checkpoint (docs/results.md, "reacher2"): longer linear-stem refits at 1e-2 diverge, and
+# the MLP stem collapses at 1e-2, so it runs at 3e-3.
 # Why the transition is held: released at step 200 (the point-mass default, variant learned-abc of
 # the table), C fell on every seed (to 0.15 on seed 0, with the spread of the latent means from
 # 0.45 to 0.03 by step 1000), and seed 0's P control from pixels fell from 100% to 50% of the
