@@ -193,6 +193,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "train_args": train_args,
         "env_settings": settings,
         "wall_seconds": round(seconds, 1),
+        "machine": machine(),
         "optimizer_steps": steps,
         "frames_per_step": frames_per_step(run_dir),
         "state_names": latent_map["state_names"],
@@ -221,9 +222,20 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
     }
 
 
+def machine_marks(runs: list[dict]) -> tuple[str, dict[str, str]]:
+    """The machines the runs ran on, in words, and the mark each run's wall time carries: none
+    where there is one machine, else ``" [i]"``, the machine's number in order of first finish."""
+    used = list(dict.fromkeys(r["machine"] for r in sorted(runs, key=lambda r: r["finished"])))
+    if len(used) == 1:
+        return used[0], {used[0]: ""}
+    words = "; ".join(f"[{i}] {name}" for i, name in enumerate(used, 1))
+    return f"{words} (each wall time marked with its machine)", {name: f" [{i}]" for i, name in enumerate(used, 1)}
+
+
 def table(runs: list[dict], unit: str) -> str:
-    """The Markdown table of runs: one row per (variant, seed)."""
-    names = runs[0]["state_names"]
+    """The Markdown table of runs: one row per (variant, seed), each wall time marked with its
+    machine (:func:`machine_marks`)."""
+    names, marks = runs[0]["state_names"], machine_marks(runs)[1]
     lines = [
         "| variant | seed | wall time | steps | P-controllable from (frames) | "
         + " | ".join(f"\\|r\\| {n}" for n in names)
@@ -236,7 +248,7 @@ def table(runs: list[dict], unit: str) -> str:
             error += f" (end effector {r['ee_final_error_median_m'] * 1000:.1f} mm)"
         prediction = "n/a" if r["prediction_gain"] is None else f"{r['prediction_gain']:.3f}"
         lines.append(
-            f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min | {r['optimizer_steps']} | {controllable_label(r)} | "
+            f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min{marks[r['machine']]} | {r['optimizer_steps']} | {controllable_label(r)} | "
             + " | ".join(f"{p:.3f}" for p in r["pearson"])
             + f" | {r['r2']:.3f} | {r['local_smoothness']:.3f} | {r['reconstruction_gain']:.3f} | {prediction} | "
             f"{r['success_rate']:.0%} of {r['episodes']} | {error} |"
@@ -253,7 +265,7 @@ def markdown(summary: dict) -> str:
                           for name, args in variants.items())
     return (
         f"# {summary['env']}: the recipe of `configs/envs/{file_name(summary['env'])}.yaml` over seeds\n\n"
-        f"Measured on {summary['machine']}, runs finished between {min(r['finished'] for r in runs)} and "
+        f"Measured on {machine_marks(runs)[0]}, runs finished between {min(r['finished'] for r in runs)} and "
         f"{max(r['finished'] for r in runs)} ({minutes:.0f} min in all). Each wall time is `python train.py fit` "
         f"from an empty dataset cache to the printed summary: dataset, training and evaluation.\n\n"
         f"{table(runs, summary['state_unit'])}\n\n"
@@ -289,7 +301,9 @@ def main(argv: list[str] | None = None) -> dict:
     else:
         from data_gen.registry import env_class
 
-        summary = {"env": args.env, "state_unit": env_class(args.env).state_unit, "machine": machine(), "runs": {}}
+        summary = {"env": args.env, "state_unit": env_class(args.env).state_unit, "runs": {}}
+    for run in summary["runs"].values():  # runs recorded before each run named its machine ran on the file's
+        run.setdefault("machine", summary.get("machine"))
     if args.report:
         write(summary, out)
         return summary
@@ -301,7 +315,6 @@ def main(argv: list[str] | None = None) -> dict:
             continue
         print(f"{key} ...", flush=True)
         summary["runs"][key] = run_seed(args.env, seed, out, args.variant, train_args)
-        summary["machine"] = machine()
         write(summary, out)
         result = summary["runs"][key]
         print(f"{key}: {result['wall_seconds'] / 60:.1f} min, |r| {result['pearson']}, "

@@ -71,6 +71,7 @@ from experiments.seeds import (
     error_text,
     figure_prefix,
     finished_run,
+    machine_marks,
     run_seed,
 )
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
@@ -699,8 +700,8 @@ def run_order(run: dict) -> tuple:
     return env_index, run["env"], variant_index, run["variant"], run["seed"]
 
 
-def run_row(run: dict) -> str:
-    """The runs table's row of one run."""
+def run_row(run: dict, machine_mark: str = "") -> str:
+    """The runs table's row of one run, its wall time followed by ``machine_mark``."""
     unit, pi, oracle = run["state_unit"], run["pi"], run["oracle"]
     minutes = (run["wall_seconds"] + run["evaluation_seconds"]) / 60
     figures = " ".join(f"[{label}]({run['figures'][source]})" for label, source in (
@@ -708,7 +709,7 @@ def run_row(run: dict) -> str:
         ("P", "control/trajectories.png"), ("PI", PI_FIGURES[0][0])) if source in run["figures"])
     cells = [
         run["env"], run["variant"], str(run["seed"]), f"{run['dt']:g} s" if "dt" in run else "n/a",
-        f"{minutes:.1f} min ({run['wall_seconds'] / 60:.1f} in train.py)",
+        f"{minutes:.1f} min ({run['wall_seconds'] / 60:.1f} in train.py){machine_mark}",
         run["finished"], str(run["optimizer_steps"]), ", ".join(f"{p:.3f}" for p in run["pearson"]),
         f"{run['r2']:.3f}", f"{run['local_smoothness']:.3f}", f"{run['reconstruction_gain']:.3f}",
         *(f"{c['success_rate']:.0%}, {error_text(c['final_error_median'], unit)}, "
@@ -859,11 +860,11 @@ def markdown(summary: dict) -> str:
     ordered = sorted(runs.values(), key=run_order)
     if ordered:
         minutes = sum(r["wall_seconds"] + r["evaluation_seconds"] for r in ordered) / 60
-        when = (f"Measured on {'; '.join(sorted({r['machine'] for r in ordered}))}. {len(ordered)} runs finished "
-                f"between {min(r['finished'] for r in ordered)} and {max(r['finished'] for r in ordered)} "
-                f"({minutes:.0f} min in all).")
+        where, marks = machine_marks(ordered)
+        when = (f"Measured on {where}. {len(ordered)} runs finished between {min(r['finished'] for r in ordered)} "
+                f"and {max(r['finished'] for r in ordered)} ({minutes:.0f} min in all).")
     else:
-        when = "No run has finished yet."
+        when, marks = "No run has finished yet.", {}
     lines = [
         "# The study, reproduced with numbers",
         "",
@@ -889,7 +890,7 @@ def markdown(summary: dict) -> str:
         "| environment | variant | seed | Δt | wall time | finished | steps | \\|r\\| per axis | affine R² | smoothness | "
         "reconstruction gain | P | PI | oracle | figures |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-        *(run_row(r) for r in ordered),
+        *(run_row(r, marks[r["machine"]]) for r in ordered),
         "",
     ]
     lines += [line for comparison in COMPARISONS for line in comparison_section(comparison, runs)]

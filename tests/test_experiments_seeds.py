@@ -24,6 +24,14 @@ def test_errors_are_in_the_state_unit_and_small_ones_are_not_shown_as_zero():
     assert seeds.error_text(0.00012, "rad") == "0.00012 rad"
 
 
+def test_wall_times_are_marked_with_their_machine_only_where_runs_used_more_than_one():
+    runs = [{"machine": "B", "finished": "2026-02"}, {"machine": "A", "finished": "2026-01"},
+            {"machine": "A", "finished": "2026-03"}]
+    assert seeds.machine_marks(runs[1:]) == ("A", {"A": ""})
+    words, marks = seeds.machine_marks(runs)
+    assert marks == {"A": " [1]", "B": " [2]"} and words.startswith("[1] A; [2] B")
+
+
 def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     summary = seeds.main(["--env", "pointmass", "--seeds", "0", "--out", str(tmp_path), *TINY_TRAIN_ARGS])
     run = summary["runs"]["default/seed0"]
@@ -36,7 +44,7 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     assert run["steady_state_error"] >= 0 and len(run["final_bias"]) == 2
     assert not (tmp_path / "cache-default-0").exists()
     table = (tmp_path / "results.md").read_text()
-    assert "| default | 0 |" in table
+    assert "| default | 0 |" in table and f"Measured on {run['machine']}, runs" in table
 
     def no_training(*args):
         raise AssertionError("a finished run was run again")
