@@ -214,6 +214,8 @@ class TrainCLI(LightningCLI):
                             help="initial Adam learning rate of the decoder refit (annealed to 0 along a half cosine)")
         parser.add_argument("--decoder_refit_stem_hidden", type=int, default=decoder_refit.STEM_HIDDEN,
                             help="hidden width of the refit decoder's stem (0: a linear stem)")
+        parser.add_argument("--decoder_refit_frames", type=int, default=decoder_refit.FRAMES,
+                            help="random training frames the decoder refit fits (0: every training frame)")
 
     def parse_arguments(self, parser, args) -> None:
         super().parse_arguments(parser, args)
@@ -249,7 +251,8 @@ class TrainCLI(LightningCLI):
             seed = config.seed_everything if isinstance(config.seed_everything, int) else 0
             record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,
                                              device=self.trainer.strategy.root_device, precision=self.trainer.precision,
-                                             lr=config.decoder_refit_lr, stem_hidden=config.decoder_refit_stem_hidden)
+                                             lr=config.decoder_refit_lr, stem_hidden=config.decoder_refit_stem_hidden,
+                                             frames=config.decoder_refit_frames)
             print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
                   f"{record['val_reconstruction_gain_before']:.3f} -> {record['val_reconstruction_gain_after']:.3f}")
         report_run(self.trainer, config.eval_episodes, config.eval_horizon, config.eval_axes)
@@ -257,11 +260,13 @@ class TrainCLI(LightningCLI):
 
 def check_refit_arguments(config) -> None:
     """Reject a decoder refit that would fail only after training: a learning rate that is not
-    positive or a negative stem width."""
+    positive, a negative stem width or a negative number of frames."""
     if config.decoder_refit_lr <= 0:
         raise UserError(f"--decoder_refit_lr must be positive, got {config.decoder_refit_lr}")
     if config.decoder_refit_stem_hidden < 0:
         raise UserError(f"--decoder_refit_stem_hidden must be >= 0, got {config.decoder_refit_stem_hidden}")
+    if config.decoder_refit_frames < 0:
+        raise UserError(f"--decoder_refit_frames must be >= 0 (0: every training frame), got {config.decoder_refit_frames}")
 
 
 def control_logger_axes(config) -> None:

@@ -36,6 +36,7 @@ RECORD_KEY = "decoder_refit"
 FOURIER_BANDS = 6
 STEPS, LR, BATCH_SIZE = 3000, 1e-2, 36
 STEM_HIDDEN = 0  # a linear stem
+FRAMES = 10_000  # random training frames fitted (0: all of them)
 
 
 @torch.no_grad()
@@ -83,14 +84,14 @@ def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, 
     model.hparams.decoder_stem_hidden = stem_hidden
 
 
-def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = 10_000, seed: int = 0,
+def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = FRAMES, seed: int = 0,
               device: str | torch.device = "cpu", precision: str = "32-true", *, lr: float = LR,
               stem_hidden: int = STEM_HIDDEN) -> dict:
     """:func:`refit_checkpoint` on ``frames`` random frames of the training episodes of a set-up
-    :class:`data_gen.datamodule.SequenceDataModule`, scored on the first 1000 frames of its
-    validation episodes."""
+    :class:`data_gen.datamodule.SequenceDataModule` (0: all of them), scored on the first 1000
+    frames of its validation episodes."""
     train = datamodule.train_episodes()["pixels"].flatten(0, 1)
-    chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames]
+    chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames or None]
     val = datamodule.val_episodes()["pixels"].flatten(0, 1)[:1000]
     return refit_checkpoint(path, train[chosen], val, steps, lr=lr, stem_hidden=stem_hidden, seed=seed, device=device,
                             precision=precision)

@@ -117,6 +117,7 @@ def test_train_fast_dev_run_every_config(config, data_root):
         (["--trainer.strategy", "nope"], ["invalid arguments", "nope"]),
         (["--decoder_refit_lr", "0"], ["--decoder_refit_lr must be positive", "0"]),
         (["--decoder_refit_stem_hidden", "-1"], ["--decoder_refit_stem_hidden must be >= 0", "-1"]),
+        (["--decoder_refit_frames", "-5"], ["--decoder_refit_frames must be >= 0", "-5"]),
     ],
 )
 def test_bad_names_are_one_line_errors(tmp_path, capsys, extra, expected):
