@@ -24,6 +24,10 @@
 # so every other number is the same; about 7 min of refit instead of 2.5. Chosen in scratch runs
 # on one checkpoint (docs/results.md, "reacher2"): longer linear-stem refits at 1e-2 diverge, and
 # the MLP stem collapses at 1e-2, so it runs at 3e-3.
+# Why the refit fits every training frame (decoder_refit_frames: 0, 29,450 frames; the default
+# is 10000 random ones): 30000 steps of 36 frames pass over 10000 frames 108 times, and the MLP
+# stem learns them by heart. On one checkpoint (seed 1, a scratch run) all frames gave a
+# held-out gain of 0.811 (validation frames 0.827) where 10000 gave 0.776 (0.795).
 # Why the transition is held: released at step 200 (the point-mass default, variant learned-abc of
 # the table), C fell on every seed (to 0.15 on seed 0, with the spread of the latent means from
 # 0.45 to 0.03 by step 1000), and seed 0's P control from pixels fell from 100% to 50% of the
@@ -39,4 +43,5 @@ trainer:
 decoder_refit_steps: 30000
 decoder_refit_lr: 3.0e-3
 decoder_refit_stem_hidden: 256
+decoder_refit_frames: 0
 eval_horizon: 50
