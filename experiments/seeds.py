@@ -232,10 +232,10 @@ def machine_marks(runs: list[dict]) -> tuple[str, dict[str, str]]:
     return f"{words} (each wall time marked with its machine)", {name: f" [{i}]" for i, name in enumerate(used, 1)}
 
 
-def table(runs: list[dict], unit: str) -> str:
-    """The Markdown table of runs: one row per (variant, seed), each wall time marked with its
-    machine (:func:`machine_marks`)."""
-    names, marks = runs[0]["state_names"], machine_marks(runs)[1]
+def table(runs: list[dict], unit: str, marks: dict[str, str]) -> str:
+    """The Markdown table of runs: one row per (variant, seed), each wall time followed by its
+    machine's mark in ``marks`` (:func:`machine_marks`)."""
+    names = runs[0]["state_names"]
     lines = [
         "| variant | seed | wall time | steps | P-controllable from (frames) | "
         + " | ".join(f"\\|r\\| {n}" for n in names)
@@ -263,12 +263,13 @@ def markdown(summary: dict) -> str:
     variants = {r["variant"]: r["train_args"] for r in runs}
     arguments = "\n".join(f"- `{name}`: `{' '.join(['python -m experiments.seeds --env', summary['env'], '--variant', name, *args])}`"
                           for name, args in variants.items())
+    where, marks = machine_marks(runs)
     return (
         f"# {summary['env']}: the recipe of `configs/envs/{file_name(summary['env'])}.yaml` over seeds\n\n"
-        f"Measured on {machine_marks(runs)[0]}, runs finished between {min(r['finished'] for r in runs)} and "
+        f"Measured on {where}, runs finished between {min(r['finished'] for r in runs)} and "
         f"{max(r['finished'] for r in runs)} ({minutes:.0f} min in all). Each wall time is `python train.py fit` "
         f"from an empty dataset cache to the printed summary: dataset, training and evaluation.\n\n"
-        f"{table(runs, summary['state_unit'])}\n\n"
+        f"{table(runs, summary['state_unit'], marks)}\n\n"
         f"Variants (append `--seeds ...`):\n{arguments}\n\n"
         f"P-controllable from: the first validation step from which the P-control success of the validation rollouts "
         f"(`val/control_success` of `models.callbacks.ControlLogger`) stayed at {CONTROLLABLE:.0%} or above at every "

@@ -700,7 +700,7 @@ def run_order(run: dict) -> tuple:
     return env_index, run["env"], variant_index, run["variant"], run["seed"]
 
 
-def run_row(run: dict, machine_mark: str = "") -> str:
+def run_row(run: dict, machine_mark: str) -> str:
     """The runs table's row of one run, its wall time followed by ``machine_mark``."""
     unit, pi, oracle = run["state_unit"], run["pi"], run["oracle"]
     minutes = (run["wall_seconds"] + run["evaluation_seconds"]) / 60

@@ -32,9 +32,10 @@
 # held-out gain of 0.811 (validation frames 0.827) where 10000 gave 0.776 (0.795); on 3 seeds
 # 0.821, 0.835, 0.823 (on 10000 frames, variant mlp-stem-10k-frames: 0.763, 0.764, 0.758).
 # Why the transition is held: released at step 200 (the point-mass default, variant learned-abc of
-# results/reacher2_seeds_future), C fell on every seed (to 0.15 on seed 0, with the spread of the latent means from
-# 0.45 to 0.03 by step 1000), and seed 0's P control from pixels fell from 100% to 50% of the
-# validation rollouts (70% of 50 pairs in the evaluation; docs/results.md, "reacher2").
+# results/reacher2_seeds_future), C fell on every seed (to 0.15 on seed 0, with the spread of the
+# latent means from 0.45 to 0.03 by step 1000), and seed 0's P control from pixels fell from 100%
+# to 50% of the validation rollouts (70% of 50 pairs in the evaluation; docs/results.md,
+# "reacher2").
 data:
   env: reacher2
   actions: uniform
