@@ -204,10 +204,11 @@ class TrainCLI(LightningCLI):
         parser.add_lightning_class_args(CollapseMonitor, "collapse")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
         parser.add_argument("--eval_horizon", type=int, default=100, help="control steps per episode evaluated after fit")
-        parser.add_argument("--eval_axes", type=Literal["model", "matched"], default="model",
+        parser.add_argument("--eval_axes", type=Literal["model", "matched", "actions"], default="model",
                             help="latent axis of each action in the control evaluated after fit: the model's own "
-                                 "(axis i drives action i, the NVAE's) or matched to the actions on the true states "
-                                 "of the validation episodes (VAE, VRNN, E2C; see eval.control)")
+                                 "(axis i drives action i, the NVAE's), or matched to the actions on the true states "
+                                 "(matched) or on the actions alone (actions) of the validation episodes (VAE, VRNN, "
+                                 "E2C; see eval.control)")
         parser.add_argument("--decoder_refit_steps", type=int, default=decoder_refit.STEPS,
                             help="steps of the decoder refit on the frozen latents of the best checkpoint after fit (0: none)")
         parser.add_argument("--decoder_refit_lr", type=float, default=decoder_refit.LR,

@@ -49,8 +49,9 @@ from nvae.encoding import decode_latent, encode_pixels, torch_threads
 from nvae.errors import UserError
 from nvae.figures import rollout_frame
 
-# which latent axis drives each action: the model's own, or matched to the actions (eval.control.control_axes)
-AXES = ("model", "matched")
+# which latent axis drives each action: the model's own, or matched to the actions on the validation
+# episodes' true states or on their actions alone (eval.control.control_axes)
+AXES = ("model", "matched", "actions")
 PAPER_GAINS = {"kp": 8.0, "ki": 2.0, "kd": 0.5}  # Jaques et al. 2021, here per latent width (module doc)
 WIDTH_PER_STD = 2.0 * math.sqrt(3.0)  # width of a uniform distribution in standard deviations
 STEADY_STATE_FRACTION = 0.1

@@ -152,16 +152,18 @@ def heldout_episodes(env: MujocoEnv, episodes: int, steps: int, actions: str = "
 
 
 class Episodes(NamedTuple):
-    """Recorded episodes with their true states, and where they come from.
+    """Recorded episodes with their true states and actions, and where they come from.
 
     Attributes:
         pixels: uint8 ``(N, T+1, H, W, 3)``.
         state: ``(N, T+1, S)``.
+        action: ``(N, T, A)``, action t taken between frames t and t+1.
         source: where they come from, in words.
     """
 
     pixels: Tensor
     state: Tensor
+    action: Tensor
     source: str
 
 
@@ -192,12 +194,12 @@ def validation_episodes(env: MujocoEnv, data_hparams: dict) -> Episodes:
     name = f"validation episodes {first}..{count - 1} of {path}"
     if (path / "meta.json").is_file():
         episodes, _ = load_dataset(path, verify=False)
-        return Episodes(episodes["pixels"][first:], episodes["state"][first:], name)
+        return Episodes(episodes["pixels"][first:], episodes["state"][first:], episodes["action"][first:], name)
     if h.get("path") is not None:
         raise UserError(f"the dataset the checkpoint was trained on, {path}, is not there")
     recorded = [record_episode(env, h["seed"], k, h["steps"], h.get("actions", "random_walk"))
                 for k in range(first, count)]
-    return Episodes(*(torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state")),
+    return Episodes(*(torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state", "action")),
                     f"{name}, recorded again")
 
 

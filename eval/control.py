@@ -1,6 +1,6 @@
 """Closed-loop control from pixels: drive the simulated robot to the state shown in a goal image.
 
-    python -m eval.control CKPT --out DIR [--controller p|pi|pd|pid|oracle] [--axes model|matched]
+    python -m eval.control CKPT --out DIR [--controller p|pi|pd|pid|oracle] [--axes model|matched|actions]
         [--episodes 50] [--horizon 100] [--kp 8] [--ki 2] [--kd 0.5] [--u-max 1] [--tolerance 0.05]
         [--seed 0] [--no-oracle] [--oracle-terms p|pi|pd|pid] [--oracle-space auto|task|joint]
         [--device cpu] [--tensorboard RUN_DIR] [--no-gif] [--data.env NAME]
@@ -17,7 +17,10 @@ without a Newtonian latent (VAE, VRNN, E2C), whose latent axes no action is tied
 acts on the latent axes matched to the actions, by the Hungarian method on |r| between the
 latent means and the true states of the checkpoint's validation episodes, with the sign of the
 matched correlation. It reads the true state (of the validation frames, not during control),
-which the record says (``uses_true_state``); latent_dim ≥ the number of actions.
+which the record says (``uses_true_state``); latent_dim ≥ the number of actions. ``--axes actions``
+matches without the true state, on the validation episodes' images and actions alone: each
+action with the latent axis whose step it moves most consistently, with the sign of that
+correlation.
 
 ``--controller oracle`` (and, unless ``--no-oracle``, an oracle run beside every model run, on
 the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state instead:
@@ -118,15 +121,23 @@ def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validati
     the latent axis ℓ(a) matched to σ(a) with sign sign(r_ℓ(a)σ(a)) · d_a. This uses the true
     state of the validation frames (the record says so); needs latent_dim ≥ A.
 
+    ``"actions"``: the same matching without the true state, from what a user of the robot has,
+    its images and the actions it took. Each action a_t of whole validation episodes (at most
+    :data:`MATCHING_FRAMES` frames) is correlated with the step of the latent means it is taken
+    in, Δμ_t = μ(I_{t+1}) − μ(I_t); latent axes are assigned to actions by the Hungarian method
+    on |r(Δμ_ℓ, a)|, and action a is driven by its axis ℓ(a) with sign sign(r(Δμ_ℓ(a), a)): the
+    direction in which the action moves that axis. Needs latent_dim ≥ A.
+
     Returns:
         ``(ℓ (A,) long, signs (A,), record)``: the record has ``mode``, ``uses_true_state`` and
         ``per_action`` (each action's ``latent_axis`` and ``sign``; matched: also its
-        ``state_axis``, ``direction`` and the matched correlation ``r``), and, matched, the
-        ``source`` and number of ``frames`` matched on and the ``method``.
+        ``state_axis``, ``direction`` and the matched correlation ``r``; actions: also ``r``), and,
+        matched or actions, the ``source`` and number of ``frames`` matched on and the ``method``.
 
     Raises:
-        UserError: an unknown ``axes``, a latent_dim that does not fit it, or ``"matched"``
-            without ``validation`` episodes or with actions that do not drive state axes one-to-one.
+        UserError: an unknown ``axes``, a latent_dim that does not fit it, or ``"matched"`` or
+            ``"actions"`` without ``validation`` episodes, or ``"matched"`` with actions that do
+            not drive state axes one-to-one.
     """
     names, latent_dim = list(env.action_names), model.latent_dim
     if axes not in AXES:
@@ -134,15 +145,17 @@ def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validati
     if axes == "model":
         if latent_dim != len(names):
             raise UserError(f"latent axis i drives action i: need latent_dim {latent_dim} == {len(names)} actions "
-                            "(use --axes matched, or --controller oracle)")
+                            "(use --axes matched or actions, or --controller oracle)")
         record = {"mode": "model", "uses_true_state": False,
                   "per_action": [{"action": name, "latent_axis": a, "sign": 1.0} for a, name in enumerate(names)]}
         return torch.arange(latent_dim), torch.ones(latent_dim), record
     if latent_dim < len(names):
-        raise UserError(f"--axes matched gives each of the {len(names)} actions a latent axis of its own: need "
+        raise UserError(f"--axes {axes} gives each of the {len(names)} actions a latent axis of its own: need "
                         f"latent_dim {latent_dim} >= {len(names)}")
     if validation is None:
-        raise UserError("--axes matched needs the validation episodes of the checkpoint's dataset")
+        raise UserError(f"--axes {axes} needs the validation episodes of the checkpoint's dataset")
+    if axes == "actions":
+        return action_matched_axes(model, names, validation)
     state_axes, directions = driven_state_axes(env)
     pixels, states = validation.pixels.flatten(0, 1), validation.state.flatten(0, 1)
     chosen = sample_columns(len(pixels), MATCHING_FRAMES)
@@ -159,6 +172,27 @@ def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validati
                         "the direction the action drives its state axis (data_gen.rollout.driven_state_axes)",
               "per_action": per_action}
     return match.perm, signs.float(), record
+
+
+def action_matched_axes(model: nn.Module, names: list[str], validation: Episodes) -> tuple[Tensor, Tensor, dict]:
+    """:func:`control_axes` for ``"actions"``: latent axes matched to the actions on the steps of
+    the latent means that the actions of whole validation episodes are taken in."""
+    count, length = validation.pixels.shape[:2]
+    chosen = sample_columns(count, max(1, MATCHING_FRAMES // length))  # whole episodes: the steps need both frames
+    pixels = validation.pixels[chosen].flatten(0, 1).numpy()
+    latents = encode_frames(model, pixels, progress="encoding validation episodes").reshape(len(chosen), length, -1)
+    steps = (latents[:, 1:] - latents[:, :-1]).flatten(0, 1)  # Δμ_t, (N T, D)
+    corr = correlation_matrix(steps, validation.action[chosen].flatten(0, 1).to(steps))  # (D, A)
+    match = match_axes(corr)
+    per_action = [{"action": name, "latent_axis": int(l), "r": float(corr[l, a]), "sign": float(sign)}
+                  for a, (name, l, sign) in enumerate(zip(names, match.perm, match.signs))]
+    record = {"mode": "actions", "uses_true_state": False, "source": validation.source,
+              "frames": len(chosen) * length,
+              "method": "Hungarian matching of |Pearson r| between each action and the step of the latent means it "
+                        "is taken in, mu(I_t+1) - mu(I_t), on whole validation episodes (nvae.metrics.match_axes); "
+                        "each action's sign is the matched r's",
+              "per_action": per_action}
+    return match.perm, match.signs.float(), record
 
 
 def run_control(
@@ -188,7 +222,7 @@ def run_control(
 
     Arguments:
         model: trained model in eval mode; needs ``latent_dim == len(env.action_names)`` with
-            ``axes="model"`` and at least that with ``"matched"`` (unless ``controller == "oracle"``).
+            ``axes="model"`` and at least that otherwise (unless ``controller == "oracle"``).
         env: environment the model was trained on.
         out_dir: output directory, created if missing.
         controller: ``"p"``, ``"pi"``, ``"pd"``, ``"pid"`` (from pixels) or ``"oracle"``; the
@@ -209,10 +243,10 @@ def run_control(
         oracle_space: ``"auto"`` (task space for arms, else state space), ``"task"`` or
             ``"joint"`` (PID on the true state error, arms included).
         tensorboard: TensorBoard log directory to add figures and numbers to, or None.
-        axes: which latent axis drives each action, ``"model"`` or ``"matched"`` (see
-            :func:`control_axes`; unused by the oracle).
-        validation: the episodes ``"matched"`` matches on, the checkpoint's validation episodes
-            (:func:`eval.common.validation_episodes`).
+        axes: which latent axis drives each action, ``"model"``, ``"matched"`` or ``"actions"``
+            (see :func:`control_axes`; unused by the oracle).
+        validation: the episodes ``"matched"`` and ``"actions"`` match on, the checkpoint's
+            validation episodes (:func:`eval.common.validation_episodes`).
 
     Returns:
         The metrics written to ``metrics.json``, as plain Python (lists, floats).
@@ -329,9 +363,9 @@ def main(argv: list[str] | None = None) -> dict:
     add("--controller", choices=CONTROLLERS, default="p",
         help="PID terms from pixels, or 'oracle' (true state) (default: p)")
     add("--axes", choices=AXES, default="model",
-        help="latent axis of each action: the model's own (latent axis i drives action i, the NVAE's), or 'matched' "
-             "to the actions' state axes on the true states of the validation episodes (VAE, VRNN, E2C) "
-             "(default: model)")
+        help="latent axis of each action: the model's own (latent axis i drives action i, the NVAE's), 'matched' "
+             "to the actions' state axes on the true states of the validation episodes, or matched to the "
+             "'actions' on the validation episodes' images and actions alone (VAE, VRNN, E2C) (default: model)")
     add("--episodes", type=positive_int, default=50, help="random start/goal pairs (default: 50)")
     add("--horizon", type=positive_int, default=100, help="control steps per episode (default: 100)")
     add("--kp", type=non_negative_float, default=PAPER_GAINS["kp"],
@@ -358,9 +392,9 @@ def main(argv: list[str] | None = None) -> dict:
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
     env = require_env(env, "eval.control", args.checkpoint, data_hparams)
     validation = None
-    if args.axes == "matched" and args.controller != "oracle":
+    if args.axes != "model" and args.controller != "oracle":
         if args.env not in (None, data_hparams["env"]):
-            raise UserError(f"--axes matched matches on the validation episodes of the checkpoint's environment, "
+            raise UserError(f"--axes {args.axes} matches on the validation episodes of the checkpoint's environment, "
                             f"{data_hparams['env']}, not --data.env {args.env}")
         validation = validation_episodes(env, data_hparams)
     metrics = run_control(model, env, args.out, controller=args.controller, episodes=args.episodes,
@@ -376,6 +410,10 @@ def main(argv: list[str] | None = None) -> dict:
         line += "\nmatched axes (true state of {frames} frames of the {source}): ".format(**metrics["axes"]) + ", ".join(
             f"{a['action']} <- {'+' if a['sign'] > 0 else '-'}x{a['latent_axis']} (|r| {abs(a['r']):.3f} with "
             f"{a['state_axis']})" for a in metrics["axes"]["per_action"])
+    if (metrics.get("axes") or {}).get("mode") == "actions":
+        line += "\naxes matched to the actions ({frames} frames of the {source}): ".format(**metrics["axes"])
+        line += ", ".join(f"{a['action']} <- {'+' if a['sign'] > 0 else '-'}x{a['latent_axis']} (|r| {abs(a['r']):.3f} "
+                          "with its steps)" for a in metrics["axes"]["per_action"])
     if "oracle" in metrics:
         line += (f"\noracle ({metrics['oracle']['oracle_kind']}): success {metrics['oracle']['success_rate']:.0%}, "
                  f"final error median {metrics['oracle']['final_error_median']:.4f}")

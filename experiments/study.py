@@ -27,8 +27,9 @@ and every seed of one environment before the next (so that the table fills row b
 Beside the claims, :data:`COMPARISONS` compare named variants on the same data, budget and
 evaluation, each in a table of its own: the paper's baselines on pointmass and reacher2 (the NVAE,
 its fixed and full A, B, C, the VAE, VRNN and E2C; the last three P-controlled on the latent axes
-matched to the actions, ``eval.control --axes matched``, with a verdict on the paper's claim that
-only the NVAE is P-controllable) and richer posteriors (diagonal, full, flow) on reacher3,
+matched to the actions, ``eval.control --axes matched``, and again on axes matched without the true
+state, ``--axes actions``, with a verdict on the paper's claim that only the NVAE is
+P-controllable) and richer posteriors (diagonal, full, flow) on reacher3,
 panda_base3 and panda, with the posterior's correlation and ``eval.observability`` of seed 0.
 Named variants run only when ``--variants`` names them, so a plain run makes the claims'
 variants alone; a row that is a claim's own run (the baselines' NVAE, the diagonal posterior)
@@ -80,6 +81,7 @@ from nvae.metrics import binned_scores
 
 RESULTS_JSON, RESULTS_MD = "results.json", "RESULTS.md"
 PI_EVAL = "control_pi"  # the PI evaluation's folder under the run's eval/
+P_ACTIONS_EVAL = "control_p_actions"  # that of P on the axes matched to the actions (evaluate_p_on_action_axes)
 PI_FIGURES = [(f"{PI_EVAL}/trajectories.png", "pi_trajectories.png"), (f"{PI_EVAL}/errors.png", "pi_errors.png")]
 OBSERVABILITY_FIGURE = ("observability/observability.png", "observability.png")
 
@@ -105,6 +107,13 @@ BASE_AXIS = {"panda_base3": "joint1"}  # environments whose claim is scored per 
 # Beside the claims' variants, the named variants of the comparisons (:data:`COMPARISONS`: the
 # paper's baselines, richer posteriors), which run only when --variants names them.
 MATCHED = ["--eval_axes", "matched"]  # P control on the latent axes matched to the actions (eval.control)
+
+
+def on_matched_axes(train_args: list[str]) -> bool:
+    """Whether a run's ``train.py fit`` arguments control it on matched axes (:data:`MATCHED`);
+    such a run is also P-controlled on the axes matched to the actions alone
+    (:func:`evaluate_p_on_action_axes`)."""
+    return any(train_args[i:i + 2] == MATCHED for i in range(len(train_args)))
 
 
 def baseline_variants(nvae: str) -> dict[str, list[str] | str]:
@@ -190,24 +199,45 @@ def evaluate_pi(run_dir: Path, env: str) -> tuple[dict, dict]:
 
     The gains are the paper's, Kp = 8 and Ki = 2 per latent width; the oracle is that of
     :func:`eval.oracle.make_oracle` with PI terms (resolved motion rate control on the arms).
-    Matched axes are matched on the validation episodes recorded again (the study removes each
-    run's dataset; they are the same episodes, :func:`eval.common.validation_episodes`).
 
     Returns:
         ``(pi, oracle)``: the :func:`control_numbers` of each (the oracle's with its ``kind``).
     """
-    config = yaml.safe_load((run_dir / "config.yaml").read_text())
-    axes = config.get("eval_axes", "model")
-    model, environment, data_hparams = load_model_and_env(best_checkpoint(run_dir))
-    try:
-        validation = validation_episodes(environment, data_hparams) if axes == "matched" else None
-        metrics = run_control(model, environment, run_dir / "eval" / PI_EVAL, controller="pi",
-                              episodes=config["eval_episodes"], horizon=config["eval_horizon"], ki=PAPER_GAINS["ki"],
-                              gif=False, env_name=env, axes=axes, validation=validation)
-    finally:
-        environment.close()
+    axes = yaml.safe_load((run_dir / "config.yaml").read_text()).get("eval_axes", "model")
+    metrics = control_again(run_dir, env, PI_EVAL, "pi", axes, oracle=True)
     oracle = metrics["oracle"]
     return control_numbers(metrics), {"kind": oracle["oracle_kind"], **control_numbers(oracle)}
+
+
+def evaluate_p_on_action_axes(run_dir: Path, env: str) -> dict:
+    """P control from pixels of the run's best checkpoint on the pairs of ``train.py``'s P
+    evaluation, on the latent axes matched to the actions without the true state
+    (``eval.control --axes actions``: on the validation episodes' images and actions), into
+    ``run_dir/eval/control_p_actions``: the oracle-free counterpart of ``--eval_axes matched``.
+
+    Returns:
+        The :func:`control_numbers` with the matching's record, ``axes``.
+    """
+    metrics = control_again(run_dir, env, P_ACTIONS_EVAL, "p", "actions", oracle=False)
+    return {**control_numbers(metrics), "axes": metrics["axes"]}
+
+
+def control_again(run_dir: Path, env: str, folder: str, controller: str, axes: str, oracle: bool) -> dict:
+    """:func:`eval.control.run_control` of the run's best checkpoint with ``controller`` (the
+    paper's gains) on ``axes``, over the episodes, horizon, tolerance and seed of ``train.py``'s
+    P evaluation, into ``run_dir/eval/FOLDER``; returns its metrics. Matched axes are matched on
+    the validation episodes recorded again (the study removes each run's dataset; they are the
+    same episodes, :func:`eval.common.validation_episodes`)."""
+    config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    model, environment, data_hparams = load_model_and_env(best_checkpoint(run_dir))
+    try:
+        validation = validation_episodes(environment, data_hparams) if axes != "model" else None
+        return run_control(model, environment, run_dir / "eval" / folder, controller=controller,
+                           episodes=config["eval_episodes"], horizon=config["eval_horizon"],
+                           ki=PAPER_GAINS["ki"] if "i" in controller else 0.0, gif=False, env_name=env, axes=axes,
+                           validation=validation, oracle=oracle)
+    finally:
+        environment.close()
 
 
 def base_angle_bins(run_dir: Path, env: str) -> dict:
@@ -243,6 +273,8 @@ def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: lis
     pi, oracle = evaluate_pi(run_dir, env)
     result["figures"].update(copy_figures(run_dir / "eval", PI_FIGURES, out, figure_prefix(name, seed)))
     extra = {"base_bins": base_angle_bins(run_dir, env)} if env in BASE_AXIS else {}
+    if on_matched_axes(train_args):
+        extra["p_actions"] = evaluate_p_on_action_axes(run_dir, env)
     return {**result, "env": env, "variant": variant, "state_unit": env_class(env).state_unit,
             "pi": pi, "oracle": oracle, **extra,
             "evaluation_seconds": round(time.perf_counter() - start, 1), "machine": machine()}
@@ -518,6 +550,8 @@ NUMBERS = {
     "P error": Number("P median final error", lambda r: r["final_error_median"], "error"),
     "oracle": Number("oracle success", lambda r: r["oracle"]["success_rate"], "percent"),
     "oracle error": Number("oracle median final error", lambda r: r["oracle"]["final_error_median"], "error"),
+    "P actions": Number("P success, axes matched to the actions",
+                        lambda r: (r.get("p_actions") or {}).get("success_rate"), "percent"),
     "posterior correlation": Number("posterior correlation", lambda r: r.get("posterior_correlation")),
 }
 
@@ -597,11 +631,16 @@ COMPARISONS = (
         "latent axes are assigned to those state axes by Hungarian matching of |r| between the latent means and the "
         "true states of the run's validation episodes (`nvae.metrics.match_axes`), with the sign of the matched "
         "correlation. This matching uses the true state, which the NVAE's P control does not: the NVAE rows use "
-        "the model's own axes (latent axis i drives action i).",
+        "the model's own axes (latent axis i drives action i). Without the true state (P success, axes matched "
+        "to the actions; `eval.control --axes actions`): the same P law on the same pairs, on latent axes assigned "
+        "to the actions by Hungarian matching of |r| between each action and the step of the latent means it is "
+        "taken in, mu(I_t+1) - mu(I_t), on the same validation episodes, with the sign of that r; n/a for the "
+        "NVAE rows.",
         {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("present")},
         {"nvae": "NVAE (diagonal A, B, C)", "nvae_fixed": "NVAE, fixed A = 0, B = 0, C = 1",
          "nvae_full": "Full-NVAE (full A, B, C)", "vae": "VAE", "vrnn": "VRNN", "e2c": "E2C"},
-        COMPARED, "only the NVAE gives a latent space that is P-controllable from pixels (Jaques et al. 2021)",
+        (*COMPARED[:6], "P actions", *COMPARED[6:]),
+        "only the NVAE gives a latent space that is P-controllable from pixels (Jaques et al. 2021)",
         baselines_verdict),
     Comparison(
         "Posteriors",
@@ -642,9 +681,10 @@ def formatted(value: float | None, kind: str, unit: str) -> str:
 
 def seed_cell(values: list[float | None], kind: str, unit: str) -> str:
     """``v0, v1, v2 (mean ± sd)``: each seed's value, and over seeds their mean and sample
-    standard deviation (left out for fewer than two measured seeds); n/a without seeds."""
-    text = ", ".join(formatted(v, kind, unit) for v in values) or "n/a"
+    standard deviation (left out for fewer than two measured seeds); n/a where no seed has the
+    value."""
     measured = [v for v in values if v is not None]
+    text = ", ".join(formatted(v, kind, unit) for v in values) if measured else "n/a"
     if len(measured) >= 2:
         mean, sd = statistics.mean(measured), statistics.stdev(measured)
         text += f" ({formatted(mean, kind, unit)} ± {formatted(sd, kind, unit)})"
@@ -743,10 +783,17 @@ def comparison_rows(comparison: Comparison, env: str, runs: dict[str, dict]) -> 
 
 def axes_text(run: dict) -> str:
     """The latent axis of each action in a run's P control: ``model's``, or the matched one with
-    its sign and |r|, ``fx ← −x1 (|r| 0.99)``."""
+    its sign and |r|, ``fx ← −x1 (|r| 0.99)``, then those matched to the actions where measured
+    (``actions: fx ← −x1 (|r| 0.62)``)."""
     axes = run.get("control_axes") or {"mode": "model"}
     if axes["mode"] != "matched":
         return "model's"
+    text = matching_text(axes)
+    return text if "p_actions" not in run else f"{text}; actions: {matching_text(run['p_actions']['axes'])}"
+
+
+def matching_text(axes: dict) -> str:
+    """Each action's latent axis, sign and |r| in a record of :func:`eval.control.control_axes`."""
     return ", ".join(f"{a['action']} ← {'+' if a['sign'] > 0 else '−'}x{a['latent_axis']} (|r| {abs(a['r']):.2f})"
                      for a in axes["per_action"])
 
@@ -973,6 +1020,12 @@ def main(argv: list[str] | None = None) -> dict:
             summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments)
             write(summary, out)
             print(f"[{count}/{len(plan)}] {progress_line(key, summary['runs'][key])}", flush=True)
+        if on_matched_axes(summary["runs"][key]["train_args"]) and "p_actions" not in summary["runs"][key]:
+            if (out / summary["runs"][key]["run_dir"] / "checkpoints").is_dir():  # a run made before this evaluation
+                print(f"[{count}/{len(plan)}] {key}: P on the axes matched to the actions ...", flush=True)
+                run_dir = out / summary["runs"][key]["run_dir"]
+                summary["runs"][key] = {**summary["runs"][key], "p_actions": evaluate_p_on_action_axes(run_dir, env)}
+                write(summary, out)
         if (env, variant, seed) in observed and "observability" not in summary["runs"][key]:
             if (out / summary["runs"][key]["run_dir"] / "checkpoints").is_dir():
                 print(f"[{count}/{len(plan)}] {key}: observability ...", flush=True)

@@ -94,13 +94,13 @@ class ControlLogger(L.Callback):
         seed: seed of the pairs.
         axes: the latent axis of each action, as in :func:`eval.control.control_axes`:
             ``"model"`` (axis i drives action i, the NVAE's; needs latent size = action size) or
-            ``"matched"`` (matched again at each validation to the true states of the validation
-            episodes, for models without the NVAE's tie of axis to action; needs latent size ≥
-            action size). ``train.py --eval_axes`` sets it.
+            ``"matched"`` or ``"actions"`` (matched again at each validation, on the true states
+            or on the actions of the validation episodes, for models without the NVAE's tie of
+            axis to action; need latent size ≥ action size). ``train.py --eval_axes`` sets it.
     """
 
     def __init__(self, episodes: int = 4, horizon_seconds: float = 15.0, kp: float = 8.0, tolerance: float = 0.05,
-                 seed: int = 0, axes: Literal["model", "matched"] = "model"):
+                 seed: int = 0, axes: Literal["model", "matched", "actions"] = "model"):
         if axes not in AXES:
             raise ValueError(f"unknown axes {axes!r}; valid: {', '.join(AXES)}")
         self.episodes, self.horizon_seconds, self.kp, self.tolerance, self.seed, self.axes = (
@@ -118,18 +118,18 @@ class ControlLogger(L.Callback):
         if self._env is None:
             self._env = make_env(hparams.env, image_size=hparams.image_size)
         actions = len(self._env.action_names)
-        if pl_module.latent_dim != actions and not (self.axes == "matched" and pl_module.latent_dim > actions):
+        if pl_module.latent_dim != actions and not (self.axes != "model" and pl_module.latent_dim > actions):
             return
         was_training = pl_module.training
         pl_module.eval()
         axes = signs = None
-        if self.axes == "matched":
+        if self.axes != "model":
             from eval.common import Episodes
             from eval.control import control_axes
 
             episodes = datamodule.val_episodes()
-            validation = Episodes(episodes["pixels"], episodes["state"], "the validation episodes")
-            axes, signs, _ = control_axes(pl_module, self._env, "matched", validation)
+            validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
+            axes, signs, _ = control_axes(pl_module, self._env, self.axes, validation)
         horizon = max(1, round(self.horizon_seconds / self._env.dt))
         summary = quick_control(pl_module, self._env, self.episodes, horizon, self.kp, self.tolerance, self.seed,
                                 axes, signs)

@@ -1,6 +1,7 @@
 """eval.control on the tiny trained checkpoint: the run writes its figures, GIF and metrics and is
 reproducible from its seed; control on matched axes records its matching, on the validation
-episodes read back or recorded again; the command line sets the paper's gains, clips actions and
+episodes read back or recorded again, and on axes matched to the actions pairs each action with
+the latent step it is taken in; the command line sets the paper's gains, clips actions and
 rejects bad options on one line."""
 
 import json
@@ -14,6 +15,7 @@ from eval import control
 from eval.common import validation_episodes
 from eval.control import run_control
 from models import NVAE, VAE
+from nvae.encoding import encode_frames
 from nvae.errors import UserError
 
 
@@ -51,6 +53,7 @@ def test_matched_axes_control_records_its_matching(trained, tiny_checkpoint, tmp
     again = validation_episodes(env, {**data_hparams, "root": str(tmp_path / "no-dataset")})
     assert validation.source.startswith("validation episodes 6..7 of ") and again.source.endswith(", recorded again")
     assert torch.equal(validation.state, again.state) and torch.equal(validation.pixels, again.pixels)
+    assert torch.equal(validation.action, again.action)
     metrics = run_control(model, env, tmp_path / "run", axes="matched", validation=validation, episodes=1, horizon=2,
                           gif=False, oracle=False)
     axes = json.loads((tmp_path / "run" / "metrics.json").read_text())["axes"]
@@ -77,6 +80,29 @@ def test_matched_axes_control_records_its_matching(trained, tiny_checkpoint, tmp
     control.main([str(tiny_checkpoint), "--out", str(tmp_path / "cli"), "--axes", "matched", "--episodes", "1",
                   "--horizon", "1", "--no-gif", "--no-oracle"])
     assert "matched axes (true state of 14 frames of the validation episodes 6..7 of " in capsys.readouterr().out
+
+
+def test_axes_matched_to_the_actions_pair_each_action_with_the_latent_step_it_is_taken_in(
+        trained, tiny_checkpoint, tmp_path, capsys):
+    """Matching on the actions alone: where action 0 is minus the step of latent axis 1 and action
+    1 the step of axis 0 (mu(I_t+1) - mu(I_t), the step action t is taken in), action 0 drives axis
+    1 with sign -1 and action 1 axis 0 with sign +1, at |r| = 1, without reading the true state;
+    the CLI prints the matching."""
+    model, env, data_hparams = trained
+    validation = validation_episodes(env, data_hparams)
+    latents = encode_frames(model, validation.pixels.flatten(0, 1).numpy()).reshape(*validation.pixels.shape[:2], -1)
+    steps = latents[:, 1:] - latents[:, :-1]
+    made = validation._replace(action=torch.stack([-steps[..., 1], steps[..., 0]], -1), state=validation.state * 0)
+    metrics = run_control(model, env, tmp_path / "run", axes="actions", validation=made, episodes=1, horizon=1,
+                          gif=False, oracle=False)
+    axes = metrics["axes"]
+    assert axes["mode"] == "actions" and axes["uses_true_state"] is False and axes["frames"] == 2 * 7
+    assert [(a["latent_axis"], a["sign"]) for a in axes["per_action"]] == [(1, -1.0), (0, 1.0)]
+    assert [a["r"] for a in axes["per_action"]] == pytest.approx([-1.0, 1.0])
+    capsys.readouterr()
+    control.main([str(tiny_checkpoint), "--out", str(tmp_path / "cli"), "--axes", "actions", "--episodes", "1",
+                  "--horizon", "1", "--no-gif", "--no-oracle"])
+    assert "axes matched to the actions (14 frames of the validation episodes 6..7 of " in capsys.readouterr().out
 
 
 def test_control_cli_end_to_end(tiny_checkpoint, tmp_path):

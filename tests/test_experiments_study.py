@@ -52,10 +52,11 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
 
 def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_path, monkeypatch):
     """The VAE baseline trains and is P- and PI-controlled on the axes matched to the actions (PI
-    on validation episodes recorded again, the dataset being gone, with the same matching); its
-    row, the side-by-side latent maps and the observability of its checkpoint are written, and
-    RESULTS.md is rebuilt byte for byte; a plain run of the environment makes its claim variant
-    alone."""
+    on validation episodes recorded again, the dataset being gone, with the same matching), and
+    P-controlled again on axes matched without the true state (also made for a run recorded
+    before that evaluation existed, from its checkpoint); its row, the side-by-side latent maps
+    and the observability of its checkpoint are written, and RESULTS.md is rebuilt byte for byte;
+    a plain run of the environment makes its claim variant alone."""
     summary = study.main(["--envs", "pointmass", "--variants", "vae", "--out", str(tmp_path), *TINY_STUDY_ARGS])
     assert list(summary["runs"]) == ["pointmass/vae/seed0"]
     run = summary["runs"]["pointmass/vae/seed0"]
@@ -67,10 +68,19 @@ def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_pa
     assert [(a["latent_axis"], a["sign"]) for a in pi_axes["per_action"]] == [
         (a["latent_axis"], a["sign"]) for a in axes["per_action"]]
     assert run["posterior_correlation"] == 0.0
+    assert run["p_actions"]["axes"]["mode"] == "actions" and not run["p_actions"]["axes"]["uses_true_state"]
+    assert 0 <= run["p_actions"]["success_rate"] <= 1
+    assert (tmp_path / run["run_dir"] / "eval" / study.P_ACTIONS_EVAL / "metrics.json").is_file()
+    results = json.loads((tmp_path / "results.json").read_text())
+    del results["runs"]["pointmass/vae/seed0"]["p_actions"]
+    (tmp_path / "results.json").write_text(json.dumps(results))
+    again = study.main(["--envs", "pointmass", "--variants", "vae", "--out", str(tmp_path), *TINY_STUDY_ARGS])
+    assert again["runs"]["pointmass/vae/seed0"]["p_actions"] == run["p_actions"]
     assert (tmp_path / study.latent_maps_path(study.COMPARISONS[0], "pointmass")).stat().st_size > 0
     report = (tmp_path / "RESULTS.md").read_text()
     row = next(line for line in report.splitlines() if line.startswith("| pointmass | `vae` | VAE |"))
-    assert "seed 0: fx ← " in row and "[pointmass](figures/baselines-pointmass_latent_maps.png)" in report
+    assert "seed 0: fx ← " in row and "; actions: fx ← " in row
+    assert "[pointmass](figures/baselines-pointmass_latent_maps.png)" in report
     observed = study.evaluate_observability(run, tmp_path)
     assert (tmp_path / observed["figures"]["observability/observability.png"]).stat().st_size > 0
     assert 0 <= observed["observability"]["full_rank_fraction"] <= 1
@@ -268,7 +278,8 @@ def test_report_of_hand_made_results():
     observability = {"full_rank_fraction": 0.75, "condition_median": 12.5, "rank_histogram": [0, 1, 3]}
     runs = [made_run(seed=0), made_run(seed=1, p=0.96), made_run("reacher2", "future", 0, p=0.5),
             made_run("panda_base3", "default", 0, r=(0.9, 0.8, 0.7), bins=[0.3, 0.5, 0.8, 0.5, 0.4]),
-            made_run("pointmass", "vae", 0, p=0.2, control_axes=matched),
+            made_run("pointmass", "vae", 0, p=0.2, control_axes=matched,
+                     p_actions={"success_rate": 0.4, "axes": {**matched, "mode": "actions"}}),
             made_run("reacher3", "full", 0, r=(0.9, 0.8, 0.7), posterior_correlation=0.31,
                      observability=observability)]
     runs[-1]["figures"]["observability/observability.png"] = "figures/reacher3-full-seed0_observability.png"
@@ -278,7 +289,10 @@ def test_report_of_hand_made_results():
     rows = {tuple(line.split(" | ")[:2]): line for line in baselines.splitlines() if line.startswith("| ")}
     assert "the claim's `default` runs" in rows["| pointmass", "`nvae`"]
     assert "| 0, 1 | " in rows["| pointmass", "`nvae`"] and "100%, 96% (98% ± 3%)" in rows["| pointmass", "`nvae`"]
-    assert "seed 0: fx ← −x1 (\\|r\\| 0.97), fy ← +x0 (\\|r\\| 0.95)" in rows["| pointmass", "`vae`"]
+    vae = rows["| pointmass", "`vae`"]
+    assert "seed 0: fx ← −x1 (\\|r\\| 0.97), fy ← +x0 (\\|r\\| 0.95); actions: fx ← −x1" in vae
+    assert "| 20% | 10.0 mm | 40% | 20% |" in vae  # P, its error, P on the axes matched to the actions, oracle
+    assert "(10.0 mm ± 0.0 mm) | n/a | 100%, 96%" in rows["| pointmass", "`nvae`"]  # the NVAE's own axes: not measured
     assert "| not yet run | n/a |" in rows["| reacher2", "`e2c`"]
     assert "- pointmass: **not yet run**: nvae: P success ≥ 90% on 2 of 2 seeds; nvae_full: no seed has run" in baselines
     assert "[pointmass](figures/baselines-pointmass_latent_maps.png)" in baselines and "[reacher2](" not in baselines

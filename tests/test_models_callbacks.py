@@ -45,7 +45,7 @@ def test_control_logger_on_matched_axes_controls_the_axes_matched_on_the_validat
     trainer, model = validate(tiny_checkpoint, ControlLogger(episodes=2, horizon_seconds=1.5, axes="matched"))
     episodes = trainer.datamodule.val_episodes()
     axes, signs, _ = control_axes(model, small_pointmass_env, "matched",
-                                  Episodes(episodes["pixels"], episodes["state"], "validation"))
+                                  Episodes(episodes["pixels"], episodes["state"], episodes["action"], "validation"))
     expected = quick_control(model, small_pointmass_env, episodes=2, horizon=3, seed=0, axes=axes, signs=signs)
     assert float(trainer.callback_metrics["val/control_final_error"]) == pytest.approx(expected["final_error_median"])
     with pytest.raises(ValueError, match="unknown axes 'state'"):
