@@ -27,9 +27,9 @@ and every seed of one environment before the next (so that the table fills row b
 Beside the claims, :data:`COMPARISONS` compare named variants on the same data, budget and
 evaluation, each in a table of its own: the paper's baselines on pointmass and reacher2 (the NVAE,
 its fixed and full A, B, C, the VAE, VRNN and E2C; the last three P-controlled on the latent axes
-matched to the actions, ``eval.control --axes matched``, and again on axes matched without the true
-state, ``--axes actions``, with a verdict on the paper's claim that only the NVAE is
-P-controllable) and richer posteriors (diagonal, full, flow) on reacher3,
+matched to the actions, ``eval.control --axes matched``, and every row again on axes matched
+without the true state, ``--axes actions``, with a verdict on the paper's claim that only the NVAE
+is P-controllable) and richer posteriors (diagonal, full, flow) on reacher3,
 panda_base3 and panda, with the posterior's correlation and ``eval.observability`` of seed 0.
 Named variants run only when ``--variants`` names them, so a plain run makes the claims'
 variants alone; a row that is a claim's own run (the baselines' NVAE, the diagonal posterior)
@@ -107,13 +107,6 @@ BASE_AXIS = {"panda_base3": "joint1"}  # environments whose claim is scored per 
 # Beside the claims' variants, the named variants of the comparisons (:data:`COMPARISONS`: the
 # paper's baselines, richer posteriors), which run only when --variants names them.
 MATCHED = ["--eval_axes", "matched"]  # P control on the latent axes matched to the actions (eval.control)
-
-
-def on_matched_axes(train_args: list[str]) -> bool:
-    """Whether a run's ``train.py fit`` arguments control it on matched axes (:data:`MATCHED`);
-    such a run is also P-controlled on the axes matched to the actions alone
-    (:func:`evaluate_p_on_action_axes`)."""
-    return any(train_args[i:i + 2] == MATCHED for i in range(len(train_args)))
 
 
 def baseline_variants(nvae: str) -> dict[str, list[str] | str]:
@@ -216,10 +209,11 @@ def evaluate_p_on_action_axes(run_dir: Path, env: str) -> dict:
     ``run_dir/eval/control_p_actions``: the oracle-free counterpart of ``--eval_axes matched``.
 
     Returns:
-        The :func:`control_numbers` with the matching's record, ``axes``.
+        The :func:`control_numbers` with the matching's record, ``axes``, and ``seconds``.
     """
+    start = time.perf_counter()
     metrics = control_again(run_dir, env, P_ACTIONS_EVAL, "p", "actions", oracle=False)
-    return {**control_numbers(metrics), "axes": metrics["axes"]}
+    return {**control_numbers(metrics), "axes": metrics["axes"], "seconds": round(time.perf_counter() - start, 1)}
 
 
 def control_again(run_dir: Path, env: str, folder: str, controller: str, axes: str, oracle: bool) -> dict:
@@ -273,8 +267,6 @@ def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: lis
     pi, oracle = evaluate_pi(run_dir, env)
     result["figures"].update(copy_figures(run_dir / "eval", PI_FIGURES, out, figure_prefix(name, seed)))
     extra = {"base_bins": base_angle_bins(run_dir, env)} if env in BASE_AXIS else {}
-    if on_matched_axes(train_args):
-        extra["p_actions"] = evaluate_p_on_action_axes(run_dir, env)
     return {**result, "env": env, "variant": variant, "state_unit": env_class(env).state_unit,
             "pi": pi, "oracle": oracle, **extra,
             "evaluation_seconds": round(time.perf_counter() - start, 1), "machine": machine()}
@@ -634,8 +626,9 @@ COMPARISONS = (
         "the model's own axes (latent axis i drives action i). Without the true state (P success, axes matched "
         "to the actions; `eval.control --axes actions`): the same P law on the same pairs, on latent axes assigned "
         "to the actions by Hungarian matching of |r| between each action and the step of the latent means it is "
-        "taken in, mu(I_t+1) - mu(I_t), on the same validation episodes, with the sign of that r; n/a for the "
-        "NVAE rows.",
+        "taken in, mu(I_t+1) - mu(I_t), on the same validation episodes, with the sign of that r. The NVAE rows "
+        "are measured so too, to check that matching against the model's own axes (n/a where the run's "
+        "checkpoint was made on another machine and is not kept).",
         {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("present")},
         {"nvae": "NVAE (diagonal A, B, C)", "nvae_fixed": "NVAE, fixed A = 0, B = 0, C = 1",
          "nvae_full": "Full-NVAE (full A, B, C)", "vae": "VAE", "vrnn": "VRNN", "e2c": "E2C"},
@@ -786,9 +779,7 @@ def axes_text(run: dict) -> str:
     its sign and |r|, ``fx ← −x1 (|r| 0.99)``, then those matched to the actions where measured
     (``actions: fx ← −x1 (|r| 0.62)``)."""
     axes = run.get("control_axes") or {"mode": "model"}
-    if axes["mode"] != "matched":
-        return "model's"
-    text = matching_text(axes)
+    text = matching_text(axes) if axes["mode"] == "matched" else "model's"
     return text if "p_actions" not in run else f"{text}; actions: {matching_text(run['p_actions']['axes'])}"
 
 
@@ -1002,6 +993,8 @@ def main(argv: list[str] | None = None) -> dict:
     plan = planned_runs(args.envs, args.variants, args.seeds)
     observed = {(env, shared_variant(env, variant), OBSERVED_SEED) for c in COMPARISONS if c.observability
                 for env, variants in c.variants.items() for variant in variants if variant in (args.variants or [])}
+    action_axes = {(env, shared_variant(env, variant)) for c in COMPARISONS if matches_axes(c)
+                   for env, variants in c.variants.items() for variant in variants if variant in (args.variants or [])}
     out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS_JSON
@@ -1020,12 +1013,15 @@ def main(argv: list[str] | None = None) -> dict:
             summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments)
             write(summary, out)
             print(f"[{count}/{len(plan)}] {progress_line(key, summary['runs'][key])}", flush=True)
-        if on_matched_axes(summary["runs"][key]["train_args"]) and "p_actions" not in summary["runs"][key]:
-            if (out / summary["runs"][key]["run_dir"] / "checkpoints").is_dir():  # a run made before this evaluation
+        if (env, variant) in action_axes and "p_actions" not in summary["runs"][key]:
+            run_dir = out / summary["runs"][key]["run_dir"]
+            if (run_dir / "checkpoints").is_dir():
                 print(f"[{count}/{len(plan)}] {key}: P on the axes matched to the actions ...", flush=True)
-                run_dir = out / summary["runs"][key]["run_dir"]
                 summary["runs"][key] = {**summary["runs"][key], "p_actions": evaluate_p_on_action_axes(run_dir, env)}
                 write(summary, out)
+            else:
+                print(f"[{count}/{len(plan)}] {key}: P on the axes matched to the actions not measured, its "
+                      f"checkpoints are not in {out / 'runs'}", flush=True)
         if (env, variant, seed) in observed and "observability" not in summary["runs"][key]:
             if (out / summary["runs"][key]["run_dir"] / "checkpoints").is_dir():
                 print(f"[{count}/{len(plan)}] {key}: observability ...", flush=True)

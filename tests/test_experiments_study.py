@@ -280,6 +280,7 @@ def test_report_of_hand_made_results():
             made_run("panda_base3", "default", 0, r=(0.9, 0.8, 0.7), bins=[0.3, 0.5, 0.8, 0.5, 0.4]),
             made_run("pointmass", "vae", 0, p=0.2, control_axes=matched,
                      p_actions={"success_rate": 0.4, "axes": {**matched, "mode": "actions"}}),
+            made_run("pointmass", "nvae_fixed", 0, p_actions={"success_rate": 0.9, "axes": {**matched, "mode": "actions"}}),
             made_run("reacher3", "full", 0, r=(0.9, 0.8, 0.7), posterior_correlation=0.31,
                      observability=observability)]
     runs[-1]["figures"]["observability/observability.png"] = "figures/reacher3-full-seed0_observability.png"
@@ -292,7 +293,9 @@ def test_report_of_hand_made_results():
     vae = rows["| pointmass", "`vae`"]
     assert "seed 0: fx ← −x1 (\\|r\\| 0.97), fy ← +x0 (\\|r\\| 0.95); actions: fx ← −x1" in vae
     assert "| 20% | 10.0 mm | 40% | 20% |" in vae  # P, its error, P on the axes matched to the actions, oracle
-    assert "(10.0 mm ± 0.0 mm) | n/a | 100%, 96%" in rows["| pointmass", "`nvae`"]  # the NVAE's own axes: not measured
+    assert "(10.0 mm ± 0.0 mm) | n/a | 100%, 96%" in rows["| pointmass", "`nvae`"]  # not measured
+    assert "| 10.0 mm | 90% | 100% |" in rows["| pointmass", "`nvae_fixed`"]
+    assert "seed 0: model's; actions: fx ← −x1 (\\|r\\| 0.97)" in rows["| pointmass", "`nvae_fixed`"]
     assert "| not yet run | n/a |" in rows["| reacher2", "`e2c`"]
     assert "- pointmass: **not yet run**: nvae: P success ≥ 90% on 2 of 2 seeds; nvae_full: no seed has run" in baselines
     assert "[pointmass](figures/baselines-pointmass_latent_maps.png)" in baselines and "[reacher2](" not in baselines
