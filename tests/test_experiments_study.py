@@ -280,7 +280,8 @@ def test_report_of_hand_made_results():
             made_run("panda_base3", "default", 0, r=(0.9, 0.8, 0.7), bins=[0.3, 0.5, 0.8, 0.5, 0.4]),
             made_run("pointmass", "vae", 0, p=0.2, control_axes=matched,
                      p_actions={"success_rate": 0.4, "axes": {**matched, "mode": "actions"}}),
-            made_run("pointmass", "nvae_fixed", 0, p_actions={"success_rate": 0.9, "axes": {**matched, "mode": "actions"}}),
+            made_run("pointmass", "nvae_fixed", 0,
+                     p_actions={"success_rate": 0.9, "axes": {**matched, "mode": "actions"}}),
             made_run("reacher3", "full", 0, r=(0.9, 0.8, 0.7), posterior_correlation=0.31,
                      observability=observability)]
     runs[-1]["figures"]["observability/observability.png"] = "figures/reacher3-full-seed0_observability.png"
