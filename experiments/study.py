@@ -202,18 +202,20 @@ def evaluate_pi(run_dir: Path, env: str) -> tuple[dict, dict]:
     return control_numbers(metrics), {"kind": oracle["oracle_kind"], **control_numbers(oracle)}
 
 
-def evaluate_p_on_action_axes(run_dir: Path, env: str) -> dict:
-    """P control from pixels of the run's best checkpoint on the pairs of ``train.py``'s P
+def evaluate_p_on_action_axes(run: dict, out: Path) -> dict:
+    """P control from pixels of a run's best checkpoint on the pairs of ``train.py``'s P
     evaluation, on the latent axes matched to the actions without the true state
-    (``eval.control --axes actions``: on the validation episodes' images and actions), into
-    ``run_dir/eval/control_p_actions``: the oracle-free counterpart of ``--eval_axes matched``.
+    (``eval.control --axes actions``: on the validation episodes' images and actions), into its
+    ``eval/control_p_actions``: the oracle-free counterpart of ``--eval_axes matched``.
 
     Returns:
-        The :func:`control_numbers` with the matching's record, ``axes``, and ``seconds``.
+        The run with ``p_actions``: the :func:`control_numbers` with the matching's record,
+        ``axes``, and ``seconds``.
     """
     start = time.perf_counter()
-    metrics = control_again(run_dir, env, P_ACTIONS_EVAL, "p", "actions", oracle=False)
-    return {**control_numbers(metrics), "axes": metrics["axes"], "seconds": round(time.perf_counter() - start, 1)}
+    metrics = control_again(out / run["run_dir"], run["env"], P_ACTIONS_EVAL, "p", "actions", oracle=False)
+    return {**run, "p_actions": {**control_numbers(metrics), "axes": metrics["axes"],
+                                 "seconds": round(time.perf_counter() - start, 1)}}
 
 
 def control_again(run_dir: Path, env: str, folder: str, controller: str, axes: str, oracle: bool) -> dict:
@@ -978,6 +980,29 @@ def progress_line(key: str, run: dict) -> str:
             f"PI {run['pi']['success_rate']:.0%}, oracle {run['oracle']['success_rate']:.0%}")
 
 
+def requested_rows(comparisons: list[Comparison], variants: list[str] | None) -> set[tuple[str, str]]:
+    """``(environment, variant)`` of each row of ``comparisons`` that ``variants`` (``--variants``)
+    names, the variant being the claim variant whose runs a row shares (:func:`shared_variant`)."""
+    return {(env, shared_variant(env, variant)) for comparison in comparisons
+            for env, named in comparison.variants.items() for variant in named if variant in (variants or [])}
+
+
+def add_evaluation(summary: dict, key: str, out: Path, field: str, label: str,
+                   evaluate: Callable[[dict, Path], dict], progress: str) -> None:
+    """Add ``field`` to the run ``key`` of ``summary`` where it lacks it, by ``evaluate(run, out)``
+    (which returns the run with it) on the run's checkpoints, and write the results; runs/ is not
+    committed, so a run made on another machine is evaluated there, and is said to be."""
+    run = summary["runs"][key]
+    if field in run:
+        return
+    if (out / run["run_dir"] / "checkpoints").is_dir():
+        print(f"{progress} {key}: {label} ...", flush=True)
+        summary["runs"][key] = evaluate(run, out)
+        write(summary, out)
+    else:
+        print(f"{progress} {key}: {label} not measured, its checkpoints are not in {out / 'runs'}", flush=True)
+
+
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = OneLineArgumentParser(prog="python -m experiments.study", description=__doc__.splitlines()[0])
@@ -991,10 +1016,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--report", action="store_true", help=f"only rebuild {RESULTS_MD} from {RESULTS_JSON}")
     args, train_args = parser.parse_known_args(argv)
     plan = planned_runs(args.envs, args.variants, args.seeds)
-    observed = {(env, shared_variant(env, variant), OBSERVED_SEED) for c in COMPARISONS if c.observability
-                for env, variants in c.variants.items() for variant in variants if variant in (args.variants or [])}
-    action_axes = {(env, shared_variant(env, variant)) for c in COMPARISONS if matches_axes(c)
-                   for env, variants in c.variants.items() for variant in variants if variant in (args.variants or [])}
+    observed = requested_rows([c for c in COMPARISONS if c.observability], args.variants)
+    action_axes = requested_rows([c for c in COMPARISONS if matches_axes(c)], args.variants)
     out = args.out.resolve()
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS_JSON
@@ -1013,23 +1036,12 @@ def main(argv: list[str] | None = None) -> dict:
             summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments)
             write(summary, out)
             print(f"[{count}/{len(plan)}] {progress_line(key, summary['runs'][key])}", flush=True)
-        if (env, variant) in action_axes and "p_actions" not in summary["runs"][key]:
-            run_dir = out / summary["runs"][key]["run_dir"]
-            if (run_dir / "checkpoints").is_dir():
-                print(f"[{count}/{len(plan)}] {key}: P on the axes matched to the actions ...", flush=True)
-                summary["runs"][key] = {**summary["runs"][key], "p_actions": evaluate_p_on_action_axes(run_dir, env)}
-                write(summary, out)
-            else:
-                print(f"[{count}/{len(plan)}] {key}: P on the axes matched to the actions not measured, its "
-                      f"checkpoints are not in {out / 'runs'}", flush=True)
-        if (env, variant, seed) in observed and "observability" not in summary["runs"][key]:
-            if (out / summary["runs"][key]["run_dir"] / "checkpoints").is_dir():
-                print(f"[{count}/{len(plan)}] {key}: observability ...", flush=True)
-                summary["runs"][key] = evaluate_observability(summary["runs"][key], out)
-                write(summary, out)
-            else:  # runs/ is not committed: a run made on another machine is evaluated there
-                print(f"[{count}/{len(plan)}] {key}: observability not measured, its checkpoints are not in "
-                      f"{out / 'runs'}", flush=True)
+        if (env, variant) in action_axes:
+            add_evaluation(summary, key, out, "p_actions", "P on the axes matched to the actions",
+                           evaluate_p_on_action_axes, f"[{count}/{len(plan)}]")
+        if (env, variant) in observed and seed == OBSERVED_SEED:
+            add_evaluation(summary, key, out, "observability", "observability", evaluate_observability,
+                           f"[{count}/{len(plan)}]")
         for comparison in COMPARISONS:
             if env in comparison.variants and has_named_runs(comparison, env, summary["runs"]) and (
                     done is None or not (out / latent_maps_path(comparison, env)).is_file()):
