@@ -75,7 +75,8 @@ def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_pa
     del results["runs"]["pointmass/vae/seed0"]["p_actions"]
     (tmp_path / "results.json").write_text(json.dumps(results))
     again = study.main(["--envs", "pointmass", "--variants", "vae", "--out", str(tmp_path), *TINY_STUDY_ARGS])
-    assert again["runs"]["pointmass/vae/seed0"]["p_actions"] == run["p_actions"]
+    redone = again["runs"]["pointmass/vae/seed0"]["p_actions"]
+    assert {**redone, "seconds": None} == {**run["p_actions"], "seconds": None}  # only its time may differ
     assert (tmp_path / study.latent_maps_path(study.COMPARISONS[0], "pointmass")).stat().st_size > 0
     report = (tmp_path / "RESULTS.md").read_text()
     row = next(line for line in report.splitlines() if line.startswith("| pointmass | `vae` | VAE |"))
