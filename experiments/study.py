@@ -77,7 +77,7 @@ from experiments.seeds import (
 )
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
 from nvae.figures import side_by_side_figure
-from nvae.metrics import binned_scores
+from nvae.metrics import binned_scores, correlation_matrix
 
 RESULTS_JSON, RESULTS_MD = "results.json", "RESULTS.md"
 PI_EVAL = "control_pi"  # the PI evaluation's folder under the run's eval/
@@ -260,6 +260,28 @@ def base_angle_bins(run_dir: Path, env: str) -> dict:
             "smoothness": plain(binned.smoothness), "pearson": plain(binned.abs_r)}
 
 
+def base_angle_fold(run_dir: Path, env: str) -> dict:
+    """Whether the run's latent map folds the base angle q onto its magnitude |q|: the best |r| of
+    any latent axis with q and with |q|, over the held-out states and latent means of
+    ``eval/latent_map/latents.npz``. Over a base range symmetric about 0, q and |q| are
+    uncorrelated, so a latent that puts mirrored angles ±q together scores high on |q| and near 0
+    on q.
+
+    Returns:
+        ``{"axis", "abs_r" (with q), "abs_r_magnitude" (with |q|)}``.
+    """
+    axis = BASE_AXIS[env]
+    encoded = np.load(run_dir / "eval" / "latent_map" / "latents.npz")
+    angle = torch.as_tensor(encoded["states"])[:, list(env_class(env).state_names).index(axis)]
+    best = correlation_matrix(torch.as_tensor(encoded["latents"]), torch.stack([angle, angle.abs()], 1)).abs().amax(0)
+    return {"axis": axis, "abs_r": round(float(best[0]), 4), "abs_r_magnitude": round(float(best[1]), 4)}
+
+
+def add_base_angle_fold(run: dict, out: Path) -> dict:
+    """The run with ``base_fold`` (:func:`base_angle_fold`) measured on its kept run directory."""
+    return {**run, "base_fold": base_angle_fold(out / run["run_dir"], run["env"])}
+
+
 def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: list[str]) -> dict:
     """Train and evaluate one (env, variant, seed) as the module doc says; returns its results."""
     name = f"{env}-{variant}"
@@ -268,7 +290,8 @@ def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: lis
     start = time.perf_counter()
     pi, oracle = evaluate_pi(run_dir, env)
     result["figures"].update(copy_figures(run_dir / "eval", PI_FIGURES, out, figure_prefix(name, seed)))
-    extra = {"base_bins": base_angle_bins(run_dir, env)} if env in BASE_AXIS else {}
+    extra = ({"base_bins": base_angle_bins(run_dir, env), "base_fold": base_angle_fold(run_dir, env)}
+             if env in BASE_AXIS else {})
     return {**result, "env": env, "variant": variant, "state_unit": env_class(env).state_unit,
             "pi": pi, "oracle": oracle, **extra,
             "evaluation_seconds": round(time.perf_counter() - start, 1), "machine": machine()}
@@ -766,6 +789,10 @@ def bins_table(run: dict) -> list[str]:
         cells = [f"{low:.0f} to {high:.0f}", str(count), formatted(bins["smoothness"][b], "ratio", ""),
                  *(formatted(r, "ratio", "") for r in bins["pearson"][b])]
         lines.append(table_row(cells))
+    fold = run.get("base_fold")
+    if fold is not None:
+        lines += ["", f"Best \\|r\\| of a latent axis with {fold['axis']}: {fold['abs_r']:.2f}; with \\|{fold['axis']}\\| "
+                      f"(mirrored angles put together): {fold['abs_r_magnitude']:.2f}."]
     return lines + [""]
 
 
@@ -1039,6 +1066,9 @@ def main(argv: list[str] | None = None) -> dict:
         if (env, variant) in action_axes:
             add_evaluation(summary, key, out, "p_actions", "P on the axes matched to the actions",
                            evaluate_p_on_action_axes, f"[{count}/{len(plan)}]")
+        if env in BASE_AXIS:
+            add_evaluation(summary, key, out, "base_fold", "the base angle's fold", add_base_angle_fold,
+                           f"[{count}/{len(plan)}]")
         if (env, variant) in observed and seed == OBSERVED_SEED:
             add_evaluation(summary, key, out, "observability", "observability", evaluate_observability,
                            f"[{count}/{len(plan)}]")

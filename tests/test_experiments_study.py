@@ -7,6 +7,7 @@ and every verdict rule on hand-made results."""
 
 import json
 
+import numpy as np
 import pytest
 from conftest import TINY_TRAIN_ARGS, error_line
 
@@ -32,6 +33,8 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
     bins = summary["runs"]["panda_base3/default/seed0"]["base_bins"]
     assert bins["axis"] == "joint1" and len(bins["counts"]) == study.BASE_BINS.value and sum(bins["counts"]) == 4096
     assert "base_bins" not in summary["runs"]["pointmass/default/seed0"]
+    fold = summary["runs"]["panda_base3/default/seed0"]["base_fold"]
+    assert fold["axis"] == "joint1" and 0 <= fold["abs_r"] <= 1 and 0 <= fold["abs_r_magnitude"] <= 1
     report = (tmp_path / "RESULTS.md").read_text()
     assert "| pointmass | smooth latent" in report and "| panda_base3 | default | 0 |" in report
     assert "figures/panda_base3-default-seed0_latent_map.png" in report
@@ -40,8 +43,12 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
         raise AssertionError("a finished run was run again")
 
     monkeypatch.setattr(study, "run_study_seed", no_training)
-    study.main(["--envs", "pointmass", "panda_base3", "--out", str(tmp_path), *TINY_STUDY_ARGS])
+    recorded = json.loads((tmp_path / "results.json").read_text())
+    del recorded["runs"]["panda_base3/default/seed0"]["base_fold"]  # as a run made before the fold was measured
+    (tmp_path / "results.json").write_text(json.dumps(recorded))
+    again = study.main(["--envs", "pointmass", "panda_base3", "--out", str(tmp_path), *TINY_STUDY_ARGS])
     assert "[1/2] pointmass/default/seed0: done, skipped" in capsys.readouterr().out
+    assert again["runs"]["panda_base3/default/seed0"]["base_fold"] == fold  # measured again from its run directory
     with pytest.raises(SystemExit, match="another --out"):
         study.main(["--envs", "pointmass", "--out", str(tmp_path), "--seeds", "0", "--trainer.max_steps", "2"])
     (tmp_path / "RESULTS.md").unlink()
@@ -148,6 +155,20 @@ def test_named_variants_are_planned_only_when_named_and_shared_runs_once():
         ("pointmass", "default", 0), ("pointmass", "vae", 0), ("reacher2", "present", 0), ("reacher2", "vae", 0)]
     assert study.planned_runs(["reacher3", "panda"], ["flow", "diagonal", "default"], [0]) == [
         ("reacher3", "default", 0), ("reacher3", "flow", 0), ("panda", "default", 0), ("panda", "flow", 0)]
+
+
+def test_base_angle_fold_tells_a_latent_of_the_angle_from_one_of_its_magnitude(tmp_path):
+    """A latent axis that follows |q1| scores |r| ≈ 1 with |q1| and ≈ 0 with q1; one that follows
+    q1, the other way round."""
+    generator = np.random.default_rng(0)
+    states = generator.uniform([-np.pi / 2, -1, -1], [np.pi / 2, 1, 1], size=(4000, 3))
+    for latent_of_base, high, low in [(np.abs(states[:, 0]), "abs_r_magnitude", "abs_r"),
+                                      (states[:, 0], "abs_r", "abs_r_magnitude")]:
+        latents = np.stack([latent_of_base, states[:, 1], generator.normal(size=4000)], 1)
+        (tmp_path / "eval" / "latent_map").mkdir(parents=True, exist_ok=True)
+        np.savez(tmp_path / "eval" / "latent_map" / "latents.npz", latents=latents, states=states)
+        fold = study.base_angle_fold(tmp_path, "panda_base3")
+        assert fold["axis"] == "joint1" and fold[high] > 0.99 and fold[low] < 0.1, fold
 
 
 def test_unknown_environment_or_variant_is_a_one_line_error(capsys):
