@@ -109,13 +109,18 @@ BASE_AXIS = {"panda_base3": "joint1"}  # environments whose claim is scored per 
 MATCHED = ["--eval_axes", "matched"]  # P control on the latent axes matched to the actions (eval.control)
 
 
+NO_WARMUP = ["--model.transition_warmup_steps", "0"]  # A, B, C trained from the first step, as in the paper
+
+
 def baseline_variants(nvae: str) -> dict[str, list[str] | str]:
     """The paper's baselines on an environment whose NVAE is its claim variant ``nvae``: the NVAE
-    with fixed and with full A, B, C, and the VAE, VRNN and E2C, whose latent axes no action is
-    tied to (so their P control acts on the axes matched to the actions)."""
+    with fixed and with full A, B, C, the VAE, VRNN and E2C, whose latent axes no action is tied
+    to (so their P control acts on the axes matched to the actions), and the NVAE and Full-NVAE
+    without the transition's warm-up (whose A, B, C learn from the first step, as the paper's do)."""
     return {"nvae": nvae, "nvae_fixed": ["--model.transition", "fixed"], "nvae_full": ["--model.transition", "full"],
             "vae": ["--config", "configs/vae.yaml", *MATCHED], "vrnn": ["--config", "configs/vrnn.yaml", *MATCHED],
-            "e2c": ["--config", "configs/e2c.yaml", *MATCHED]}
+            "e2c": ["--config", "configs/e2c.yaml", *MATCHED], "nvae_no_warmup": NO_WARMUP,
+            "nvae_full_no_warmup": ["--model.transition", "full", *NO_WARMUP]}
 
 
 OBSERVED_SEED = 0  # the seed whose checkpoint eval.observability evaluates, where a comparison asks for it
@@ -516,8 +521,9 @@ def baselines_verdict(runs: dict[str, list[dict]]) -> Verdict:
     """Reproduced if the NVAE (diagonal A, B, C) reaches P_CONTROLLABLE on every seed and the
     Full-NVAE, VAE, VRNN and E2C on none; not reproduced if the NVAE reaches it on no seed or one
     of the others on every seed; mixed otherwise; not yet run until each of the five has a seed.
-    The NVAE with fixed A, B, C is reported beside them, not judged (the paper's claim does not
-    name it)."""
+    The NVAE with fixed A, B, C and the two NVAEs without the transition's warm-up are reported
+    beside them, not judged (the paper's claim does not name the first; the others test this
+    recipe's warm-up, not the claim)."""
     judged = {"nvae": every_seed(runs.get("nvae", []), p_controllable, P_TEXT),
               **{name: every_seed(runs.get(name, []), lambda r: not p_controllable(r), NOT_P_TEXT)
                  for name in BASELINE_RIVALS}}
@@ -656,7 +662,9 @@ COMPARISONS = (
         "checkpoint was made on another machine and is not kept).",
         {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("present")},
         {"nvae": "NVAE (diagonal A, B, C)", "nvae_fixed": "NVAE, fixed A = 0, B = 0, C = 1",
-         "nvae_full": "Full-NVAE (full A, B, C)", "vae": "VAE", "vrnn": "VRNN", "e2c": "E2C"},
+         "nvae_full": "Full-NVAE (full A, B, C)", "vae": "VAE", "vrnn": "VRNN", "e2c": "E2C",
+         "nvae_no_warmup": "NVAE, A, B, C learned from step 0",
+         "nvae_full_no_warmup": "Full-NVAE, A, B, C learned from step 0"},
         (*COMPARED[:6], "P actions", *COMPARED[6:]),
         "only the NVAE gives a latent space that is P-controllable from pixels (Jaques et al. 2021)",
         baselines_verdict),
