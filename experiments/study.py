@@ -112,12 +112,20 @@ MATCHED = ["--eval_axes", "matched"]  # P control on the latent axes matched to 
 NO_WARMUP = ["--model.transition_warmup_steps", "0"]  # A, B, C trained from the first step, as in the paper
 
 
-def baseline_variants(nvae: str) -> dict[str, list[str] | str]:
+# reacher2's recipe holds A, B, C for its whole run; full ones held would stay at the diagonal
+# ones' initial values (A = 0, B = −d, C = 1), the NVAE itself, so its Full-NVAE releases them
+# after the point-mass recipe's warm-up of 200 steps.
+RELEASED_AT_200 = ("--model.transition_warmup_steps", "200")
+
+
+def baseline_variants(nvae: str, full_warmup: tuple[str, ...] = ()) -> dict[str, list[str] | str]:
     """The paper's baselines on an environment whose NVAE is its claim variant ``nvae``: the NVAE
-    with fixed and with full A, B, C, the VAE, VRNN and E2C, whose latent axes no action is tied
-    to (so their P control acts on the axes matched to the actions), and the NVAE and Full-NVAE
-    without the transition's warm-up (whose A, B, C learn from the first step, as the paper's do)."""
-    return {"nvae": nvae, "nvae_fixed": ["--model.transition", "fixed"], "nvae_full": ["--model.transition", "full"],
+    with fixed and with full A, B, C (with ``full_warmup`` arguments), the VAE, VRNN and E2C, whose
+    latent axes no action is tied to (so their P control acts on the axes matched to the actions),
+    and the NVAE and Full-NVAE without the transition's warm-up (whose A, B, C learn from the first
+    step, as the paper's do)."""
+    return {"nvae": nvae, "nvae_fixed": ["--model.transition", "fixed"],
+            "nvae_full": ["--model.transition", "full", *full_warmup],
             "vae": ["--config", "configs/vae.yaml", *MATCHED], "vrnn": ["--config", "configs/vrnn.yaml", *MATCHED],
             "e2c": ["--config", "configs/e2c.yaml", *MATCHED], "nvae_no_warmup": NO_WARMUP,
             "nvae_full_no_warmup": ["--model.transition", "full", *NO_WARMUP]}
@@ -660,7 +668,7 @@ COMPARISONS = (
         "taken in, mu(I_t+1) - mu(I_t), on the same validation episodes, with the sign of that r. The NVAE rows "
         "are measured so too, to check that matching against the model's own axes (n/a where the run's "
         "checkpoint was made on another machine and is not kept).",
-        {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("present")},
+        {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("present", RELEASED_AT_200)},
         {"nvae": "NVAE (diagonal A, B, C)", "nvae_fixed": "NVAE, fixed A = 0, B = 0, C = 1",
          "nvae_full": "Full-NVAE (full A, B, C)", "vae": "VAE", "vrnn": "VRNN", "e2c": "E2C",
          "nvae_no_warmup": "NVAE, A, B, C learned from step 0",

@@ -9,6 +9,7 @@ import json
 
 import numpy as np
 import pytest
+import yaml
 from conftest import TINY_TRAIN_ARGS, error_line
 
 from experiments import seeds as seeds_runner
@@ -169,6 +170,21 @@ def test_base_angle_fold_tells_a_latent_of_the_angle_from_one_of_its_magnitude(t
         np.savez(tmp_path / "eval" / "latent_map" / "latents.npz", latents=latents, states=states)
         fold = study.base_angle_fold(tmp_path, "panda_base3")
         assert fold["axis"] == "joint1" and fold[high] > 0.99 and fold[low] < 0.1, fold
+
+
+@pytest.mark.parametrize("env", [env for c in study.COMPARISONS for env, named in c.variants.items()
+                                 if "nvae_full" in named])
+def test_the_full_nvae_learns_its_a_b_c_on_every_baseline_environment(env, capsys):
+    """The Full-NVAE row trains with its full A, B, C released before the run ends, where the
+    environment's recipe holds the NVAE's for good: held, they would stay at the diagonal ones'
+    initial values, and the row would be the NVAE's."""
+    import train
+
+    with pytest.raises(SystemExit):
+        train.main(["fit", "--data.env", env, *study.variant_args(env, "nvae_full"), "--print_config"])
+    config = yaml.safe_load(capsys.readouterr().out)
+    model = config["model"]["init_args"]
+    assert model["transition"] == "full" and model["transition_warmup_steps"] < config["trainer"]["max_steps"]
 
 
 def test_unknown_environment_or_variant_is_a_one_line_error(capsys):
