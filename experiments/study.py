@@ -4,6 +4,7 @@
         [--out results/study] [TRAIN_ARGS ...]     # e.g. --trainer.max_steps 1000
     python -m experiments.study --report            # rebuild RESULTS.md from results.json alone
     python -m experiments.study --envs pointmass reacher2 --variants nvae nvae_fixed nvae_full vae vrnn e2c
+        nvae_no_warmup nvae_full_no_warmup         # one command
     python -m experiments.study --envs reacher3 panda_base3 panda --variants diagonal full flow
 
 The study (*On the Limitations of Proportional Control from Pixels via Physical Latent Spaces*)
@@ -20,13 +21,15 @@ and every seed of one environment before the next (so that the table fills row b
 2. evaluates that checkpoint further, in this process: PI control from pixels and the
    true-state oracle on the same start/goal pairs as the P evaluation (:func:`evaluate_pi`), and,
    where a claim speaks of the base angle, the latent map's smoothness and |r| per bin of it
-   (:func:`base_angle_bins`);
+   (:func:`base_angle_bins`) and whether it folds the angle onto its magnitude
+   (:func:`base_angle_fold`);
 3. adds the run to ``OUT/results.json`` (keyed ``ENV/VARIANT/seedS``), rebuilds ``OUT/RESULTS.md``
    and keeps the latent map, reconstructions and the P and PI control figures in ``OUT/figures``.
 
 Beside the claims, :data:`COMPARISONS` compare named variants on the same data, budget and
 evaluation, each in a table of its own: the paper's baselines on pointmass and reacher2 (the NVAE,
-its fixed and full A, B, C, the VAE, VRNN and E2C; the last three P-controlled on the latent axes
+its fixed and full A, B, C, the VAE, VRNN and E2C, and the NVAE and Full-NVAE with A, B, C
+learned from the first step; the VAE, VRNN and E2C P-controlled on the latent axes
 matched to the actions, ``eval.control --axes matched``, and every row again on axes matched
 without the true state, ``--axes actions``, with a verdict on the paper's claim that only the NVAE
 is P-controllable) and richer posteriors (diagonal, full, flow) on reacher3,
