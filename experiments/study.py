@@ -112,7 +112,7 @@ BASE_AXIS = {"panda_base3": "joint1"}  # environments whose claim is scored per 
 MATCHED = ["--eval_axes", "matched"]  # P control on the latent axes matched to the actions (eval.control)
 
 
-NO_WARMUP = ["--model.transition_warmup_steps", "0"]  # A, B, C trained from the first step, as in the paper
+NO_WARMUP = ["--model.transition_warmup_steps", "0"]  # A, B, C trained from the first step (the paper has no warm-up)
 
 
 # reacher2's recipe holds A, B, C for its whole run; full ones held would stay at the diagonal
@@ -126,7 +126,7 @@ def baseline_variants(nvae: str, full_warmup: tuple[str, ...] = ()) -> dict[str,
     with fixed and with full A, B, C (with ``full_warmup`` arguments), the VAE, VRNN and E2C, whose
     latent axes no action is tied to (so their P control acts on the axes matched to the actions),
     and the NVAE and Full-NVAE without the transition's warm-up (whose A, B, C learn from the first
-    step, as the paper's do)."""
+    step: the paper describes no warm-up)."""
     return {"nvae": nvae, "nvae_fixed": ["--model.transition", "fixed"],
             "nvae_full": ["--model.transition", "full", *full_warmup],
             "vae": ["--config", "configs/vae.yaml", *MATCHED], "vrnn": ["--config", "configs/vrnn.yaml", *MATCHED],
