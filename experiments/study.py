@@ -80,7 +80,7 @@ from experiments.seeds import (
 )
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
 from nvae.figures import side_by_side_figure
-from nvae.metrics import binned_scores, correlation_matrix
+from nvae.metrics import binned_scores, correlation_matrix, off_diagonal_share
 
 RESULTS_JSON, RESULTS_MD = "results.json", "RESULTS.md"
 PI_EVAL = "control_pi"  # the PI evaluation's folder under the run's eval/
@@ -232,6 +232,33 @@ def evaluate_p_on_action_axes(run: dict, out: Path) -> dict:
     metrics = control_again(out / run["run_dir"], run["env"], P_ACTIONS_EVAL, "p", "actions", oracle=False)
     return {**run, "p_actions": {**control_numbers(metrics), "axes": metrics["axes"],
                                  "seconds": round(time.perf_counter() - start, 1)}}
+
+
+def full_transition(arguments: list[str]) -> bool:
+    """Whether ``train.py`` arguments train the NVAE with full A, B, C (``--model.transition full``)."""
+    return any(a == "--model.transition" and b == "full" for a, b in zip(arguments, arguments[1:]))
+
+
+def evaluate_coupling(run: dict, out: Path) -> dict:
+    """How far a Full-NVAE's learned A, B, C are from diagonal: f_ψ of the run's best checkpoint
+    at each held-out latent mean of ``eval/latent_map/latents.npz``, at rest (v = 0, u = 0),
+    averaged over the states, and each average's :func:`nvae.metrics.off_diagonal_share` (C's
+    alone is square only where the latent has as many axes as the actions).
+
+    Returns:
+        The run with ``coupling``: the shares of ``"A"``, ``"B"`` and ``"C"`` (None for a C that
+        is not square), the average ``"C_matrix"`` as nested lists, and ``"seconds"``.
+    """
+    start, run_dir = time.perf_counter(), out / run["run_dir"]
+    model, environment, _ = load_model_and_env(best_checkpoint(run_dir))
+    environment.close()
+    x = torch.as_tensor(np.load(run_dir / "eval" / "latent_map" / "latents.npz")["latents"]).float()
+    with torch.no_grad():
+        mean = [c.mean(0) for c in model.transition.coefficients(x, torch.zeros_like(x), torch.zeros(len(x), model.action_dim))]
+    shares = {name: None if m.shape[0] != m.shape[1] else round(float(off_diagonal_share(m)), 4)
+              for name, m in zip("ABC", mean)}
+    return {**run, "coupling": {**shares, "C_matrix": [[round(float(c), 4) for c in row] for row in mean[2]],
+                                "seconds": round(time.perf_counter() - start, 1)}}
 
 
 def control_again(run_dir: Path, env: str, folder: str, controller: str, axes: str, oracle: bool) -> dict:
@@ -587,6 +614,7 @@ NUMBERS = {
     "P actions": Number("P success, axes matched to the actions",
                         lambda r: (r.get("p_actions") or {}).get("success_rate"), "percent"),
     "posterior correlation": Number("posterior correlation", lambda r: r.get("posterior_correlation")),
+    "C coupling": Number("off-diagonal share of the learned C", lambda r: (r.get("coupling") or {}).get("C")),
 }
 
 
@@ -670,13 +698,15 @@ COMPARISONS = (
         "to the actions by Hungarian matching of |r| between each action and the step of the latent means it is "
         "taken in, mu(I_t+1) - mu(I_t), on the same validation episodes, with the sign of that r. The NVAE rows "
         "are measured so too, to check that matching against the model's own axes (n/a where the run's "
-        "checkpoint was made on another machine and is not kept).",
+        "checkpoint was made on another machine and is not kept). Off-diagonal share of the learned C (the "
+        "Full-NVAE rows): sum |C_ij| over i != j over sum |C_ii| of f_psi's C averaged over the held-out latent "
+        "means at rest (v = 0, u = 0), 0 where C is diagonal (`evaluate_coupling`).",
         {"pointmass": baseline_variants("default"), "reacher2": baseline_variants("present", RELEASED_AT_200)},
         {"nvae": "NVAE (diagonal A, B, C)", "nvae_fixed": "NVAE, fixed A = 0, B = 0, C = 1",
          "nvae_full": "Full-NVAE (full A, B, C)", "vae": "VAE", "vrnn": "VRNN", "e2c": "E2C",
          "nvae_no_warmup": "NVAE, A, B, C learned from step 0",
          "nvae_full_no_warmup": "Full-NVAE, A, B, C learned from step 0"},
-        (*COMPARED[:6], "P actions", *COMPARED[6:]),
+        (*COMPARED[:6], "P actions", *COMPARED[6:], "C coupling"),
         "only the NVAE gives a latent space that is P-controllable from pixels (Jaques et al. 2021)",
         baselines_verdict),
     Comparison(
@@ -1085,6 +1115,9 @@ def main(argv: list[str] | None = None) -> dict:
         if (env, variant) in action_axes:
             add_evaluation(summary, key, out, "p_actions", "P on the axes matched to the actions",
                            evaluate_p_on_action_axes, f"[{count}/{len(plan)}]")
+        if (env, variant) in action_axes and full_transition(arguments):
+            add_evaluation(summary, key, out, "coupling", "the learned A, B, C's coupling", evaluate_coupling,
+                           f"[{count}/{len(plan)}]")
         if env in BASE_AXIS:
             add_evaluation(summary, key, out, "base_fold", "the base angle's fold", add_base_angle_fold,
                            f"[{count}/{len(plan)}]")

@@ -98,6 +98,29 @@ def mean_abs_correlation(covariance: Tensor) -> Tensor:
     return corr[..., i, j].abs().mean(-1).clamp_max(1.0).to(covariance.dtype)
 
 
+def off_diagonal_share(matrices: Tensor) -> Tensor:
+    """How far square matrices are from diagonal: the off-diagonal entries' share of the
+    diagonal's magnitude,
+
+        s = Σ_{i≠j} |M_ij| / Σ_i |M_ii|,
+
+    0 for a diagonal matrix (the NVAE's A, B, C, by construction); a Full-NVAE's learned C at
+    s ≪ 1 still drives each latent axis mostly by its own action.
+
+    Arguments:
+        matrices: ``(..., D, D)``.
+
+    Returns:
+        ``(...)`` shares ≥ 0: 0 for a zero matrix, inf where only the diagonal is 0.
+    """
+    if matrices.dim() < 2 or matrices.shape[-1] != matrices.shape[-2]:
+        raise ValueError(f"need square matrices (..., D, D), got shape {tuple(matrices.shape)}")
+    magnitude = matrices.double().abs()
+    diagonal = magnitude.diagonal(dim1=-2, dim2=-1).sum(-1)
+    off = magnitude.sum((-2, -1)) - diagonal
+    return torch.where(off > 0, off / diagonal, 0.0).to(matrices.dtype)
+
+
 def latent_axis_order(match: AxisMatch, latent_dim: int) -> list[int]:
     """Latent axes in the order of the true axes they are matched to, then the unmatched ones
     (the panel order of latent maps).

@@ -6,11 +6,12 @@ others), the observability of the posterior rows, the order of its runs, its one
 and every verdict rule on hand-made results."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
-from conftest import TINY_TRAIN_ARGS, error_line
+from conftest import TINY_TRAIN_ARGS, error_line, tiny_train_args
 
 from experiments import seeds as seeds_runner
 from experiments import study
@@ -185,6 +186,23 @@ def test_the_full_nvae_learns_its_a_b_c_on_every_baseline_environment(env, capsy
     config = yaml.safe_load(capsys.readouterr().out)
     model = config["model"]["init_args"]
     assert model["transition"] == "full" and model["transition_warmup_steps"] < config["trainer"]["max_steps"]
+
+
+def test_coupling_of_a_full_nvae_held_at_its_initial_a_b_c_is_none(tmp_path, no_evaluation):
+    """A Full-NVAE trained for fewer steps than its warm-up keeps f_ψ's initial A = 0, B = −d·I,
+    C = I: the coupling evaluation of its checkpoint finds no off-diagonal entry and C = I; only
+    runs of a full transition are evaluated so."""
+    import train
+
+    assert study.full_transition(study.variant_args("pointmass", "nvae_full"))
+    assert not study.full_transition(study.variant_args("pointmass", "nvae_fixed"))
+    cli = train.main([*tiny_train_args(tmp_path), "--model.transition", "full"])
+    run_dir = Path(cli.trainer.log_dir)
+    (run_dir / "eval" / "latent_map").mkdir(parents=True)
+    np.savez(run_dir / "eval" / "latent_map" / "latents.npz", latents=np.random.default_rng(0).normal(size=(64, 2)))
+    coupling = study.evaluate_coupling({"run_dir": str(run_dir.relative_to(tmp_path))}, tmp_path)["coupling"]
+    assert (coupling["A"], coupling["B"], coupling["C"]) == (0.0, 0.0, 0.0)
+    assert coupling["C_matrix"] == [[1.0, 0.0], [0.0, 1.0]]
 
 
 def test_unknown_environment_or_variant_is_a_one_line_error(capsys):

@@ -1,5 +1,5 @@
 """nvae.metrics on inputs with known answers: axis matching, affine R², correlations (also within
-a covariance), local smoothness (also binned along one true axis), reconstruction gain, the
+a covariance), how far a matrix is from diagonal, local smoothness (also binned along one true axis), reconstruction gain, the
 Jacobian spectrum."""
 
 import pytest
@@ -16,6 +16,7 @@ from nvae.metrics import (
     local_smoothness_per_state,
     match_axes,
     mean_abs_correlation,
+    off_diagonal_share,
     pearson_per_axis,
     reconstruction_gain,
 )
@@ -122,6 +123,20 @@ def test_jacobian_spectrum_rank_and_condition():
     spectrum = jacobian_spectrum(jac)
     assert spectrum.rank.tolist() == [3, 3, 2, 2]
     assert torch.isfinite(spectrum.condition[:2]).all() and torch.isinf(spectrum.condition[2:]).all()
+
+
+def test_off_diagonal_share_of_known_matrices():
+    """0 for a diagonal (or zero) matrix, Σ|off-diagonal| / Σ|diagonal| otherwise (signs ignored),
+    inf for an off-diagonal matrix, batched; a matrix that is not square is an error."""
+    diagonal = torch.diag(torch.tensor([0.4, -0.5]))
+    coupled = torch.tensor([[0.4, -0.1], [0.3, -0.5]])
+    assert off_diagonal_share(diagonal).item() == 0.0
+    assert off_diagonal_share(coupled).item() == pytest.approx(0.4 / 0.9)
+    assert off_diagonal_share(torch.stack([coupled, diagonal])).tolist() == pytest.approx([0.4 / 0.9, 0.0])
+    assert off_diagonal_share(torch.zeros(2, 2)).item() == 0.0
+    assert off_diagonal_share(torch.tensor([[0.0, 1.0], [0.0, 0.0]])).item() == float("inf")
+    with pytest.raises(ValueError, match="square"):
+        off_diagonal_share(torch.ones(2, 3))
 
 
 def test_mean_abs_correlation_of_known_covariances():
