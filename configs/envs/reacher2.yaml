@@ -8,8 +8,9 @@
 # from pixels 100%, elbow |r| 0.967-0.991, held-out reconstruction gain 0.821-0.835.
 # Why the present frame: the study's reacher2 rows (variants future and present, 3 seeds each,
 # otherwise these settings but the linear-stem refit; in the history of
-# results/study/results.json) gave the present frame the better latent on every seed:
-# elbow |r| 0.965-0.980 against 0.926-0.964, local smoothness 0.78-0.80 against 0.72-0.77, P control from pixels 96-100% against 98%. A likely reason, not tested: with A, B, C
+# results/study/results.json) gave the present frame the better latent on every seed: elbow
+# |r| 0.965-0.980 against 0.926-0.964, local smoothness 0.78-0.80 against 0.72-0.77, P control
+# from pixels 96-100% against 98%. A likely reason, not tested: with A, B, C
 # held, the future frame is decoded from the prior's prediction, so its image error reaches the
 # encoder through a fixed model of the motion, while the present frame's reaches it directly.
 # The table of the future frame, ablations included: results/reacher2_seeds_future.
