@@ -234,6 +234,18 @@ def evaluate_p_on_action_axes(run: dict, out: Path) -> dict:
                                  "seconds": round(time.perf_counter() - start, 1)}}
 
 
+def held_out_encoding(run_dir: Path) -> dict[str, torch.Tensor]:
+    """The held-out frames' latent means (``"latents"``) and, where kept, true states (``"states"``)
+    that the run's latent map encoded, from ``eval/latent_map/latents.npz``, as tensors."""
+    with np.load(run_dir / "eval" / "latent_map" / "latents.npz") as encoded:
+        return {name: torch.as_tensor(encoded[name]) for name in encoded.files}
+
+
+def base_index(env: str) -> int:
+    """The index of the environment's base joint (``BASE_AXIS``) in its true state."""
+    return list(env_class(env).state_names).index(BASE_AXIS[env])
+
+
 def full_transition(arguments: list[str]) -> bool:
     """Whether ``train.py`` arguments train the NVAE with full A, B, C (``--model.transition full``)."""
     return any(a == "--model.transition" and b == "full" for a, b in zip(arguments, arguments[1:]))
@@ -252,7 +264,9 @@ def evaluate_coupling(run: dict, out: Path) -> dict:
     start, run_dir = time.perf_counter(), out / run["run_dir"]
     model, environment, _ = load_model_and_env(best_checkpoint(run_dir))
     environment.close()
-    x = torch.as_tensor(np.load(run_dir / "eval" / "latent_map" / "latents.npz")["latents"]).float()
+    if getattr(model.transition, "mode", None) != "full":
+        raise ValueError(f"{run_dir}: the coupling of A, B, C is measured on a full transition only")
+    x = held_out_encoding(run_dir)["latents"].float()
     with torch.no_grad():
         mean = [c.mean(0) for c in model.transition.coefficients(x, torch.zeros_like(x), torch.zeros(len(x), model.action_dim))]
     shares = {name: None if m.shape[0] != m.shape[1] else round(float(off_diagonal_share(m)), 4)
@@ -288,12 +302,10 @@ def base_angle_bins(run_dir: Path, env: str) -> dict:
         ``{"axis", "edges", "counts", "smoothness", "pearson" (per bin, per true axis)}`` as plain
         lists, None for a bin without a score.
     """
-    cls, axis = env_class(env), BASE_AXIS[env]
-    index = list(cls.state_names).index(axis)
-    latent_map = run_dir / "eval" / "latent_map"
-    encoded = np.load(latent_map / "latents.npz")
-    k = json.loads((latent_map / "metrics.json").read_text())["local_smoothness_k"]
-    binned = binned_scores(torch.as_tensor(encoded["latents"]), torch.as_tensor(encoded["states"]), index,
+    cls, axis, index = env_class(env), BASE_AXIS[env], base_index(env)
+    encoded = held_out_encoding(run_dir)
+    k = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())["local_smoothness_k"]
+    binned = binned_scores(encoded["latents"], encoded["states"], index,
                            float(cls.state_low[index]), float(cls.state_high[index]), int(BASE_BINS.value), k)
 
     def plain(values: torch.Tensor) -> list:
@@ -313,11 +325,10 @@ def base_angle_fold(run_dir: Path, env: str) -> dict:
     Returns:
         ``{"axis", "abs_r" (with q), "abs_r_magnitude" (with |q|)}``.
     """
-    axis = BASE_AXIS[env]
-    encoded = np.load(run_dir / "eval" / "latent_map" / "latents.npz")
-    angle = torch.as_tensor(encoded["states"])[:, list(env_class(env).state_names).index(axis)]
-    best = correlation_matrix(torch.as_tensor(encoded["latents"]), torch.stack([angle, angle.abs()], 1)).abs().amax(0)
-    return {"axis": axis, "abs_r": round(float(best[0]), 4), "abs_r_magnitude": round(float(best[1]), 4)}
+    encoded = held_out_encoding(run_dir)
+    angle = encoded["states"][:, base_index(env)]
+    best = correlation_matrix(encoded["latents"], torch.stack([angle, angle.abs()], 1)).abs().amax(0)
+    return {"axis": BASE_AXIS[env], "abs_r": round(float(best[0]), 4), "abs_r_magnitude": round(float(best[1]), 4)}
 
 
 def add_base_angle_fold(run: dict, out: Path) -> dict:

@@ -205,6 +205,12 @@ def test_coupling_of_a_full_nvae_held_at_its_initial_a_b_c_is_none(tmp_path, no_
     assert coupling["C_matrix"] == [[1.0, 0.0], [0.0, 1.0]]
 
 
+def test_coupling_of_a_diagonal_transition_is_refused(tiny_run):
+    """The coupling is measured on full A, B, C only: a diagonal transition's f_ψ gives vectors."""
+    with pytest.raises(ValueError, match="full transition only"):
+        study.evaluate_coupling({"run_dir": tiny_run.name}, tiny_run.parent)
+
+
 def test_unknown_environment_or_variant_is_a_one_line_error(capsys):
     line = error_line(study.main, ["--envs", "pointmass", "reacher9", "--report"], capsys)
     assert "unknown environment 'reacher9'" in line and "pointmass_gravity" in line and "panda_base_elbow" in line
