@@ -39,7 +39,6 @@ import re
 import sys
 import warnings
 from pathlib import Path
-from typing import Literal
 
 import torch
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
@@ -49,6 +48,7 @@ from data_gen import SequenceDataModule
 from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_dt, data_image_size
 from data_gen.dataset import read_meta
 from data_gen.registry import DMC_PREFIX, ENVS, file_name
+from data_gen.rollout import Axes
 from models import LatentModel, decoder_refit, model_classes
 from models.guards import CollapseMonitor, NumericalGuard
 from models.resume import LastCheckpoint, RNGState, prepare_fit
@@ -204,7 +204,7 @@ class TrainCLI(LightningCLI):
         parser.add_lightning_class_args(CollapseMonitor, "collapse")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
         parser.add_argument("--eval_horizon", type=int, default=100, help="control steps per episode evaluated after fit")
-        parser.add_argument("--eval_axes", type=Literal["model", "matched", "actions"], default="model",
+        parser.add_argument("--eval_axes", type=Axes, default="model",
                             help="latent axis of each action in the control evaluated after fit: the model's own "
                                  "(axis i drives action i, the NVAE's), or matched to the actions on the true states "
                                  "(matched) or on the actions alone (actions) of the validation episodes (VAE, VRNN, "

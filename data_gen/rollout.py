@@ -34,7 +34,7 @@ metrics and figures; :func:`quick_control` is the file-free check run during tra
 """
 
 import math
-from typing import Protocol
+from typing import Literal, Protocol, get_args
 
 import numpy as np
 import torch
@@ -51,7 +51,8 @@ from nvae.figures import rollout_frame
 
 # which latent axis drives each action: the model's own, or matched to the actions on the validation
 # episodes' true states or on their actions alone (eval.control.control_axes)
-AXES = ("model", "matched", "actions")
+Axes = Literal["model", "matched", "actions"]
+AXES = get_args(Axes)
 PAPER_GAINS = {"kp": 8.0, "ki": 2.0, "kd": 0.5}  # Jaques et al. 2021, here per latent width (module doc)
 WIDTH_PER_STD = 2.0 * math.sqrt(3.0)  # width of a uniform distribution in standard deviations
 STEADY_STATE_FRACTION = 0.1

@@ -4,7 +4,6 @@ closed-loop control success.
 Drawn in callbacks, not inside the models, and only at validation.
 """
 
-from typing import Literal
 
 import lightning as L
 import numpy as np
@@ -12,7 +11,7 @@ import torch
 from torch import Tensor
 
 from data_gen import make_env
-from data_gen.rollout import AXES, quick_control
+from data_gen.rollout import AXES, Axes, quick_control
 from nvae.encoding import encode_frames
 from nvae.figures import latent_map_figure
 from nvae.images import pixels_to_tensor
@@ -100,7 +99,7 @@ class ControlLogger(L.Callback):
     """
 
     def __init__(self, episodes: int = 4, horizon_seconds: float = 15.0, kp: float = 8.0, tolerance: float = 0.05,
-                 seed: int = 0, axes: Literal["model", "matched", "actions"] = "model"):
+                 seed: int = 0, axes: Axes = "model"):
         if axes not in AXES:
             raise ValueError(f"unknown axes {axes!r}; valid: {', '.join(AXES)}")
         self.episodes, self.horizon_seconds, self.kp, self.tolerance, self.seed, self.axes = (
