@@ -63,7 +63,7 @@ from PIL import Image
 from benchmarks.machine import machine
 from data_gen.datamodule import data_dt
 from data_gen.registry import env_class
-from data_gen.rollout import PAPER_GAINS
+from data_gen.rollout import PAPER_GAINS, Axes
 from eval.common import load_model_and_env, save_figure, validation_episodes
 from eval.control import run_control
 from eval.observability import run_observability
@@ -212,8 +212,7 @@ def evaluate_pi(run_dir: Path, env: str) -> tuple[dict, dict]:
     Returns:
         ``(pi, oracle)``: the :func:`control_numbers` of each (the oracle's with its ``kind``).
     """
-    axes = yaml.safe_load((run_dir / "config.yaml").read_text()).get("eval_axes", "model")
-    metrics = control_again(run_dir, env, PI_EVAL, "pi", axes, oracle=True)
+    metrics = control_again(run_dir, env, PI_EVAL, "pi", None, oracle=True)
     oracle = metrics["oracle"]
     return control_numbers(metrics), {"kind": oracle["oracle_kind"], **control_numbers(oracle)}
 
@@ -275,13 +274,15 @@ def evaluate_coupling(run: dict, out: Path) -> dict:
                                 "seconds": round(time.perf_counter() - start, 1)}}
 
 
-def control_again(run_dir: Path, env: str, folder: str, controller: str, axes: str, oracle: bool) -> dict:
+def control_again(run_dir: Path, env: str, folder: str, controller: str, axes: Axes | None, oracle: bool) -> dict:
     """:func:`eval.control.run_control` of the run's best checkpoint with ``controller`` (the
-    paper's gains) on ``axes``, over the episodes, horizon, tolerance and seed of ``train.py``'s
-    P evaluation, into ``run_dir/eval/FOLDER``; returns its metrics. Matched axes are matched on
-    the validation episodes recorded again (the study removes each run's dataset; they are the
-    same episodes, :func:`eval.common.validation_episodes`)."""
+    paper's gains) on ``axes`` (None: those of ``train.py``'s P evaluation, ``--eval_axes``), over
+    the episodes, horizon, tolerance and seed of that evaluation, into ``run_dir/eval/FOLDER``;
+    returns its metrics. Matched axes are matched on the validation episodes recorded again (the
+    study removes each run's dataset; they are the same episodes,
+    :func:`eval.common.validation_episodes`)."""
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
+    axes = config.get("eval_axes", "model") if axes is None else axes
     model, environment, data_hparams = load_model_and_env(best_checkpoint(run_dir))
     try:
         validation = validation_episodes(environment, data_hparams) if axes != "model" else None
