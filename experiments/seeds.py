@@ -182,6 +182,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
     seconds = time.perf_counter() - start
     shutil.rmtree(cache, ignore_errors=True)  # hundreds of MB; the seed regenerates it
     figures = copy_figures(run_dir / "eval", FIGURES, out, figure_prefix(name, seed))
+    precision = yaml.safe_load((run_dir / "config.yaml").read_text())["trainer"]["precision"]
     latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
     control = json.loads((run_dir / "eval" / "control" / "metrics.json").read_text())
     curves = {tag: scalar_curve(run_dir, tag) for tag in CURVES}
@@ -194,6 +195,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "env_settings": settings,
         "wall_seconds": round(seconds, 1),
         "machine": machine(),
+        "precision": precision,
         "optimizer_steps": steps,
         "frames_per_step": frames_per_step(run_dir),
         "state_names": latent_map["state_names"],
@@ -222,10 +224,16 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
     }
 
 
+def ran_on(run: dict) -> str:
+    """The machine a run trained on, in words, with its ``--trainer.precision`` where recorded."""
+    return run["machine"] + (f", {run['precision']} precision" if run.get("precision") else "")
+
+
 def machine_marks(runs: list[dict]) -> tuple[str, dict[str, str]]:
-    """The machines the runs ran on, in words, and the mark each run's wall time carries: none
-    where there is one machine, else ``" [i]"``, the machine's number in order of first finish."""
-    used = list(dict.fromkeys(r["machine"] for r in sorted(runs, key=lambda r: r["finished"])))
+    """The machines (:func:`ran_on`) the runs ran on, in words, and the mark each run's wall time
+    carries: none where there is one, else ``" [i]"``, the machine's number in order of first
+    finish."""
+    used = list(dict.fromkeys(ran_on(r) for r in sorted(runs, key=lambda r: r["finished"])))
     if len(used) == 1:
         return used[0], {used[0]: ""}
     words = "; ".join(f"[{i}] {name}" for i, name in enumerate(used, 1))
@@ -248,7 +256,7 @@ def table(runs: list[dict], unit: str, marks: dict[str, str]) -> str:
             error += f" (end effector {r['ee_final_error_median_m'] * 1000:.1f} mm)"
         prediction = "n/a" if r["prediction_gain"] is None else f"{r['prediction_gain']:.3f}"
         lines.append(
-            f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min{marks[r['machine']]} | {r['optimizer_steps']} | {controllable_label(r)} | "
+            f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min{marks[ran_on(r)]} | {r['optimizer_steps']} | {controllable_label(r)} | "
             + " | ".join(f"{p:.3f}" for p in r["pearson"])
             + f" | {r['r2']:.3f} | {r['local_smoothness']:.3f} | {r['reconstruction_gain']:.3f} | {prediction} | "
             f"{r['success_rate']:.0%} of {r['episodes']} | {error} |"

@@ -76,6 +76,7 @@ from experiments.seeds import (
     figure_prefix,
     finished_run,
     machine_marks,
+    ran_on,
     run_seed,
 )
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
@@ -1018,7 +1019,7 @@ def markdown(summary: dict) -> str:
         "| environment | variant | seed | Δt | wall time | finished | steps | \\|r\\| per axis | affine R² | smoothness | "
         "reconstruction gain | P | PI | oracle | figures |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-        *(run_row(r, marks[r["machine"]]) for r in ordered),
+        *(run_row(r, marks[ran_on(r)]) for r in ordered),
         "",
     ]
     lines += [line for comparison in COMPARISONS for line in comparison_section(comparison, runs)]

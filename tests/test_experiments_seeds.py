@@ -6,6 +6,7 @@ import json
 import pytest
 from conftest import TINY_TRAIN_ARGS
 
+import train
 from experiments import seeds
 
 
@@ -30,6 +31,8 @@ def test_wall_times_are_marked_with_their_machine_only_where_runs_used_more_than
     assert seeds.machine_marks(runs[1:]) == ("A", {"A": ""})
     words, marks = seeds.machine_marks(runs)
     assert marks == {"A": " [1]", "B": " [2]"} and words.startswith("[1] A; [2] B")
+    runs.append({"machine": "A", "precision": "bf16-mixed", "finished": "2026-04"})
+    assert seeds.machine_marks(runs)[1] == {"A": " [1]", "B": " [2]", "A, bf16-mixed precision": " [3]"}
 
 
 def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
@@ -44,7 +47,8 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     assert run["steady_state_error"] >= 0 and len(run["final_bias"]) == 2
     assert not (tmp_path / "cache-default-0").exists()
     table = (tmp_path / "results.md").read_text()
-    assert "| default | 0 |" in table and f"Measured on {run['machine']}, runs" in table
+    assert run["precision"] == train.default_precision()
+    assert "| default | 0 |" in table and f"Measured on {run['machine']}, {run['precision']} precision, runs" in table
 
     def no_training(*args):
         raise AssertionError("a finished run was run again")
