@@ -155,6 +155,11 @@ def error_text(value: float, unit: str) -> str:
     return f"{value:.2g} {unit}" if value != 0 and float(shown) == 0 else f"{shown} {unit}"
 
 
+def training_precision(run_dir: Path) -> str:
+    """The ``--trainer.precision`` the run in ``run_dir`` trained with, from its config.yaml."""
+    return yaml.safe_load((run_dir / "config.yaml").read_text())["trainer"]["precision"]
+
+
 def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -> dict:
     """Run ``train.py`` for one seed from an empty dataset cache; return its timing and metrics."""
     out.mkdir(parents=True, exist_ok=True)
@@ -182,7 +187,6 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
     seconds = time.perf_counter() - start
     shutil.rmtree(cache, ignore_errors=True)  # hundreds of MB; the seed regenerates it
     figures = copy_figures(run_dir / "eval", FIGURES, out, figure_prefix(name, seed))
-    precision = yaml.safe_load((run_dir / "config.yaml").read_text())["trainer"]["precision"]
     latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
     control = json.loads((run_dir / "eval" / "control" / "metrics.json").read_text())
     curves = {tag: scalar_curve(run_dir, tag) for tag in CURVES}
@@ -195,7 +199,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "env_settings": settings,
         "wall_seconds": round(seconds, 1),
         "machine": machine(),
-        "precision": precision,
+        "precision": training_precision(run_dir),
         "optimizer_steps": steps,
         "frames_per_step": frames_per_step(run_dir),
         "state_names": latent_map["state_names"],

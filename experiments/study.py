@@ -78,6 +78,7 @@ from experiments.seeds import (
     machine_marks,
     ran_on,
     run_seed,
+    training_precision,
 )
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
 from nvae.figures import side_by_side_figure
@@ -1076,6 +1077,16 @@ def requested_rows(comparisons: list[Comparison], variants: list[str] | None) ->
             for env, named in comparison.variants.items() for variant in named if variant in (variants or [])}
 
 
+def add_precision(summary: dict, key: str, out: Path) -> None:
+    """Add the training precision (:func:`experiments.seeds.training_precision`) to the run ``key``
+    of ``summary`` where it lacks it (a run recorded before the field was) and its run directory
+    is here, and write the results."""
+    run = summary["runs"][key]
+    if "precision" not in run and (out / run["run_dir"] / "config.yaml").is_file():
+        run["precision"] = training_precision(out / run["run_dir"])
+        write(summary, out)
+
+
 def add_evaluation(summary: dict, key: str, out: Path, field: str, label: str,
                    evaluate: Callable[[dict, Path], dict], progress: str) -> None:
     """Add ``field`` to the run ``key`` of ``summary`` where it lacks it, by ``evaluate(run, out)``
@@ -1125,6 +1136,7 @@ def main(argv: list[str] | None = None) -> dict:
             summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments)
             write(summary, out)
             print(f"[{count}/{len(plan)}] {progress_line(key, summary['runs'][key])}", flush=True)
+        add_precision(summary, key, out)
         if (env, variant) in action_axes:
             add_evaluation(summary, key, out, "p_actions", "P on the axes matched to the actions",
                            evaluate_p_on_action_axes, f"[{count}/{len(plan)}]")

@@ -47,10 +47,12 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(study, "run_study_seed", no_training)
     recorded = json.loads((tmp_path / "results.json").read_text())
     del recorded["runs"]["panda_base3/default/seed0"]["base_fold"]  # as a run made before the fold was measured
+    precision = recorded["runs"]["pointmass/default/seed0"].pop("precision")  # or the precision recorded
     (tmp_path / "results.json").write_text(json.dumps(recorded))
     again = study.main(["--envs", "pointmass", "panda_base3", "--out", str(tmp_path), *TINY_STUDY_ARGS])
     assert "[1/2] pointmass/default/seed0: done, skipped" in capsys.readouterr().out
     assert again["runs"]["panda_base3/default/seed0"]["base_fold"] == fold  # measured again from its run directory
+    assert again["runs"]["pointmass/default/seed0"]["precision"] == precision
     with pytest.raises(SystemExit, match="another --out"):
         study.main(["--envs", "pointmass", "--out", str(tmp_path), "--seeds", "0", "--trainer.max_steps", "2"])
     (tmp_path / "RESULTS.md").unlink()
