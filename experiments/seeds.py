@@ -229,8 +229,10 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
 
 
 def ran_on(run: dict) -> str:
-    """The machine a run trained on, in words, with its ``--trainer.precision`` where recorded."""
-    return run["machine"] + (f", {run['precision']} precision" if run.get("precision") else "")
+    """The machine a run trained on, in words, with its ``--trainer.precision`` (runs recorded
+    before it was kept say so)."""
+    precision = f"{run['precision']} precision" if run.get("precision") else "precision not recorded"
+    return f"{run['machine']}, {precision}"
 
 
 def machine_marks(runs: list[dict]) -> tuple[str, dict[str, str]]:

@@ -28,11 +28,14 @@ def test_errors_are_in_the_state_unit_and_small_ones_are_not_shown_as_zero():
 def test_wall_times_are_marked_with_their_machine_only_where_runs_used_more_than_one():
     runs = [{"machine": "B", "finished": "2026-02"}, {"machine": "A", "finished": "2026-01"},
             {"machine": "A", "finished": "2026-03"}]
-    assert seeds.machine_marks(runs[1:]) == ("A", {"A": ""})
+    unknown = {"A": "A, precision not recorded", "B": "B, precision not recorded"}
+    assert seeds.machine_marks(runs[1:]) == (unknown["A"], {unknown["A"]: ""})
     words, marks = seeds.machine_marks(runs)
-    assert marks == {"A": " [1]", "B": " [2]"} and words.startswith("[1] A; [2] B")
+    assert marks == {unknown["A"]: " [1]", unknown["B"]: " [2]"}
+    assert words.startswith(f"[1] {unknown['A']}; [2] {unknown['B']}")
     runs.append({"machine": "A", "precision": "bf16-mixed", "finished": "2026-04"})
-    assert seeds.machine_marks(runs)[1] == {"A": " [1]", "B": " [2]", "A, bf16-mixed precision": " [3]"}
+    assert seeds.machine_marks(runs)[1] == {unknown["A"]: " [1]", unknown["B"]: " [2]",
+                                            "A, bf16-mixed precision": " [3]"}
 
 
 def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
