@@ -7,12 +7,14 @@
 # step turns a joint by 0.5 rad, so any goal is at most 11 steps away). On 3 seeds: P control
 # from pixels 100%, elbow |r| 0.967-0.991, held-out reconstruction gain 0.821-0.835.
 # Why the present frame: the study's reacher2 rows (variants future and present, 3 seeds each,
-# otherwise these settings but the linear-stem refit; in the history of
-# results/study/results.json) gave the present frame the better latent on every seed: elbow
-# |r| 0.965-0.980 against 0.926-0.964, local smoothness 0.78-0.80 against 0.72-0.77, P control
-# from pixels 96-100% against 98%. A likely reason, not tested: with A, B, C
-# held, the future frame is decoded from the prior's prediction, so its image error reaches the
-# encoder through a fixed model of the motion, while the present frame's reaches it directly.
+# these settings; results/study/RESULTS.md) put the two frames within a seed's spread: P control
+# from pixels 100% on every seed against 98%, 100%, 100%, local smoothness 0.83-0.84 against
+# 0.81-0.83, elbow |r| 0.990, 0.967, 0.991 against 0.992, 0.991, 0.956. With the random walk and
+# the linear-stem refit (in the history of results/study/results.json) the present frame gave the
+# better latent on every seed: elbow |r| 0.965-0.980 against 0.926-0.964. A likely reason, not
+# tested: with A, B, C held, the future frame is decoded from the prior's prediction, so its image
+# error reaches the encoder through a fixed model of the motion, while the present frame's reaches
+# it directly.
 # The table of the future frame, ablations included: results/reacher2_seeds_future.
 # Why uniform actions (data.actions): the random walk's persistent pushes leave 43-55% of the
 # frames within 5% of a joint limit (python -m experiments.state_coverage), uniform actions
