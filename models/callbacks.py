@@ -4,7 +4,6 @@ closed-loop control success.
 Drawn in callbacks, not inside the models, and only at validation.
 """
 
-
 import lightning as L
 import numpy as np
 import torch
