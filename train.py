@@ -29,7 +29,7 @@ same run directory so that the TensorBoard curves continue:
     python train.py fit ... --checkpoint.every_n_minutes 10        # or every 10 minutes of training
 
 Multi-process training is Lightning's: ``--trainer.devices N --trainer.num_nodes M --trainer.strategy
-ddp``; bf16 mixed precision where the hardware has bf16 arithmetic (:func:`default_precision`),
+ddp``; bf16 mixed precision where the hardware has bf16 arithmetic (:func:`models.precision.default_precision`),
 ``--trainer.precision 32-true`` for fp32. Training stops on a non-finite loss or
 gradient; ``--collapse.*`` tunes the posterior-collapse warning. Bad input gives a one-line
 ``error: ...`` and exit status 2 (``NVAE_TRACEBACK=1`` for the traceback).
@@ -44,25 +44,16 @@ import torch
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 from lightning.pytorch.utilities.exceptions import MisconfigurationException
 
+from controllers.axes import Axes
 from data_gen import SequenceDataModule
 from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_dt, data_image_size
 from data_gen.dataset import read_meta
-from data_gen.registry import DMC_PREFIX, ENVS, file_name
-from data_gen.rollout import Axes
+from data_gen.registry import env_config
 from models import LatentModel, decoder_refit, model_classes
 from models.guards import CollapseMonitor, NumericalGuard
+from models.precision import default_precision
 from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
-
-def default_precision() -> str:
-    """``"bf16-mixed"`` where the device training runs on computes in bf16 natively (a CUDA GPU
-    that supports it, else a CPU with AMX tiles or AVX-512 BF16, through oneDNN), else
-    ``"32-true"``; ``--trainer.precision`` overrides it."""
-    if torch.cuda.is_available():
-        return "bf16-mixed" if torch.cuda.is_bf16_supported() else "32-true"
-    native = [getattr(torch.cpu, name, lambda: False)() for name in ("_is_amx_tile_supported", "_is_avx512_bf16_supported")]
-    return "bf16-mixed" if any(native) else "32-true"
-
 
 TRAINER_DEFAULTS = {
     "precision": default_precision(),
@@ -92,9 +83,6 @@ CALLBACK_DEFAULTS = [
 
 
 PLUGINS_DEFAULT = [{"class_path": "models.resume.AtomicCheckpointIO"}]
-
-ENV_CONFIGS = Path(__file__).resolve().parent / "configs" / "envs"
-
 
 def data_option(args: list[str], key: str) -> str | None:
     """The last value of ``--data.KEY`` on a command line, else of ``data.KEY`` in its last
@@ -132,16 +120,6 @@ def env_of(args: list[str]) -> str | None:
         return read_meta(path).get("env")
     except UserError:
         return None
-
-
-def env_config(env: str | None) -> Path | None:
-    """The settings file of an environment: ``configs/envs/NAME.yaml`` for a built-in name,
-    ``configs/envs/dmc_DOMAIN.yaml`` for ``dmc:DOMAIN``; None for ``package.module:Class`` (pass
-    your own with ``--config``), for no environment, and where the file does not exist."""
-    if env is None or not (env in ENVS or env.startswith(DMC_PREFIX)):
-        return None
-    path = ENV_CONFIGS / f"{file_name(env)}.yaml"
-    return path if path.is_file() else None
 
 
 def with_env_config(args: list[str]) -> list[str]:
@@ -204,6 +182,9 @@ class TrainCLI(LightningCLI):
         parser.add_lightning_class_args(CollapseMonitor, "collapse")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
         parser.add_argument("--eval_horizon", type=int, default=100, help="control steps per episode evaluated after fit")
+        parser.add_argument("--eval_seed", type=int, default=0,
+                            help="seed of the start/goal pairs (and of the latent width's states) of the control "
+                                 "evaluated after fit; the training-time check (ControlLogger) keeps its own seed")
         parser.add_argument("--eval_axes", type=Axes, default="model",
                             help="latent axis of each action in the control evaluated after fit: the model's own "
                                  "(axis i drives action i, the NVAE's), or matched to the actions on the true states "
@@ -254,9 +235,12 @@ class TrainCLI(LightningCLI):
                                              device=self.trainer.strategy.root_device, precision=self.trainer.precision,
                                              lr=config.decoder_refit_lr, stem_hidden=config.decoder_refit_stem_hidden,
                                              frames=config.decoder_refit_frames)
+            # a record written before "kept" existed always kept the refit decoder
+            refit_gain = record.get("val_reconstruction_gain_refit", record["val_reconstruction_gain_after"])
             print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
-                  f"{record['val_reconstruction_gain_before']:.3f} -> {record['val_reconstruction_gain_after']:.3f}")
-        report_run(self.trainer, config.eval_episodes, config.eval_horizon, config.eval_axes)
+                  f"{record['val_reconstruction_gain_before']:.3f} (trained) vs {refit_gain:.3f} (refit): "
+                  f"kept the {record.get('kept', 'refit')} decoder")
+        report_run(self.trainer, config.eval_episodes, config.eval_horizon, config.eval_axes, config.eval_seed)
 
 
 def check_refit_arguments(config) -> None:

@@ -7,7 +7,7 @@ One control step from pixels is: render the camera image, encode it (x_t = E[q(x
 compute the PID action, and step the physics for one Δt. For each environment, measured in one
 run on the same model and the same states:
 
-* ``pipeline``: steps/s of :func:`data_gen.rollout.run_episode` as ``eval.control`` runs it
+* ``pipeline``: steps/s of :func:`controllers.episode.run_episode` as ``eval.control`` runs it
   (torchrl environment, P control from pixels; no GIF);
 * each with every ``--threads`` count of torch threads (one image per encoder call: on a busy
   2-core machine one thread was much faster than two);
@@ -30,10 +30,11 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from data_gen.rollout import PAPER_GAINS, LatentPID, latent_width, run_episode  # noqa: E402
+from controllers.episode import run_episode  # noqa: E402
+from controllers.latent import PAPER_GAINS, LatentPID, latent_width  # noqa: E402
+from controllers.laws import PIDController  # noqa: E402
 from eval.common import load_for_cli, writable_dir  # noqa: E402
 from benchmarks.machine import machine, write_results  # noqa: E402
-from nvae.control import PIDController  # noqa: E402
 from nvae.encoding import encode_pixels, torch_threads  # noqa: E402
 from nvae.errors import OneLineArgumentParser, exit_on_user_error  # noqa: E402
 
@@ -78,7 +79,7 @@ def time_parts(model, env, steps: int, seed: int = 0) -> dict:
 
 
 def pipeline_steps_per_s(model, env, steps: int, seed: int = 0) -> float:
-    """Control steps/s of ``data_gen.rollout.run_episode`` (P control from pixels, one episode)."""
+    """Control steps/s of ``controllers.episode.run_episode`` (P control from pixels, one episode)."""
     rng = np.random.default_rng(seed)
     policy = LatentPID(model, PIDController(PAPER_GAINS["kp"], dt=env.dt), latent_width(model, env, rng, 16))
     start, goal = env.sample_state(rng), env.sample_state(rng)

@@ -87,8 +87,10 @@ def conv_rate(layers: list[tuple[nn.Module, torch.Size]], dtype: str, repeats: i
     return flops / seconds / 1e9
 
 
-def peak_rates(model: nn.Module, batch: dict[str, torch.Tensor], repeats: int = 5) -> dict[str, dict[str, float]]:
-    """``{dtype: {"matmul": GFLOP/s, "conv": GFLOP/s}}`` for fp32 and bf16."""
+def peak_rates(model: nn.Module, batch: dict[str, torch.Tensor], repeats: int = 5,
+               matmul_size: int = 2048) -> dict[str, dict[str, float]]:
+    """``{dtype: {"matmul": GFLOP/s, "conv": GFLOP/s}}`` for fp32 and bf16, the matrix product of
+    side ``matmul_size`` (on a CPU without bf16 arithmetic, bf16 is emulated: minutes at 2048)."""
     layers = conv_layers(model, batch)
-    return {dtype: {"matmul": matmul_rate(dtype, repeats=repeats), "conv": conv_rate(layers, dtype, repeats)}
+    return {dtype: {"matmul": matmul_rate(dtype, matmul_size, repeats), "conv": conv_rate(layers, dtype, repeats)}
             for dtype in DTYPES}

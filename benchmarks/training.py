@@ -8,7 +8,7 @@ Measured side by side in one run, in this process, alternating ``--repeats`` tim
   once from the episodes in RAM, then ``loss_terms`` → weighted sum → ``backward`` → Adam step,
   in fp32;
 * ``bare_default``: the same loop in ``--precision`` (default: ``train.py``'s, see
-  :func:`train.default_precision`; bf16-mixed runs it under ``torch.autocast``), the floor the
+  :func:`models.precision.default_precision`; bf16-mixed runs it under ``torch.autocast``), the floor the
   pipeline can reach;
 * ``pipeline``: ``Trainer.fit`` of the same model on the :class:`data_gen.SequenceDataModule`
   (shuffled ``DataLoader`` with ``--num-workers`` workers, data loading included) in
@@ -48,8 +48,8 @@ from benchmarks.machine import StealMeter, machine, steal_text, write_results
 from benchmarks.peak import peak_rates, step_flops
 from models import NVAE
 from models.guards import CollapseMonitor, NumericalGuard
+from models.precision import default_precision
 from models.resume import LastCheckpoint, RNGState
-from train import default_precision
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -161,6 +161,8 @@ def parse_args(argv: list[str] | None, timed_steps: int = 100, repeats: int = 5)
     parser.add_argument("--warmup", type=int, default=10)
     parser.add_argument("--timed-steps", type=int, default=timed_steps)
     parser.add_argument("--repeats", type=int, default=repeats)
+    parser.add_argument("--peak-matmul-size", type=int, default=2048,
+                        help="side of the matrix product that measures the peak rate (default: 2048)")
     parser.add_argument("--root", default="data", help="dataset cache")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "benchmarks")
     return parser.parse_args(argv)
@@ -195,7 +197,7 @@ def main(argv: list[str] | None = None) -> dict:
         return [p[clock] / b[clock] for p, b in zip(measured["pipeline"], measured[over])]
 
     flops = step_flops(build_model(args).train(), batches[0])
-    peaks = peak_rates(build_model(args), batches[0])
+    peaks = peak_rates(build_model(args), batches[0], matmul_size=args.peak_matmul_size)
     dtype = "bf16" if args.precision == "bf16-mixed" else "fp32"
     achieved = {name: best[name] / images(args) * flops / 1e9 for name in ("bare", "bare_default", "pipeline")}
 

@@ -2,11 +2,13 @@
 
     python -m data_gen --env NAME --episodes N --steps T --seed S --out DIR
         [--workers W] [--shard i/n] [--image-size 64] [--actions random_walk|uniform]
-        [--chunk-episodes 8]
+        [--chunk-episodes 8] [--camera NAME]
 
 NAME is a built-in environment (``pointmass``, ``reacher2``, ...), ``dmc:DOMAIN`` (a dm_control
 suite domain, ``data_gen.dmc``) or ``package.module:Class`` (your own ``MujocoEnv`` subclass,
-``docs/own_robot.md``); see ``data_gen.registry``.
+``docs/own_robot.md``); see ``data_gen.registry``. ``--camera NAME`` renders from another camera
+than the environment's own: one of its MJCF or a pose of ``configs/cameras/ENV.yaml``
+(``data_gen.cameras``).
 
 ``--workers W`` renders in W processes (this one and W - 1 forked workers). A killed run
 leaves ``DIR.partial/``, never ``DIR``: the same command again continues from the finished
@@ -52,6 +54,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                         help="random action scheme (see data_gen.policies)")
     parser.add_argument("--chunk-episodes", type=int, default=8,
                         help="episodes per atomically written chunk (same for every shard)")
+    parser.add_argument("--camera", default=None, metavar="NAME",
+                        help="render from this camera: one of the MJCF's or of configs/cameras/ENV.yaml "
+                             "(default: the environment's own)")
     args = parser.parse_args(argv)
     try:
         import_path(args.env)  # the form only: a module:Class is imported by generate_dataset
@@ -76,7 +81,7 @@ def main(argv: list[str] | None = None) -> None:
 
     out = generate_dataset(args.env, args.episodes, args.steps, args.seed, args.out,
                            workers=args.workers, image_size=args.image_size, actions=args.actions,
-                           shard=args.shard, chunk_episodes=args.chunk_episodes)
+                           shard=args.shard, chunk_episodes=args.chunk_episodes, camera=args.camera)
     seconds = time.perf_counter() - start
     if out == args.out:
         frames = args.episodes * (args.steps + 1)

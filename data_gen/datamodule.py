@@ -27,19 +27,19 @@ from torch.utils.data import DataLoader, Dataset
 
 from data_gen.dataset import dataset_name, load_dataset
 from data_gen.recording import generate_dataset
-from data_gen.registry import env_class
+from data_gen.registry import env_class, make_env
 from nvae.errors import UserError
 
 DEFAULT_ENV = "pointmass"
 
 
 def dataset_directory(root: str | Path, env: str | None, episodes: int, steps: int, seed: int, image_size: int,
-                      actions: str = "random_walk", path: str | Path | None = None) -> Path:
+                      actions: str = "random_walk", path: str | Path | None = None, camera: str | None = None) -> Path:
     """The directory of the dataset a :class:`SequenceDataModule` of these arguments reads:
     ``path`` where given, else the cached ``root/dataset_name(...)`` (env default ``pointmass``)."""
     if path is not None:
         return Path(path)
-    return Path(root) / dataset_name(env or DEFAULT_ENV, episodes, steps, seed, image_size, actions)
+    return Path(root) / dataset_name(env or DEFAULT_ENV, episodes, steps, seed, image_size, actions, camera)
 
 
 def validation_count(val_fraction: float, episodes: int) -> int:
@@ -69,12 +69,14 @@ def data_image_size(image_size: int, path: str | None) -> int:
     return int(checked_meta(path)["image_size"]) if path is not None else image_size
 
 
-def check_cached_dataset(path: str | Path, env: str) -> None:
+def check_cached_dataset(path: str | Path, env: str, camera: str | None = None) -> None:
     """Raise a UserError if the cached dataset at ``path`` was recorded with another Δt, other
     state names or another state box than the environment ``env`` has now (its name holds
-    none of them, so a changed environment would otherwise train on stale frames)."""
+    none of them, so a changed environment would otherwise train on stale frames), or from
+    another camera than ``camera`` (None: the environment's own) or another pose of it."""
     meta, now = checked_meta(path), env_class(env)
     remedy = "delete that directory to record it again"
+    check_camera(meta, env, camera, f"the cached dataset {path}", remedy)
     recorded_dt, dt = float(meta["dt"]), data_dt(env)
     if not math.isclose(recorded_dt, dt, rel_tol=1e-6):
         raise UserError(f"the cached dataset {path} was recorded at dt = {recorded_dt:g} s, but {env} now steps "
@@ -86,6 +88,21 @@ def check_cached_dataset(path: str | Path, env: str) -> None:
         if not np.allclose(meta[key], getattr(now, key), rtol=1e-6, atol=1e-9):
             raise UserError(f"the cached dataset {path} was recorded with {key} {meta[key]}, but {env} now has "
                             f"{np.asarray(getattr(now, key)).tolist()}; {remedy}")
+
+
+def check_camera(meta: dict, env: str, camera: str | None, dataset: str, remedy: str) -> None:
+    """Raise a UserError if the frames of ``dataset`` (its ``meta``) were rendered from another
+    camera of ``env`` than ``camera`` (None: the environment's own; a dataset that records no
+    camera was rendered by it), or from another pose of a free camera than its file holds now."""
+    own, probe = make_env(env), make_env(env, camera=camera)
+    recorded, expected, pose = meta.get("camera", own.camera), probe.camera, probe.camera_pose
+    own.close()
+    probe.close()
+    if recorded != expected:
+        raise UserError(f"{dataset} was rendered from the camera {recorded!r}, this run's is {expected!r}; {remedy}")
+    if pose is not None and meta.get("camera_pose") != pose.as_dict():
+        raise UserError(f"{dataset} was rendered from the camera {recorded!r} at {meta.get('camera_pose')}, its "
+                        f"camera file now holds {pose.as_dict()}; {remedy}")
 
 
 def checked_meta(path: str | Path) -> dict:
@@ -152,8 +169,8 @@ class SequenceDataModule(LightningDataModule):
     With ``path``, nothing is generated: the dataset there (written by ``python -m data_gen``
     or from your own recordings, format in ``data_gen.dataset``) is checked as a generated one
     is, and its ``meta.json`` gives the environment (None where it names none), the image size,
-    the episode count and length, the seed and the action scheme, which replace the arguments
-    of those names in this module's hyper-parameters (and so in the checkpoints).
+    the episode count and length, the seed, the action scheme and the camera, which replace the
+    arguments of those names in this module's hyper-parameters (and so in the checkpoints).
 
     Arguments:
         env: the environment: a built-in name, ``dmc:DOMAIN`` or ``package.module:Class`` (see
@@ -164,6 +181,10 @@ class SequenceDataModule(LightningDataModule):
         seed: dataset seed.
         actions: random action scheme of the recorded episodes (see ``data_gen.policies``).
         image_size: side of the square images in pixels.
+        camera: the camera that renders the frames: a camera of the environment's MJCF or a
+            pose of its camera file ``configs/cameras/ENV.yaml`` (``data_gen.cameras``); None:
+            the environment's own. Part of the cached dataset's name (a dataset rendered from
+            another camera is never reused); with ``path``, the dataset's own.
         seq_len: transitions per training window L (a window has L+1 frames, L actions).
         batch_size: windows per batch B.
         val_fraction: fraction of whole episodes held out for validation (rounded up).
@@ -189,6 +210,7 @@ class SequenceDataModule(LightningDataModule):
         seed: int = 0,
         actions: Literal["random_walk", "uniform"] = "random_walk",
         image_size: int = 64,
+        camera: str | None = None,
         seq_len: int = 10,
         batch_size: int = 32,
         val_fraction: float = 0.05,
@@ -210,13 +232,18 @@ class SequenceDataModule(LightningDataModule):
             raise UserError(f"--data.val_fraction must be in [0, 1), got {val_fraction}")
         if path is None:
             env = env or DEFAULT_ENV
+            if camera is not None:
+                make_env(env, camera=camera).close()  # an unknown camera fails here, listing the cameras
         else:  # the dataset's own values, recorded below by save_hyperparameters (it reads these locals)
             meta = checked_meta(path)  # setup verifies the checksums too
             if env is not None and env != meta.get("env"):
                 raise UserError(f"--data.env {env} differs from the env of the dataset {path} "
                                 f"({meta.get('env')}); leave --data.env out with --data.path")
+            if camera is not None and camera != meta.get("camera"):
+                raise UserError(f"--data.camera {camera} differs from the camera of the dataset {path} "
+                                f"({meta.get('camera')}); leave --data.camera out with --data.path")
             env, image_size, episodes, steps = meta.get("env"), meta["image_size"], meta["episodes"], meta["steps"]
-            seed, actions = meta.get("seed"), meta.get("actions")
+            seed, actions, camera = meta.get("seed"), meta.get("actions"), meta.get("camera")
         self.save_hyperparameters()
         self.meta: dict | None = None
         self._train: TensorDict | None = None
@@ -226,7 +253,8 @@ class SequenceDataModule(LightningDataModule):
     def path(self) -> Path:
         """Directory of the dataset: ``path`` where given, else the cached one under ``root``."""
         h = self.hparams
-        return dataset_directory(h.root, h.env, h.episodes, h.steps, h.seed, h.image_size, h.actions, h.path)
+        return dataset_directory(h.root, h.env, h.episodes, h.steps, h.seed, h.image_size, h.actions, h.path,
+                                 h.camera)
 
     def prepare_data(self) -> None:
         """Generate the dataset unless it is already cached or given as ``path`` (an interrupted
@@ -235,13 +263,13 @@ class SequenceDataModule(LightningDataModule):
         if h.path is not None:
             return
         if self.path.exists():
-            check_cached_dataset(self.path, h.env)
+            check_cached_dataset(self.path, h.env, h.camera)
             print(f"Reusing dataset {self.path}")
             return
         print(f"Generating dataset {self.path} ({h.episodes} episodes x {h.steps} steps)")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         generate_dataset(h.env, h.episodes, h.steps, h.seed, self.path,
-                         workers=h.workers, image_size=h.image_size, actions=h.actions)
+                         workers=h.workers, image_size=h.image_size, actions=h.actions, camera=h.camera)
 
     def setup(self, stage: str | None = None) -> None:
         """Open (and check) the dataset, load it into RAM unless ``in_memory=False``, and

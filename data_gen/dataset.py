@@ -14,7 +14,10 @@ Format (``format_version`` 2). A finished dataset is a directory ``DIR/`` holdin
     while recording, C), ``arrays`` (for each array below: ``shape``, ``dtype`` and
     ``sha256``, a list with one hex digest per chunk: of the raw C-order bytes of episodes
     kC .. min((k+1)C, N) - 1), ``created`` (ISO 8601 UTC) and ``generation_seconds``
-    (of the run that assembled it); articulated (joint-space) environments add
+    (of the run that assembled it), ``camera`` (the name of the camera that rendered the
+    frames; absent from datasets recorded before it was recorded: the environment's own) and,
+    for a free camera of ``configs/cameras`` (``data_gen.cameras``), ``camera_pose`` (its
+    azimuth, elevation, distance, lookat); articulated (joint-space) environments add
     ``end_effectors`` (the E MJCF site names, usually one);
 * ``DIR/data/KEY.npy``: one NumPy ``.npy`` file per array, read memory-mapped:
     ``pixels`` uint8   (N, T+1, H, W, 3)  camera image of frame t
@@ -45,7 +48,8 @@ Writing (``data_gen.recording``, ``data_gen.chunks``). Episodes are recorded in 
 episodes (chunk k holds episodes kC .. min((k+1)C, N) - 1) into ``DIR.partial/``:
 
 * ``DIR.partial/plan.json``: the arguments that fix the data (env, episodes, steps, seed,
-  image size, action scheme, C); a later run with other arguments is refused;
+  image size, action scheme, C, and a camera where one is given, with a free camera's pose); a
+  later run with other arguments is refused;
 * ``DIR.partial/chunks/KKKKKK/``: ``pixels.npy``, ``state.npy``, ``action.npy`` of one chunk
   and ``chunk.json`` (its episode range, the sha256 of each array's raw bytes, the same
   digests ``meta.json`` lists for that chunk, and the id of the process that recorded it). A chunk is written to
@@ -85,10 +89,13 @@ REQUIRED_META = ("format_version", "dt", "image_size", "state_names", "state_low
 CHUNK_KEYS = ("pixels", "state", "action")  # recorded per chunk; ee_pos is derived from state
 
 
-def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int, actions: str = "random_walk") -> str:
+def dataset_name(env: str, episodes: int, steps: int, seed: int, image_size: int, actions: str = "random_walk",
+                 camera: str | None = None) -> str:
     """Stable cache directory name, e.g. ``pointmass-e1000-t30-s0-64px-random_walk`` (a ``:`` in
-    the environment's name becomes ``_``: ``dmc_point_mass-e1000-...``)."""
-    return f"{file_name(env)}-e{episodes}-t{steps}-s{seed}-{image_size}px-{actions}"
+    the environment's name becomes ``_``: ``dmc_point_mass-e1000-...``), with ``-camera_NAME``
+    appended for a ``camera`` other than the environment's own (None)."""
+    name = f"{file_name(env)}-e{episodes}-t{steps}-s{seed}-{image_size}px-{actions}"
+    return name if camera is None else f"{name}-camera_{camera}"
 
 
 def load_dataset(path: str | Path, verify: bool = True) -> tuple[TensorDict, dict]:

@@ -13,6 +13,7 @@ Keys (one environment, no batch dimension):
 """
 
 import abc
+from collections.abc import Mapping
 from pathlib import Path
 
 import mujoco
@@ -21,6 +22,9 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
+
+from data_gen.cameras import CameraPose
+from nvae.errors import UserError
 
 
 class MujocoEnv(EnvBase):
@@ -40,7 +44,8 @@ class MujocoEnv(EnvBase):
         assets: files the text includes or loads (meshes, textures, ``<include>`` files), by
             the name it uses for them, e.g. ``{"./common/materials.xml": b"<mujoco>..."}``.
         image_size: side H = W of the rendered square image, in pixels.
-        camera: name of the MJCF camera that renders observations.
+        camera: name of the MJCF camera that renders observations (:meth:`set_camera` picks
+            another, or a free camera of ``data_gen.cameras``).
         frame_skip: physics steps per action, ``dt = frame_skip * model.opt.timestep``; None
             takes the class's ``default_frame_skip``.
         seed: seed of the environment's numpy Generator (initial states); None = entropy.
@@ -82,7 +87,8 @@ class MujocoEnv(EnvBase):
         self._scratch = mujoco.MjData(self._model)  # for render_state, leaves the episode alone
         self._renderer: mujoco.Renderer | None = None
         self._image_size = image_size
-        self._camera = camera
+        self._camera_pose: CameraPose | None = None
+        self.set_camera(camera)
         self._frame_skip = frame_skip
         self._rng = np.random.default_rng(seed)
         if self._model.nu != len(self.action_names):
@@ -144,6 +150,57 @@ class MujocoEnv(EnvBase):
     def action_high(self) -> np.ndarray:
         """Upper bound of every action component, float32 (A,)."""
         return np.ones(len(self.action_names), dtype=np.float32)
+
+    @property
+    def camera(self) -> str:
+        """Name of the camera that renders observations ("" for an unnamed free camera)."""
+        return self._camera
+
+    @property
+    def camera_pose(self) -> CameraPose | None:
+        """The free camera's pose (``data_gen.cameras``); None for a camera of the MJCF."""
+        return self._camera_pose
+
+    @property
+    def model_cameras(self) -> tuple[str, ...]:
+        """Names of the MJCF model's cameras."""
+        return tuple(self._model.camera(i).name for i in range(self._model.ncam))
+
+    def set_camera(self, camera: str | CameraPose, poses: Mapping[str, CameraPose] | None = None,
+                   source: str = "the camera file") -> None:
+        """Render observations from ``camera`` from now on.
+
+        Arguments:
+            camera: the name of a camera of the MJCF model or of one of ``poses``, or a free
+                camera's pose itself (unnamed).
+            poses: named free cameras (``data_gen.cameras.load_cameras``), none by default.
+            source: where ``poses`` come from, for the error message.
+
+        Raises:
+            UserError: (one line) ``camera`` names neither an MJCF camera nor one of ``poses``
+            (the message lists both), or both.
+        """
+        poses = poses or {}
+        if isinstance(camera, CameraPose):
+            self._camera, self._camera_pose = "", camera
+            return
+        in_model = camera in self.model_cameras
+        if in_model == (camera in poses):
+            listed = f"its MJCF cameras: {', '.join(self.model_cameras) or 'none'}; " + (
+                f"{source}: {', '.join(poses)}" if poses else f"no named poses in {source}")
+            problem = "names both an MJCF camera and a pose of" if in_model else "is no camera of"
+            raise UserError(f"camera {camera!r} {problem} {type(self).__name__} ({listed})")
+        self._camera, self._camera_pose = camera, None if in_model else poses[camera]
+
+    def camera_frame(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, float]:
+        """The rendering camera at ``data`` (after ``mj_forward``): its position ``(3,)`` and
+        orientation ``(3, 3)`` in world coordinates (columns: image right, image up, backward;
+        as ``cam_xpos``, ``cam_xmat``) and its vertical field of view in degrees."""
+        if self._camera_pose is not None:
+            return (*self._camera_pose.frame(), float(self._model.vis.global_.fovy))
+        camera = self._model.camera(self._camera).id
+        return (data.cam_xpos[camera].copy(), data.cam_xmat[camera].reshape(3, 3).copy(),
+                float(self._model.cam_fovy[camera]))
 
     def sample_state(self, rng: np.random.Generator | None = None) -> np.ndarray:
         """A state drawn uniformly from the box [state_low, state_high].
@@ -238,7 +295,8 @@ class MujocoEnv(EnvBase):
                 raise RuntimeError(f"cannot create an OpenGL context ({err}); headless machines "
                                    "need MUJOCO_GL=egl set before mujoco is imported (import "
                                    "data_gen before torchrl.envs)") from err
-        self._renderer.update_scene(data, camera=self._camera)
+        camera = self._camera if self._camera_pose is None else self._camera_pose.mjv()
+        self._renderer.update_scene(data, camera=camera)
         return self._renderer.render().copy()
 
     def _make_specs(self) -> None:

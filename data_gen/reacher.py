@@ -11,14 +11,14 @@ u_i·δ_i, δ_i the full-action step, and P control from pixels with gain Kp per
 converges without overshoot for Kp·δ_i/R_i ≤ 1, oscillates while it decays below 2, and not at
 all beyond. With the paper's Kp = 8, that bounds a full-action step by an eighth of each joint's
 range. From below, the latent needs motion to learn from: the point mass moves 7% of its box per
-step, and reacher2 at Δt = 0.1 s, 1.8% of its shoulder's range (about 1 px at the fingertip),
-lost its elbow on every seed. The Newtonian prior's initial velocity decay per step,
-1 − Δt·d, is set to 0.5 (the point mass's and reacher2's, where both learn) by the damping d of
-``configs/envs``.
+step, and reacher2 at Δt = 0.1 s moved 1.8% of its shoulder's range (about 1 px at the
+fingertip), too little to learn its elbow from (docs/notes/2026-12-lab-notebook.md, "reacher2").
+The Newtonian prior's initial velocity decay per step, 1 − Δt·d, is set to 0.5 (the point
+mass's and reacher2's) by the damping d of ``configs/envs``.
 
-* reacher2: 0.5 s (50 physics steps), measured (docs/results.md, "reacher2"): 0.5 rad per
-  full-torque step, 9% of the shoulder's 320° and 18% of the elbow's 160° (Kp·δ/R = 1.4: P
-  overshoots and settles; 98% of 50 pairs on 3 seeds), decay 0.5 at d = 1/s.
+* reacher2: 0.5 s (50 physics steps): 0.5 rad per full-torque step, 9% of the shoulder's 320°
+  and 18% of the elbow's 160° (Kp·δ/R = 1.4 on the elbow: P overshoots, then settles), decay 0.5
+  at d = 1/s. What P control from pixels reaches with it: results/reacher2_seeds/results.md.
 * reacher3: 0.25 s: 0.25 rad, 13% of the elbow's and the wrist's 110° and 4.5% of the shoulder's
   (at 0.5 s, Kp·δ/R = 2.1 on the elbow and the wrist: P cannot converge there).
 * double reacher: 0.2 s: 0.2 rad, 13% of the shoulder's 90° and 10% of the elbow's 120°.

@@ -98,6 +98,7 @@ def generate_dataset(
     actions: str = "random_walk",
     shard: tuple[int, int] | None = None,
     chunk_episodes: int = CHUNK_EPISODES,
+    camera: str | None = None,
 ) -> Path:
     """Record ``episodes`` episodes of ``steps`` random actions into ``out``, resuming the
     chunks already in ``out.partial`` (see the module docstring).
@@ -117,22 +118,26 @@ def generate_dataset(
         shard: ``(i, n)``: record only shard i of n (None: all chunks).
         chunk_episodes: episodes per chunk C (part of the plan: every run and shard of one
             dataset must use the same).
+        camera: the camera that renders the frames, an MJCF camera or a pose of the
+            environment's camera file (``data_gen.cameras``); None: the environment's own.
+            ``meta.json`` records the camera's name (and a free camera's pose).
 
     Returns:
         ``out`` once the dataset is complete; ``out.partial`` when this shard is done but
         other shards' chunks are still missing.
 
     Raises:
-        UserError: unknown ``env`` or scheme, non-positive counts, a bad shard, ``out``
+        UserError: unknown ``env``, scheme or camera, non-positive counts, a bad shard, ``out``
         exists already, or ``out.partial`` holds a dataset with other arguments.
     """
     out = Path(out)
     _check_arguments(env, actions, shard, out, episodes=episodes, steps=steps, workers=workers,
                      image_size=image_size, chunk_episodes=chunk_episodes)
+    view = {} if camera is None else {"camera": camera, **_camera_pose(env, camera)}
     start = time.perf_counter()
     plan = {"format_version": FORMAT_VERSION, "env": env, "episodes": episodes, "steps": steps,
             "seed": seed, "image_size": image_size, "actions": actions,
-            "chunk_episodes": chunk_episodes}
+            "chunk_episodes": chunk_episodes, **view}
     partial = partial_dir(out)
     chunks_dir = open_partial(partial, plan, out)
     n_chunks = math.ceil(episodes / chunk_episodes)
@@ -140,7 +145,7 @@ def generate_dataset(
                                                        (shard[0] + 1) * n_chunks // shard[1])
     done = verified_chunks(chunks_dir, plan)
     todo = [k for k in mine if k not in done]
-    probe = make_env(env, image_size=image_size)
+    probe = make_env(env, image_size=image_size, camera=camera)
     bar = tqdm(total=sum(chunk_range(plan, k)[1] for k in mine), unit="ep", disable=not progress,
                desc=f"{env} episodes" + (f" (shard {shard[0]}/{shard[1]})" if shard else ""))
     bar.update(sum(chunk_range(plan, k)[1] for k in mine if k in done))
@@ -165,6 +170,20 @@ def generate_dataset(
         if (out / "meta.json").exists():  # a concurrent shard assembled it (and took the chunks)
             return out
         raise
+
+
+def _camera_pose(env: str, camera: str) -> dict:
+    """``{"camera_pose": ...}`` for a free camera of the environment's camera file, part of the
+    plan (a resumed run whose file holds another pose is refused); {} for an MJCF camera.
+
+    Raises:
+        UserError: ``camera`` is no camera of ``env`` (the message lists them), checked before
+        anything is written.
+    """
+    probe = make_env(env, camera=camera)
+    pose = probe.camera_pose
+    probe.close()
+    return {} if pose is None else {"camera_pose": pose.as_dict()}
 
 
 def _check_arguments(env: str, actions: str, shard: tuple[int, int] | None, out: Path,
@@ -297,7 +316,8 @@ def _record_next_chunk() -> int:
     state = _worker_state
     try:
         if "env" not in state:
-            state["env"] = make_env(state["plan"]["env"], image_size=state["plan"]["image_size"])
+            plan = state["plan"]
+            state["env"] = make_env(plan["env"], image_size=plan["image_size"], camera=plan.get("camera"))
         chunk = _take(state["todo"], state["taken"])
         return 0 if chunk is None else _record_chunk(state["env"], state["plan"], chunk,
                                                      state["chunks_dir"])
@@ -359,7 +379,10 @@ def _metadata(plan: dict, probe: MujocoEnv) -> dict:
         "actions": plan["actions"],
         "action_scheme": scheme_description(plan["actions"]),
         "chunk_episodes": plan["chunk_episodes"],
+        "camera": probe.camera,
     }
+    if probe.camera_pose is not None:
+        meta["camera_pose"] = probe.camera_pose.as_dict()
     if _end_effectors(probe):
         meta["end_effectors"] = list(_end_effectors(probe))
     return meta

@@ -18,6 +18,7 @@ from the checkpoint alone (a user's module must be importable there too).
 from __future__ import annotations
 
 import importlib
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nvae.errors import UserError
@@ -40,6 +41,7 @@ ENVS: dict[str, str] = {
 }
 
 DMC_PREFIX = "dmc:"
+ENV_CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "envs"  # per-environment settings
 DMC_DOMAINS: dict[str, str] = {
     "point_mass": "data_gen.dmc:PointMassDmcEnv",
     "reacher": "data_gen.dmc:ReacherDmcEnv",
@@ -111,11 +113,13 @@ def env_class(name: str) -> type[MujocoEnv]:
     return cls
 
 
-def make_env(name: str, **kwargs) -> MujocoEnv:
+def make_env(name: str, camera: str | None = None, **kwargs) -> MujocoEnv:
     """Construct the environment that ``name`` names.
 
     Arguments:
         name: a built-in name, ``dmc:DOMAIN`` or ``package.module:Class``.
+        camera: the camera that renders observations: a camera of the environment's MJCF or a
+            pose of its camera file (``data_gen.cameras``); None: the environment's own.
         **kwargs: constructor arguments (e.g. ``image_size``, ``seed``).
 
     Returns:
@@ -123,11 +127,31 @@ def make_env(name: str, **kwargs) -> MujocoEnv:
 
     Raises:
         UnknownEnvError: ``name`` names no environment (see :func:`env_class`).
+        UserError: ``camera`` names no camera of the environment (the message lists them).
     """
-    return env_class(name)(**kwargs)
+    env = env_class(name)(**kwargs)
+    if camera is not None:
+        from data_gen.cameras import camera_file, load_cameras
+
+        try:
+            env.set_camera(camera, load_cameras(name), str(camera_file(name)))
+        except Exception:
+            env.close()
+            raise
+    return env
 
 
 def file_name(name: str) -> str:
     """``name`` as part of a file or directory name: ``dmc:point_mass`` -> ``dmc_point_mass``,
     ``my_robots.arm:ArmEnv`` -> ``my_robots.arm_ArmEnv``; built-in names are unchanged."""
     return name.replace(":", "_")
+
+
+def env_config(env: str | None) -> Path | None:
+    """The settings file of an environment: ``configs/envs/NAME.yaml`` for a built-in name,
+    ``configs/envs/dmc_DOMAIN.yaml`` for ``dmc:DOMAIN``; None for ``package.module:Class`` (pass
+    your own with ``--config``), for no environment, and where the file does not exist."""
+    if env is None or not (env in ENVS or env.startswith(DMC_PREFIX)):
+        return None
+    path = ENV_CONFIGS / f"{file_name(env)}.yaml"
+    return path if path.is_file() else None

@@ -5,7 +5,7 @@ import json
 import math
 import tempfile
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 import torch
@@ -13,6 +13,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 from torch import Tensor, nn
 
+from controllers.axes import Episodes
 from data_gen import make_env
 from data_gen.datamodule import dataset_directory, validation_count
 from data_gen.dataset import load_dataset
@@ -33,7 +34,8 @@ def load_model_and_env(checkpoint: Path, device: str = "cpu", env: str | None = 
             model's number of actions.
 
     Returns:
-        ``(model, env, data_hparams)``; the env renders images of the training size, and is
+        ``(model, env, data_hparams)``; the env renders images of the training size from the
+        training camera (``--data.camera``; in another ``env``, that env's own camera), and is
         None where neither ``env`` nor the checkpoint names one (a model trained on recordings
         made without a simulator, ``--data.path``); ``data_hparams`` are the DataModule's
         hyper-parameters as the checkpoint records them (``data_hparams["env"]`` names the
@@ -46,7 +48,8 @@ def load_model_and_env(checkpoint: Path, device: str = "cpu", env: str | None = 
     if name is None:
         return model, None, data_hparams
     try:
-        made = env_at_dt(name, model.dt, image_size=data_hparams.get("image_size", model.image_size))
+        camera = data_hparams.get("camera") if name == data_hparams["env"] else None
+        made = env_at_dt(name, model.dt, image_size=data_hparams.get("image_size", model.image_size), camera=camera)
     except ValueError as error:
         if env is not None:
             raise UserError(f"--data.env {env}: {' '.join(str(error).split())}") from None
@@ -98,7 +101,7 @@ def training_dataset(data_hparams: dict) -> Path:
     dataset under ``--data.root`` (see :class:`data_gen.datamodule.SequenceDataModule`)."""
     h = data_hparams
     return dataset_directory(h.get("root", "data"), h["env"], h["episodes"], h["steps"], h["seed"], h["image_size"],
-                             h.get("actions", "random_walk"), h.get("path"))
+                             h.get("actions", "random_walk"), h.get("path"), h.get("camera"))
 
 
 def to_jsonable(value: Any) -> Any:
@@ -118,9 +121,31 @@ def write_json(data: dict, path: Path) -> Path:
     return path
 
 
+MAX_FIGURE_SIDE = 1400  # px, the longest side of a saved figure (results/README.md: what is committed)
+PALETTE_COLOURS = 128  # of a saved PNG: a dense latent map of seven joints stays under 300 KB
+
+
 def save_figure(fig: Figure, path: Path, dpi: int = 120) -> Path:
-    """Save a figure as an image file; returns ``path``."""
-    fig.savefig(path, dpi=dpi)
+    """Save a figure at ``dpi``, lowered where its longest side would exceed
+    :data:`MAX_FIGURE_SIDE` pixels; a PNG is then stored in a palette of :data:`PALETTE_COLOURS`
+    (:func:`compact_png`). Returns ``path``."""
+    fig.savefig(path, dpi=min(dpi, MAX_FIGURE_SIDE / max(fig.get_size_inches())))
+    if Path(path).suffix.lower() == ".png":
+        compact_png(path)
+    return path
+
+
+def compact_png(path: Path, max_side: int = MAX_FIGURE_SIDE) -> Path:
+    """Rewrite a PNG at most ``max_side`` pixels on its longest side (downscaled with a Lanczos
+    filter where larger) in a palette of :data:`PALETTE_COLOURS` colours (median cut, no
+    dithering), which the flat colours, lines and scatter points of a plot keep; returns ``path``."""
+    with Image.open(path) as image:
+        image = image.convert("RGB")
+    scale = max_side / max(image.size)
+    if scale < 1:
+        image = image.resize((round(image.width * scale), round(image.height * scale)), Image.Resampling.LANCZOS)
+    palette = image.quantize(colors=PALETTE_COLOURS, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    palette.save(path, optimize=True)
     return path
 
 
@@ -149,22 +174,6 @@ def heldout_episodes(env: MujocoEnv, episodes: int, steps: int, actions: str = "
 
     recorded = [record_episode(env, seed, k, steps, actions) for k in range(episodes)]
     return {key: torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state", "action")}
-
-
-class Episodes(NamedTuple):
-    """Recorded episodes with their true states and actions, and where they come from.
-
-    Attributes:
-        pixels: uint8 ``(N, T+1, H, W, 3)``.
-        state: ``(N, T+1, S)``.
-        action: ``(N, T, A)``, action t taken between frames t and t+1.
-        source: where they come from, in words.
-    """
-
-    pixels: Tensor
-    state: Tensor
-    action: Tensor
-    source: str
 
 
 def validation_episodes(env: MujocoEnv, data_hparams: dict) -> Episodes:

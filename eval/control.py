@@ -5,41 +5,27 @@
         [--seed 0] [--no-oracle] [--oracle-terms p|pi|pd|pid] [--oracle-space auto|task|joint]
         [--device cpu] [--tensorboard RUN_DIR] [--no-gif] [--data.env NAME]
 
-Runs ``--episodes`` episodes of :mod:`data_gen.rollout` from uniform random start/goal pairs
-(reproducible from the seed): PID from pixels on e_t = (x_goal − x_t) / w_x, the error in
-latent workspace widths, with the paper's gains in those units (the control law and the
-gains' units are documented there).
+Runs ``--episodes`` episodes of :func:`controllers.episode.run_episode` from uniform random
+start/goal pairs (reproducible from the seed): PID from pixels on e_t = (x_goal − x_t) / w_x, the
+error in latent workspace widths, with the paper's gains in those units
+(:mod:`controllers.latent` documents the law and the gains' units).
 
-Which latent axis drives which action (:func:`control_axes`, recorded as ``axes`` in the JSON):
-``--axes model`` (the default) drives action a from latent axis a, as the NVAE's diagonal C
-ties them (latent_dim must equal the number of actions). ``--axes matched`` is for models
-without a Newtonian latent (VAE, VRNN, E2C), whose latent axes no action is tied to: the same law
-acts on the latent axes matched to the actions, by the Hungarian method on |r| between the
-latent means and the true states of the checkpoint's validation episodes, with the sign of the
-matched correlation. It reads the true state (of the validation frames, not during control),
-which the record says (``uses_true_state``); latent_dim ≥ the number of actions. ``--axes actions``
-matches without the true state, on the validation episodes' images and actions alone: each
-action with the latent axis whose step it moves most consistently, with the sign of that
-correlation.
+Which latent axis drives which action (:func:`controllers.axes.control_axes`, recorded as ``axes``
+in the JSON): ``--axes model`` (the default) drives action a from latent axis a, as the NVAE's
+diagonal C ties them (latent_dim must equal the number of actions). ``--axes matched`` is for
+models without a Newtonian latent (VAE, VRNN, E2C): the same law acts on the latent axes matched
+to the actions on the true states of the checkpoint's validation episodes, which the record says
+(``uses_true_state``). ``--axes actions`` matches without the true state, on the validation
+episodes' images and actions alone.
 
 ``--controller oracle`` (and, unless ``--no-oracle``, an oracle run beside every model run, on
-the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state instead:
+the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state instead
+(:mod:`controllers.oracle`): PID on the true-state error for the point mass and fetch, task-space
+resolved motion rate control for arms (``--oracle-space joint``: the joint-space PID on arms as
+well); ``ee_final_error_*`` reports the end-effector error beside the joint-state
+``final_error_*``.
 
-* point mass, fetch (no kinematic chain): the same PID law on the true-state error in widths
-  of the state box, e_t = (s_goal − s_t) / (high − low), terms from ``--oracle-terms``;
-* arms (reachers, Pandas): task-space resolved motion rate control (Liégeois; study seed 003),
-  θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ, see :func:`nvae.control.resolved_motion_rate`, with J the
-  pytorch-kinematics Jacobian of the end effectors, tracking the end-effector path of the
-  joint-space line from start to goal, with g = ½ ‖θ − θ_ref‖² the distance to that line's
-  current point and α = 0.5 / Δt (:class:`eval.oracle.ResolvedMotionRateOracle`; regulating straight at the goal, ẋ ∝ x_goal − x,
-  pinned reacher2 at its joint limits in 2 of 10 episodes); θ̇ is turned into actions by the
-  joints' measured speed per unit action and clipped. With g = distance to mid-range instead,
-  redundant arms (reacher3, Panda) reached the goal's end-effector position but not its joint
-  angles (reacher3 40%, Panda 0% of 10); ``ee_final_error_*`` reports the end-effector error
-  beside the joint-state ``final_error_*``. ``--oracle-space joint`` uses the joint-space PID
-  on arms as well.
-
-Writes ``metrics.json`` (the summary of :func:`data_gen.rollout.summarise`: ``success_rate``
+Writes ``metrics.json`` (the summary of :func:`controllers.episode.summarise`: ``success_rate``
 (‖s_T − s_goal‖₂ < tolerance × the largest side of the state box), ``final_error_mean`` /
 ``_median`` / ``_p90``, ``steady_state_error`` (mean over episodes of the mean error over the
 last 10% of the horizon), ``within_tolerance_pct`` (% of steps 1..T inside the tolerance),
@@ -52,13 +38,16 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch import Tensor, nn
+from torch import nn
 from tqdm import tqdm
 
+from controllers.axes import AXES, Episodes, control_axes
+from controllers.episode import control_task, run_episode, summarise
+from controllers.latent import PAPER_GAINS, LatentPID
+from controllers.laws import PIDController
+from controllers.oracle import make_oracle
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.rollout import AXES, PAPER_GAINS, LatentPID, control_task, driven_state_axes, run_episode, summarise
 from eval.common import (
-    Episodes,
     base_parser,
     load_for_cli,
     log_to_tensorboard,
@@ -73,17 +62,12 @@ from eval.common import (
     writable_dir,
     write_json,
 )
-from eval.latent_map import sample_columns
-from eval.oracle import make_oracle
-from nvae.control import PIDController
-from nvae.encoding import encode_frames, torch_threads
+from nvae.encoding import torch_threads
 from nvae.errors import UserError, exit_on_user_error
 from nvae.figures import errors_figure, trajectories_figure
-from nvae.metrics import correlation_matrix, match_axes
 
 PID_TERMS = ("p", "pi", "pd", "pid")
 CONTROLLERS = (*PID_TERMS, "oracle")
-MATCHING_FRAMES = 4096  # at most this many validation frames, evenly spaced, are matched
 SHOWN_EPISODES = 5
 
 
@@ -103,96 +87,6 @@ def check_gains(controller: str, kp: float, ki: float, kd: float) -> dict[str, f
         if term[1] not in controller and gain != 0:
             raise UserError(f"controller {controller!r} has no {term[1].upper()} term, but {term}={gain}")
     return gains
-
-
-def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validation: Episodes | None = None
-                 ) -> tuple[Tensor, Tensor, dict]:
-    """The latent axis and the sign that drive each action, and their record for ``metrics.json``.
-
-    ``"model"``: action a is driven by latent axis a with sign +1 (the NVAE's diagonal C ties
-    them); needs latent_dim = A.
-
-    ``"matched"``: each action a drives one state axis σ(a) in the direction d_a = ±1
-    (:func:`data_gen.rollout.driven_state_axes`, which refuses an environment whose actions do
-    not drive the state axes one-to-one). The latent means of at most :data:`MATCHING_FRAMES`
-    frames of ``validation`` (evenly spaced) are correlated with their true states
-    (:func:`nvae.metrics.correlation_matrix`), latent axes are assigned to the driven state axes
-    by the Hungarian method on |r| (:func:`nvae.metrics.match_axes`), and action a is driven by
-    the latent axis ℓ(a) matched to σ(a) with sign sign(r_ℓ(a)σ(a)) · d_a. This uses the true
-    state of the validation frames (the record says so); needs latent_dim ≥ A.
-
-    ``"actions"``: the same matching without the true state, from what a user of the robot has,
-    its images and the actions it took. Each action a_t of whole validation episodes (at most
-    :data:`MATCHING_FRAMES` frames) is correlated with the step of the latent means it is taken
-    in, Δμ_t = μ(I_{t+1}) − μ(I_t); latent axes are assigned to actions by the Hungarian method
-    on |r(Δμ_ℓ, a)|, and action a is driven by its axis ℓ(a) with sign sign(r(Δμ_ℓ(a), a)): the
-    direction in which the action moves that axis. Needs latent_dim ≥ A.
-
-    Returns:
-        ``(ℓ (A,) long, signs (A,), record)``: the record has ``mode``, ``uses_true_state`` and
-        ``per_action`` (each action's ``latent_axis`` and ``sign``; matched: also its
-        ``state_axis``, ``direction`` and the matched correlation ``r``; actions: also ``r``), and,
-        matched or actions, the ``source`` and number of ``frames`` matched on and the ``method``.
-
-    Raises:
-        UserError: an unknown ``axes``, a latent_dim that does not fit it, or ``"matched"`` or
-            ``"actions"`` without ``validation`` episodes, or ``"matched"`` with actions that do
-            not drive state axes one-to-one.
-    """
-    names, latent_dim = list(env.action_names), model.latent_dim
-    if axes not in AXES:
-        raise UserError(f"unknown axes {axes!r}; valid: {', '.join(AXES)}")
-    if axes == "model":
-        if latent_dim != len(names):
-            raise UserError(f"latent axis i drives action i: need latent_dim {latent_dim} == {len(names)} actions "
-                            "(use --axes matched or actions, or --controller oracle)")
-        record = {"mode": "model", "uses_true_state": False,
-                  "per_action": [{"action": name, "latent_axis": a, "sign": 1.0} for a, name in enumerate(names)]}
-        return torch.arange(latent_dim), torch.ones(latent_dim), record
-    if latent_dim < len(names):
-        raise UserError(f"--axes {axes} gives each of the {len(names)} actions a latent axis of its own: need "
-                        f"latent_dim {latent_dim} >= {len(names)}")
-    if validation is None:
-        raise UserError(f"--axes {axes} needs the validation episodes of the checkpoint's dataset")
-    if axes == "actions":
-        return action_matched_axes(model, names, validation)
-    state_axes, directions = driven_state_axes(env)
-    pixels, states = validation.pixels.flatten(0, 1), validation.state.flatten(0, 1)
-    chosen = sample_columns(len(pixels), MATCHING_FRAMES)
-    latents = encode_frames(model, pixels[chosen].numpy(), progress="encoding validation frames")
-    corr = correlation_matrix(latents, states[chosen].to(latents))[:, state_axes]  # (D, A)
-    match = match_axes(corr)
-    signs = match.signs * torch.as_tensor(directions, dtype=match.signs.dtype)
-    per_action = [{"action": name, "state_axis": env.state_names[s], "direction": float(d), "latent_axis": int(l),
-                   "r": float(corr[l, a]), "sign": float(sign)}
-                  for a, (name, s, d, l, sign) in enumerate(zip(names, state_axes, directions, match.perm, signs))]
-    record = {"mode": "matched", "uses_true_state": True, "source": validation.source, "frames": len(chosen),
-              "method": "Hungarian matching of |Pearson r| between the latent means and the true states of the "
-                        "validation frames (nvae.metrics.match_axes); each action's sign is the matched r's times "
-                        "the direction the action drives its state axis (data_gen.rollout.driven_state_axes)",
-              "per_action": per_action}
-    return match.perm, signs.float(), record
-
-
-def action_matched_axes(model: nn.Module, names: list[str], validation: Episodes) -> tuple[Tensor, Tensor, dict]:
-    """:func:`control_axes` for ``"actions"``: latent axes matched to the actions on the steps of
-    the latent means that the actions of whole validation episodes are taken in."""
-    count, length = validation.pixels.shape[:2]
-    chosen = sample_columns(count, max(1, MATCHING_FRAMES // length))  # whole episodes: the steps need both frames
-    pixels = validation.pixels[chosen].flatten(0, 1).numpy()
-    latents = encode_frames(model, pixels, progress="encoding validation episodes").reshape(len(chosen), length, -1)
-    steps = (latents[:, 1:] - latents[:, :-1]).flatten(0, 1)  # Δμ_t, (N T, D)
-    corr = correlation_matrix(steps, validation.action[chosen].flatten(0, 1).to(steps))  # (D, A)
-    match = match_axes(corr)
-    per_action = [{"action": name, "latent_axis": int(l), "r": float(corr[l, a]), "sign": float(sign)}
-                  for a, (name, l, sign) in enumerate(zip(names, match.perm, match.signs))]
-    record = {"mode": "actions", "uses_true_state": False, "source": validation.source,
-              "frames": len(chosen) * length,
-              "method": "Hungarian matching of |Pearson r| between each action and the step of the latent means it "
-                        "is taken in, mu(I_t+1) - mu(I_t), on whole validation episodes (nvae.metrics.match_axes); "
-                        "each action's sign is the matched r's",
-              "per_action": per_action}
-    return match.perm, match.signs.float(), record
 
 
 def run_control(
@@ -244,7 +138,7 @@ def run_control(
             ``"joint"`` (PID on the true state error, arms included).
         tensorboard: TensorBoard log directory to add figures and numbers to, or None.
         axes: which latent axis drives each action, ``"model"``, ``"matched"`` or ``"actions"``
-            (see :func:`control_axes`; unused by the oracle).
+            (see :func:`controllers.axes.control_axes`; unused by the oracle).
         validation: the episodes ``"matched"`` and ``"actions"`` match on, the checkpoint's
             validation episodes (:func:`eval.common.validation_episodes`).
 

@@ -52,6 +52,7 @@ from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.rendering import render_states
 from eval.common import (
+    HELDOUT_SEED,
     add_heldout_state_args,
     base_parser,
     heldout_episodes,
@@ -79,6 +80,7 @@ from nvae.metrics import (
     match_axes,
     mean_abs_correlation,
     reconstruction_gain,
+    sample_columns,
 )
 
 POSTERIOR_FRAMES, POSTERIOR_SAMPLES = 256, 1024  # of posterior_correlation
@@ -104,10 +106,15 @@ def grid_states(low: np.ndarray, high: np.ndarray, grid: int) -> np.ndarray:
 
 def heldout_states(env: MujocoEnv, grid: int, max_states: int, seed: int = 0) -> tuple[np.ndarray, str]:
     """The grid of :func:`grid_states` if it has at most ``max_states`` points, else
-    ``max_states`` uniform samples; returns ``(states (N, S), "grid" | "uniform")``."""
+    ``max_states`` uniform samples; returns ``(states (N, S), "grid" | "uniform")``.
+
+    The samples are drawn from ``SeedSequence([HELDOUT_SEED, seed, 1])``, a stream that neither
+    a dataset's episodes (``SeedSequence([dataset seed, i])``, :func:`data_gen.recording.episode_rng`)
+    nor :func:`eval.common.heldout_episodes` (``SeedSequence([HELDOUT_SEED, i])``) draw from."""
     if grid ** len(env.state_names) <= max_states:
         return grid_states(env.state_low, env.state_high, grid), "grid"
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 1]))
+    # the last word is not 0: SeedSequence([a, b, 0]) is SeedSequence([a, b]), held-out episode b's
+    rng = np.random.default_rng(np.random.SeedSequence([HELDOUT_SEED, seed, 1]))
     return np.stack([env.sample_state(rng) for _ in range(max_states)]), "uniform"
 
 
@@ -193,11 +200,6 @@ def posterior_correlation(model: nn.Module, pixels: np.ndarray, max_frames: int 
             values.append(mean_abs_correlation(covariance).cpu())
     return {"posterior_correlation": float(torch.cat(values).mean()), "posterior_correlation_frames": len(frames),
             "posterior_correlation_samples": samples}
-
-
-def sample_columns(count: int, columns: int) -> np.ndarray:
-    """``min(count, columns)`` evenly spaced indices of ``range(count)``."""
-    return np.unique(np.linspace(0, count - 1, min(count, columns)).round().astype(int))
 
 
 @dataclass

@@ -12,11 +12,11 @@ from models.resume import LAST_FILE
 
 
 def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: int = 100,
-               control_axes: str = "model") -> dict:
+               control_axes: str = "model", control_seed: int = 0) -> dict:
     """Evaluate the run's best checkpoint (latent map, and P control from pixels with the paper's
     Kp = 8 per latent width over ``control_episodes`` random start/goal pairs of
-    ``control_horizon`` steps, on the latent axes ``control_axes`` of
-    :func:`eval.control.control_axes`; no oracle, run ``python -m eval.control`` for it) into
+    ``control_horizon`` steps (drawn from ``control_seed``), on the latent axes ``control_axes``
+    of :func:`controllers.axes.control_axes`; no oracle, run ``python -m eval.control`` for it) into
     ``<run>/eval`` and print a summary. A dataset that names no environment (``--data.path`` of
     recordings made without a simulator) gives the latent map of its validation episodes and no
     control.
@@ -38,10 +38,10 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
     results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", held_out=held_out,
                                             env_name=data_hparams["env"])}
     if control_episodes > 0 and env is not None:
-        validation = validation_episodes(env, data_hparams) if control_axes == "matched" else None
+        validation = validation_episodes(env, data_hparams) if control_axes != "model" else None
         results["control"] = run_control(
             model, env, out_dir / "control", episodes=control_episodes, horizon=control_horizon,
-            env_name=data_hparams["env"], oracle=False, axes=control_axes, validation=validation,
+            env_name=data_hparams["env"], oracle=False, axes=control_axes, validation=validation, seed=control_seed,
         )
     frames = trainer.global_step * trainer.world_size * data_hparams["batch_size"] * (data_hparams["seq_len"] + 1)
     lines = [

@@ -17,7 +17,7 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
-from data_gen.rollout import PAPER_GAINS
+from controllers.latent import PAPER_GAINS
 from eval.common import load_model_and_env
 from eval.control import run_control
 from benchmarks.machine import machine, write_results

@@ -1,12 +1,13 @@
 """One environment's training recipe over several seeds, end to end and timed, resumably.
 
-    python -m experiments.seeds --env reacher2 --seeds 0 1 2 [--variant fixed-abc] [--out DIR]
-        [TRAIN_ARGS ...]                  # e.g. --model.transition fixed
+    python -m experiments.seeds --env reacher2 [--split development|report] [--seeds 0 1 2]
+        [--variant fixed-abc] [--out DIR] [TRAIN_ARGS ...]   # e.g. --model.transition fixed
     python -m experiments.seeds --env reacher2 --report   # rebuild results.md from results.json
 
 For each seed S this runs, in a fresh process and with an empty dataset cache,
 
-    python train.py fit --data.env ENV --seed_everything S --data.seed S --data.root DIR/cache-S TRAIN_ARGS
+    python train.py fit --data.env ENV --seed_everything S --data.seed S --eval_seed C \
+        --data.root DIR/cache-S TRAIN_ARGS
 
 (so the environment's settings of ``configs/envs/ENV.yaml`` apply, and TRAIN_ARGS override
 them), measures the wall time from start to the final printed summary (dataset generation,
@@ -17,12 +18,17 @@ with the machine and date; a run already in ``results.json`` is not run again (u
 environment's Δt or the settings of its ``configs/envs`` file changed since), so an
 interrupted experiment continues where it stopped. Each seed's latent map, reconstructions and
 control figures are copied to ``DIR/figures``. Runs are sequential, so each has the whole
-machine. DIR defaults to ``results/ENV_seeds``.
+machine. DIR defaults to ``results/ENV_seeds`` (``results/ENV_seeds_report`` for the report split).
+
+``--split`` picks the seeds and the control evaluation's seed C of the held-out protocol
+(:mod:`experiments.protocol`, ``configs/protocol/splits.yaml``): the development seeds (the default),
+on which settings are chosen, or the report seeds, on which none is.
 """
 
 import argparse
 import json
 import math
+import resource
 import shutil
 import subprocess
 import sys
@@ -34,7 +40,10 @@ import yaml
 
 from benchmarks.machine import machine
 from data_gen.datamodule import data_dt
-from data_gen.registry import file_name
+from data_gen.registry import env_config, file_name
+from experiments.protocol import SPLITS, Split, checked_seeds, split
+from models.decoder_refit import RECORD_KEY
+from nvae.errors import exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
@@ -112,10 +121,8 @@ def best_checkpoint(run_dir: Path) -> Path:
 
 
 def env_settings(env: str) -> dict | None:
-    """The settings of the environment's file in ``configs/envs`` (:func:`train.env_config`) as
+    """The settings of the environment's file in ``configs/envs`` (:func:`data_gen.registry.env_config`) as
     parsed, so that editing its comments changes nothing; None where it has none."""
-    from train import env_config
-
     path = env_config(env)
     return yaml.safe_load(path.read_text()) if path is not None else None
 
@@ -160,8 +167,29 @@ def training_precision(run_dir: Path) -> str:
     return yaml.safe_load((run_dir / "config.yaml").read_text())["trainer"]["precision"]
 
 
-def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -> dict:
-    """Run ``train.py`` for one seed from an empty dataset cache; return its timing and metrics."""
+def children_cpu_seconds() -> float:
+    """User and system CPU seconds of this process's finished children so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def decoder_refit_record(run_dir: Path) -> dict | None:
+    """The decoder refit's record in a run's best checkpoint (:mod:`models.decoder_refit`: which
+    decoder was kept and the validation gains of both), None where the decoder was not refit."""
+    import torch
+
+    return torch.load(best_checkpoint(run_dir), map_location="cpu", weights_only=True).get(RECORD_KEY)
+
+
+def final_errors(metrics: dict) -> list[float]:
+    """Each episode's final error ‖s_T − s_goal‖₂ of an ``eval.control`` summary, to 6 digits,
+    for the distribution of final errors."""
+    return [round(e["final_error"], 6) for e in metrics["per_episode"]]
+
+
+def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str], control_seed: int = 0) -> dict:
+    """Run ``train.py`` for one seed from an empty dataset cache, its control evaluated on the
+    start/goal pairs of ``control_seed``; return its timing and metrics."""
     out.mkdir(parents=True, exist_ok=True)
     cache = out / f"cache-{name}-{seed}"
     shutil.rmtree(cache, ignore_errors=True)
@@ -173,6 +201,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "--data.env", env,
         "--seed_everything", str(seed),
         "--data.seed", str(seed),
+        "--eval_seed", str(control_seed),
         "--data.root", str(from_root(cache)),
         "--trainer.logger.init_args.save_dir", str(from_root(logs)),
         "--trainer.logger.init_args.name", f"seed{seed}",
@@ -181,10 +210,10 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
     ]
     log = out / f"{name}-seed{seed}.log"
     settings = env_settings(env)  # as the run reads them, before it starts
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), children_cpu_seconds()
     with log.open("w") as stream:
         subprocess.run(command, cwd=ROOT, stdout=stream, stderr=subprocess.STDOUT, check=True)
-    seconds = time.perf_counter() - start
+    seconds, cpu_seconds = time.perf_counter() - start, children_cpu_seconds() - cpu_start
     shutil.rmtree(cache, ignore_errors=True)  # hundreds of MB; the seed regenerates it
     figures = copy_figures(run_dir / "eval", FIGURES, out, figure_prefix(name, seed))
     latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
@@ -198,6 +227,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "train_args": train_args,
         "env_settings": settings,
         "wall_seconds": round(seconds, 1),
+        "cpu_seconds": round(cpu_seconds, 1),  # of train.py and its workers: ≈ cores × wall on an idle machine
         "machine": machine(),
         "precision": training_precision(run_dir),
         "optimizer_steps": steps,
@@ -210,6 +240,11 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str]) -
         "prediction_gain": latent_map["prediction_gain"],
         "posterior_correlation": latent_map.get("posterior_correlation"),
         "success_rate": control["success_rate"],
+        "control_seed": control["seed"],
+        "success_by_tolerance": control["success_by_tolerance"],
+        "success_per_axis_by_tolerance": control["success_per_axis_by_tolerance"],
+        "final_errors": final_errors(control),
+        "decoder_refit": decoder_refit_record(run_dir),
         "final_error_median": control["final_error_median"],
         "steady_state_error": control["steady_state_error"],
         "final_bias": control["final_bias"],
@@ -283,6 +318,7 @@ def markdown(summary: dict) -> str:
         f"Measured on {where}, runs finished between {min(r['finished'] for r in runs)} and "
         f"{max(r['finished'] for r in runs)} ({minutes:.0f} min in all). Each wall time is `python train.py fit` "
         f"from an empty dataset cache to the printed summary: dataset, training and evaluation.\n\n"
+        f"{protocol_text(summary)}"
         f"{table(runs, summary['state_unit'], marks)}\n\n"
         f"Variants (append `--seeds ...`):\n{arguments}\n\n"
         f"P-controllable from: the first validation step from which the P-control success of the validation rollouts "
@@ -295,20 +331,49 @@ def markdown(summary: dict) -> str:
     )
 
 
+def results_folder(env: str, chosen: Split) -> str:
+    """The default results folder under results/ of an environment's runs in a split."""
+    return f"{file_name(env)}_seeds" + ("_report" if chosen.name == "report" else "")
+
+
+def protocol_record(chosen: Split) -> dict:
+    """What a results file of the report split records of the protocol it was run under."""
+    return {"split": chosen.name, "seeds": list(chosen.seeds), "control_seed": chosen.control_seed}
+
+
+def protocol_text(summary: dict) -> str:
+    """The sentence on the held-out protocol of a results file of the report split ('' for the
+    development split's, which predate the field)."""
+    protocol = summary.get("protocol")
+    if protocol is None:
+        return ""
+    return (f"Report split of the held-out protocol (`configs/protocol/splits.yaml`): seeds {protocol['seeds']}, "
+            f"on which no setting was chosen, and control start/goal pairs drawn from seed {protocol['control_seed']}, which "
+            "neither the development runs nor the training-time control check use.\n\n")
+
+
 def write(summary: dict, out: Path) -> None:
     (out / "results.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "results.md").write_text(markdown(summary))
 
 
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="pointmass", help="environment name (default: pointmass)")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--split", choices=SPLITS, default="development",
+                        help="seeds and control pairs of the held-out protocol, configs/protocol/splits.yaml "
+                             "(default: development)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default: the split's)")
     parser.add_argument("--variant", default="default", help="name of these training arguments in the table")
-    parser.add_argument("--out", type=Path, default=None, help="results directory (default: results/ENV_seeds, a : in ENV as _)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="results directory (default: results/ENV_seeds, a : in ENV as _; results/ENV_seeds_report "
+                             "for the report split)")
     parser.add_argument("--report", action="store_true", help="only rebuild results.md from results.json")
     args, train_args = parser.parse_known_args(argv)
-    out = (args.out or ROOT / "results" / f"{file_name(args.env)}_seeds").resolve()
+    chosen = split(args.split)
+    seeds = checked_seeds(chosen, args.seeds)
+    out = (args.out or ROOT / "results" / results_folder(args.env, chosen)).resolve()
     out.mkdir(parents=True, exist_ok=True)
     path = out / "results.json"
     if path.exists():
@@ -317,19 +382,21 @@ def main(argv: list[str] | None = None) -> dict:
         from data_gen.registry import env_class
 
         summary = {"env": args.env, "state_unit": env_class(args.env).state_unit, "runs": {}}
+    if chosen.name == "report":
+        summary["protocol"] = protocol_record(chosen)
     for run in summary["runs"].values():  # runs recorded before each run named its machine ran on the file's
         run.setdefault("machine", summary.get("machine"))
     if args.report:
         write(summary, out)
         return summary
-    for seed in args.seeds:
+    for seed in seeds:
         key = f"{args.variant}/seed{seed}"
         done = finished_run(summary["runs"], key, train_args, path, dt=data_dt(args.env), settings=env_settings(args.env))
         if done is not None:
             print(f"{key}: done ({done['success_rate']:.0%} P success), skipped", flush=True)
             continue
         print(f"{key} ...", flush=True)
-        summary["runs"][key] = run_seed(args.env, seed, out, args.variant, train_args)
+        summary["runs"][key] = run_seed(args.env, seed, out, args.variant, train_args, chosen.control_seed)
         write(summary, out)
         result = summary["runs"][key]
         print(f"{key}: {result['wall_seconds'] / 60:.1f} min, |r| {result['pearson']}, "

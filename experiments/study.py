@@ -1,8 +1,8 @@
 """Every claim of the study, tested with numbers on every robot over seeds: one command, one table.
 
-    python -m experiments.study [--envs NAME ...] [--seeds 0 1 2] [--variants NAME ...]
-        [--out results/study] [TRAIN_ARGS ...]     # e.g. --trainer.max_steps 1000
-    python -m experiments.study --report            # rebuild RESULTS.md from results.json alone
+    python -m experiments.study [--envs NAME ...] [--split development|report] [--seeds 0 1 2]
+        [--variants NAME ...] [--out results/study] [TRAIN_ARGS ...]     # e.g. --trainer.max_steps 1000
+    python -m experiments.study --report            # rebuild RESULTS.md and HEADLINE.md from results.json alone
     python -m experiments.study --envs pointmass reacher2 --variants nvae nvae_fixed nvae_full vae vrnn e2c
         nvae_no_warmup nvae_full_no_warmup         # one command
     python -m experiments.study --envs reacher3 panda_base3 panda --variants diagonal full flow
@@ -24,7 +24,9 @@ and every seed of one environment before the next (so that the table fills row b
    (:func:`base_angle_bins`) and whether it folds the angle onto its magnitude
    (:func:`base_angle_fold`);
 3. adds the run to ``OUT/results.json`` (keyed ``ENV/VARIANT/seedS``), rebuilds ``OUT/RESULTS.md``
-   and keeps the latent map, reconstructions and the P and PI control figures in ``OUT/figures``.
+   and ``OUT/HEADLINE.md`` (for ``results/study``, also the README's copy of the headline table,
+   between its ``<!-- headline:begin -->`` and ``<!-- headline:end -->`` lines) and keeps the
+   latent map, reconstructions and the P and PI control figures in ``OUT/figures``.
 
 Beside the claims, :data:`COMPARISONS` compare named variants on the same data, budget and
 evaluation, each in a table of its own: the paper's baselines on pointmass and reacher2 (the NVAE,
@@ -44,11 +46,18 @@ an error; one recorded at another Δt than the environment's now, or with other 
 ``configs/envs`` file, is run again), so the study can be completed over several sittings, and
 a results.json committed part-way is valid. RESULTS.md states the machine, the dates and each run's wall time, and holds
 one row per claim: each seed's numbers, their mean ± sd, the verdict of the claim's rule (with the
-thresholds of :data:`THRESHOLDS`) and links to the figures. OUT defaults to ``results/study``.
+thresholds of :data:`THRESHOLDS`) and links to the figures; HEADLINE.md holds one short row per
+claim (its verdict and each seed's key numbers), for the README. OUT defaults to ``results/study``.
+
+``--split`` picks the seeds and the control evaluation's start/goal pairs of the held-out
+protocol (:mod:`experiments.protocol`): the development seeds (the default), on which the
+settings were chosen, or the report seeds, on which none was, into ``results/study_report`` by
+default.
 """
 
 import inspect
 import json
+import math
 import statistics
 import time
 from collections.abc import Callable
@@ -61,12 +70,14 @@ import yaml
 from PIL import Image
 
 from benchmarks.machine import machine
+from controllers.axes import Axes
+from controllers.latent import PAPER_GAINS
 from data_gen.datamodule import data_dt
 from data_gen.registry import env_class
-from data_gen.rollout import PAPER_GAINS, Axes
 from eval.common import load_model_and_env, save_figure, validation_episodes
 from eval.control import run_control
 from eval.observability import run_observability
+from experiments.protocol import SPLITS, checked_seeds, split
 from experiments.seeds import (
     ROOT,
     best_checkpoint,
@@ -74,8 +85,11 @@ from experiments.seeds import (
     env_settings,
     error_text,
     figure_prefix,
+    final_errors,
     finished_run,
     machine_marks,
+    protocol_record,
+    protocol_text,
     ran_on,
     run_seed,
     training_precision,
@@ -84,7 +98,10 @@ from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
 from nvae.figures import side_by_side_figure
 from nvae.metrics import binned_scores, correlation_matrix, off_diagonal_share
 
-RESULTS_JSON, RESULTS_MD = "results.json", "RESULTS.md"
+RESULTS_JSON, RESULTS_MD, HEADLINE_MD = "results.json", "RESULTS.md", "HEADLINE.md"
+README = ROOT / "README.md"
+README_RESULTS = ROOT / "results" / "study"  # the results whose headline table the README embeds
+HEADLINE_BEGIN, HEADLINE_END = "<!-- headline:begin -->", "<!-- headline:end -->"  # its markers there
 PI_EVAL = "control_pi"  # the PI evaluation's folder under the run's eval/
 P_ACTIONS_EVAL = "control_p_actions"  # that of P on the axes matched to the actions (evaluate_p_on_action_axes)
 PI_FIGURES = [(f"{PI_EVAL}/trajectories.png", "pi_trajectories.png"), (f"{PI_EVAL}/errors.png", "pi_errors.png")]
@@ -140,8 +157,19 @@ OBSERVED_SEED = 0  # the seed whose checkpoint eval.observability evaluates, whe
 
 
 def named_variants() -> dict[str, dict[str, list[str] | str]]:
-    """The named variants of every environment (:class:`Comparison`), in table order."""
-    return {env: variants for comparison in COMPARISONS for env, variants in comparison.variants.items()}
+    """The named variants of every environment (:class:`Comparison`), in table order: those of
+    every comparison the environment is in, in the comparisons' order.
+
+    Raises:
+        ValueError: two comparisons give one name of an environment different arguments.
+    """
+    named: dict[str, dict[str, list[str] | str]] = {}
+    for comparison in COMPARISONS:
+        for env, variants in comparison.variants.items():
+            for name, arguments in variants.items():
+                if named.setdefault(env, {}).setdefault(name, arguments) != arguments:
+                    raise ValueError(f"{env}: the variant {name!r} has two meanings")
+    return named
 
 
 def shared_variant(env: str, variant: str) -> str:
@@ -199,8 +227,9 @@ def control_numbers(metrics: dict) -> dict:
     """The numbers of an ``eval.control`` summary that the study reports: success rate, median
     final error, steady-state error (mean error over the last 10% of the horizon), the mean final
     error per axis (``final_bias``) and, for arms, the median end-effector final error."""
-    keys = ("success_rate", "final_error_median", "steady_state_error", "final_bias", "ee_final_error_median")
-    return {key: metrics[key] for key in keys if key in metrics}
+    keys = ("success_rate", "final_error_median", "steady_state_error", "final_bias", "ee_final_error_median",
+            "success_by_tolerance", "success_per_axis_by_tolerance")
+    return {**{key: metrics[key] for key in keys if key in metrics}, "final_errors": final_errors(metrics)}
 
 
 def evaluate_pi(run_dir: Path, env: str) -> tuple[dict, dict]:
@@ -209,7 +238,7 @@ def evaluate_pi(run_dir: Path, env: str) -> tuple[dict, dict]:
     and latent axes, ``--eval_axes``), into ``run_dir/eval/control_pi``.
 
     The gains are the paper's, Kp = 8 and Ki = 2 per latent width; the oracle is that of
-    :func:`eval.oracle.make_oracle` with PI terms (resolved motion rate control on the arms).
+    :func:`controllers.oracle.make_oracle` with PI terms (resolved motion rate control on the arms).
 
     Returns:
         ``(pi, oracle)``: the :func:`control_numbers` of each (the oracle's with its ``kind``).
@@ -285,13 +314,14 @@ def control_again(run_dir: Path, env: str, folder: str, controller: str, axes: A
     :func:`eval.common.validation_episodes`)."""
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
     axes = config.get("eval_axes", "model") if axes is None else axes
+    seed = config.get("eval_seed", 0)  # runs configured before train.py had --eval_seed evaluated seed 0
     model, environment, data_hparams = load_model_and_env(best_checkpoint(run_dir))
     try:
         validation = validation_episodes(environment, data_hparams) if axes != "model" else None
         return run_control(model, environment, run_dir / "eval" / folder, controller=controller,
                            episodes=config["eval_episodes"], horizon=config["eval_horizon"],
                            ki=PAPER_GAINS["ki"] if "i" in controller else 0.0, gif=False, env_name=env, axes=axes,
-                           validation=validation, oracle=oracle)
+                           validation=validation, oracle=oracle, seed=seed)
     finally:
         environment.close()
 
@@ -339,10 +369,11 @@ def add_base_angle_fold(run: dict, out: Path) -> dict:
     return {**run, "base_fold": base_angle_fold(out / run["run_dir"], run["env"])}
 
 
-def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: list[str]) -> dict:
-    """Train and evaluate one (env, variant, seed) as the module doc says; returns its results."""
+def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: list[str], control_seed: int = 0) -> dict:
+    """Train and evaluate one (env, variant, seed) as the module doc says, its control on the
+    start/goal pairs of ``control_seed``; returns its results."""
     name = f"{env}-{variant}"
-    result = run_seed(env, seed, out, name, train_args)
+    result = run_seed(env, seed, out, name, train_args, control_seed)
     run_dir = out / result["run_dir"]
     start = time.perf_counter()
     pi, oracle = evaluate_pi(run_dir, env)
@@ -643,6 +674,65 @@ class Claim:
     verdict: Callable[[dict[str, list[dict]]], Verdict]
 
 
+# The study's protocol, against which each claim's runs state their differences (protocol_differences): its
+# sampling period per environment (its Table 1; the constrained Pandas are its Panda's), its data (uniformly
+# sampled random actuations, its Appendix 7.1.1), A, B, C learned throughout, and the frame one step ahead
+# reconstructed (its Section 4, as the NVAE's authors advised).
+STUDY_DT = {"pointmass": 0.5, "pointmass_gravity": 0.5, "reacher2": 0.1, "reacher3": 0.1, "double_reacher": 0.1,
+            "fetch": 0.1, "panda": 0.01, "panda_planar2": 0.01, "panda_base3": 0.01, "panda_base45": 0.01,
+            "panda_base_elbow": 0.01}
+STUDY_ACTIONS, STUDY_RECONSTRUCTION = "uniform", "future"
+
+
+def run_setting(run: dict, key: str) -> object:
+    """The value of the ``train.py fit`` option ``key`` (``"data.actions"``, ``"model.reconstruction"``, ...) that
+    a run trained with: the last one its ``train_args`` give, else its ``configs/envs`` settings', else the
+    default of the NVAE or the DataModule."""
+    from data_gen import SequenceDataModule
+    from models import NVAE
+
+    args = run.get("train_args") or []
+    given = [args[i + 1] for i, arg in enumerate(args[:-1]) if arg == f"--{key}"]
+    if given:
+        return given[-1]
+    section, name = key.split(".", 1)
+    value = ((run.get("env_settings") or {}).get(section) or {}).get(name)
+    if value is not None:
+        return value
+    owner = SequenceDataModule if section == "data" else NVAE
+    return inspect.signature(owner.__init__).parameters[name].default
+
+
+def protocol_differences(run: dict) -> list[str]:
+    """How a run's protocol differs from the study's, read off its record: its Δt, its data's action
+    scheme, A, B, C held for the whole run or fixed, and the frame it reconstructs (a record without
+    its Δt or its step count says nothing of them)."""
+    differences = []
+    if run.get("dt") is not None and not math.isclose(run["dt"], STUDY_DT[run["env"]]):
+        differences.append(f"Δt {run['dt']:g} s (study {STUDY_DT[run['env']]:g} s)")
+    actions = run_setting(run, "data.actions")
+    if actions != STUDY_ACTIONS:
+        differences.append(f"{str(actions).replace('_', '-')} actions (study {STUDY_ACTIONS})")
+    if run_setting(run, "model.transition") == "fixed":
+        differences.append("A, B, C fixed")
+    elif int(run_setting(run, "model.transition_warmup_steps")) >= run.get("optimizer_steps", float("inf")):
+        differences.append("A, B, C held at their initial values")
+    reconstruction = run_setting(run, "model.reconstruction")
+    if reconstruction != STUDY_RECONSTRUCTION:
+        differences.append(f"{reconstruction} frame reconstructed (study {STUDY_RECONSTRUCTION})")
+    return differences
+
+
+def protocol_cell(by_variant: dict[str, list[dict]]) -> str:
+    """The protocol differences of a claim's variants (each variant's first run), or ``none``."""
+    lines = []
+    for variant, chosen in by_variant.items():
+        if chosen:
+            differences = protocol_differences(chosen[0])
+            lines.append(f"{variant_name(variant, by_variant)}{'; '.join(differences) or 'none'}")
+    return "<br>".join(lines) or "n/a"
+
+
 CLAIMS = (
     Claim("pointmass", "smooth latent, P-controllable (with KL annealing)", ("worst |r|", "R²", "smoothness", "P"),
           pointmass_verdict),
@@ -695,6 +785,10 @@ class Comparison:
     observability: bool = False
 
 
+# One factor changed per row against the claim's run, on the robots that fail: the data's coverage and the camera,
+# the two causes that experiments.view_diagnosis and experiments.camera_search measure before training.
+REMEDY_VARIANTS = {"random_walk": "default", "uniform_actions": ["--data.actions", "uniform"],
+                   "searched_camera": ["--data.camera", "searched"]}
 POSTERIOR_VARIANTS = {"diagonal": "default", "full": ["--model.posterior", "full"], "flow": ["--model.posterior", "flow"]}
 COMPARED = ("worst |r|", "R²", "smoothness", "reconstruction gain", "P", "P error", "oracle", "oracle error")
 COMPARISONS = (
@@ -703,7 +797,7 @@ COMPARISONS = (
         "The NVAE against the paper's baselines, on the same data, training budget and evaluation "
         "(`configs/envs/ENV.yaml`). P control of the VAE, VRNN and E2C, whose latent axes no action is tied to, "
         "acts on the latent axes matched to the actions (`--eval_axes matched`, `eval.control --axes matched`): "
-        "each action drives one state axis (measured in the simulator, `data_gen.rollout.driven_state_axes`), and "
+        "each action drives one state axis (measured in the simulator, `controllers.axes.driven_state_axes`), and "
         "latent axes are assigned to those state axes by Hungarian matching of |r| between the latent means and the "
         "true states of the run's validation episodes (`nvae.metrics.match_axes`), with the sign of the matched "
         "correlation. This matching uses the true state, which the NVAE's P control does not: the NVAE rows use "
@@ -735,6 +829,20 @@ COMPARISONS = (
         {"diagonal": "diagonal Gaussian", "full": "full-covariance Gaussian",
          "flow": "normalising flow (2 MAF transforms)"},
         (*COMPARED, "posterior correlation"), observability=True),
+    Comparison(
+        "Remedies for the robots that fail",
+        "One factor changed per row against the claim's run (the study's camera, this project's random-walk "
+        "actions), on the robots whose P control fails: uniform random actions in the data (`--data.actions "
+        "uniform`, the study's own scheme, its Appendix 7.1.1, and the change that made reacher3 P-controllable), "
+        "and the camera chosen before training by the criterion of "
+        "`python -m experiments.camera_search` (`--data.camera searched`: the pose in `configs/cameras/ENV.yaml`, "
+        "its scores in `results/camera_search/results.md`). The diagnosis that chose them, measured before any "
+        "training: `results/view_diagnosis/results.md`.",
+        {env: REMEDY_VARIANTS for env in ("fetch", "panda_base3", "panda")},
+        {"random_walk": "the study's camera, random-walk actions (the claim's run)",
+         "uniform_actions": "the study's camera, uniform random actions",
+         "searched_camera": "the searched camera, random-walk actions"},
+        COMPARED),
 )
 
 
@@ -760,31 +868,31 @@ def formatted(value: float | None, kind: str, unit: str) -> str:
     return error_text(value, unit) if kind == "error" else f"{value:.0%}" if kind == "percent" else f"{value:.3f}"
 
 
-def seed_cell(values: list[float | None], kind: str, unit: str) -> str:
+def seed_cell(values: list[float | None], kind: str, unit: str, spread: bool = True) -> str:
     """``v0, v1, v2 (mean ± sd)``: each seed's value, and over seeds their mean and sample
-    standard deviation (left out for fewer than two measured seeds); n/a where no seed has the
-    value."""
+    standard deviation (left out for fewer than two measured seeds, or without ``spread``); n/a
+    where no seed has the value."""
     measured = [v for v in values if v is not None]
     text = ", ".join(formatted(v, kind, unit) for v in values) if measured else "n/a"
-    if len(measured) >= 2:
+    if spread and len(measured) >= 2:
         mean, sd = statistics.mean(measured), statistics.stdev(measured)
         text += f" ({formatted(mean, kind, unit)} ± {formatted(sd, kind, unit)})"
     return text
 
 
-def seed_values(label: str, values: list[float | None], kind: str, unit: str) -> str:
+def seed_values(label: str, values: list[float | None], kind: str, unit: str, spread: bool = True) -> str:
     """``LABEL: v0, v1, v2 (mean ± sd)``, see :func:`seed_cell`."""
-    return f"{label}: {seed_cell(values, kind, unit)}"
+    return f"{label}: {seed_cell(values, kind, unit, spread)}"
 
 
-def number_lines(number: Number, runs: list[dict]) -> list[str]:
+def number_lines(number: Number, runs: list[dict], spread: bool = True) -> list[str]:
     """The lines of one number of a claim's row over its runs (one line per true axis for a
-    per-axis number)."""
+    per-axis number); without ``spread``, each seed's value alone."""
     unit = runs[0]["state_unit"]
     values = [number.value(r) for r in runs]
     if not number.per_axis:
-        return [seed_values(number.label, values, number.kind, unit)]
-    return [seed_values(f"{number.label} {name}", [v[i] for v in values], number.kind, unit)
+        return [seed_values(number.label, values, number.kind, unit, spread)]
+    return [seed_values(f"{number.label} {name}", [v[i] for v in values], number.kind, unit, spread)
             for i, name in enumerate(runs[0]["state_names"])]
 
 
@@ -793,22 +901,33 @@ def links(runs: list[dict], source: str) -> str:
     return " ".join(f"[{r['seed']}]({r['figures'][source]})" for r in runs if source in r["figures"])
 
 
+def variant_name(variant: str, by_variant: dict[str, list[dict]]) -> str:
+    """``VARIANT, `` before a variant's numbers where its claim has several variants, else ''."""
+    return f"{variant}, " if len(by_variant) > 1 else ""
+
+
+def claim_numbers(by_variant: dict[str, list[dict]], keys: tuple[str, ...], spread: bool = True) -> str:
+    """The numbers cell of a claim: for each variant that has run, its seeds, then one line per
+    number of ``keys`` (:data:`NUMBERS`) over them (see :func:`number_lines`); n/a where none has run."""
+    lines = []
+    for variant, chosen in by_variant.items():
+        if not chosen:
+            continue
+        seed_list = ", ".join(str(r["seed"]) for r in chosen)
+        lines.append(f"*{variant_name(variant, by_variant)}{'seed' if len(chosen) == 1 else 'seeds'} {seed_list}:*")
+        lines += [line for key in keys for line in number_lines(NUMBERS[key], chosen, spread)]
+    return "<br>".join(lines) or "n/a"
+
+
 def claim_row(claim: Claim, runs: dict[str, dict]) -> str:
     """The claims table's row of one claim: its numbers per variant and seed, verdict, reason, figures."""
     by_variant = claim_runs(claim, runs)
     verdict = claim.verdict(by_variant)
-    numbers, figures = [], []
-    for variant, chosen in by_variant.items():
-        if not chosen:
-            continue
-        named = f"{variant}, " if len(by_variant) > 1 else ""
-        seed_list = ", ".join(str(r["seed"]) for r in chosen)
-        numbers.append(f"*{named}{'seed' if len(chosen) == 1 else 'seeds'} {seed_list}:*")
-        numbers += [line for key in claim.numbers for line in number_lines(NUMBERS[key], chosen)]
-        figures.append(f"{named}latent map {links(chosen, 'latent_map/latent_map.png')}; "
-                       f"P {links(chosen, 'control/trajectories.png')}; PI {links(chosen, PI_FIGURES[0][0])}")
-    return table_row([claim.env, claim.claim, "<br>".join(numbers) or "n/a", f"**{verdict.verdict}**", verdict.reason,
-                      "<br>".join(figures) or "n/a"])
+    figures = [f"{variant_name(variant, by_variant)}latent map {links(chosen, 'latent_map/latent_map.png')}; "
+               f"P {links(chosen, 'control/trajectories.png')}; PI {links(chosen, PI_FIGURES[0][0])}"
+               for variant, chosen in by_variant.items() if chosen]
+    return table_row([claim.env, claim.claim, claim_numbers(by_variant, claim.numbers), f"**{verdict.verdict}**",
+                      verdict.reason, protocol_cell(by_variant), "<br>".join(figures) or "n/a"])
 
 
 def run_order(run: dict) -> tuple:
@@ -950,6 +1069,11 @@ def latent_maps_figure(comparison: Comparison, env: str, runs: dict[str, dict], 
     return path
 
 
+def comparison_verdicts(comparison: Comparison, runs: dict[str, dict]) -> dict[str, Verdict]:
+    """``{env: verdict}`` of a comparison that tests a claim, each environment's by its rule."""
+    return {env: comparison.verdict(comparison_rows(comparison, env, runs)) for env in comparison.variants}
+
+
 def comparison_section(comparison: Comparison, runs: dict[str, dict]) -> list[str]:
     """The lines of a comparison in RESULTS.md: what it compares, the command, the table (each
     seed's numbers, then mean ± sd), the side-by-side latent maps and, where it tests a claim, the
@@ -970,7 +1094,7 @@ def comparison_section(comparison: Comparison, runs: dict[str, dict]) -> list[st
         lines += ["", "Latent maps side by side (each row's lowest seed): "
                   + ", ".join(f"[{env}]({latent_maps_path(comparison, env)})" for env in drawn) + "."]
     if comparison.verdict is not None:
-        verdicts = {env: comparison.verdict(comparison_rows(comparison, env, runs)) for env in envs}
+        verdicts = comparison_verdicts(comparison, runs)
         overall = overall_verdict(verdicts)
         lines += ["", f"Verdict on the claim that {comparison.claim}:", "",
                   *(f"- {env}: **{v.verdict}**: {v.reason}" for env, v in verdicts.items()),
@@ -1005,10 +1129,12 @@ def markdown(summary: dict) -> str:
         when + " A run's wall time is `python train.py fit` from an empty dataset cache to its printed summary "
         "(dataset, training, decoder refit, latent map, P control) plus the PI and oracle evaluation.",
         "",
+        *([protocol_text(summary).strip(), ""] if summary.get("protocol") else []),
         "## Claims",
         "",
-        "| environment | the study's claim | numbers (each seed, then mean ± sd) | verdict | why | figures (by seed) |",
-        "|---|---|---|---|---|---|",
+        "| environment | the study's claim | numbers (each seed, then mean ± sd) | verdict | why | protocol, where it "
+        "differs from the study's | figures (by seed) |",
+        "|---|---|---|---|---|---|---|",
         *(claim_row(claim, runs) for claim in CLAIMS),
         "",
         "## Runs",
@@ -1053,11 +1179,79 @@ def markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def headline_numbers(claim: Claim) -> tuple[str, ...]:
+    """The keys of :data:`NUMBERS` that the headline table shows for a claim: the claim's own,
+    per-axis |r| given as the worst axis's, then P success where the claim has none."""
+    return tuple(dict.fromkeys(["worst |r|" if key == "|r|" else key for key in claim.numbers] + ["P"]))
+
+
+def headline(summary: dict, prefix: str = "") -> str:
+    """HEADLINE.md from the runs of results.json alone (the same JSON gives the same bytes): the
+    machines and dates, one row per claim (its verdict, the rule's reason and each seed's
+    :func:`headline_numbers`, formatted as in RESULTS.md) and the verdict of each comparison that
+    tests a claim. Its links to RESULTS.md start with ``prefix``, the path from where the table is
+    read to ``OUT`` (``results/study/`` in the README's copy)."""
+    runs = summary["runs"]
+    ordered = sorted(runs.values(), key=run_order)
+    results = f"{prefix}{RESULTS_MD}"
+    when = "No run has finished yet."
+    if ordered:
+        machines = list(machine_marks(ordered)[1])
+        when = (f"{len(ordered)} runs, finished between {min(r['finished'] for r in ordered)} and "
+                f"{max(r['finished'] for r in ordered)}, on {'; '.join(machines)}.")
+    lines = [
+        f"Written by `python -m experiments.study --report` from `results.json` alone, never by hand; each seed's "
+        f"numbers with their mean ± sd, every run with its wall time and figures, and the verdict rules are in "
+        f"[{RESULTS_MD}]({results}). {when}",
+        "",
+        *([protocol_text(summary).strip(), ""] if summary.get("protocol") else []),
+        table_row(["environment", "the study's claim", "verdict", "why", "key numbers (each seed)",
+                   "protocol, where it differs from the study's"]),
+        "|---|---|---|---|---|---|",
+    ]
+    for claim in CLAIMS:
+        by_variant = claim_runs(claim, runs)
+        verdict = claim.verdict(by_variant)
+        lines.append(table_row([claim.env, claim.claim, f"**{verdict.verdict}**", verdict.reason,
+                                claim_numbers(by_variant, headline_numbers(claim), spread=False),
+                                protocol_cell(by_variant)]))
+    for comparison in (c for c in COMPARISONS if c.verdict is not None):
+        overall = overall_verdict(comparison_verdicts(comparison, runs))
+        lines += ["", f"{comparison.title} ([table]({results}#{comparison.title.lower().replace(' ', '-')})), "
+                      f"on the claim that {comparison.claim}: **{overall.verdict}** ({overall.reason})."]
+    return "\n".join(lines) + "\n"
+
+
+def embedded(text: str, block: str) -> str:
+    """``text`` (the README) with what lies between its headline markers replaced by ``block``."""
+    if text.count(HEADLINE_BEGIN) != 1 or text.count(HEADLINE_END) != 1 or text.index(HEADLINE_BEGIN) > text.index(
+            HEADLINE_END):
+        raise UserError(f"{README} needs one line {HEADLINE_BEGIN} and, after it, one line {HEADLINE_END}, "
+                        "between which the headline table is written")
+    before, rest = text.split(HEADLINE_BEGIN)
+    return f"{before}{HEADLINE_BEGIN}\n{block}{HEADLINE_END}{rest.split(HEADLINE_END)[1]}"
+
+
+def embedded_block(text: str) -> str:
+    """What lies between the headline markers of ``text`` (the README), as :func:`embedded` writes it."""
+    return text.split(HEADLINE_BEGIN)[1].split(HEADLINE_END)[0].removeprefix("\n")
+
+
+def write_reports(summary: dict, out: Path) -> None:
+    """RESULTS.md and HEADLINE.md from ``summary``, and, where ``out`` is :data:`README_RESULTS`,
+    the README's copy of the headline table."""
+    (out / RESULTS_MD).write_text(markdown(summary))
+    (out / HEADLINE_MD).write_text(headline(summary))
+    if out.resolve() == README_RESULTS.resolve() and README.is_file():
+        prefix = README_RESULTS.relative_to(README.parent).as_posix() + "/"
+        README.write_text(embedded(README.read_text(), headline(summary, prefix)))
+
+
 def write(summary: dict, out: Path) -> None:
-    """Write results.json, then RESULTS.md rebuilt from the written JSON."""
+    """Write results.json, then the reports rebuilt from the written JSON (:func:`write_reports`)."""
     text = json.dumps(summary, indent=2) + "\n"
     (out / RESULTS_JSON).write_text(text)
-    (out / RESULTS_MD).write_text(markdown(json.loads(text)))
+    write_reports(json.loads(text), out)
 
 
 # ----- the command -------------------------------------------------------------------------
@@ -1108,22 +1302,31 @@ def main(argv: list[str] | None = None) -> dict:
     parser = OneLineArgumentParser(prog="python -m experiments.study", description=__doc__.splitlines()[0])
     parser.add_argument("--envs", nargs="+", default=list(VARIANTS), metavar="NAME",
                         help=f"environments (default: all, {' '.join(VARIANTS)})")
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--split", choices=SPLITS, default="development",
+                        help="seeds and control pairs of the held-out protocol, configs/protocol/splits.yaml "
+                             "(default: development)")
+    parser.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default: the split's)")
     parser.add_argument("--variants", nargs="+", default=None, metavar="NAME",
                         help="variants to run, the claims' or the comparisons' named ones (default: every claim "
                              "variant of each environment, no named one)")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "study", help="results directory")
-    parser.add_argument("--report", action="store_true", help=f"only rebuild {RESULTS_MD} from {RESULTS_JSON}")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="results directory (default: results/study, results/study_report for the report split)")
+    parser.add_argument("--report", action="store_true",
+                        help=f"only rebuild {RESULTS_MD} and {HEADLINE_MD} (and, for results/study, the README's "
+                             f"copy of it) from {RESULTS_JSON}")
     args, train_args = parser.parse_known_args(argv)
-    plan = planned_runs(args.envs, args.variants, args.seeds)
+    chosen = split(args.split)
+    plan = planned_runs(args.envs, args.variants, list(checked_seeds(chosen, args.seeds)))
     observed = requested_rows([c for c in COMPARISONS if c.observability], args.variants)
     action_axes = requested_rows([c for c in COMPARISONS if matches_axes(c)], args.variants)
-    out = args.out.resolve()
+    out = (args.out or ROOT / "results" / ("study" if chosen.name == "development" else "study_report")).resolve()
     out.mkdir(parents=True, exist_ok=True)
     path = out / RESULTS_JSON
     summary = json.loads(path.read_text()) if path.exists() else {"runs": {}}
+    if chosen.name == "report":
+        summary["protocol"] = protocol_record(chosen)
     if args.report:
-        (out / RESULTS_MD).write_text(markdown(summary))
+        write_reports(summary, out)
         return summary
     for count, (env, variant, seed) in enumerate(plan, 1):
         key, arguments = run_key(env, variant, seed), [*variant_args(env, variant), *train_args]
@@ -1133,7 +1336,7 @@ def main(argv: list[str] | None = None) -> dict:
             print(f"[{count}/{len(plan)}] {key}: done, skipped", flush=True)
         else:
             print(f"[{count}/{len(plan)}] {key} ...", flush=True)
-            summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments)
+            summary["runs"][key] = run_study_seed(env, variant, seed, out, arguments, chosen.control_seed)
             write(summary, out)
             print(f"[{count}/{len(plan)}] {progress_line(key, summary['runs'][key])}", flush=True)
         add_precision(summary, key, out)

@@ -9,8 +9,9 @@ import numpy as np
 import torch
 from torch import Tensor
 
+from controllers.axes import AXES, Axes, Episodes, control_axes
+from controllers.episode import quick_control
 from data_gen import make_env
-from data_gen.rollout import AXES, Axes, quick_control
 from nvae.encoding import encode_frames
 from nvae.figures import latent_map_figure
 from nvae.images import pixels_to_tensor
@@ -76,7 +77,7 @@ class LatentMapLogger(L.Callback):
 
 class ControlLogger(L.Callback):
     """At each validation, run a few short P-control episodes from pixels in the training
-    environment (:func:`data_gen.rollout.quick_control`: u = clip(Kp (x_goal − x_t) / w_x), the
+    environment (:func:`controllers.episode.quick_control`: u = clip(Kp (x_goal − x_t) / w_x), the
     paper's Kp = 8 per latent workspace width) and log ``val/control_success`` and
     ``val/control_final_error`` (median final true-state distance), so that training progress
     shows as controllability, not only as loss. Skipped for datasets that name no environment
@@ -86,11 +87,11 @@ class ControlLogger(L.Callback):
     Arguments:
         episodes: random start/goal pairs per validation (the same pairs every time).
         horizon_seconds: simulated seconds per episode (``round(horizon_seconds / Δt)``
-            control steps: 30 on the point mass, 150 on the reachers).
+            control steps).
         kp: P gain, action per latent width.
         tolerance: success radius, fraction of the largest side of the state box.
         seed: seed of the pairs.
-        axes: the latent axis of each action, as in :func:`eval.control.control_axes`:
+        axes: the latent axis of each action, as in :func:`controllers.axes.control_axes`:
             ``"model"`` (axis i drives action i, the NVAE's; needs latent size = action size) or
             ``"matched"`` or ``"actions"`` (matched again at each validation, on the true states
             or on the actions of the validation episodes, for models without the NVAE's tie of
@@ -114,7 +115,7 @@ class ControlLogger(L.Callback):
         if hparams.env is None:
             return
         if self._env is None:
-            self._env = make_env(hparams.env, image_size=hparams.image_size)
+            self._env = make_env(hparams.env, image_size=hparams.image_size, camera=hparams.get("camera"))
         actions = len(self._env.action_names)
         if pl_module.latent_dim != actions and not (self.axes != "model" and pl_module.latent_dim > actions):
             return
@@ -122,9 +123,6 @@ class ControlLogger(L.Callback):
         pl_module.eval()
         axes = signs = None
         if self.axes != "model":
-            from eval.common import Episodes
-            from eval.control import control_axes
-
             episodes = datamodule.val_episodes()
             validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
             axes, signs, _ = control_axes(pl_module, self._env, self.axes, validation)

@@ -16,6 +16,13 @@ fitted frames' latents: a network on the latent alone learns the sharp edges of 
 object several times more slowly. Its stem is linear by default; ``stem_hidden`` gives it two
 hidden layers, which draw a thin arm, whose place in the image is a nonlinear function of its
 joint angles, in fewer steps (at a lower learning rate: it is less stable).
+
+A refit can only help: the refit decoder replaces the trained one only if its reconstruction
+gain on the validation frames is higher than the trained decoder's; otherwise the checkpoint
+keeps the trained decoder, and the record says which was kept (:func:`refit_checkpoint`). The
+validation frames are thereby the selection set, so the kept decoder's validation gain is biased
+upwards; the evaluation's latent map scores other held-out frames (states rendered at rest), or,
+for a dataset without a simulator, frames of the same validation episodes.
 """
 
 import os
@@ -100,11 +107,16 @@ def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = FR
 def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor, steps: int = STEPS, *, lr: float = LR,
                      batch_size: int = BATCH_SIZE, stem_hidden: int = STEM_HIDDEN, seed: int = 0,
                      device: str | torch.device = "cpu", precision: str = "32-true") -> dict:
-    """Refit the decoder of the checkpoint at ``path`` (see :func:`refit_decoder`) and write it
-    back in place, atomically, with a record of the fit under ``"decoder_refit"``: the steps,
-    the learning rate, the batch size, the stem's hidden width and the reconstruction gain of ``val_pixels`` before and
-    after. A checkpoint that already holds the record is left as it is (the stage is not redone
-    when a finished run is resumed).
+    """Refit the decoder of the checkpoint at ``path`` (see :func:`refit_decoder`), keep the
+    refit decoder only if its reconstruction gain on ``val_pixels`` is higher than the trained
+    decoder's (else the state dict and hyper-parameters are left as they are), and write the
+    checkpoint back in place, atomically, with a record of the fit under ``"decoder_refit"``:
+    the steps, the learning rate, the batch size, the stem's hidden width, ``kept`` (``"refit"``
+    or ``"trained"``) and the reconstruction gains of ``val_pixels``:
+    ``val_reconstruction_gain_before`` (the trained decoder's), ``val_reconstruction_gain_refit``
+    (the refit decoder's) and ``val_reconstruction_gain_after`` (the kept decoder's). A
+    checkpoint that already holds the record is left as it is (the stage is not redone when a
+    finished run is resumed).
 
     Returns:
         The record.
@@ -118,13 +130,16 @@ def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor,
     before = decoded_gain(model, val_pixels, val_latents)
     refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, stem_hidden=stem_hidden, seed=seed,
                   precision=precision)
+    refit = decoded_gain(model, val_pixels, val_latents)
+    kept = "refit" if refit > before else "trained"  # a diverged refit's NaN gain keeps the trained decoder
     record = {"steps": steps, "lr": lr, "batch_size": batch_size, "stem_hidden": stem_hidden,
-              "frames": len(train_pixels), "precision": precision,
-              "val_reconstruction_gain_before": before,
-              "val_reconstruction_gain_after": decoded_gain(model, val_pixels, val_latents)}
-    checkpoint["state_dict"] = {k: v.cpu() for k, v in model.state_dict().items()}
-    for name in ("decoder_fourier_bands", "decoder_stem_hidden"):
-        checkpoint["hyper_parameters"][name] = model.hparams[name]
+              "frames": len(train_pixels), "precision": precision, "kept": kept,
+              "val_reconstruction_gain_before": before, "val_reconstruction_gain_refit": refit,
+              "val_reconstruction_gain_after": refit if kept == "refit" else before}
+    if kept == "refit":
+        checkpoint["state_dict"] = {k: v.cpu() for k, v in model.state_dict().items()}
+        for name in ("decoder_fourier_bands", "decoder_stem_hidden"):
+            checkpoint["hyper_parameters"][name] = model.hparams[name]
     checkpoint[RECORD_KEY] = record
     partial = path.with_name(f".{path.stem}.{os.getpid()}.partial")
     torch.save(checkpoint, partial)

@@ -228,7 +228,7 @@ def prepare_fit(config) -> None:
     data = config.data
     if data.path is None:  # a dataset to generate unless it is cached
         dataset = dataset_directory(data.root, data.env, data.episodes, data.steps, data.seed, data.image_size,
-                                    data.actions)
+                                    data.actions, camera=data.camera)
         if not dataset.exists():
             require_writable(Path(data.root), "dataset directory", "--data.root")
     if config.ckpt_path is None:

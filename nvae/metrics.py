@@ -8,9 +8,16 @@ those out before comparing latents ``(N, D)`` with true states ``(N, S)``.
 
 from typing import NamedTuple
 
+import numpy as np
 import torch
 from scipy.optimize import linear_sum_assignment
 from torch import Tensor
+
+
+def sample_columns(count: int, columns: int) -> np.ndarray:
+    """``min(count, columns)`` evenly spaced indices of ``range(count)``: the frames a metric is
+    computed on when there are more than it needs."""
+    return np.unique(np.linspace(0, count - 1, min(count, columns)).round().astype(int))
 
 
 class AxisMatch(NamedTuple):

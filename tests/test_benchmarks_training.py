@@ -14,7 +14,7 @@ def test_training_benchmark_smoke(tmp_path):
     the table is written."""
     summary = training.main([
         "--image-size", "16", "--episodes", "8", "--steps", "6", "--seq-len", "4", "--batch-size", "4",
-        "--warmup", "1", "--timed-steps", "2", "--repeats", "2",
+        "--warmup", "1", "--timed-steps", "2", "--repeats", "2", "--peak-matmul-size", "128",
         "--root", str(tmp_path / "data"), "--out", str(tmp_path),
     ])
     assert summary == json.loads((tmp_path / "training.json").read_text())

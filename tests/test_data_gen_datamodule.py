@@ -155,7 +155,8 @@ def test_a_bad_dataset_directory_is_a_one_line_error(recording, tmp_path, capsys
 
 def test_the_dataset_names_the_environment_and_its_settings(recording, tmp_path):
     from data_gen import SequenceDataModule
-    from train import ENV_CONFIGS, env_of, with_env_config
+    from data_gen.registry import ENV_CONFIGS
+    from train import env_of, with_env_config
 
     assert env_of(["--data.path", str(recording)]) is None
     assert with_env_config(["fit", "--data.path", str(recording)]) == ["fit", "--data.path", str(recording)]

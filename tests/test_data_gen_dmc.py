@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from conftest import untrained_model
+from controllers.episode import run_episode
+from controllers.oracle import make_oracle
 from data_gen import make_env
 from data_gen.recording import record_episode
-from data_gen.rollout import run_episode
-from eval.oracle import make_oracle
 from nvae.encoding import torch_threads
 
 DOMAINS = ("dmc:point_mass", "dmc:reacher")

@@ -82,9 +82,9 @@ def test_own_robot_through_generation_training_and_control(own_robot, tmp_path, 
     an environment that the checkpoint alone names."""
     from data_gen import load_dataset
     from data_gen.__main__ import main as data_gen_main
-    from data_gen.rollout import quick_control, run_episode
+    from controllers.episode import quick_control, run_episode
     from eval.common import load_model_and_env
-    from eval.oracle import make_oracle
+    from controllers.oracle import make_oracle
     from nvae.encoding import torch_threads
     from train import main as train_main
 

@@ -65,3 +65,27 @@ def test_env_at_dt_runs_the_environment_at_the_models_step():
     assert env_at_dt("pointmass", 0.2).dt == pytest.approx(0.2)  # 10 physics steps of 0.02 s
     with pytest.raises(UserError, match="no whole number"):
         env_at_dt("pointmass", 0.03)
+
+
+def test_a_dense_wide_figure_is_saved_small_and_keeps_its_colours(tmp_path):
+    """A 25 × 12 inch figure of 40 000 coloured scatter points, the size of a 7-joint latent map:
+    at most MAX_FIGURE_SIDE pixels wide, a few hundred KB, and a red point stays red."""
+    import numpy as np
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    from eval.common import MAX_FIGURE_SIDE, save_figure
+
+    rng = np.random.default_rng(0)
+    fig = Figure(figsize=(25, 12))
+    for k in range(12):
+        ax = fig.add_subplot(2, 6, k + 1)
+        ax.scatter(*rng.uniform(size=(2, 3000)), c=rng.uniform(size=(3000, 3)), s=4)
+    marker = fig.add_axes((0.0, 0.0, 0.05, 0.05))
+    marker.set_facecolor((1.0, 0.0, 0.0))
+    path = save_figure(fig, tmp_path / "map.png")
+    with Image.open(path) as image:
+        assert max(image.size) <= MAX_FIGURE_SIDE and image.mode == "P"
+        corner = np.asarray(image.convert("RGB"))[-5, 5]
+    assert path.stat().st_size < 300_000
+    assert corner[0] > 200 and corner[1] < 60 and corner[2] < 60

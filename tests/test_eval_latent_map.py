@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from data_gen.recording import episode_rng, record_episode
 from data_gen.rendering import render_states
 from eval import latent_map
 from eval.common import heldout_episodes
@@ -15,6 +16,7 @@ from eval.latent_map import (
     grid_states,
     heldout_loss_terms,
     heldout_predictions,
+    heldout_states,
     pixel_gain,
     posterior_correlation,
     run_latent_map,
@@ -95,3 +97,20 @@ def test_latent_map_cli_end_to_end(trained, tiny_checkpoint, tmp_path, capsys):
     assert saved["transition_prior_kl"] == pytest.approx(expected["transition_prior_kl"])
     assert saved["heldout_terms"] == pytest.approx(expected["heldout_terms"])
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+
+
+def test_uniform_heldout_states_share_no_draw_with_a_training_episode(small_pointmass_env):
+    """Where the grid is too large, the held-out states are uniform draws from a stream that no
+    dataset uses: none of them is among the first draws of the generators that start episodes
+    0-7 of the datasets of seeds 0-2 (built as ``data_gen.recording.record_episode`` builds them)."""
+    env = small_pointmass_env
+    states, sampling = heldout_states(env, grid=20, max_states=64)
+    assert sampling == "uniform" and states.shape == (64, len(env.state_names))
+    assert len({state.tobytes() for state in states}) == len(states)
+    start = env.sample_state(episode_rng(0, 1))
+    np.testing.assert_array_equal(record_episode(env, 0, 1, 1)["state"][0], start)  # the recorder's first draw
+    for seed in range(3):
+        for episode in range(8):
+            rng = episode_rng(seed, episode)
+            drawn = {env.sample_state(rng).tobytes() for _ in range(len(states))}
+            assert drawn.isdisjoint(state.tobytes() for state in states), (seed, episode)

@@ -6,8 +6,8 @@ import json
 import pytest
 from conftest import TINY_TRAIN_ARGS
 
-import train
 from experiments import seeds
+from models.precision import default_precision
 
 
 def test_controllable_from_is_the_step_after_which_success_stays_high():
@@ -50,7 +50,12 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     assert run["steady_state_error"] >= 0 and len(run["final_bias"]) == 2
     assert not (tmp_path / "cache-default-0").exists()
     table = (tmp_path / "results.md").read_text()
-    assert run["precision"] == train.default_precision()
+    assert run["precision"] == default_precision()
+    assert run["control_seed"] == 0 and len(run["final_errors"]) == run["episodes"]
+    assert set(run["success_by_tolerance"]) == {"0.025", "0.05", "0.1"}
+    refit = run["decoder_refit"]
+    assert refit["kept"] in ("refit", "trained") and "val_reconstruction_gain_refit" in refit
+    assert "Report split" not in table
     assert "| default | 0 |" in table and f"Measured on {run['machine']}, {run['precision']} precision, runs" in table
 
     def no_training(*args):
@@ -86,3 +91,18 @@ def test_a_run_made_with_other_environment_settings_is_not_finished(tmp_path):
     assert seeds.finished_run(runs, "changed/seed0", [], path, settings=now) is None
     assert seeds.finished_run(runs, "old/seed0", [], path, settings=now) is runs["old/seed0"]  # recorded before settings were
     assert seeds.env_settings("my_robots.arm:ArmEnv") is None  # no configs/envs file
+
+
+def test_the_report_split_runs_report_seeds_on_the_report_control_pairs(tmp_path):
+    """A report seed's control is evaluated on the pairs of the report split's control seed, and
+    its table says under which protocol it was measured."""
+    from experiments.protocol import split
+
+    report = split("report")
+    summary = seeds.main(["--env", "pointmass", "--split", "report", "--seeds", str(report.seeds[0]),
+                          "--out", str(tmp_path), *TINY_TRAIN_ARGS])
+    run = summary["runs"][f"default/seed{report.seeds[0]}"]
+    assert run["control_seed"] == report.control_seed and summary["protocol"]["split"] == "report"
+    assert f"pairs drawn from seed {report.control_seed}" in (tmp_path / "results.md").read_text()
+    with pytest.raises(SystemExit):
+        seeds.main(["--env", "pointmass", "--seeds", str(report.seeds[0]), "--out", str(tmp_path), *TINY_TRAIN_ARGS])

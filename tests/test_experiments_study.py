@@ -3,7 +3,7 @@ trains, evaluates PI control and the oracle, bins panda_base3's map by base angl
 as each run ends, skips finished runs and rebuilds RESULTS.md from the JSON alone), a named
 variant of the baselines (run only when named, controlled on matched axes, drawn beside the
 others), the observability of the posterior rows, the order of its runs, its one-line errors,
-and every verdict rule on hand-made results."""
+every verdict rule and the headline table (and the README's copy of it) on hand-made results."""
 
 import json
 from pathlib import Path
@@ -100,8 +100,8 @@ def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_pa
     study.main(["--out", str(tmp_path), "--report"])
     assert (tmp_path / "RESULTS.md").read_text() == report
     made = []
-    monkeypatch.setattr(study, "run_study_seed", lambda env, variant, seed, out, args: made.append((env, variant))
-                        or {**made_run(env, variant, seed), "train_args": args})
+    monkeypatch.setattr(study, "run_study_seed", lambda env, variant, seed, out, args, *control_seed:
+                        made.append((env, variant)) or {**made_run(env, variant, seed), "train_args": args})
     study.main(["--envs", "pointmass", "--out", str(tmp_path), "--seeds", "0"])
     assert made == [("pointmass", "default")]
 
@@ -109,7 +109,7 @@ def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_pa
 def test_observability_of_seed_0_of_each_named_posterior_row(tmp_path, monkeypatch):
     """Not for a plain run; for seed 0 of each posterior row named, the claim's shared run
     included, once; not where the run's checkpoints are not there."""
-    monkeypatch.setattr(study, "run_study_seed", lambda env, variant, seed, out, args:
+    monkeypatch.setattr(study, "run_study_seed", lambda env, variant, seed, out, args, *control_seed:
                         {**made_run(env, variant, seed), "train_args": args})
     observed = []
     monkeypatch.setattr(study, "evaluate_observability", lambda run, out: observed.append(run["variant"]) or {
@@ -381,3 +381,67 @@ def test_report_of_hand_made_results():
     assert "between 2026-12-10T00:00:00+00:00 and 2026-12-11T00:00:00+00:00" in report
     assert "| -18 to 18 | 800 | 0.800 |" in report
     assert study.markdown({"runs": dict(reversed(summary["runs"].items()))}) == report
+
+
+def test_headline_of_hand_made_results():
+    """One row per claim with its verdict, the rule's reason and each seed's key numbers (without
+    mean ± sd), the baselines' verdict, the machine, and links to RESULTS.md from where the table
+    is read; the same results give the same bytes whatever the order of the runs."""
+    runs = [made_run(seed=0), made_run(seed=1, p=0.96), made_run("reacher2", "future", 0, p=0.5),
+            made_run("panda_base3", "default", 0, r=(0.9, 0.8, 0.7), bins=[0.3, 0.5, 0.8, 0.5, 0.4])]
+    summary = {"runs": {study.run_key(r["env"], r["variant"], r["seed"]): r for r in runs}}
+    text = study.headline(summary)
+    rows = {line.split(" | ")[0][2:]: line for line in text.splitlines() if line.startswith("| ")}
+    assert list(rows) == ["environment", *(claim.env for claim in study.CLAIMS)]
+    assert rows["pointmass"] == ("| pointmass | smooth latent, P-controllable (with KL annealing) | **reproduced** | "
+                                 "P success ≥ 90% and smoothness ≥ 0.6 on 2 of 2 seeds | *seeds 0, 1:*<br>worst \\|r\\|: "
+                                 "0.980, 0.980<br>affine R²: 0.990, 0.990<br>smoothness: 0.900, 0.900<br>P success: "
+                                 "100%, 96% | random-walk actions (study uniform) |")
+    assert "*future, seed 0:*<br>worst \\|r\\|: 0.980<br>smoothness: 0.900<br>P success: 50% |" in rows["reacher2"]
+    assert "smoothness, bin holding base 0: 0.800<br>smoothness, better outermost bin: 0.400<br>worst \\|r\\|: 0.700" \
+        in rows["panda_base3"]
+    assert rows["fetch"].endswith("| **not yet run** | no seed has run | n/a | n/a |")
+    assert "[RESULTS.md](RESULTS.md). 4 runs, finished between 2026-12-10T00:00:00+00:00 and " \
+           "2026-12-11T00:00:00+00:00, on 2 CPU cores, precision not recorded." in text
+    assert "Baselines ([table](RESULTS.md#baselines)), on the claim that only the NVAE" in text
+    assert "**not yet run** (pointmass: not yet run; reacher2: not yet run)." in text
+    assert "[RESULTS.md](results/study/RESULTS.md)" in study.headline(summary, "results/study/")
+    assert study.headline({"runs": dict(reversed(summary["runs"].items()))}) == text
+
+
+def test_each_claim_states_how_its_runs_differ_from_the_study_protocol():
+    """Read off the runs' records: Δt against the study's Table 1, the data's actions against its
+    uniform actuation, A, B, C held for the whole run, the present frame reconstructed; a run of the
+    study's own protocol states none."""
+    run = {"env": "reacher2", "dt": 0.5, "optimizer_steps": 1000, "train_args": ["--model.reconstruction", "present"],
+           "env_settings": {"data": {"actions": "uniform"}, "model": {"transition_warmup_steps": 1000}}}
+    assert study.protocol_differences(run) == ["Δt 0.5 s (study 0.1 s)", "A, B, C held at their initial values",
+                                               "present frame reconstructed (study future)"]
+    study_protocol = {"env": "reacher2", "dt": 0.1, "optimizer_steps": 1000, "train_args": [],
+                      "env_settings": {"data": {"actions": "uniform"}}}
+    assert study.protocol_differences(study_protocol) == []
+    fixed = {**study_protocol, "train_args": ["--model.transition", "fixed", "--data.actions", "random_walk"]}
+    assert study.protocol_differences(fixed) == ["random-walk actions (study uniform)", "A, B, C fixed"]
+
+
+def test_report_writes_the_headline_and_the_readme_copy_of_it(tmp_path, monkeypatch, capsys):
+    """``--report`` writes HEADLINE.md beside RESULTS.md, and the README's copy between its markers,
+    leaving the rest of it as it was, only for the README's results; a README without the markers
+    is a one-line error."""
+    readme, ours = tmp_path / "README.md", tmp_path / "results" / "study"
+    monkeypatch.setattr(study, "README", readme)
+    monkeypatch.setattr(study, "README_RESULTS", ours)
+    summary = {"runs": {"pointmass/default/seed0": made_run()}}
+    for out in (ours, tmp_path / "other"):
+        out.mkdir(parents=True)
+        (out / "results.json").write_text(json.dumps(summary))
+    readme.write_text(f"# title\n\n{study.HEADLINE_BEGIN}\nstale\n{study.HEADLINE_END}\n\nafter\n")
+    study.main(["--out", str(tmp_path / "other"), "--report"])
+    assert "stale" in readme.read_text() and (tmp_path / "other" / "HEADLINE.md").is_file()
+    study.main(["--out", str(ours), "--report"])
+    assert (ours / "HEADLINE.md").read_text() == study.headline(summary)
+    assert readme.read_text() == (f"# title\n\n{study.HEADLINE_BEGIN}\n{study.headline(summary, 'results/study/')}"
+                                  f"{study.HEADLINE_END}\n\nafter\n")
+    assert study.embedded_block(readme.read_text()) == study.headline(summary, "results/study/")
+    readme.write_text("# title\n")
+    assert "needs one line <!-- headline:begin -->" in error_line(study.main, ["--out", str(ours), "--report"], capsys)

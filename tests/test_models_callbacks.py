@@ -10,9 +10,8 @@ from PIL import Image
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from data_gen import SequenceDataModule
-from data_gen.rollout import quick_control
-from eval.common import Episodes
-from eval.control import control_axes
+from controllers.axes import Episodes, control_axes
+from controllers.episode import quick_control
 from models import NVAE, load_checkpoint
 from models.callbacks import ControlLogger, PredictionLogger, image_grid
 from nvae.metrics import reconstruction_gain
@@ -30,7 +29,7 @@ def validate(checkpoint, callback, **trainer_options) -> tuple[L.Trainer, L.Ligh
 
 def test_control_logger_logs_the_quick_control_of_its_horizon_at_validation(tiny_checkpoint, small_pointmass_env):
     """1.5 simulated seconds are 3 steps of the point mass's Δt = 0.5 s; the callback logs the
-    success rate and the median final error of :func:`data_gen.rollout.quick_control` over them
+    success rate and the median final error of :func:`controllers.episode.quick_control` over them
     (Kp = 8, tolerance 0.05, seed 0)."""
     trainer, model = validate(tiny_checkpoint, ControlLogger(episodes=1, horizon_seconds=1.5))
     expected = quick_control(model, small_pointmass_env, episodes=1, horizon=3, kp=8.0, tolerance=0.05, seed=0)

@@ -20,15 +20,16 @@ def _frames(checkpoint) -> torch.Tensor:
 
 @pytest.mark.parametrize("precision", ["32-true", "bf16-mixed"])
 def test_refit_draws_better_leaves_the_rest_alone_and_is_done_once(tiny_checkpoint, tmp_path, precision):
-    """In either precision the refit decoder draws better than the trained one, the rest of the
-    model is untouched, and a second call finds the record and rewrites nothing."""
+    """In either precision the refit decoder draws better than the trained one and is kept, the
+    rest of the model is untouched, and a second call finds the record and rewrites nothing."""
     path = tmp_path / "model.ckpt"
     shutil.copy(tiny_checkpoint, path)
     frames = _frames(tiny_checkpoint)
     trained, _ = load_checkpoint(path)
     record = refit_checkpoint(path, frames, frames, steps=60, precision=precision)
-    assert record["precision"] == precision
-    assert record["val_reconstruction_gain_after"] > record["val_reconstruction_gain_before"] + 0.1
+    assert record["precision"] == precision and record["kept"] == "refit"
+    assert record["val_reconstruction_gain_refit"] > record["val_reconstruction_gain_before"] + 0.1
+    assert record["val_reconstruction_gain_after"] == record["val_reconstruction_gain_refit"]
 
     refit, _ = load_checkpoint(path)  # rebuilt from the rewritten hyper-parameters
     assert refit.hparams.decoder_fourier_bands == FOURIER_BANDS
@@ -58,3 +59,29 @@ def test_a_refit_decoder_with_an_mlp_stem_is_rebuilt_from_the_checkpoint(tiny_ch
     hidden = [layer.out_features for layer in refit.decoder.stem if isinstance(layer, torch.nn.Linear)]
     assert hidden[:2] == [24, 24] and len(hidden) == 3
     assert decoded_gain(refit, frames) == record["val_reconstruction_gain_after"]
+
+
+def test_a_refit_that_draws_worse_leaves_the_trained_decoder(tiny_checkpoint, tmp_path):
+    """One Adam step at a learning rate of 1000 throws the refit decoder far off: the checkpoint
+    keeps the trained decoder bit for bit, its hyper-parameters too, and holds the record, so a
+    second call rewrites nothing."""
+    path = tmp_path / "model.ckpt"
+    shutil.copy(tiny_checkpoint, path)
+    frames = _frames(tiny_checkpoint)
+    original = torch.load(path, weights_only=True)
+    record = refit_checkpoint(path, frames, frames, steps=1, lr=1e3)
+    assert record["kept"] == "trained"
+    assert not record["val_reconstruction_gain_refit"] > record["val_reconstruction_gain_before"]
+    assert record["val_reconstruction_gain_after"] == record["val_reconstruction_gain_before"]
+
+    written = torch.load(path, weights_only=True)
+    assert written[RECORD_KEY] == record
+    assert written["hyper_parameters"] == original["hyper_parameters"]
+    assert written["state_dict"].keys() == original["state_dict"].keys()
+    for name, value in original["state_dict"].items():
+        assert torch.equal(written["state_dict"][name], value), name
+    assert decoded_gain(load_checkpoint(path)[0], frames) == record["val_reconstruction_gain_before"]
+
+    mtime = path.stat().st_mtime_ns
+    assert refit_checkpoint(path, frames, frames, steps=60) == record
+    assert path.stat().st_mtime_ns == mtime

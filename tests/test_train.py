@@ -20,9 +20,9 @@ from benchmarks.step_variants import TRAINABLE_VARIANTS
 from eval.common import load_model_and_env
 from eval.control import run_control
 from models import decoder_refit, load_checkpoint
+from models.precision import default_precision
 from models.resume import LAST_FILE
 from nvae.errors import UserError
-import train
 from train import main
 
 
@@ -47,7 +47,8 @@ def test_tiny_run_writes_checkpoints_logs_and_eval(tiny_run, tmp_path):
 
 def test_the_evaluated_checkpoint_has_the_refit_decoder_and_the_resumable_one_does_not(tiny_run):
     best = next((tiny_run / "checkpoints").glob("best-*.ckpt"))
-    assert torch.load(best, weights_only=True)[decoder_refit.RECORD_KEY]["steps"] == 20
+    record = torch.load(best, weights_only=True)[decoder_refit.RECORD_KEY]
+    assert record["steps"] == 20 and record["kept"] == "refit"  # a tiny run's refit draws better than its decoder
     assert load_checkpoint(best)[0].hparams.decoder_fourier_bands == decoder_refit.FOURIER_BANDS
     last = torch.load(tiny_run / "checkpoints" / LAST_FILE, weights_only=True)
     assert decoder_refit.RECORD_KEY not in last and last["hyper_parameters"]["decoder_fourier_bands"] == 0
@@ -209,8 +210,7 @@ def test_two_process_ddp_trains_and_checkpoints_every_rank_rng(tmp_path):
 
 
 def test_every_environment_has_a_settings_file():
-    from data_gen.registry import DMC_DOMAINS, ENVS
-    from train import ENV_CONFIGS
+    from data_gen.registry import DMC_DOMAINS, ENV_CONFIGS, ENVS
 
     names = [*ENVS, *(f"dmc:{domain}" for domain in DMC_DOMAINS)]
     assert sorted(p.stem for p in ENV_CONFIGS.glob("*.yaml")) == sorted(name.replace(":", "_") for name in names)
@@ -232,10 +232,10 @@ def test_the_environment_is_found_on_the_command_line_or_in_a_config(tmp_path):
 def test_environment_settings_apply_and_the_command_line_overrides_them(tmp_path, capsys, monkeypatch):
     import yaml
 
-    import train
+    from data_gen import registry
 
     (tmp_path / "reacher2.yaml").write_text("data:\n  env: reacher2\n  steps: 17\ntrainer:\n  max_steps: 77\n")
-    monkeypatch.setattr(train, "ENV_CONFIGS", tmp_path)
+    monkeypatch.setattr(registry, "ENV_CONFIGS", tmp_path)
     for extra, steps in (([], 77), (["--trainer.max_steps", "5"], 5)):
         with pytest.raises(SystemExit):
             main(["fit", "--data.env", "reacher2", *extra, "--print_config"])
@@ -251,4 +251,4 @@ def test_training_runs_in_bf16_only_where_the_cpu_computes_bf16(monkeypatch, amx
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: amx, raising=False)
     monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: avx512_bf16, raising=False)
-    assert train.default_precision() == expected
+    assert default_precision() == expected

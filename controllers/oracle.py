@@ -1,17 +1,17 @@
-"""Oracle controllers: the same start/goal task as ``eval.control``, driven from the true state.
+"""Oracle controllers: the same start/goal task as the pixel controller, driven from the true state.
 
 They are the ceiling that control from pixels is measured against (``eval.control`` runs one
 beside every model run, on the same start/goal pairs):
 
 * point mass, fetch (no kinematic chain): PID on the true-state error in widths of the state
   box, e_t = (s_goal − s_t) / (high − low) (:class:`StatePID`);
-* arms (reachers, Pandas): task-space resolved motion rate control (Liégeois; study seed 003),
+* arms (reachers, Pandas): task-space resolved motion rate control (Liégeois 1977),
   θ̇ = J⁺ ẋ − α (I − J⁺J) ∂g/∂θ with the pytorch-kinematics Jacobian
-  (:class:`ResolvedMotionRateOracle`, :func:`nvae.control.resolved_motion_rate`).
+  (:class:`ResolvedMotionRateOracle`, :func:`controllers.laws.resolved_motion_rate`).
 
-Every policy is a :class:`data_gen.rollout.Policy` (``reset(goal, x_goal)`` and
+Every policy is a :class:`controllers.episode.Policy` (``reset(goal, x_goal)`` and
 ``policy(state_t, x_t) -> u_t``), like the latent controller, so
-:func:`data_gen.rollout.run_episode` runs both.
+:func:`controllers.episode.run_episode` runs both.
 """
 
 import math
@@ -21,9 +21,10 @@ import torch
 from tensordict import TensorDict
 from torch import Tensor
 
+from controllers.episode import Policy
+from controllers.laws import PIDController, resolved_motion_rate
+from data_gen import kinematics
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.rollout import Policy
-from nvae.control import PIDController, resolved_motion_rate
 from nvae.errors import UserError
 
 RMRC_NULL_RATE = 0.5  # α Δt: share of the null-space joint error removed per step
@@ -88,8 +89,6 @@ class ResolvedMotionRateOracle:
     SPEED_MARGIN = 0.8
 
     def __init__(self, env: MujocoEnv, u_max: float = 1.0, alpha: float | None = None):
-        from data_gen import kinematics
-
         self.env, self.kin, self.u_max = env, kinematics, u_max
         self.alpha = RMRC_NULL_RATE / env.dt if alpha is None else alpha
         self.speed = joint_speed_per_action(env)

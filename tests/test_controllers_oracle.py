@@ -1,4 +1,4 @@
-"""eval.oracle, the true-state controllers, on real MuJoCo: they reach the goals, and PI removes
+"""controllers.oracle, the true-state controllers, on real MuJoCo: they reach the goals, and PI removes
 the gravity offset that P leaves."""
 
 import pytest

@@ -1,4 +1,8 @@
-"""Feedback controllers acting on latent-space errors e_t = x_goal - x_t."""
+"""The control laws: the discrete PID law on an error e_t, and resolved motion rate control of a
+kinematic chain.
+
+They know nothing of latents or images: :mod:`controllers.latent` applies the PID law to latent
+errors, :mod:`controllers.oracle` applies both to true-state errors."""
 
 from dataclasses import dataclass, field
 
@@ -13,9 +17,9 @@ class PIDController:
     u_k = clip(Kp e_k + Ki Σ_{j≤k} e_j Δt + Kd (e_k - e_{k-1}) / Δt, -u_max, u_max),
 
     the rectangle-rule / backward-difference discretisation of the PID law
-    u(t) = Kp e(t) + Ki ∫_0^t e dτ + Kd de/dt (study seed 001, Eq. 2; Jaques et al. 2021 use
-    Kp=8, Ki=2, Kd=0.5 on raw latents). The
-    derivative term is zero on the first step after :meth:`reset` (no previous error). P and
+    u(t) = Kp e(t) + Ki ∫_0^t e dτ + Kd de/dt (Eq. 2 of *On the Limitations of Proportional
+    Control from Pixels via Physical Latent Spaces*; Jaques et al. 2021 use Kp=8, Ki=2, Kd=0.5
+    on raw latents). The derivative term is zero on the first step after :meth:`reset` (no previous error). P and
     PI control are this class with ``ki = kd = 0`` or ``kd = 0``. No anti-windup: the integral
     keeps accumulating while the output saturates, exactly as the equation says.
 
@@ -70,7 +74,7 @@ def resolved_motion_rate(
 ) -> Tensor:
     """Joint velocities of resolved motion rate control with null-space optimisation.
 
-        θ̇ = J⁺ ẋ − α (I − J⁺ J) ∂g/∂θ          (Liégeois 1977; study seed 003),
+        θ̇ = J⁺ ẋ − α (I − J⁺ J) ∂g/∂θ          (Liégeois 1977),
 
     J⁺ the damped least-squares pseudo-inverse Jᵀ (J Jᵀ + λ² I)⁻¹ (λ = ``damping``; λ → 0 gives the
     Moore-Penrose J⁺, λ > 0 keeps θ̇ bounded at singular configurations such as a stretched arm).

@@ -1,10 +1,10 @@
-"""nvae.control: the PID controller on exact double integrators, with and without damping and a
+"""controllers.laws: the PID controller on exact double integrators, with and without damping and a
 constant disturbance, its clipping and reset, and resolved motion rate control."""
 
 import pytest
 import torch
 
-from nvae.control import PIDController, resolved_motion_rate
+from controllers.laws import PIDController, resolved_motion_rate
 
 
 def simulate_double_integrator(pid: PIDController, goal: torch.Tensor, steps: int,

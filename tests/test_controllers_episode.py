@@ -1,7 +1,7 @@
-"""data_gen.rollout: one closed-loop episode under any policy, the summary on known answers, the
+"""controllers.episode: one closed-loop episode under any policy, the summary on known answers, the
 seeded task and the training-time check, on the real point mass, with an untrained model and with
 an encoder that reads the ball's position off the image (P control from it reaches every goal);
-the state axis each action drives, in every environment."""
+control from pixels on a torchrl environment that is not a MuJoCo robot."""
 
 import math
 from types import SimpleNamespace
@@ -9,18 +9,18 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 from torch import Tensor
 from torch.distributions import Distribution, Independent, Normal
+from torchrl.data import Bounded, Composite, Unbounded
+from torchrl.envs import EnvBase
 
+from controllers.episode import control_from_pixels, control_task, quick_control, run_episode, summarise
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.registry import DMC_DOMAINS, DMC_PREFIX, ENVS, make_env
-from data_gen.rollout import LatentPID, control_task, driven_state_axes, quick_control, run_episode, summarise
-from nvae.control import PIDController
-from nvae.errors import UserError
 
 
 class StandStill:
-    """A :class:`data_gen.rollout.Policy` that never acts."""
+    """A :class:`controllers.episode.Policy` that never acts."""
 
     def __init__(self, actions: int):
         self.actions, self.goal = actions, None
@@ -78,79 +78,31 @@ def test_run_episode_drives_any_policy_and_records_every_frame(untrained):
     np.testing.assert_allclose(out["states"], np.broadcast_to(start, out["states"].shape), atol=1e-6)  # at rest
 
 
-def test_latent_pid_is_zero_at_the_goal_and_measured_in_widths():
-    width = torch.tensor([2.0, 0.5])
-    policy = LatentPID(model=None, pid=PIDController(kp=1.0, dt=0.5), width=width)
-    x_goal = torch.tensor([1.0, 1.0])
-    policy.reset(np.zeros(2), x_goal)
-    assert torch.equal(policy(torch.zeros(2), x_goal), torch.zeros(2))
-    torch.testing.assert_close(policy(torch.zeros(2), torch.tensor([0.0, 0.9])), torch.tensor([0.5, 0.2]))
-
-
-def test_latent_pid_acts_on_the_given_axes_with_their_signs():
-    """Action 0 on latent axis 2 with sign −1, action 1 on latent axis 0: e = (−0.5 / 2, 1 / 1)."""
-    policy = LatentPID(model=None, pid=PIDController(kp=1.0, dt=0.5), width=torch.tensor([1.0, 4.0, 2.0]),
-                       axes=torch.tensor([2, 0]), signs=torch.tensor([-1.0, 1.0]))
-    policy.reset(np.zeros(2), torch.tensor([1.0, 0.0, 0.5]))
-    torch.testing.assert_close(policy(torch.zeros(2), torch.zeros(3)), torch.tensor([-0.25, 1.0]))
-
-
-@pytest.mark.parametrize("name", [*ENVS, *(DMC_PREFIX + domain for domain in DMC_DOMAINS)])
-def test_every_action_drives_its_own_state_axis_forward(name):
-    """The claim that matched-axis control rests on: in every environment, action i drives state
-    axis i in the positive direction, and moves it at least DRIVEN_DOMINANCE times as far as any
-    other axis (else driven_state_axes refuses)."""
-    env = make_env(name, image_size=16)
-    try:
-        axes, directions = driven_state_axes(env)
-    finally:
-        env.close()
-    assert axes.tolist() == list(range(len(env.action_names))) and directions.tolist() == [1.0] * len(axes)
-
-
-class SharedAxis:
-    """A two-action robot whose actions both push state axis 0 (an environment matched-axis
-    control must refuse), or, ``swapped``, push axes 1 and 0 (one each, backwards for action 0)."""
-
-    state_names, action_names = ("a", "b"), ("u", "v")
-    state_low, state_high = np.zeros(2), np.ones(2)
-
-    def __init__(self, swapped: bool = False):
-        self.swapped, self.state = swapped, np.zeros(2)
-
-    def sample_state(self, rng):
-        return rng.uniform(0.4, 0.6, 2).astype(np.float32)
-
-    def place(self, state):
-        self.state = np.array(state)
-
-    def advance(self, action):
-        self.state = self.state + 0.1 * (np.array([action[1], -action[0]]) if self.swapped
-                                         else np.array([action.sum(), 0.0]))
-
-    def current_state(self):
-        return self.state.astype(np.float32)
-
-
-def test_driven_state_axes_finds_a_permutation_and_refuses_a_shared_axis():
-    axes, directions = driven_state_axes(SharedAxis(swapped=True))
-    assert axes.tolist() == [1, 0] and directions.tolist() == [-1.0, 1.0]
-    with pytest.raises(UserError, match=r"drive the state axes \['a', 'a'\], not one each"):
-        driven_state_axes(SharedAxis())
-
-
 def test_summarise_on_known_trajectories():
     goals = np.zeros((2, 2))
     states = np.zeros((2, 11, 2))
     states[0, 0, 0] = 1.0  # reaches the goal after one step
     states[1, :, 0] = 1.0  # never moves
-    summary, errors = summarise(SimpleNamespace(), np.zeros((2, 2)), goals, states, tolerance_m=0.1)
+    box = SimpleNamespace(state_low=np.array([-1.0, 0.0]), state_high=np.array([1.0, 0.5]))  # sides 2 and 0.5
+    summary, errors = summarise(box, np.zeros((2, 2)), goals, states, tolerance_m=0.1)
     assert errors.shape == (2, 11)
     assert summary["success_rate"] == 0.5 and summary["final_error_mean"] == 0.5
     assert summary["steady_state_steps"] == math.ceil(0.1 * 10) and summary["steady_state_error"] == 0.5
     assert summary["within_tolerance_pct"] == 50.0 and np.array_equal(summary["final_bias"], [0.5, 0.0])
     assert [e["success"] for e in summary["per_episode"]] == [True, False]
     assert "ee_final_error_mean" not in summary  # no kinematic chain
+    assert summary["success_by_tolerance"] == {"0.025": 0.5, "0.05": 0.5, "0.1": 0.5}
+
+
+def test_success_per_axis_holds_each_axis_to_its_own_side():
+    """A final offset of 0.04 on the short axis (side 0.5) is inside 5% of the largest side (side
+    1: 0.05) but outside 5% of its own side (0.025), and inside 10% of it (0.05)."""
+    box = SimpleNamespace(state_low=np.array([-0.5, 0.0]), state_high=np.array([0.5, 0.5]))
+    states = np.zeros((1, 3, 2))
+    states[0, -1, 1] = 0.04
+    summary, _ = summarise(box, np.zeros((1, 2)), np.zeros((1, 2)), states, tolerance_m=0.1)
+    assert summary["success_by_tolerance"] == {"0.025": 0.0, "0.05": 1.0, "0.1": 1.0}
+    assert summary["success_per_axis_by_tolerance"] == {"0.025": 0.0, "0.05": 0.0, "0.1": 1.0}
 
 
 def test_control_task_draws_widths_and_pairs_from_independent_streams(ball_finder, small_pointmass_env):
@@ -177,3 +129,62 @@ def test_quick_control_from_a_perfect_encoder_reaches_every_goal_and_is_reproduc
     second = quick_control(*untrained, episodes=2, horizon=3, seed=1)
     assert first["final_error_median"] == second["final_error_median"]
     assert first["steady_state_error"] == second["steady_state_error"]
+
+
+class Dot(EnvBase):
+    """Not a MuJoCo robot: a torchrl environment whose only observation is a 16 × 16 image of a
+    red dot at the position s ∈ [0, 1]², moved by s ← clip(s + 0.1 u); ``done`` after
+    ``length`` steps."""
+
+    def __init__(self, length: int = 50):
+        super().__init__(batch_size=torch.Size([]))
+        self.length, self.position, self.t = length, torch.full((2,), 0.2), 0
+        self.observation_spec = Composite(pixels=Unbounded((16, 16, 3), dtype=torch.uint8))
+        self.action_spec = Bounded(-1.0, 1.0, (2,))
+        self.reward_spec = Unbounded((1,))
+
+    def image(self) -> Tensor:
+        pixels = torch.zeros(16, 16, 3, dtype=torch.uint8)
+        col, row = (self.position * 12).round().long() + 1
+        pixels[row:row + 3, col:col + 3, 0] = 255
+        return pixels
+
+    def _reset(self, td):
+        self.position, self.t = torch.full((2,), 0.2), 0
+        return TensorDict({"pixels": self.image(), "done": torch.zeros(1, dtype=torch.bool)}, batch_size=[])
+
+    def _step(self, td):
+        self.position, self.t = (self.position + 0.1 * td["action"]).clamp(0, 1), self.t + 1
+        return TensorDict({"pixels": self.image(), "reward": torch.zeros(1),
+                           "done": torch.tensor([self.t >= self.length])}, batch_size=[])
+
+    def _set_seed(self, seed):
+        return seed
+
+
+class DotFinder(torch.nn.Module):
+    """x = (column, row) of the red pixels' centroid: the Dot's position up to scale."""
+
+    latent_dim, device = 2, torch.device("cpu")
+
+    def encode(self, pixels: Tensor) -> Distribution:
+        return Independent(Normal(BallFinder.centroids(pixels)[..., [1, 0]], 1e-3), 1)
+
+
+def test_control_from_pixels_drives_any_torchrl_env_with_an_image_and_stops_where_it_is_done():
+    """P control from pixels alone moves the dot from (0.2, 0.2) to the goal image's (0.8, 0.5),
+    with the latent width measured on frames of the robot, not on simulator states; an
+    environment that reports done ends the run early."""
+    from controllers.latent import LatentPID, latent_width_of_frames
+    from controllers.laws import PIDController
+
+    env, model = Dot(), DotFinder()
+    env.position = torch.tensor([0.8, 0.5])
+    goal = env.image()
+    frames = torch.stack([Dot().image(), goal])  # the start and the goal: frames of the robot
+    policy = LatentPID(model, PIDController(kp=2.0, dt=1.0), latent_width_of_frames(model, frames))
+    run = control_from_pixels(model, env, policy, goal, steps=30)
+    assert run["latents"].shape == (31, 2) and run["actions"].shape == (30, 2) and "states" not in run
+    assert torch.allclose(env.position, torch.tensor([0.8, 0.5]), atol=0.05)
+    short = control_from_pixels(model, Dot(length=3), StandStill(2), goal, steps=30)
+    assert short["actions"].shape == (3, 2) and short["latents"].shape == (4, 2)

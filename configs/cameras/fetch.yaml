@@ -1,0 +1,9 @@
+# Named free cameras of fetch (data_gen.cameras): azimuth and elevation in degrees, distance
+# and lookat in metres. Use one with --data.camera NAME.
+searched:
+  azimuth: 180.0
+  elevation: 0.0
+  distance: 1.387
+  lookat: [0.293, -0.006, 0.484]
+  note: 'python -m experiments.camera_search, 2026-12-23: min V 8.481 (own camera front: 3.286), ambiguity
+    0 (1.8e-06)'

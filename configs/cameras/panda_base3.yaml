@@ -1,0 +1,9 @@
+# Named free cameras of panda_base3 (data_gen.cameras): azimuth and elevation in degrees, distance
+# and lookat in metres. Use one with --data.camera NAME.
+searched:
+  azimuth: 90.0
+  elevation: -30.0
+  distance: 2.107
+  lookat: [0.036, -0.006, 0.437]
+  note: 'python -m experiments.camera_search, 2026-12-23: min V 261.2 (own camera side: 93.86), ambiguity
+    2.3e-05 (4.6e-05)'

@@ -1,0 +1,174 @@
+"""Which latent axis drives which action, and in which direction.
+
+The NVAE's diagonal C ties latent axis i to action i (``"model"``). Models without a Newtonian
+latent (VAE, VRNN, E2C) tie no axis to an action; for them the axes are matched to the actions,
+on the true states of validation frames (``"matched"``) or on their images and actions alone
+(``"actions"``), by the Hungarian method on |Pearson r| (:func:`control_axes`).
+"""
+
+from typing import Literal, NamedTuple, get_args
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from data_gen.mujoco_env import MujocoEnv
+from nvae.encoding import encode_frames
+from nvae.errors import UserError
+from nvae.metrics import correlation_matrix, match_axes, sample_columns
+
+# which latent axis drives each action: the model's own, or matched to the actions on the validation
+# episodes' true states or on their actions alone (control_axes)
+Axes = Literal["model", "matched", "actions"]
+AXES = get_args(Axes)
+# An action drives a state axis of its own where it moves that axis at least this many times as
+# far as any other in one step; every built-in environment clears it by 7x or more (reacher3's
+# shoulder, which swings the other links, is the closest; tests/test_control_axes.py).
+DRIVEN_DOMINANCE = 2.0
+MATCHING_FRAMES = 4096  # at most this many validation frames, evenly spaced, are matched
+
+
+class Episodes(NamedTuple):
+    """Recorded episodes with their true states and actions, and where they come from.
+
+    Attributes:
+        pixels: uint8 ``(N, T+1, H, W, 3)``.
+        state: ``(N, T+1, S)``.
+        action: ``(N, T, A)``, action t taken between frames t and t+1.
+        source: where they come from, in words.
+    """
+
+    pixels: Tensor
+    state: Tensor
+    action: Tensor
+    source: str
+
+
+def driven_state_axes(env: MujocoEnv, num_states: int = 8, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """The state axis that each action drives, and the direction it drives it in, measured in the
+    simulator.
+
+    From each of ``num_states`` uniform random states at rest (from ``seed``), action a alone is
+    held at +1 and at −1 for one step; its response R_a is the mean over the states of the central
+    difference (Δs(+e_a) − Δs(−e_a)) / 2 in widths of the state box (so that a constant drift such
+    as gravity cancels). Action a drives the state axis σ(a) = argmax_s |R_as|, in the direction
+    sign R_aσ(a).
+
+    Returns:
+        ``(σ (A,) int, direction (A,) ±1.0)``.
+
+    Raises:
+        UserError: the actions do not drive the state axes one-to-one: an action moves no axis,
+            moves another axis more than 1 / DRIVEN_DOMINANCE as far as its own, or drives the
+            same axis as another action.
+    """
+    rng = np.random.default_rng(seed)
+    width = env.state_high - env.state_low
+    response = np.zeros((len(env.action_names), len(env.state_names)))
+    for start in (env.sample_state(rng) for _ in range(num_states)):
+        for a, sign in np.ndindex(len(env.action_names), 2):
+            env.place(start)
+            env.advance(np.eye(len(env.action_names), dtype=np.float32)[a] * (1 - 2 * sign))
+            response[a] += (1 - 2 * sign) * (env.current_state() - start) / (2 * width * num_states)
+    axes = np.abs(response).argmax(1)
+    for a, name in enumerate(env.action_names):
+        own, others = abs(response[a, axes[a]]), np.delete(np.abs(response[a]), axes[a])
+        if own == 0 or (others.size and others.max() * DRIVEN_DOMINANCE > own):
+            raise UserError(f"{type(env).__name__}: action {name!r} drives no state axis of its own (one-step "
+                            f"response per state axis {np.round(response[a], 4).tolist()} in state-box widths)")
+    if len(set(axes.tolist())) < len(axes):
+        raise UserError(f"{type(env).__name__}: actions {list(env.action_names)} drive the state axes "
+                        f"{[env.state_names[s] for s in axes]}, not one each")
+    return axes, np.sign(response[np.arange(len(axes)), axes])
+
+
+def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validation: Episodes | None = None
+                 ) -> tuple[Tensor, Tensor, dict]:
+    """The latent axis and the sign that drive each action, and their record for ``metrics.json``.
+
+    ``"model"``: action a is driven by latent axis a with sign +1 (the NVAE's diagonal C ties
+    them); needs latent_dim = A.
+
+    ``"matched"``: each action a drives one state axis σ(a) in the direction d_a = ±1
+    (:func:`driven_state_axes`, which refuses an environment whose actions do
+    not drive the state axes one-to-one). The latent means of at most :data:`MATCHING_FRAMES`
+    frames of ``validation`` (evenly spaced) are correlated with their true states
+    (:func:`nvae.metrics.correlation_matrix`), latent axes are assigned to the driven state axes
+    by the Hungarian method on |r| (:func:`nvae.metrics.match_axes`), and action a is driven by
+    the latent axis ℓ(a) matched to σ(a) with sign sign(r_ℓ(a)σ(a)) · d_a. This uses the true
+    state of the validation frames (the record says so); needs latent_dim ≥ A.
+
+    ``"actions"``: the same matching without the true state, from what a user of the robot has,
+    its images and the actions it took. Each action a_t of whole validation episodes (at most
+    :data:`MATCHING_FRAMES` frames) is correlated with the step of the latent means it is taken
+    in, Δμ_t = μ(I_{t+1}) − μ(I_t); latent axes are assigned to actions by the Hungarian method
+    on |r(Δμ_ℓ, a)|, and action a is driven by its axis ℓ(a) with sign sign(r(Δμ_ℓ(a), a)): the
+    direction in which the action moves that axis. Needs latent_dim ≥ A.
+
+    Returns:
+        ``(ℓ (A,) long, signs (A,), record)``: the record has ``mode``, ``uses_true_state`` and
+        ``per_action`` (each action's ``latent_axis`` and ``sign``; matched: also its
+        ``state_axis``, ``direction`` and the matched correlation ``r``; actions: also ``r``), and,
+        matched or actions, the ``source`` and number of ``frames`` matched on and the ``method``.
+
+    Raises:
+        UserError: an unknown ``axes``, a latent_dim that does not fit it, or ``"matched"`` or
+            ``"actions"`` without ``validation`` episodes, or ``"matched"`` with actions that do
+            not drive state axes one-to-one.
+    """
+    names, latent_dim = list(env.action_names), model.latent_dim
+    if axes not in AXES:
+        raise UserError(f"unknown axes {axes!r}; valid: {', '.join(AXES)}")
+    if axes == "model":
+        if latent_dim != len(names):
+            raise UserError(f"latent axis i drives action i: need latent_dim {latent_dim} == {len(names)} actions "
+                            "(use --axes matched or actions, or --controller oracle)")
+        record = {"mode": "model", "uses_true_state": False,
+                  "per_action": [{"action": name, "latent_axis": a, "sign": 1.0} for a, name in enumerate(names)]}
+        return torch.arange(latent_dim), torch.ones(latent_dim), record
+    if latent_dim < len(names):
+        raise UserError(f"--axes {axes} gives each of the {len(names)} actions a latent axis of its own: need "
+                        f"latent_dim {latent_dim} >= {len(names)}")
+    if validation is None:
+        raise UserError(f"--axes {axes} needs the validation episodes of the checkpoint's dataset")
+    if axes == "actions":
+        return action_matched_axes(model, names, validation)
+    state_axes, directions = driven_state_axes(env)
+    pixels, states = validation.pixels.flatten(0, 1), validation.state.flatten(0, 1)
+    chosen = sample_columns(len(pixels), MATCHING_FRAMES)
+    latents = encode_frames(model, pixels[chosen].numpy(), progress="encoding validation frames")
+    corr = correlation_matrix(latents, states[chosen].to(latents))[:, state_axes]  # (D, A)
+    match = match_axes(corr)
+    signs = match.signs * torch.as_tensor(directions, dtype=match.signs.dtype)
+    per_action = [{"action": name, "state_axis": env.state_names[s], "direction": float(d), "latent_axis": int(l),
+                   "r": float(corr[l, a]), "sign": float(sign)}
+                  for a, (name, s, d, l, sign) in enumerate(zip(names, state_axes, directions, match.perm, signs))]
+    record = {"mode": "matched", "uses_true_state": True, "source": validation.source, "frames": len(chosen),
+              "method": "Hungarian matching of |Pearson r| between the latent means and the true states of the "
+                        "validation frames (nvae.metrics.match_axes); each action's sign is the matched r's times "
+                        "the direction the action drives its state axis (controllers.axes.driven_state_axes)",
+              "per_action": per_action}
+    return match.perm, signs.float(), record
+
+
+def action_matched_axes(model: nn.Module, names: list[str], validation: Episodes) -> tuple[Tensor, Tensor, dict]:
+    """:func:`control_axes` for ``"actions"``: latent axes matched to the actions on the steps of
+    the latent means that the actions of whole validation episodes are taken in."""
+    count, length = validation.pixels.shape[:2]
+    chosen = sample_columns(count, max(1, MATCHING_FRAMES // length))  # whole episodes: the steps need both frames
+    pixels = validation.pixels[chosen].flatten(0, 1).numpy()
+    latents = encode_frames(model, pixels, progress="encoding validation episodes").reshape(len(chosen), length, -1)
+    steps = (latents[:, 1:] - latents[:, :-1]).flatten(0, 1)  # Δμ_t, (N T, D)
+    corr = correlation_matrix(steps, validation.action[chosen].flatten(0, 1).to(steps))  # (D, A)
+    match = match_axes(corr)
+    per_action = [{"action": name, "latent_axis": int(l), "r": float(corr[l, a]), "sign": float(sign)}
+                  for a, (name, l, sign) in enumerate(zip(names, match.perm, match.signs))]
+    record = {"mode": "actions", "uses_true_state": False, "source": validation.source,
+              "frames": len(chosen) * length,
+              "method": "Hungarian matching of |Pearson r| between each action and the step of the latent means it "
+                        "is taken in, mu(I_t+1) - mu(I_t), on whole validation episodes (nvae.metrics.match_axes); "
+                        "each action's sign is the matched r's",
+              "per_action": per_action}
+    return match.perm, match.signs.float(), record
+
+

@@ -1,0 +1,102 @@
+"""The pixel controller: the PID law on latent errors measured in latent workspace widths.
+
+Per episode the goal image is encoded once, x_goal = E[q(x | I_goal)]; every step the current
+frame is encoded, x_t = E[q(x | I_t)], and (:class:`LatentPID`)
+
+    u_t = clip(Kp e_t + Ki Σ_{j≤t} e_j Δt + Kd (e_t − e_{t−1}) / Δt, −u_max, u_max),
+    e_t = (x_goal − x_t) / w_x                                   (elementwise, study eq. 2)
+
+Latent axis i drives action axis i (the NVAE's diagonal C ties them); for a model whose latent
+axes are not tied to the actions, :class:`LatentPID` takes the latent axis and sign of each
+action instead (:func:`controllers.axes.control_axes`).
+
+Gains and their units. Jaques et al. (2021) use Kp = 8, Ki = 2, Kd = 0.5 on raw latents, but
+a latent's scale is arbitrary (it differs between runs of the same model), so raw gains do not
+transfer between models. Here the error is measured in *latent workspace widths*:
+w_x = 2√3 σ_x, σ_x the per-axis std of the latent means of random valid states
+(:func:`latent_width`); for a latent that is an affine image of the uniformly sampled state
+box, w_x is exactly the width of that image, so e_t ∈ [−1, 1] like the actions. The paper's
+gains are the defaults (:data:`PAPER_GAINS`), in these units, and the rescaling for Δt is the
+discretisation itself: Ki multiplies ∫e dt and Kd de/dt in seconds, so continuous-time gains
+keep their meaning at the environment's Δt.
+
+The width is calibrated on states that the simulator samples and renders: the controller then
+has seen images of random valid states, which a robot without a simulator would have to record.
+"""
+
+import math
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from controllers.laws import PIDController
+from data_gen.mujoco_env import MujocoEnv
+from data_gen.rendering import encode_states
+from nvae.encoding import encode_frames
+
+PAPER_GAINS = {"kp": 8.0, "ki": 2.0, "kd": 0.5}  # Jaques et al. 2021, here per latent width (module doc)
+WIDTH_PER_STD = 2.0 * math.sqrt(3.0)  # width of a uniform distribution in standard deviations
+
+
+def width_of_latents(latents: Tensor) -> Tensor:
+    """Per-axis latent workspace width w_x = 2√3 σ_x of latent means ``(N, D)``, the unit of the
+    latent error (the width of an affine image of a uniform box is exactly 2√3 σ_x).
+
+    Returns:
+        ``(D,)`` widths (floored at the smallest float, so a collapsed axis saturates the action
+        instead of dividing by zero).
+    """
+    return (WIDTH_PER_STD * latents.std(0)).clamp_min(torch.finfo(torch.float32).tiny)
+
+
+def latent_width(model: nn.Module, env: MujocoEnv, rng: np.random.Generator, num_states: int = 256) -> Tensor:
+    """:func:`width_of_latents` of the images of ``num_states`` random valid states that the
+    simulator samples and renders.
+
+    Returns:
+        ``(D,)`` widths.
+    """
+    states = np.stack([env.sample_state(rng) for _ in range(num_states)])
+    return width_of_latents(encode_states(model, env, states))
+
+
+def latent_width_of_frames(model: nn.Module, frames: np.ndarray | Tensor) -> Tensor:
+    """:func:`width_of_latents` of uint8 frames ``(N, H, W, 3)`` of the robot, e.g. its training
+    frames: the width without a simulator to sample states from.
+
+    Returns:
+        ``(D,)`` widths.
+    """
+    return width_of_latents(encode_frames(model, frames))
+
+
+class LatentPID:
+    """The pixel controller: PID on e_t = (x_goal − x_t) / w_x, x from the encoder, action a on
+    latent axis ``axes[a]`` with sign ``signs[a]``,
+
+        e_{t,a} = signs_a (x_goal − x_t)_{axes_a} / w_{axes_a},
+
+    by default latent axis a with sign +1 (the NVAE's). A :class:`controllers.episode.Policy`.
+
+    Arguments:
+        model: the trained model.
+        pid: the PID law on the A-dimensional error.
+        width: ``(D,)`` latent widths w_x (:func:`latent_width`).
+        axes: ``(A,)`` latent axis of each action (default: 0 … D−1, which needs D = A).
+        signs: ``(A,)`` ±1 per action (default: +1).
+    """
+
+    def __init__(self, model: nn.Module, pid: PIDController, width: Tensor, axes: Tensor | None = None,
+                 signs: Tensor | None = None):
+        self.model, self.pid, self.width = model, pid, width
+        self.axes = torch.arange(len(width)) if axes is None else torch.as_tensor(axes, dtype=torch.long)
+        self.signs = torch.ones(len(self.axes)) if signs is None else torch.as_tensor(signs, dtype=torch.float32)
+        self.x_goal: Tensor | None = None
+
+    def reset(self, goal: np.ndarray, x_goal: Tensor) -> None:
+        self.x_goal = x_goal
+        self.pid.reset()
+
+    def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
+        return self.pid(self.signs * ((self.x_goal - x_t) / self.width)[..., self.axes])

@@ -1,0 +1,66 @@
+"""Figures of goal identification; pictures only, no file I/O (callers save them)."""
+
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Rectangle
+from numpy.typing import ArrayLike
+
+
+def goal_identification_figure(runs: Sequence[dict], low: ArrayLike, high: ArrayLike, radius: float,
+                               state_names: Sequence[str]) -> Figure:
+    """One row per demonstration: (left) its latent trajectory x_t (latent axes 0, 1) with the
+    identified goals x*_k (stars) and the latents of the true goals' images (circles); (middle)
+    the actions u_t and the fitted law clip(K_p (x*_k − x_t)) against the step, identified
+    switching times dashed, recorded ones dotted; (right) the execution from a new start in the
+    true state (axes 0, 1) with the demonstrated goals and their visiting radius.
+
+    Arguments:
+        runs: dicts with ``latents (T+1, D)``, ``actions (T, A)``, ``fit``
+            (:class:`demos.segmentation.SwitchingFit`), ``goal_latents (K, D)``, ``true_goals (K, S)``,
+            ``states (T'+1, S)`` of the execution and ``true_switches``.
+        low, high: ``(S,)`` the state box.
+        radius: the visiting radius in state units.
+        state_names: ``S`` names.
+
+    Returns:
+        The figure.
+    """
+    fig = Figure(figsize=(15, 4.6 * len(runs)), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_2d(fig.subplots(len(runs), 3))
+    low, high = np.asarray(low), np.asarray(high)
+    for (ax_latent, ax_time, ax_state), run in zip(axes, runs):
+        x, fit = run["latents"], run["fit"]
+        ax_latent.plot(x[:, 0], x[:, 1], "-", color="0.6", lw=1)
+        ax_latent.scatter(x[:, 0], x[:, 1], c=np.arange(len(x)), cmap="viridis", s=12, zorder=2)
+        for k, (goal, seen) in enumerate(zip(fit.goals, run["goal_latents"])):
+            ax_latent.scatter(*seen[:2], s=140, facecolors="none", edgecolors=f"C{k}", lw=2, zorder=3)
+            ax_latent.scatter(*goal[:2], marker="*", s=180, color=f"C{k}", zorder=4, label=f"x*_{k + 1}")
+        ax_latent.set(xlabel="latent 0", ylabel="latent 1",
+                      title="demonstration latents; * identified, o true goal's image")
+        ax_latent.legend(fontsize=8)
+        steps = np.arange(len(run["actions"]))
+        fitted = fit.actions(x[:len(steps)])
+        for a in range(run["actions"].shape[1]):
+            ax_time.plot(steps, run["actions"][:, a], color=f"C{a}", lw=1.5, label=f"u_{a} demonstrated")
+            ax_time.plot(steps, fitted[:, a], "--", color=f"C{a}", lw=1, label=f"u_{a} fitted law")
+        for tau in fit.switches:
+            ax_time.axvline(tau, color="k", ls="--", lw=1)
+        for tau in run["true_switches"]:
+            ax_time.axvline(tau, color="r", ls=":", lw=1.5)
+        ax_time.set(xlabel="step t", ylabel="action", title="switches: identified -- (black), recorded : (red)")
+        ax_time.legend(fontsize=7, ncol=2)
+        states = run["states"]
+        ax_state.add_patch(Rectangle(low[:2], *(high - low)[:2], fill=False, color="0.5"))
+        ax_state.plot(states[:, 0], states[:, 1], "-o", ms=2, color="0.3", lw=1)
+        ax_state.scatter(*states[0, :2], marker="s", color="k", zorder=3, label="new start")
+        for k, goal in enumerate(run["true_goals"]):
+            ax_state.add_patch(Circle(goal[:2], radius, color=f"C{k}", alpha=0.35))
+            ax_state.annotate(str(k + 1), goal[:2], ha="center", va="center", fontsize=11)
+        ax_state.set(xlabel=state_names[0], ylabel=state_names[1], aspect="equal",
+                     title="execution from pixels: true state, goals in order")
+        ax_state.legend(fontsize=8)
+    return fig

@@ -1,0 +1,446 @@
+"""Which camera should a robot be trained from? Candidate poses scored by visibility and ambiguity.
+
+    python -m experiments.camera_search [--envs fetch panda_base3 panda] [--states 1500] [--seed 0]
+        [--image-size 64] [--azimuths 0 45 ...] [--elevations -90 -60 -30 0] [--distances 0.5 0.7 0.85 1]
+        [--lookats robot hand] [--candidates FILE] [--max-ambiguity 1e-4] [--min-framed 0.99]
+        [--name searched] [--cameras configs/cameras] [--out results/camera_search]
+
+**Candidates.** Free-camera poses (``data_gen.cameras``: azimuth, elevation, distance, look-at
+point) on a grid around the robot: every ``--azimuths`` a (degrees) at every ``--elevations`` e
+(−90: straight down, one azimuth only, since there a turn of the camera only turns the image;
+0: side-on, level), looking at each ``--lookats`` point: ``robot``, the centre of the box that
+holds the robot's moving geoms over the states below, or ``hand``, the centre of the box of its
+end-effector site (:func:`experiments.view_diagnosis.end_effector_site`), from each
+``--distances`` k times the distance at which the sphere about that point holding every moving
+geom (centre and bounding radius) fills the field of view, R / sin(fovy / 2). The grid (200
+candidates by default) includes the top-down and side-on views that give an axis along the
+environment's own camera's view an image coordinate of its own. ``--candidates FILE`` scores the
+poses of a camera file instead.
+
+**Measures**, at ``--image-size``, with the states, constants and functions of
+``experiments.view_diagnosis`` (M = ``--states`` uniform states, rendered at rest; so the
+environment's own camera scores as it does there):
+
+* visibility V_a of each state axis a (:func:`experiments.pixel_visibility.axis_visibility`:
+  the squared colour error, 0-1 scale, summed over the image, of moving a from a quarter to
+  three quarters of its range, median over the first 20 states);
+* the ambiguity share A (:func:`experiments.view_diagnosis.ambiguity`): the share of far pairs
+  (some axis a quarter of its range apart) whose images are closer than D_ref, the image
+  distance of a move of 1% of the box;
+* the framed share F: the share of the first 200 states at which the centre of every moving geom
+  projects inside the image.
+
+**Criterion.** The score of a view is its weakest axis's visibility, min_a V_a, in absolute
+terms (squared error per image of a fixed size; divided by H W it is the mean per pixel and
+compares image sizes). Not the visibility relative to the view's most visible axis, min_a V_a /
+max_a V_a, which the report also gives: that ratio is 1 for a view in which every axis is
+equally invisible (a camera far away, or looking past the robot), and under the Gaussian
+likelihood the reconstruction loss is the squared error, so what an axis weighs in it is its own
+V_a, not its share of the largest. Among the views with F ≥ ``--min-framed`` (the robot stays
+in the image) and A ≤ ``--max-ambiguity`` (default 10⁻⁴: at most one far pair in ten thousand
+looks closer than a 1% move), the one with the largest min_a V_a is chosen; the environment's
+own camera competes as one of them. Lexicographic and exact: V and F are measured for every
+candidate, A (seconds each) in decreasing order of min_a V_a until a view passes (at least the
+best ``--shown``, at most ``--max-checks``; where none of those passes, the one with the
+smallest A is chosen and the report says so).
+
+The report gives, for the chosen view and the environment's own, min_a V_a, min_a V_a / max_a
+V_a, A, F, each axis's V_a and relative V, and (where the environment has an end-effector site)
+the |r| of each axis with the image coordinate a one-to-one matching assigns it
+(:func:`experiments.view_diagnosis.end_effector_view`): whether the axis has an image
+coordinate of its own (not part of the criterion). The chosen pose is written as the camera
+``--name`` (default ``searched``) into the environment's camera file (``--cameras``, default
+``configs/cameras/ENV.yaml``), unless the environment's own camera is chosen; train from it with
+``--data.camera searched``. Writes ``OUT/results.json``, ``OUT/results.md`` (with the machine
+and the time taken) and ``OUT/views.png`` (per environment, its own camera and the best views
+that were checked, at the centre of the state box).
+"""
+
+import argparse
+import copy
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+# data_gen first: it sets MUJOCO_GL, which MuJoCo reads on import
+from data_gen.cameras import CAMERA_DIR, CameraPose, image_coordinates, read_cameras, save_camera
+from data_gen.mujoco_env import MujocoEnv
+from data_gen.registry import NAME_FORMS, UnknownEnvError, env_class, make_env
+from data_gen.rendering import render_states
+
+import mujoco  # noqa: E402  (after data_gen)
+import numpy as np
+from matplotlib.figure import Figure
+
+from benchmarks.machine import machine, write_results
+from eval.common import save_figure
+from experiments.pixel_visibility import axis_visibility
+from experiments.view_diagnosis import (
+    REFERENCE_STATES,
+    VISIBILITY_STATES,
+    ambiguity,
+    end_effector_site,
+    end_effector_view,
+    reference_distance,
+)
+from nvae.errors import UserError
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_ENVS = ["fetch", "panda_base3", "panda"]
+AZIMUTHS = (0, 45, 90, 135, 180, 225, 270, 315)
+ELEVATIONS = (-90, -60, -30, 0)
+DISTANCES = (0.5, 0.7, 0.85, 1.0)  # times the distance at which the robot's sphere fills the view
+LOOKATS = ("robot", "hand")
+TOP_DOWN_AZIMUTH = 90  # at elevation -90: image right +x, image up +y
+MAX_AMBIGUITY = 1e-4
+MIN_FRAMED = 0.99
+SHOWN, MAX_CHECKS = 4, 12
+OWN = "own camera"  # the label of the environment's own camera among the candidates
+
+
+def moving_geoms(env: MujocoEnv) -> np.ndarray:
+    """Ids of the geoms that move with the state: on a body not welded to the world, drawn (group
+    0-2, not transparent)."""
+    model = env._model
+    moving = model.body_weldid[model.geom_bodyid] != 0
+    drawn = (model.geom_group <= 2) & (model.geom_rgba[:, 3] > 0)
+    return np.flatnonzero(moving & drawn)
+
+
+def kinematics(env: MujocoEnv, states: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """World centres of the moving geoms ``(N, G, 3)`` and the end-effector site ``(N, 3)`` (None
+    where there is none) at each state ``(N, S)``."""
+    model, data = env._model, mujoco.MjData(env._model)
+    geoms, site = moving_geoms(env), end_effector_site(env)
+    centres, sites = [], []
+    for state in states:
+        env.write_state(data, np.asarray(state, dtype=np.float64))
+        mujoco.mj_forward(model, data)
+        centres.append(data.geom_xpos[geoms].copy())
+        if site is not None:
+            sites.append(data.site(site).xpos.copy())
+    return np.array(centres), (np.array(sites) if site is not None else None)
+
+
+def box_centre(points: np.ndarray, radii: np.ndarray | float = 0.0) -> np.ndarray:
+    """Centre ``(3,)`` of the axis-aligned box holding every point ``(..., 3)`` (each grown by its
+    radius)."""
+    flat, grown = points.reshape(-1, 3), np.broadcast_to(radii, points.shape[:-1]).reshape(-1, 1)
+    return ((flat - grown).min(0) + (flat + grown).max(0)) / 2
+
+
+def candidate_grid(env: MujocoEnv, centres: np.ndarray, sites: np.ndarray | None, azimuths=AZIMUTHS,
+                   elevations=ELEVATIONS, distances=DISTANCES, lookats=LOOKATS) -> list[dict]:
+    """The candidate poses of the module docstring, each ``{"label", "lookat", "pose"}``, from the
+    moving geoms' centres ``(N, G, 3)`` and the end-effector site's positions ``(N, 3)`` (the
+    ``hand`` look-at point is left out where there is none). Distances in mm, look-at points in mm."""
+    radii = env._model.geom_rbound[moving_geoms(env)]
+    points = {"robot": box_centre(centres, radii)}
+    if sites is not None:
+        points["hand"] = box_centre(sites)
+    half_fov = np.radians(env._model.vis.global_.fovy) / 2
+    out = []
+    for name in [name for name in lookats if name in points]:
+        lookat = np.round(points[name], 3)
+        fill = (np.linalg.norm(centres - lookat, axis=-1) + radii).max() / np.sin(half_fov)
+        for factor in distances:
+            distance = round(float(factor * fill), 3)
+            for elevation in elevations:
+                for azimuth in [TOP_DOWN_AZIMUTH] if elevation == -90 else azimuths:
+                    pose = CameraPose(float(azimuth), float(elevation), distance, tuple(float(v) for v in lookat))
+                    out.append({"label": f"az {azimuth:g} el {elevation:g} {factor:g}x {name}", "lookat": name,
+                                "pose": pose})
+    return out
+
+
+def framed_share(env: MujocoEnv, centres: np.ndarray) -> float:
+    """The share of states whose moving geom centres ``(N, G, 3)`` all project inside the image
+    of ``env``'s camera (a camera attached to a moving body is taken where it is at rest)."""
+    data = mujoco.MjData(env._model)
+    mujoco.mj_forward(env._model, data)
+    position, rotation, fovy = env.camera_frame(data)
+    seen = image_coordinates(centres.reshape(-1, 3), position, rotation, fovy, env.image_size)
+    inside = (seen[:, 2] > 0) & (np.abs(seen[:, :2]) <= env.image_size / 2).all(1)
+    return float(inside.reshape(centres.shape[:2]).all(1).mean())
+
+
+def visibility_scores(env: MujocoEnv, states: np.ndarray) -> dict:
+    """min_a V_a, min_a V_a / max_a V_a and each axis's V_a and relative V of ``env``'s camera at
+    ``states`` (:func:`experiments.pixel_visibility.axis_visibility`)."""
+    axes = axis_visibility(env, states)
+    return {"min_v": min(axis["squared_error"] for axis in axes),
+            "min_relative_v": min(axis["relative"] for axis in axes),
+            "axes": [{"axis": axis["axis"], "v": axis["squared_error"], "relative_v": axis["relative"]}
+                     for axis in axes]}
+
+
+def ambiguity_scores(env: MujocoEnv, states: np.ndarray, rng: np.random.Generator) -> dict:
+    """The ambiguity share A of ``env``'s camera over all pairs of ``states`` (M, S), D_ref from the
+    first 200 of them with the random moves of ``rng`` (used as given: pass a copy)."""
+    images = render_states(env, states)
+    count = min(len(states), REFERENCE_STATES)
+    reference = reference_distance(env, states[:count], images[:count], rng)
+    found = ambiguity(env, states, images, reference)
+    return {"ambiguity": found["share_below_reference"], "below_reference": found["below_reference"],
+            "far_pairs": found["far_pairs"], "reference": reference}
+
+
+def own_image_coordinates(env: MujocoEnv, states: np.ndarray) -> list[dict] | None:
+    """Per axis, the image coordinate of the end effector a one-to-one matching assigns it and
+    the |r| (:func:`experiments.view_diagnosis.end_effector_view`); None without an end effector."""
+    view = end_effector_view(env, states)
+    if view is None:
+        return None
+    return [{"axis": axis["axis"], "matched": axis["matched"], "r": axis["matched_r"]} for axis in view["axes"]]
+
+
+def passes(row: dict, max_ambiguity: float, min_framed: float) -> bool:
+    """Whether a checked candidate meets both constraints of the criterion."""
+    return row["framed"] >= min_framed and row.get("ambiguity", np.inf) <= max_ambiguity
+
+
+def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.random.Generator,
+           max_ambiguity: float = MAX_AMBIGUITY, min_framed: float = MIN_FRAMED, shown: int = SHOWN,
+           max_checks: int = MAX_CHECKS, progress: str | None = None) -> dict:
+    """Score ``candidates`` (``{"label", "pose", ...}``; a pose of None is ``env``'s own camera)
+    by the criterion of the module docstring at ``states`` ``(M, S)``, the ambiguity's random moves
+    drawn by copies of ``rng``; ``env`` is left at its own camera.
+
+    Returns:
+        ``{"rows": [...], "chosen": index, "chosen_passes": bool, "checked": k}``: each candidate's
+        row (label, pose, framed, min_v, min_relative_v, axes, and for the checked ones ambiguity),
+        in the criterion's order (decreasing min_v of the framed views, then the others).
+    """
+    own = (env.camera, env.camera_pose)
+    centres, _ = kinematics(env, states[:REFERENCE_STATES])
+    rows = []
+    try:
+        for k, candidate in enumerate(candidates):
+            env.set_camera(candidate["pose"] if candidate["pose"] is not None else own[1] or own[0])
+            if progress:
+                print(f"\r{progress}: visibility of candidate {k + 1} of {len(candidates)}", end="", file=sys.stderr)
+            rows.append({**candidate, "framed": framed_share(env, centres),
+                         **visibility_scores(env, states[:VISIBILITY_STATES])})
+        rows.sort(key=lambda row: (row["framed"] < min_framed, -row["min_v"]))
+        checked = 0
+        for row in rows:
+            if row["framed"] < min_framed or checked >= max_checks:
+                break
+            if checked >= shown and any(passes(done, max_ambiguity, min_framed) for done in rows[:checked]):
+                break
+            if progress:
+                print(f"\r{progress}: ambiguity of candidate {checked + 1} ({row['label']})" + " " * 20, end="",
+                      file=sys.stderr)
+            env.set_camera(row["pose"] if row["pose"] is not None else own[1] or own[0])
+            row.update(ambiguity_scores(env, states, copy.deepcopy(rng)))
+            checked += 1
+        if progress:
+            print(file=sys.stderr)
+        passing = [k for k, row in enumerate(rows[:checked]) if passes(row, max_ambiguity, min_framed)]
+        tried = [k for k in range(checked)] or [0]
+        chosen = passing[0] if passing else min(tried, key=lambda k: rows[k].get("ambiguity", np.inf))
+    finally:
+        env.set_camera(own[1] or own[0])
+    return {"rows": rows, "chosen": chosen, "chosen_passes": bool(passing), "checked": checked}
+
+
+def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndarray]]:
+    """The search of the module docstring on the environment ``env_name``; its summary and the
+    images, at the centre of the state box, of its own camera and of the best checked views."""
+    env = make_env(env_name, image_size=args.image_size)
+    try:
+        started = time.perf_counter()
+        rng = np.random.default_rng(args.seed)
+        states = np.stack([env.sample_state(rng) for _ in range(args.states)])  # as view_diagnosis draws them
+        centres, sites = kinematics(env, states[:REFERENCE_STATES])
+        if args.candidates is not None:
+            candidates = [{"label": name, "lookat": "file", "pose": pose}
+                          for name, pose in read_cameras(args.candidates).items()]
+        else:
+            candidates = candidate_grid(env, centres, sites, args.azimuths, args.elevations, args.distances,
+                                        args.lookats)
+        own_camera = env.camera
+        own = {"label": OWN, "lookat": "own", "pose": None}
+        found = search(env, [own, *candidates], states, rng, args.max_ambiguity, args.min_framed, args.shown,
+                       args.max_checks, progress=env_name)
+        rows, chosen = found["rows"], found["rows"][found["chosen"]]
+        own_row = next(row for row in rows if row["pose"] is None)
+        if "ambiguity" not in own_row:  # the reference the chosen view is compared with
+            own_row.update(ambiguity_scores(env, states, copy.deepcopy(rng)))
+        for row in (own_row, chosen):
+            env.set_camera(row["pose"] if row["pose"] is not None else own_camera)
+            row["image_coordinates"] = own_image_coordinates(env, states)
+        centre = (env.state_low + env.state_high) / 2
+        views = [own_row] + [row for row in rows[:found["checked"]] if row is not own_row][:args.shown]
+        images = []
+        for row in views:
+            env.set_camera(row["pose"] if row["pose"] is not None else own_camera)
+            images.append(env.render_state(centre))
+        written = None
+        if chosen["pose"] is not None and args.name:
+            note = (f"python -m experiments.camera_search, {datetime.now(timezone.utc).date()}: min V "
+                    f"{chosen['min_v']:.4g} (own camera {own_camera}: {own_row['min_v']:.4g}), ambiguity "
+                    f"{chosen.get('ambiguity', float('nan')):.2g} ({own_row['ambiguity']:.2g})")
+            written = _path(save_camera(env_name, args.name, chosen["pose"], note, args.cameras))
+        run = {"env": env_name, "own_camera": own_camera, "image_size": args.image_size, "states": args.states,
+               "candidates": len(candidates), "checked": found["checked"], "chosen_passes": found["chosen_passes"],
+               "chosen": found["chosen"], "written": written, "name": args.name,
+               "seconds": round(time.perf_counter() - started, 1),
+               "shown": [rows.index(row) for row in views],
+               "rows": [{**row, "pose": None if row["pose"] is None else row["pose"].as_dict()} for row in rows]}
+        return run, images
+    finally:
+        env.close()
+
+
+def _path(path: Path) -> str:
+    """``path`` relative to the repository where it lies inside it, else absolute."""
+    path = Path(path).resolve()
+    return str(path.relative_to(ROOT) if path.is_relative_to(ROOT) else path)
+
+
+def _pose(row: dict) -> str:
+    pose = row["pose"]
+    if pose is None:
+        return "—"
+    lookat = ", ".join(f"{v:.3f}" for v in pose["lookat"])
+    return f"{pose['azimuth']:g}° / {pose['elevation']:g}° / {pose['distance']:.3f} m / ({lookat})"
+
+
+def _ambiguity(row: dict) -> str:
+    if "ambiguity" not in row:
+        return "not checked"
+    return f"{row['ambiguity']:.2g} ({row['below_reference']:,} of {row['far_pairs']:,})"
+
+
+def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: int) -> list[str]:
+    """One environment's section: the chosen view against the own camera, then the candidates."""
+    rows, chosen = run["rows"], run["rows"][run["chosen"]]
+    own = next(row for row in rows if row["pose"] is None)
+    verdict = ("the environment's own camera stays: no candidate scores higher" if chosen is own else
+               f"written as `{run['name']}` to `{run['written']}`" if run["written"] else "not written (no --name)")
+    if not run["chosen_passes"]:
+        verdict += (f"; no checked view met both constraints, this one has the smallest ambiguity of the "
+                    f"{run['checked']}")
+    lines = [f"### {run['env']}", "",
+             f"{run['candidates']} candidates and the own camera `{run['own_camera']}`, {run['states']} states at "
+             f"{run['image_size']} × {run['image_size']}, {run['checked']} checked for ambiguity, "
+             f"{run['seconds']:.0f} s. **Chosen: {chosen['label']}** ({_pose(chosen)}); {verdict}.", "",
+             "| view | min V | min V / own camera's | min relative V | ambiguity A | framed F |",
+             "|---|---|---|---|---|---|"]
+    for row in (own, chosen) if chosen is not own else (own,):
+        lines.append(f"| {row['label']} | {row['min_v']:.3g} | {row['min_v'] / own['min_v']:.2f} | "
+                     f"{row['min_relative_v']:.3f} | {_ambiguity(row)} | {row['framed']:.0%} |")
+    names = [axis["axis"] for axis in own["axes"]]
+    lines += ["", "| view | " + " | ".join(f"V {name} (relative)" for name in names) + " |",
+              "|---|" + "---|" * len(names)]
+    for row in (own, chosen) if chosen is not own else (own,):
+        lines.append(f"| {row['label']} | " + " | ".join(f"{axis['v']:.3g} ({axis['relative_v']:.3f})"
+                                                   for axis in row["axes"]) + " |")
+    if own.get("image_coordinates"):
+        lines += ["", "The end effector's image coordinate that a one-to-one matching assigns each axis (u right, v "
+                  "up, depth along the optical axis) and its |r| over the states:", "",
+                  "| view | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
+        for row in (own, chosen) if chosen is not own else (own,):
+            lines.append(f"| {row['label']} | " + " | ".join(f"{c['matched'] or '—'} {c['r']:.2f}"
+                                                       for c in row["image_coordinates"]) + " |")
+    lines += ["", f"The first {min(rows_shown, len(rows))} of {len(rows)} views in the criterion's order (framed "
+              f"F ≥ {min_framed:.0%} first, then by min V; chosen: the first with A ≤ {max_ambiguity:g}; all of "
+              "them in results.json). Pose: azimuth / elevation / distance / look-at point.", "",
+              "| rank | view | pose | min V | min relative V | weakest axis | A | F |",
+              "|---|---|---|---|---|---|---|---|"]
+    for k, row in enumerate(rows[:rows_shown]):
+        weakest = min(row["axes"], key=lambda axis: axis["v"])["axis"]
+        mark = " **(chosen)**" if k == run["chosen"] else ""
+        lines.append(f"| {k + 1} | {row['label']}{mark} | {_pose(row)} | {row['min_v']:.3g} | "
+                     f"{row['min_relative_v']:.3f} | {weakest} | {_ambiguity(row)} | {row['framed']:.0%} |")
+    if own not in rows[:rows_shown]:
+        lines.append(f"| {rows.index(own) + 1} | {own['label']} | — | {own['min_v']:.3g} | "
+                     f"{own['min_relative_v']:.3f} | {min(own['axes'], key=lambda a: a['v'])['axis']} | "
+                     f"{_ambiguity(own)} | {own['framed']:.0%} |")
+    return lines + [""]
+
+
+def markdown(summary: dict) -> str:
+    args = summary["arguments"]
+    lines = [f"Measured on {summary['machine']} in {summary['minutes']:.1f} min: `{summary['command']}`.", "",
+             "The criterion (`experiments/camera_search.py`): among the views whose moving geoms stay in the image at "
+             f"{args['min_framed']:.0%} or more of {REFERENCE_STATES} states (framed F) and whose ambiguity share A "
+             f"(far pairs closer than a 1% move, `experiments.view_diagnosis`) is at most {args['max_ambiguity']:g}, "
+             "the one with the largest min V, the visibility of its least visible axis (squared colour error, 0-1 "
+             "scale, over the image, of moving the axis from a quarter to three quarters of its range; median over "
+             f"{VISIBILITY_STATES} states, `experiments.pixel_visibility`); the environment's own camera competes. "
+             "Relative V: V over the view's most visible axis (reported, not scored). Figure: `views.png`.", ""]
+    for run in summary["runs"]:
+        lines += env_lines(run, args["max_ambiguity"], args["min_framed"], args["rows_shown"])
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def figure(runs: list[dict], images: list[list[np.ndarray]], path: Path) -> None:
+    """Per environment a row: its own camera, then the best views checked, at the centre of the box."""
+    columns = max(len(views) for views in images)
+    fig = Figure(figsize=(1.25 * columns, 1.45 * len(runs)), layout="constrained")
+    axes = np.array(fig.subplots(len(runs), columns, squeeze=False))
+    for row, run, views in zip(axes, runs, images):
+        for ax in row:
+            ax.set_axis_off()
+        for ax, index, image in zip(row, run["shown"], views):
+            shown = run["rows"][index]
+            ax.imshow(image)
+            mark = "chosen: " if index == run["chosen"] else ""
+            label = f"own: {run['own_camera']}" if shown["pose"] is None else shown["label"]
+            ax.set_title(f"{mark}{label}\nmin V {shown['min_v']:.3g}, A {shown.get('ambiguity', float('nan')):.1g}",
+                         fontsize=5)
+        row[0].text(-0.1, 0.5, run["env"], transform=row[0].transAxes, rotation=90, ha="right", va="center",
+                    fontsize=7)
+    fig.suptitle("own camera and the best views checked, at the centre of the state box", fontsize=7)
+    save_figure(fig, path, dpi=110)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--envs", "--env", nargs="+", default=DEFAULT_ENVS, metavar="NAME",
+                        help=f"environments: {NAME_FORMS}")
+    parser.add_argument("--states", type=int, default=1500, help="uniform states M (all pairs compared)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--image-size", type=int, default=64)
+    parser.add_argument("--azimuths", type=float, nargs="+", default=AZIMUTHS, metavar="DEG")
+    parser.add_argument("--elevations", type=float, nargs="+", default=ELEVATIONS, metavar="DEG")
+    parser.add_argument("--distances", type=float, nargs="+", default=DISTANCES, metavar="K",
+                        help="times the distance at which the robot's sphere fills the view")
+    parser.add_argument("--lookats", nargs="+", default=LOOKATS, choices=LOOKATS)
+    parser.add_argument("--candidates", type=Path, default=None, metavar="FILE",
+                        help="score the poses of this camera file instead of the grid")
+    parser.add_argument("--max-ambiguity", type=float, default=MAX_AMBIGUITY)
+    parser.add_argument("--min-framed", type=float, default=MIN_FRAMED)
+    parser.add_argument("--shown", type=int, default=SHOWN, help="best views checked for ambiguity and drawn")
+    parser.add_argument("--max-checks", type=int, default=MAX_CHECKS, help="most views checked for ambiguity")
+    parser.add_argument("--rows-shown", type=int, default=20, help="candidates listed in results.md")
+    parser.add_argument("--name", default="searched", help="name of the camera written ('' writes none)")
+    parser.add_argument("--cameras", type=Path, default=CAMERA_DIR, help="directory of the camera files")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "camera_search")
+    args = parser.parse_args(argv)
+    if args.states < 2 or args.shown < 1 or args.max_checks < 1:
+        parser.error("--states must be at least 2, --shown and --max-checks at least 1")
+    try:
+        for env in args.envs:
+            env_class(env)  # every name checked before minutes of work
+        if args.candidates is not None and not read_cameras(args.candidates):
+            parser.error(f"--candidates {args.candidates}: no camera poses in it")
+    except (UnknownEnvError, UserError) as error:
+        parser.error(str(error))
+    started = time.perf_counter()
+    measured = [measure(env, args) for env in args.envs]
+    runs = [run for run, _ in measured]
+    command = "python -m experiments.camera_search " + " ".join(sys.argv[1:] if argv is None else argv)
+    arguments = {key: _path(value) if isinstance(value, Path) else value for key, value in vars(args).items()}
+    summary = {"machine": machine(), "command": command.strip(),
+               "minutes": round((time.perf_counter() - started) / 60, 1), "arguments": arguments, "runs": runs}
+    write_results(args.out, "results", summary, markdown(summary).splitlines())
+    figure(runs, [images for _, images in measured], Path(args.out).resolve() / "views.png")
+    return summary
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,24 @@
+"""controllers.latent: the pixel controller's error in latent widths, on the given axes and signs."""
+
+import numpy as np
+import torch
+
+from controllers.latent import LatentPID
+from controllers.laws import PIDController
+
+
+def test_latent_pid_is_zero_at_the_goal_and_measured_in_widths():
+    width = torch.tensor([2.0, 0.5])
+    policy = LatentPID(model=None, pid=PIDController(kp=1.0, dt=0.5), width=width)
+    x_goal = torch.tensor([1.0, 1.0])
+    policy.reset(np.zeros(2), x_goal)
+    assert torch.equal(policy(torch.zeros(2), x_goal), torch.zeros(2))
+    torch.testing.assert_close(policy(torch.zeros(2), torch.tensor([0.0, 0.9])), torch.tensor([0.5, 0.2]))
+
+
+def test_latent_pid_acts_on_the_given_axes_with_their_signs():
+    """Action 0 on latent axis 2 with sign −1, action 1 on latent axis 0: e = (−0.5 / 2, 1 / 1)."""
+    policy = LatentPID(model=None, pid=PIDController(kp=1.0, dt=0.5), width=torch.tensor([1.0, 4.0, 2.0]),
+                       axes=torch.tensor([2, 0]), signs=torch.tensor([-1.0, 1.0]))
+    policy.reset(np.zeros(2), torch.tensor([1.0, 0.0, 0.5]))
+    torch.testing.assert_close(policy(torch.zeros(2), torch.zeros(3)), torch.tensor([-0.25, 1.0]))

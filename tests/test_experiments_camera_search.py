@@ -1,0 +1,52 @@
+"""experiments.camera_search: real renders of the point mass at 16 px. The search prefers a view
+that sees both axes to one that looks along an axis, and the CLI writes its report, its figure
+and the chosen pose as a named camera that loads back."""
+
+import numpy as np
+import pytest
+
+from data_gen import make_env
+from data_gen.cameras import CameraPose, load_cameras, save_camera
+from experiments import camera_search
+
+TOP = CameraPose(90.0, -90.0, 0.9, (0.0, 0.0, 0.0))  # the MJCF camera "top" as a free camera
+EDGE_ON = CameraPose(90.0, 0.0, 0.9, (0.0, 0.0, 0.0))  # level, looking along +y: y moves along the view
+
+
+def test_the_search_prefers_the_view_that_sees_every_axis():
+    env = make_env("pointmass", image_size=16)
+    try:
+        rng = np.random.default_rng(0)
+        states = np.stack([env.sample_state(rng) for _ in range(60)])
+        candidates = [{"label": "edge-on", "pose": EDGE_ON}, {"label": "top", "pose": TOP}]
+        found = camera_search.search(env, candidates, states, rng, max_ambiguity=1.0, shown=2)
+        assert env.camera == "top" and env.camera_pose is None  # left at its own camera
+    finally:
+        env.close()
+    rows = {row["label"]: row for row in found["rows"]}
+    assert found["rows"][found["chosen"]]["label"] == "top" and found["chosen_passes"]
+    assert min(rows["edge-on"]["axes"], key=lambda axis: axis["v"])["axis"] == "y"
+    assert rows["top"]["min_v"] > 2 * rows["edge-on"]["min_v"]
+    assert rows["top"]["framed"] == 1.0 and "ambiguity" in rows["top"]
+
+
+def test_the_cli_writes_the_report_the_figure_and_the_chosen_camera(tmp_path):
+    closer = CameraPose(90.0, -90.0, 0.75, (0.0, 0.0, 0.0))  # the own camera's view, nearer: larger V
+    save_camera("pointmass", "closer", closer, directory=tmp_path / "candidates")
+    save_camera("pointmass", "edge_on", EDGE_ON, directory=tmp_path / "candidates")
+    out, cameras = tmp_path / "out", tmp_path / "cameras"
+    summary = camera_search.main(["--env", "pointmass", "--states", "40", "--image-size", "16", "--candidates",
+                                  str(tmp_path / "candidates" / "pointmass.yaml"), "--min-framed", "0",
+                                  "--cameras", str(cameras), "--out", str(out)])
+    run = summary["runs"][0]
+    assert run["rows"][run["chosen"]]["label"] == "closer" and run["candidates"] == 2
+    assert load_cameras("pointmass", cameras) == {"searched": closer}
+    report = (out / "results.md").read_text()
+    assert "**Chosen: closer**" in report and "| own camera |" in report
+    assert 0 < (out / "views.png").stat().st_size < 300_000 and (out / "results.json").is_file()
+
+
+def test_an_unknown_environment_is_a_usage_error(tmp_path):
+    with pytest.raises(SystemExit) as exit_info:
+        camera_search.main(["--envs", "nosuchrobot", "--out", str(tmp_path)])
+    assert exit_info.value.code == 2
