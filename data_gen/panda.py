@@ -12,10 +12,9 @@ realistic 1.5 rad/s, 0.01 s moves the hand by about 1 cm, under half a pixel in 
 of the 2 m workspace, so consecutive frames would be nearly identical images. 0.25 s follows the
 reachers' rule (data_gen/reacher.py): a full-torque step turns a joint by up to 0.37 rad, at most
 an eighth of each moving joint's range (q4: 12%, q2: 10%, a base limited to +-90 deg: 12%), so
-that P control with the paper's gain converges without overshoot. At 0.5 s (twice that)
-panda_planar2's latent was as good (|r| >= 0.96 on 3 seeds) but P control with Kp = 8 reached
-only 74-92% of the goals, jittering around them, and 98% with Kp = 4 (docs/results.md,
-"Pandas"). ``frame_skip=2`` gives the study's 0.01 s.
+that P control with the paper's gain converges without overshoot. At 0.5 s (twice that) P
+control jittered around the goals while the latent was as good (the runs:
+docs/notes/2026-12-lab-notebook.md, "Pandas"). ``frame_skip=2`` gives the study's 0.01 s.
 
 The constrained variants hold their other joints at the "ready" pose (q1 = 0, q2 = -pi/4,
 q3 = 0, q4 = -3 pi/4, q5 = 0, q6 = pi/2, q7 = pi/4, except where stated) by removing those

@@ -1,10 +1,9 @@
 # The 7-joint Panda with its real joint limits; Δt = 0.25 s (the environment's; why:
 # data_gen/panda.py).
-# Status: MEASURED, and it fails as the study says (results/study/RESULTS.md, 3 seeds): only the
-# elbow partly found (|r| 0.61-0.74), affine R² 0.04, P 0%, 7.4-8.0 min a run. reacher2's
-# future-frame settings (configs/envs/reacher2.yaml) with the prior's damping d = 2/s, so that its
-# initial velocity decay per step, 1 − Δt·d, is 0.5 as on reacher2; a full-torque step turns a
-# moving joint by 6-12% of its range.
+# Status: MEASURED, and it fails as the study says, 3 seeds: results/study/RESULTS.md; why,
+# measured before training: results/view_diagnosis/results.md. reacher2's future-frame settings
+# (configs/envs/reacher2.yaml) with the prior's damping d = 2/s = 0.5/Δt, so that its initial
+# velocity decay per step, 1 − Δt·d, is 0.5 as on reacher2.
 data:
   env: panda
 model:

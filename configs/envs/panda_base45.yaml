@@ -1,10 +1,8 @@
 # Panda, shoulder q2 and elbow q4 with the base fixed at 45° (a static perspective); Δt = 0.25 s
 # (the environment's; why: data_gen/panda.py).
-# Status: MEASURED (results/study/RESULTS.md, 3 seeds): P 100% of 50 pairs on every seed, worst |r|
-# 0.960-0.972, smoothness 0.81-0.84, 5.6-6.7 min a run. reacher2's future-frame settings
-# (configs/envs/reacher2.yaml) with the prior's damping d = 2/s, so that its initial velocity decay
-# per step, 1 − Δt·d, is 0.5 as on reacher2; a full-torque step turns a moving joint by 6-12% of its
-# range.
+# Status: MEASURED, 3 seeds: results/study/RESULTS.md. reacher2's future-frame settings
+# (configs/envs/reacher2.yaml) with the prior's damping d = 2/s = 0.5/Δt, so that its initial
+# velocity decay per step, 1 − Δt·d, is 0.5 as on reacher2.
 data:
   env: panda_base45
 model:

@@ -1,9 +1,8 @@
-# Panda, base q1 (±90°) and elbow q4, the shoulder fixed upright (a dynamic perspective); Δt = 0.25
-# s (the environment's; why: data_gen/panda.py).
-# Status: MEASURED (results/study/RESULTS.md, 3 seeds): P 94-98% of 50 pairs, worst |r| 0.970-0.987,
-# smoothness 0.76-0.78, 6.0-7.0 min a run. reacher2's future-frame settings (configs/envs/
-# reacher2.yaml) with the prior's damping d = 2/s, so that its initial velocity decay per step, 1 −
-# Δt·d, is 0.5 as on reacher2; a full-torque step turns a moving joint by 6-12% of its range.
+# Panda, base q1 (±90°) and elbow q4, the shoulder fixed upright (a dynamic perspective);
+# Δt = 0.25 s (the environment's; why: data_gen/panda.py).
+# Status: MEASURED, 3 seeds: results/study/RESULTS.md. reacher2's future-frame settings
+# (configs/envs/reacher2.yaml) with the prior's damping d = 2/s = 0.5/Δt, so that its initial
+# velocity decay per step, 1 − Δt·d, is 0.5 as on reacher2.
 data:
   env: panda_base_elbow
 model:

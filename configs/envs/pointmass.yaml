@@ -1,10 +1,9 @@
 # Point mass (study Table 1): x, y in a 0.6 m square, dt = 0.5 s.
 # Applied by `python train.py fit --data.env pointmass` (the default), before any other --config;
 # every option given on the command line overrides it.
-# Status: MEASURED. The code's defaults are the point-mass settings (1000 episodes x 30 steps,
-# 500 steps of 32 windows of 10 transitions in bf16 where the CPU has it, KL annealed over steps
-# 100-400, transition held for 200 steps and then learned at a tenth of the rate, decoder refit of
-# 3000 steps, control horizon 100); 3 of 3 seeds reach 100% P-control success and stay
-# P-controllable from step 199 (70,000 frames) (results/pointmass_seeds).
+# Status: MEASURED, 3 seeds: results/pointmass_seeds/results.md. The code's defaults are the
+# point-mass settings (1000 episodes x 30 steps, 500 steps of 32 windows of 10 transitions in bf16
+# where the CPU has it, KL annealed over steps 100-400, transition held for 200 steps and then
+# learned at a tenth of the rate, decoder refit of 3000 steps, control horizon 100).
 data:
   env: pointmass
