@@ -154,6 +154,9 @@ def baseline_variants(nvae: str, full_warmup: tuple[str, ...] = ()) -> dict[str,
 
 
 OBSERVED_SEED = 0  # the seed whose checkpoint eval.observability evaluates, where a comparison asks for it
+# A decoder Jacobian says which latent directions the image shows only where the decoder draws the robot: an
+# observability number stands for the model only where its decoder's held-out reconstruction gain reaches this.
+OBSERVING_DECODER_GAIN = 0.5
 
 
 def named_variants() -> dict[str, dict[str, list[str] | str]]:
@@ -539,26 +542,36 @@ def gravity_verdict(runs: dict[str, list[dict]]) -> Verdict:
                       f"{R_TEXT} and PI steady-state error ≤ {PI_REMOVES.value} × P's")
 
 
-def reacher2_verdict(runs: dict[str, list[dict]]) -> Verdict:
-    """Reproduced if reconstruction=future is P-controllable (P_CONTROLLABLE) on every seed and
-    reconstruction=present on none; not reproduced if future is P-controllable on no seed; mixed
-    otherwise; not yet run until both variants have a seed."""
-    future = every_seed(runs.get("future", []), p_controllable, P_TEXT)
-    present = every_seed(runs.get("present", []), lambda r: not p_controllable(r), NOT_P_TEXT)
-    reason = f"future: {future.reason}; present: {present.reason}"
-    if NOT_RUN in (future.verdict, present.verdict):
-        return Verdict(NOT_RUN, reason)
-    if future.verdict == NOT_REPRODUCED:
-        return Verdict(NOT_REPRODUCED, reason)
-    both = future.verdict == present.verdict == REPRODUCED
-    return Verdict(REPRODUCED if both else MIXED, reason)
+def future_frame_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if reconstruction=future is P-controllable (P_CONTROLLABLE) on every seed, not
+    reproduced if on none, mixed otherwise."""
+    return every_seed(runs.get("future", []), p_controllable, P_TEXT)
+
+
+def present_frame_verdict(runs: dict[str, list[dict]]) -> Verdict:
+    """Reproduced if reconstruction=present is not P-controllable (separate patches) on every seed,
+    not reproduced if it is P-controllable on every seed, mixed otherwise."""
+    return every_seed(runs.get("present", []), lambda r: not p_controllable(r), NOT_P_TEXT)
+
+
+def map_and_control(map_verdict: Verdict, control: Verdict) -> Verdict:
+    """One verdict where a claim's map rule and its consequence for control agree (or control has
+    not run); where they disagree, both: ``map: V1; control: V2``."""
+    if control.verdict in (map_verdict.verdict, NOT_RUN) or map_verdict.verdict == NOT_RUN:
+        return map_verdict
+    return Verdict(f"map: {map_verdict.verdict}; control: {control.verdict}",
+                   f"map: {map_verdict.reason}; control: {control.reason}")
 
 
 def reacher3_verdict(runs: dict[str, list[dict]]) -> Verdict:
-    """Reproduced if the latent is neither smooth (smoothness < SMOOTH) nor disentangled (worst
-    |r| < DISENTANGLED) on every seed, not reproduced if on none, mixed otherwise."""
-    return every_seed(runs.get("default", []), lambda r: not smooth(r) and not disentangled(r),
-                      f"smoothness < {SMOOTH.value} and worst |r| < {DISENTANGLED.value}")
+    """The map: reproduced if the latent is neither smooth (smoothness < SMOOTH) nor disentangled
+    (worst |r| < DISENTANGLED) on every seed, not reproduced if on none, mixed otherwise; and its
+    consequence, that P control fails (P success < P_CONTROLLABLE), judged alike: where the two
+    disagree the verdict states both (:func:`map_and_control`)."""
+    chosen = runs.get("default", [])
+    return map_and_control(every_seed(chosen, lambda r: not smooth(r) and not disentangled(r),
+                                      f"smoothness < {SMOOTH.value} and worst |r| < {DISENTANGLED.value}"),
+                           every_seed(chosen, lambda r: not p_controllable(r), NOT_P_TEXT))
 
 
 def smooth_disentangled_verdict(runs: dict[str, list[dict]]) -> Verdict:
@@ -666,12 +679,15 @@ NUMBERS = {
 @dataclass(frozen=True)
 class Claim:
     """One claim of the study: its environment, the claim in words, the keys of :data:`NUMBERS`
-    that test it, and its verdict rule (a function of ``{variant: [run of each seed]}``)."""
+    that test it, its verdict rule (a function of ``{variant: [run of each seed]}``) and the
+    variants of :data:`VARIANTS` whose runs test it (all of the environment's where empty). A
+    claim of two parts is two claims, one row each."""
 
     env: str
     claim: str
     numbers: tuple[str, ...]
     verdict: Callable[[dict[str, list[dict]]], Verdict]
+    variants: tuple[str, ...] = ()
 
 
 # The study's protocol, against which each claim's runs state their differences (protocol_differences): its
@@ -738,8 +754,10 @@ CLAIMS = (
           pointmass_verdict),
     Claim("pointmass_gravity", "the latent forms despite gravity; P leaves a steady-state error, PI removes it",
           ("worst |r|", "P", "P steady", "PI", "PI steady"), gravity_verdict),
-    Claim("reacher2", "P-controllable when the frame one step ahead is reconstructed; reconstructing the present "
-          "frame gives separate locally smooth patches", ("|r|", "smoothness", "P"), reacher2_verdict),
+    Claim("reacher2", "P-controllable when the frame one step ahead is reconstructed", ("|r|", "smoothness", "P"),
+          future_frame_verdict, ("future",)),
+    Claim("reacher2", "reconstructing the present frame instead gives separate locally smooth patches, not "
+          "P-controllable", ("|r|", "smoothness", "P"), present_frame_verdict, ("present",)),
     Claim("reacher3", "fails: little local smoothness, no disentanglement", ("|r|", "smoothness", "P"),
           reacher3_verdict),
     Claim("double_reacher", "smooth and disentangled (two arms, 4 joints)", ("|r|", "smoothness", "P"),
@@ -847,10 +865,10 @@ COMPARISONS = (
 
 
 def claim_runs(claim: Claim, runs: dict[str, dict]) -> dict[str, list[dict]]:
-    """The finished runs of a claim's environment: ``{variant: [runs in seed order]}`` for every
-    variant of :data:`VARIANTS` (an empty list where none has run)."""
+    """The finished runs of a claim: ``{variant: [runs in seed order]}`` for each of its variants
+    (an empty list where none has run)."""
     return {variant: sorted((r for r in runs.values() if r["env"] == claim.env and r["variant"] == variant),
-                            key=lambda r: r["seed"]) for variant in VARIANTS[claim.env]}
+                            key=lambda r: r["seed"]) for variant in claim.variants or VARIANTS[claim.env]}
 
 
 # ----- RESULTS.md --------------------------------------------------------------------------
@@ -1008,8 +1026,13 @@ def observability_text(runs: list[dict]) -> str:
         return "n/a"
     numbers, condition = run["observability"], run["observability"]["condition_median"]
     figure = run["figures"].get(OBSERVABILITY_FIGURE[0])
-    return (f"full rank {numbers['full_rank_fraction']:.0%}, median condition "
+    text = (f"full rank {numbers['full_rank_fraction']:.0%}, median condition "
             f"{'n/a' if condition is None else f'{condition:.3g}'}" + ("" if figure is None else f" ([figure]({figure}))"))
+    gain = run.get("reconstruction_gain")
+    if gain is None or gain < OBSERVING_DECODER_GAIN:
+        text += (f"; the decoder's held-out reconstruction gain, {'n/a' if gain is None else f'{gain:.3f}'}, is under "
+                 f"{OBSERVING_DECODER_GAIN}: it cannot support a conclusion on observability")
+    return text
 
 
 def arguments_text(env: str, variant: str, comparison: Comparison) -> str:

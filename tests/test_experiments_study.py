@@ -138,8 +138,13 @@ def test_named_variants_share_claim_variants_without_shadowing_them():
             assert set(variants) <= set(comparison.labels), env
 
 
-def test_one_claim_per_environment_in_the_order_of_the_variants():
-    assert [claim.env for claim in study.CLAIMS] == list(study.VARIANTS)
+def test_claims_follow_the_order_of_the_environments_and_split_a_two_part_claim_by_variant():
+    """Every environment has a claim, in the study's order; an environment with two claims (reacher2's
+    future and present frames) gives each its own variants."""
+    assert list(dict.fromkeys(claim.env for claim in study.CLAIMS)) == list(study.VARIANTS)
+    for env in study.VARIANTS:
+        variants = [v for claim in study.CLAIMS if claim.env == env for v in claim.variants or study.VARIANTS[env]]
+        assert len(variants) == len(set(variants)) and set(variants) <= set(study.VARIANTS[env])
 
 
 def test_planned_runs_fill_the_table_row_by_row():
@@ -260,15 +265,19 @@ VERDICT_CASES = {  # id: (rule, {variant: runs}, expected verdict)
     "gravity-pi-removes": (study.gravity_verdict, {"default": seeds(GOOD, GOOD)}, REPRODUCED),
     "gravity-pi-keeps-it": (study.gravity_verdict, {"default": seeds(made_run(pi_steady=0.006))}, NOT_REPRODUCED),
     "gravity-latent-lost": (study.gravity_verdict, {"default": seeds(GOOD, made_run(r=(0.99, 0.4)))}, MIXED),
-    "reacher2-future-not-present": (study.reacher2_verdict, {"future": seeds(GOOD, GOOD), "present": seeds(BAD, BAD)},
-                                    REPRODUCED),
-    "reacher2-both-controllable": (study.reacher2_verdict, {"future": seeds(GOOD), "present": seeds(GOOD)}, MIXED),
-    "reacher2-future-fails": (study.reacher2_verdict, {"future": seeds(BAD, BAD), "present": seeds(BAD)},
-                              NOT_REPRODUCED),
-    "reacher2-no-present": (study.reacher2_verdict, {"future": seeds(GOOD), "present": []}, NOT_RUN),
-    "reacher3-fails": (study.reacher3_verdict, {"default": seeds(BAD, BAD, BAD)}, REPRODUCED),
-    "reacher3-smooth-but-entangled": (study.reacher3_verdict, {"default": seeds(made_run(r=(0.9, 0.2)))},
+    "reacher2-future": (study.future_frame_verdict, {"future": seeds(GOOD, GOOD), "present": seeds(BAD)}, REPRODUCED),
+    "reacher2-future-fails": (study.future_frame_verdict, {"future": seeds(BAD, BAD)}, NOT_REPRODUCED),
+    "reacher2-present-patches": (study.present_frame_verdict, {"present": seeds(BAD, BAD)}, REPRODUCED),
+    "reacher2-present-controllable": (study.present_frame_verdict, {"future": seeds(GOOD), "present": seeds(GOOD)},
                                       NOT_REPRODUCED),
+    "reacher2-no-present": (study.present_frame_verdict, {"future": seeds(GOOD), "present": []}, NOT_RUN),
+    "reacher3-fails": (study.reacher3_verdict, {"default": seeds(BAD, BAD, BAD)}, REPRODUCED),
+    "reacher3-smooth-but-entangled": (study.reacher3_verdict, {"default": seeds(made_run(r=(0.9, 0.2), p=0.5))},
+                                      f"map: {NOT_REPRODUCED}; control: {REPRODUCED}"),
+    "reacher3-smooth-and-controllable": (study.reacher3_verdict, {"default": seeds(GOOD)}, NOT_REPRODUCED),
+    "reacher3-map-fails-control-works": (study.reacher3_verdict, {"default": seeds(made_run(r=(0.95, 0.5),
+                                                                                            smoothness=0.4))},
+                                         f"map: {REPRODUCED}; control: {NOT_REPRODUCED}"),
     "double-reacher": (study.smooth_disentangled_verdict, {"default": seeds(GOOD, BAD)}, MIXED),
     "fetch": (study.p_controllable_verdict, {"default": seeds(GOOD, made_run(p=0.9))}, REPRODUCED),
     "fetch-not": (study.p_controllable_verdict, {"default": seeds(made_run(p=0.88))}, NOT_REPRODUCED),
@@ -315,11 +324,13 @@ def test_verdict_rules(rule, runs, expected):
 def test_verdict_reasons_count_seeds_and_name_the_failing_ones():
     reason = study.pointmass_verdict({"default": seeds(GOOD, BAD, GOOD)}).reason
     assert reason == "P success ≥ 90% and smoothness ≥ 0.6 on 2 of 3 seeds (not on seed 1)"
-    assert study.reacher2_verdict({"future": seeds(GOOD), "present": []}).reason == (
-        "future: P success ≥ 90% on 1 of 1 seed; present: no seed has run")
+    assert study.present_frame_verdict({"future": seeds(GOOD), "present": [GOOD, BAD]}).reason == (
+        "P success < 90% on 1 of 2 seeds (not on seed 0)")
+    both = study.reacher3_verdict({"default": seeds(made_run(r=(0.95, 0.5), smoothness=0.4))}).reason
+    assert both == ("map: smoothness < 0.6 and worst |r| < 0.9 on 1 of 1 seed; control: P success < 90% on 0 of 1 seed")
 
 
-@pytest.mark.parametrize("claim", study.CLAIMS, ids=[c.env for c in study.CLAIMS])
+@pytest.mark.parametrize("claim", study.CLAIMS, ids=[f"{c.env}-{'-'.join(c.variants)}" for c in study.CLAIMS])
 def test_every_claim_is_not_yet_run_without_runs(claim):
     assert claim.verdict({variant: [] for variant in study.VARIANTS[claim.env]}).verdict == NOT_RUN
 
@@ -373,9 +384,10 @@ def test_report_of_hand_made_results():
     assert "| 0.310 | full rank 75%, median condition 12.5 ([figure](figures/reacher3-full-seed0_observability.png))" \
         in full and "control axes" not in posteriors
     claims = report.split("## Runs")[0].splitlines()
-    rows = {line.split(" | ")[0][2:]: line for line in claims if line.startswith("| ")}
+    rows = {line.split(" | ")[0][2:]: line for line in claims if line.startswith("| ")}  # an env's last claim
+    future = next(line for line in claims if line.startswith("| reacher2 | P-controllable when the frame one step"))
     assert "P success: 100%, 96% (98% ± 3%)" in rows["pointmass"] and "**reproduced**" in rows["pointmass"]
-    assert "**not yet run**" in rows["reacher2"] and "future: P success ≥ 90% on 0 of 1 seed" in rows["reacher2"]
+    assert "**not yet run**" in rows["reacher2"] and "**not reproduced** | P success ≥ 90% on 0 of 1 seed" in future
     assert "smoothness, bin holding base 0: 0.800" in rows["panda_base3"] and "**reproduced**" in rows["panda_base3"]
     assert "**not yet run** | no seed has run" in rows["fetch"]
     assert "between 2026-12-10T00:00:00+00:00 and 2026-12-11T00:00:00+00:00" in report
@@ -391,13 +403,15 @@ def test_headline_of_hand_made_results():
             made_run("panda_base3", "default", 0, r=(0.9, 0.8, 0.7), bins=[0.3, 0.5, 0.8, 0.5, 0.4])]
     summary = {"runs": {study.run_key(r["env"], r["variant"], r["seed"]): r for r in runs}}
     text = study.headline(summary)
-    rows = {line.split(" | ")[0][2:]: line for line in text.splitlines() if line.startswith("| ")}
-    assert list(rows) == ["environment", *(claim.env for claim in study.CLAIMS)]
+    lines = [line for line in text.splitlines() if line.startswith("| ")]
+    assert [line.split(" | ")[0][2:] for line in lines] == ["environment", *(claim.env for claim in study.CLAIMS)]
+    rows = {line.split(" | ")[0][2:]: line for line in lines}
+    future = next(line for line in lines if line.startswith("| reacher2 | P-controllable when the frame one step"))
     assert rows["pointmass"] == ("| pointmass | smooth latent, P-controllable (with KL annealing) | **reproduced** | "
                                  "P success ≥ 90% and smoothness ≥ 0.6 on 2 of 2 seeds | *seeds 0, 1:*<br>worst \\|r\\|: "
                                  "0.980, 0.980<br>affine R²: 0.990, 0.990<br>smoothness: 0.900, 0.900<br>P success: "
                                  "100%, 96% | random-walk actions (study uniform) |")
-    assert "*future, seed 0:*<br>worst \\|r\\|: 0.980<br>smoothness: 0.900<br>P success: 50% |" in rows["reacher2"]
+    assert "*seed 0:*<br>worst \\|r\\|: 0.980<br>smoothness: 0.900<br>P success: 50% |" in future
     assert "smoothness, bin holding base 0: 0.800<br>smoothness, better outermost bin: 0.400<br>worst \\|r\\|: 0.700" \
         in rows["panda_base3"]
     assert rows["fetch"].endswith("| **not yet run** | no seed has run | n/a | n/a |")
@@ -445,3 +459,12 @@ def test_report_writes_the_headline_and_the_readme_copy_of_it(tmp_path, monkeypa
     assert study.embedded_block(readme.read_text()) == study.headline(summary, "results/study/")
     readme.write_text("# title\n")
     assert "needs one line <!-- headline:begin -->" in error_line(study.main, ["--out", str(ours), "--report"], capsys)
+
+
+def test_observability_of_a_decoder_that_does_not_draw_says_it_cannot_support_a_conclusion():
+    observed = {"observability": {"full_rank_fraction": 1.0, "condition_median": 3.0}}
+    drawing = made_run("reacher3", "full", 0, **observed)
+    assert study.observability_text([drawing]) == "full rank 100%, median condition 3"
+    blind = {**drawing, "reconstruction_gain": 0.36}
+    assert study.observability_text([blind]).endswith(
+        "the decoder's held-out reconstruction gain, 0.360, is under 0.5: it cannot support a conclusion on observability")
