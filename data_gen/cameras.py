@@ -142,11 +142,21 @@ def read_cameras(path: Path) -> dict[str, CameraPose]:
     return {str(name): pose_from_dict(entry, f"{path}: camera {name!r}") for name, entry in entries.items()}
 
 
-def save_camera(env: str, name: str, pose: CameraPose, note: str = "", directory: Path | None = None) -> Path:
+def save_camera(env: str, name: str, pose: CameraPose, note: str = "", directory: Path | None = None,
+                replace: bool = False) -> Path:
     """Write ``pose`` as the camera ``name`` into the environment ``env``'s camera file, keeping
-    its other cameras (a camera of that name is replaced); returns the file."""
+    its other cameras; returns the file. A camera of that name with another pose is replaced only
+    with ``replace``: datasets and checkpoints record a camera by its name, so a pose changed under
+    them would render their evaluation from another view.
+
+    Raises:
+        UserError: the name holds another pose and ``replace`` is False.
+    """
     path = camera_file(env, directory)
     entries = (yaml.safe_load(path.read_text()) or {}) if path.is_file() else {}
+    if name in entries and not replace and pose_from_dict(entries[name], f"{path}: camera {name!r}") != pose:
+        raise UserError(f"{path} already holds a camera {name!r} with another pose, which runs may have used: "
+                        "write this one under another name (--name), or replace it (--replace)")
     entries[name] = {**pose.as_dict(), **({"note": note} if note else {})}
     path.parent.mkdir(parents=True, exist_ok=True)
     header = (f"# Named free cameras of {env} (data_gen.cameras): azimuth and elevation in degrees, distance\n"

@@ -282,7 +282,7 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
             note = (f"python -m experiments.camera_search, {datetime.now(timezone.utc).date()}: min V "
                     f"{chosen['min_v']:.4g} (own camera {own_camera}: {own_row['min_v']:.4g}), ambiguity "
                     f"{chosen.get('ambiguity', float('nan')):.2g} ({own_row['ambiguity']:.2g})")
-            written = _path(save_camera(env_name, args.name, chosen["pose"], note, args.cameras))
+            written = _path(save_camera(env_name, args.name, chosen["pose"], note, args.cameras, args.replace))
         run = {"env": env_name, "own_camera": own_camera, "image_size": args.image_size, "states": args.states,
                "candidates": len(candidates), "checked": found["checked"], "chosen_passes": found["chosen_passes"],
                "chosen": found["chosen"], "written": written, "name": args.name,
@@ -418,6 +418,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--max-checks", type=int, default=MAX_CHECKS, help="most views checked for ambiguity")
     parser.add_argument("--rows-shown", type=int, default=20, help="candidates listed in results.md")
     parser.add_argument("--name", default="searched", help="name of the camera written ('' writes none)")
+    parser.add_argument("--replace", action="store_true",
+                        help="replace a camera of that name that holds another pose (runs may have used it)")
     parser.add_argument("--cameras", type=Path, default=CAMERA_DIR, help="directory of the camera files")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "camera_search")
     args = parser.parse_args(argv)

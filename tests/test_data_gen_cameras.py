@@ -35,7 +35,10 @@ def test_a_camera_file_round_trips_and_keeps_its_other_cameras(tmp_path):
     path = save_camera("dmc:point_mass", "side", SIDE, "from a test", tmp_path)
     assert path == tmp_path / "dmc_point_mass.yaml"
     assert load_cameras("dmc:point_mass", tmp_path) == {"top_down": other, "side": SIDE}
-    save_camera("dmc:point_mass", "side", other, directory=tmp_path)  # replaced, the other one kept
+    with pytest.raises(UserError, match="already holds a camera 'side' with another pose"):
+        save_camera("dmc:point_mass", "side", other, directory=tmp_path)
+    save_camera("dmc:point_mass", "side", SIDE, "the same pose again", tmp_path)  # no change, no refusal
+    save_camera("dmc:point_mass", "side", other, directory=tmp_path, replace=True)  # replaced, the other one kept
     assert load_cameras("dmc:point_mass", tmp_path) == {"top_down": other, "side": other}
     assert load_cameras("pointmass", tmp_path) == {}  # no file: no cameras
     (tmp_path / "pointmass.yaml").write_text("side: {azimuth: 1, elevation: 2, distance: 3}\n")
@@ -91,7 +94,7 @@ def test_the_camera_changes_the_frames_and_is_recorded(camera_dir, tmp_path):
     assert SequenceDataModule(path=str(side.path)).hparams.camera == "side"  # a dataset's own camera
     with pytest.raises(UserError, match="rendered from the camera 'top'"):
         check_cached_dataset(own.path, "pointmass", "side")
-    save_camera("pointmass", "side", CameraPose(90.0, -30.0, 1.2, (0.0, 0.0, 0.0)), directory=camera_dir)
+    save_camera("pointmass", "side", CameraPose(90.0, -30.0, 1.2, (0.0, 0.0, 0.0)), directory=camera_dir, replace=True)
     with pytest.raises(UserError, match="camera file now holds"):
         side.prepare_data()  # the cached frames are of the old pose
 
