@@ -100,3 +100,34 @@ class LatentPID:
 
     def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
         return self.pid(self.signs * ((self.x_goal - x_t) / self.width)[..., self.axes])
+
+
+class LatentTracker:
+    """Tracking of a latent reference path from pixels: the PID law on the error to the reference
+    one step ahead, where the action applied at step t lands,
+
+        e_t = (x_ref[t+1] − x_t) / w_x,     u_t = clip(Kp e_t + Kd (e_t − e_{t−1}) / Δt),
+
+    so that Kd (e_t − e_{t−1}) / Δt = Kd (v_ref − v_t) / w_x with both velocities by backward
+    differences: u = Kp (x_ref − x) + Kd (v_ref − v) in latent widths. The last reference
+    sample is held once the path ends. Latent axis i drives action i. A
+    :class:`controllers.episode.Policy`.
+
+    Arguments:
+        pid: the law on the error (``PIDController(kp, kd=..., dt=...)``).
+        width: ``(D,)`` latent widths w_x.
+        reference: ``(T+1, D)`` latent path x_ref, sampled every Δt.
+    """
+
+    def __init__(self, pid: PIDController, width: Tensor, reference: Tensor):
+        self.pid, self.width = pid, width
+        self.reference = torch.as_tensor(reference, dtype=torch.float32)
+        self.t = 0
+
+    def reset(self, goal: np.ndarray | None = None, x_goal: Tensor | None = None) -> None:
+        self.t = 0
+        self.pid.reset()
+
+    def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
+        self.t += 1
+        return self.pid((self.reference[min(self.t, len(self.reference) - 1)] - x_t) / self.width)

@@ -165,7 +165,7 @@ def generate_dataset(
                   f"when the others are done)")
         return partial
     try:
-        return _assemble(out, partial, plan, probe, time.perf_counter() - start)
+        return assemble_dataset(out, partial, plan, probe, time.perf_counter() - start)
     except OSError:
         if (out / "meta.json").exists():  # a concurrent shard assembled it (and took the chunks)
             return out
@@ -325,8 +325,10 @@ def _record_next_chunk() -> int:
         raise RuntimeError(f"a rendering worker failed: {type(err).__name__}: {err}") from err
 
 
-def _assemble(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: float) -> Path:
-    """Concatenate the chunks into ``out`` (atomically) and remove ``partial``."""
+def assemble_dataset(out: Path, partial: Path, plan: dict, probe: MujocoEnv, seconds: float) -> Path:
+    """Concatenate the chunks under ``partial/chunks`` into the dataset ``out`` (its arrays, the
+    end effectors' positions where the robot has them, and ``meta.json`` from ``plan``), written
+    beside it and renamed into place, then remove ``partial``; returns ``out``."""
     meta = _metadata(plan, probe)
     build = partial / f".assemble.{os.getpid()}.{uuid.uuid4().hex[:8]}"
     (build / "data").mkdir(parents=True)

@@ -1,4 +1,5 @@
-"""Figures of goal identification; pictures only, no file I/O (callers save them)."""
+"""Figures of goal identification and of latent movement primitives; pictures only, no file I/O
+(callers save them)."""
 
 from collections.abc import Sequence
 
@@ -62,5 +63,56 @@ def goal_identification_figure(runs: Sequence[dict], low: ArrayLike, high: Array
             ax_state.annotate(str(k + 1), goal[:2], ha="center", va="center", fontsize=11)
         ax_state.set(xlabel=state_names[0], ylabel=state_names[1], aspect="equal",
                      title="execution from pixels: true state, goals in order")
+        ax_state.legend(fontsize=8)
+    return fig
+
+
+def primitive_paths_figure(run: dict, low: ArrayLike, high: ArrayLike, state_names: Sequence[str],
+                           metrics: dict) -> Figure:
+    """One row per executed primitive of one demonstration (reproduction, then each changed one):
+    (left) in latent space (axes 0, 1), the demonstration's latents, the primitive's path and the
+    latents executed from pixels; (right) in the true state (axes 0, 1), the demonstration and the
+    execution, with a changed goal and its radius.
+
+    Arguments:
+        run: ``latents (T+1, D)`` and ``states (T+1, S)`` of the demonstration, ``paths`` (name →
+            ``(T'+1, D)`` primitive path) and ``runs`` (name → episode dict with ``latents`` and
+            ``states``), as :func:`demos.primitives.run_primitives` keeps them.
+        low, high: ``(S,)`` the state box.
+        state_names: ``S`` names.
+        metrics: the run's metrics (the changed parameters, the goal radius, the scores of
+            demonstration 0).
+
+    Returns:
+        The figure.
+    """
+    names = list(run["paths"])
+    fig = Figure(figsize=(10, 4.4 * len(names)), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_2d(fig.subplots(len(names), 2))
+    low, high = np.asarray(low), np.asarray(high)
+    row0 = metrics["per_demo"][0]
+    changed = {"goal": "goal moved", "amplitude": f"amplitude x{metrics['amplitude']:g}",
+               "tempo": f"tempo x{metrics['tempo']:.3g}", "reproduction": "unchanged"}
+    for (ax_latent, ax_state), name in zip(axes, names):
+        path, executed = np.asarray(run["paths"][name]), run["runs"][name]
+        x = run["latents"]
+        ax_latent.plot(x[:, 0], x[:, 1], "-", color="0.7", lw=3, label="demonstration")
+        ax_latent.plot(path[:, 0], path[:, 1], "--", color="C0", lw=1.5, label="primitive")
+        ax_latent.plot(executed["latents"][:, 0], executed["latents"][:, 1], "-", color="C1", lw=1,
+                       label="executed from pixels")
+        scores = ", ".join(f"{space} {value:.2g}" for space, value in row0[name].items()
+                           if space in ("latent", "joint", "task"))
+        ax_latent.set(xlabel="latent 0", ylabel="latent 1", title=f"{changed[name]}: nMSE {scores}")
+        ax_latent.legend(fontsize=8)
+        states = run["states"]
+        ax_state.add_patch(Rectangle(low[:2], *(high - low)[:2], fill=False, color="0.5"))
+        ax_state.plot(states[:, 0], states[:, 1], "-", color="0.7", lw=3, label="demonstration")
+        ax_state.plot(executed["states"][:, 0], executed["states"][:, 1], "-", color="C1", lw=1, label="executed")
+        ax_state.scatter(*states[0, :2], marker="s", color="k", zorder=3, label="start")
+        if name == "goal":
+            goal = np.asarray(row0["goal"]["goal_state"])
+            ax_state.add_patch(Circle(goal[:2], metrics["tolerance_m"], color="C2", alpha=0.4, label="new goal"))
+        ax_state.set(xlabel=state_names[0], ylabel=state_names[1], aspect="equal", title="true state")
         ax_state.legend(fontsize=8)
     return fig

@@ -25,8 +25,6 @@ image size, Δt or camera than the checkpoint's, ones shorter than the fit needs
 than a demonstration's segments can support.
 """
 
-import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -37,10 +35,9 @@ from controllers.episode import run_episode
 from controllers.latent import PAPER_GAINS, latent_width_of_frames
 from controllers.laws import PIDController
 from controllers.oracle import make_oracle
-from data_gen.dataset import load_dataset
 from data_gen.mujoco_env import MujocoEnv
 from demos.experts import ViaPointExpert
-from demos.record import SIDECAR
+from demos.record import check_compatible, read_demonstrations
 from demos.segmentation import MIN_SUPPORT, SwitchingFit, fit_switching_p
 from eval.common import (
     base_parser,
@@ -124,40 +121,16 @@ def demonstration_goals(truth: dict) -> np.ndarray:
 
 def check_demonstrations(meta: dict, truth: dict, model: nn.Module, env: MujocoEnv, data_hparams: dict,
                          path: Path) -> None:
-    """Refuse demonstrations that the checkpoint cannot read: another robot, image size, Δt or camera,
-    or no discrete goals.
+    """Refuse demonstrations that the checkpoint cannot read (:func:`demos.record.check_compatible`)
+    or that have no discrete goals.
 
     Raises:
         UserError: one line naming what differs.
     """
-    robot = data_hparams.get("env")
-    if meta.get("env") != robot:
-        raise UserError(f"{path} demonstrates the robot {meta.get('env')!r}, the checkpoint was trained on {robot!r}")
-    if meta["image_size"] != model.image_size:
-        raise UserError(f"{path} has {meta['image_size']} px images, the checkpoint takes {model.image_size} px")
-    if not math.isclose(meta["dt"], model.dt, rel_tol=1e-6):
-        raise UserError(f"{path} was recorded at dt = {meta['dt']:g} s, the checkpoint's model steps {model.dt:g} s")
-    if meta.get("camera") not in (None, env.camera):
-        raise UserError(f"{path} was seen from camera {meta['camera']!r}, the checkpoint from {env.camera!r}")
+    check_compatible(meta, model, env, data_hparams, path)
     if truth.get("kind") != "goals":
         raise UserError(f"{path} holds {truth.get('kind')!r} demonstrations; goal identification needs discrete "
                         "ones (python -m demos.record --kind goals)")
-
-
-def read_demonstrations(path: Path) -> tuple[dict, dict, dict]:
-    """``(data, meta, truth)`` of a demonstration dataset: the dataset (``load_dataset``) and its
-    sidecar of true goals (for scoring).
-
-    Raises:
-        UserError: not a dataset, or one without the sidecar ``demos.record`` writes.
-    """
-    data, meta = load_dataset(path, verify=False)
-    try:
-        truth = json.loads((Path(path) / SIDECAR).read_text())
-    except (OSError, ValueError):
-        raise UserError(f"{path} has no readable {SIDECAR}: record demonstrations with "
-                        "python -m demos.record") from None
-    return data, meta, truth
 
 
 def identify(model: nn.Module, pixels: np.ndarray, actions: np.ndarray, goals: int, u_max: float = 1.0

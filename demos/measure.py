@@ -26,8 +26,8 @@ import yaml
 
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
-from demos.goals import read_demonstrations, run_goals, write_outputs
-from demos.record import expert_settings, record_demonstrations
+from demos.goals import run_goals, write_outputs
+from demos.record import expert_settings, read_demonstrations, record_demonstrations
 from eval.common import load_model_and_env, validation_episodes
 
 ROOT = Path(__file__).resolve().parents[1]

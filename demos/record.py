@@ -47,9 +47,9 @@ import torch
 
 from controllers.oracle import make_oracle
 from data_gen.chunks import open_partial, write_chunk
-from data_gen.dataset import CHUNK_EPISODES, CHUNK_KEYS, FORMAT_VERSION, chunk_range
+from data_gen.dataset import CHUNK_EPISODES, CHUNK_KEYS, FORMAT_VERSION, chunk_range, load_dataset
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.recording import _assemble, episode_rng
+from data_gen.recording import assemble_dataset, episode_rng
 from data_gen.registry import env_class, make_env
 from demos.experts import CURVES, CurveTracker, ViaPointExpert, curve_reference, sample_via_points
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
@@ -166,7 +166,7 @@ def record_demonstrations(env: str, kind: str, demos: int, steps: int, seed: int
                         for i in range(first, first + count)]
             write_chunk(chunks, chunk, first, {key: np.stack([r[0][key] for r in recorded]) for key in CHUNK_KEYS})
             truths += [r[1] for r in recorded]
-        dataset = _assemble(stage / "dataset", stage / "partial", plan, probe, time.perf_counter() - started)
+        dataset = assemble_dataset(stage / "dataset", stage / "partial", plan, probe, time.perf_counter() - started)
         sidecar = {"kind": kind, "expert": expert, "state_names": list(probe.state_names), "per_demo": truths}
         (dataset / SIDECAR).write_text(json.dumps(_plain(sidecar), indent=1) + "\n")
         meta = json.loads((dataset / "meta.json").read_text())
@@ -202,6 +202,47 @@ def check_arguments(env: str, kind: str, demos: int, steps: int, goals: int, out
                             f"got {expert['amplitude']}, {expert['period']}, {expert['axes']}")
     if out.exists():
         raise UserError(f"{out} already exists; remove it or choose another --out")
+
+
+def check_compatible(meta: dict, model, env: MujocoEnv, data_hparams: dict, path: Path) -> None:
+    """Refuse demonstrations that a checkpoint cannot read: another robot, image size, Δt or
+    camera than those it was trained on.
+
+    Arguments:
+        meta: the demonstrations' ``meta.json``.
+        model: the trained model (its ``image_size`` and ``dt``).
+        env: the robot the checkpoint's evaluation builds.
+        data_hparams: the checkpoint's data settings.
+        path: the demonstrations' directory, for the message.
+
+    Raises:
+        UserError: one line naming what differs.
+    """
+    robot = data_hparams.get("env")
+    if meta.get("env") != robot:
+        raise UserError(f"{path} demonstrates the robot {meta.get('env')!r}, the checkpoint was trained on {robot!r}")
+    if meta["image_size"] != model.image_size:
+        raise UserError(f"{path} has {meta['image_size']} px images, the checkpoint takes {model.image_size} px")
+    if not math.isclose(meta["dt"], model.dt, rel_tol=1e-6):
+        raise UserError(f"{path} was recorded at dt = {meta['dt']:g} s, the checkpoint's model steps {model.dt:g} s")
+    if meta.get("camera") not in (None, env.camera):
+        raise UserError(f"{path} was seen from camera {meta['camera']!r}, the checkpoint from {env.camera!r}")
+
+
+def read_demonstrations(path: Path) -> tuple[dict, dict, dict]:
+    """``(data, meta, truth)`` of a demonstration dataset: the dataset (``load_dataset``) and its
+    sidecar (what the expert was told, for scoring).
+
+    Raises:
+        UserError: not a dataset, or one without the sidecar this module writes.
+    """
+    data, meta = load_dataset(path, verify=False)
+    try:
+        truth = json.loads((Path(path) / SIDECAR).read_text())
+    except (OSError, ValueError):
+        raise UserError(f"{path} has no readable {SIDECAR}: record demonstrations with "
+                        "python -m demos.record") from None
+    return data, meta, truth
 
 
 def _plain(value):
