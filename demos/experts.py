@@ -11,6 +11,9 @@ ceiling (:mod:`demos.goals`) run the same expert.
   switching time τ_k is the index of the first action towards g_{k+1}; after g_K it holds g_K.
 * Rhythmic motions (:class:`CurveTracker`): the oracle towards the next point of a closed
   reference curve r_t (:func:`curve_reference`), a new goal every step.
+* Shaped reaches (:class:`CurveTracker` on :func:`arc_reference`): from a start to a goal along an
+  arc that bulges to the left of the straight line, the family of motions whose shape
+  ``demos.harmonics`` learns.
 """
 
 import math
@@ -107,6 +110,56 @@ def curve_reference(kind: str, centre: np.ndarray, radii: np.ndarray, axes: tupl
     reference[:, axes[0]] = centre[0] + radii[0] * a
     reference[:, axes[1]] = centre[1] + radii[1] * b
     return reference.astype(np.float32)
+
+
+def arc_reference(start: np.ndarray, goal: np.ndarray, axes: tuple[int, int], bulge: float, move_steps: int,
+                  steps: int) -> np.ndarray:
+    """The reference states r_t, t = 0 … T, of a reach from ``start`` to ``goal`` along an arc in
+    the state axes ``axes`` (the other axes stay at the start's):
+
+        r_t = s + (g − s) m(u) + β ‖g − s‖ n sin(π m(u)),   u = min(t / M, 1),
+        m(u) = 10u³ − 15u⁴ + 6u⁵ (minimum jerk),
+
+    n the unit normal to the left of g − s (rotated by +90° in the two axes), β = ``bulge`` and
+    M = ``move_steps``; from t = M on it holds g.
+
+    Returns:
+        ``(T+1, S)`` float32 reference.
+    """
+    start, goal = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+    u = np.minimum(np.arange(steps + 1) / move_steps, 1.0)
+    m = 10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5
+    axes = list(axes)
+    chord = goal[axes] - start[axes]
+    normal = np.array([-chord[1], chord[0]])
+    reference = np.tile(start, (steps + 1, 1))
+    reference[:, axes] = start[axes] + m[:, None] * chord + bulge * np.sin(np.pi * m)[:, None] * normal
+    return reference.astype(np.float32)
+
+
+def sample_arc(env: MujocoEnv, rng: np.random.Generator, axes: tuple[int, int], bulge: float, move_steps: int,
+               steps: int, min_separation_m: float, tries: int = 1000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A start and a goal drawn uniformly in the state box, at least ``min_separation_m`` apart in
+    the two axes, whose arc (:func:`arc_reference`) stays inside the box, by rejection.
+
+    Returns:
+        ``(start (S,), goal (S,), reference (T+1, S))``; the goal's other axes are the start's.
+
+    Raises:
+        RuntimeError: no such pair found in ``tries`` draws.
+    """
+    axes_list = list(axes)
+    for _ in range(tries):
+        start, goal = env.sample_state(rng), env.sample_state(rng)
+        others = np.setdiff1d(np.arange(len(start)), axes_list)
+        goal[others] = start[others]
+        if np.linalg.norm(goal[axes_list] - start[axes_list]) < min_separation_m:
+            continue
+        reference = arc_reference(start, goal, axes, bulge, move_steps, steps)
+        if np.all(reference >= env.state_low) and np.all(reference <= env.state_high):
+            return start.astype(np.float32), goal.astype(np.float32), reference
+    raise RuntimeError(f"no start and goal {min_separation_m:g} apart whose arc of bulge {bulge:g} stays in the box "
+                       f"in {tries} draws")
 
 
 class CurveTracker:

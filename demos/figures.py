@@ -116,3 +116,55 @@ def primitive_paths_figure(run: dict, low: ArrayLike, high: ArrayLike, state_nam
         ax_state.set(xlabel=state_names[0], ylabel=state_names[1], aspect="equal", title="true state")
         ax_state.legend(fontsize=8)
     return fig
+
+
+def synthesis_figure(runs: Sequence[dict], latents: np.ndarray, harmonics, low: ArrayLike, high: ArrayLike,
+                     state_names: Sequence[str], radius: float) -> Figure:
+    """Motions synthesised from motion harmonics: (left) in latent space (axes 0, 1), the
+    demonstrations' latents, their mean curve, and per new pair the synthesised curve (dashed) and
+    the latents executed from pixels; (right) in the true state (axes 0, 1), the demonstrations,
+    and per new pair the expert's arc (wide, pale), the execution of the synthesised curve (solid)
+    and P control to the goal image (dotted), with the goal's radius.
+
+    Arguments:
+        runs: dicts of :func:`demos.synthesis.run_pair` (``curve``, ``synthesised``, ``p_control``,
+            ``demonstrator``, ``goal``).
+        latents: ``(N, T+1, D)`` the demonstrations' latents.
+        harmonics: their :class:`demos.harmonics.MotionHarmonics`.
+        low, high: ``(S,)`` the state box.
+        state_names: ``S`` names.
+        radius: the goal radius in state units.
+
+    Returns:
+        The figure.
+    """
+    fig = Figure(figsize=(11, 5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax_latent, ax_state = fig.subplots(1, 2)
+    low, high = np.asarray(low), np.asarray(high)
+    for x in latents:
+        ax_latent.plot(x[:, 0], x[:, 1], color="0.8", lw=0.8)
+    mean = np.asarray(harmonics.mean)
+    ax_latent.plot(mean[:, 0], mean[:, 1], color="k", lw=1.5, label=f"mean of {len(latents)} demonstrations")
+    ax_state.add_patch(Rectangle(low[:2], *(high - low)[:2], fill=False, color="0.5"))
+    for k, run in enumerate(runs):
+        color = f"C{k}"
+        curve, executed = np.asarray(run["curve"]), run["synthesised"]
+        ax_latent.plot(curve[:, 0], curve[:, 1], "--", color=color, lw=1.5,
+                       label="synthesised (dashed), executed (solid)" if k == 0 else None)
+        ax_latent.plot(executed["latents"][:, 0], executed["latents"][:, 1], color=color, lw=1)
+        expert, p_path = run["demonstrator"]["states"], run["p_control"]["states"]
+        ax_state.plot(expert[:, 0], expert[:, 1], color=color, lw=6, alpha=0.25,
+                      label="expert's arc" if k == 0 else None)
+        ax_state.plot(executed["states"][:, 0], executed["states"][:, 1], color=color, lw=1.5,
+                      label="harmonics, from pixels" if k == 0 else None)
+        ax_state.plot(p_path[:, 0], p_path[:, 1], ":", color=color, lw=1.5,
+                      label="P control, from pixels" if k == 0 else None)
+        ax_state.scatter(*expert[0, :2], marker="s", color=color, zorder=3)
+        ax_state.add_patch(Circle(np.asarray(run["goal"])[:2], radius, color=color, alpha=0.3))
+    ax_latent.set(xlabel="latent 0", ylabel="latent 1",
+                  title=f"latent space: {len(harmonics.variances)} harmonics")
+    ax_latent.legend(fontsize=8)
+    ax_state.set(xlabel=state_names[0], ylabel=state_names[1], aspect="equal", title="true state: new start/goal pairs")
+    ax_state.legend(fontsize=8)
+    return fig

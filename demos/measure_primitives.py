@@ -1,8 +1,9 @@
-"""The measured runs of latent movement primitives: for a trained run, demonstrations recorded of
-every kind, their DMPs fitted, changed and executed from pixels, and one table over all runs.
+"""The measured runs of latent movement primitives and motion harmonics: for a trained run,
+demonstrations recorded of every kind, their DMPs fitted, changed and executed from pixels, new
+motions synthesised from the harmonics of arc demonstrations, and one table over all runs.
 
-    python -m demos.measure_primitives --run RUN_DIR [--demos 10] [--demo-seed 1] [--seed 0]
-        [--kinds goals circle figure8] [--out results/demos/primitives]
+    python -m demos.measure_primitives --run RUN_DIR [--demos 10] [--arc-demos 20] [--pairs 20]
+        [--demo-seed 1] [--seed 0] [--kinds goals arc circle figure8] [--out results/demos/primitives]
 
 RUN_DIR is a run directory of ``python train.py fit``; its best checkpoint is used (as
 :mod:`demos.measure`). For each kind, ``--demos`` demonstrations are recorded with the default
@@ -10,8 +11,11 @@ expert into ``OUT/cache-demos-ENV-KIND-eN-sS/`` (reused when there; not committe
 :func:`demos.primitives.run_primitives` writes ``metrics.json``, ``paths.png``, ``decoded.png``
 and ``reproduction.gif`` to ``OUT/ENV-seedS/KIND/``. ``OUT/results.json`` keeps one entry per run
 and kind (a finished one is not redone), with the machine, the training record and the time of
-each step; ``OUT/results.md`` is the table over all of them, against the issue's targets:
-discrete joint-space nMSE ≤ ``NMSE_TARGET`` and the changed goal reached on ≥ ``GOAL_TARGET``.
+each step. Then ``--arc-demos`` arc demonstrations are recorded and
+:func:`demos.synthesis.run_synthesis` runs ``--pairs`` new start/goal pairs, written to
+``OUT/ENV-seedS/harmonics/``. ``OUT/results.md`` is the table over all of them, against the
+issue's targets: discrete joint-space nMSE ≤ ``NMSE_TARGET`` and the changed goal reached on ≥
+``GOAL_TARGET``; the harmonics' constraints met and their DTW distance beside P control's.
 """
 
 import argparse
@@ -26,7 +30,9 @@ from controllers.latent import latent_width_of_frames
 from demos.experts import CURVES
 from demos.measure import ROOT, best_checkpoint, run_record, shown
 from demos.primitives import run_primitives, write_outputs
-from demos.record import KINDS, expert_settings, read_demonstrations, record_demonstrations
+from demos.synthesis import run_synthesis
+from demos.synthesis import write_outputs as write_synthesis
+from demos.record import KINDS, default_steps, expert_settings, read_demonstrations, record_demonstrations
 from eval.common import load_model_and_env, validation_episodes
 
 NMSE_TARGET = 0.05  # discrete primitives: joint-space nMSE of the reproduction
@@ -34,24 +40,22 @@ GOAL_TARGET = 0.9  # discrete primitives: changed goals reached
 DEFAULT_OUT = ROOT / "results" / "demos" / "primitives"
 
 
-def demonstration_steps(kind: str) -> int:
-    """Steps of a recorded demonstration: 3 via-points of the expert's most steps each, or two periods."""
-    expert = expert_settings(kind)
-    return 3 * expert["max_steps"] if kind == "goals" else round(2 * expert["period"])
-
-
-def measure_kind(model, env, data_hparams: dict, kind: str, args: argparse.Namespace, out: Path) -> dict:
-    """Record (or reuse) the demonstrations of ``kind``, run the primitives, write their outputs
-    under ``out/KIND``; returns the entry of ``results.json``."""
-    cache = args.out / f"cache-demos-{data_hparams['env']}-{kind}-e{args.demos}-s{args.demo_seed}"
+def recorded(data_hparams: dict, kind: str, demos: int, seed: int, out: Path) -> tuple[Path, dict, dict, dict, float]:
+    """``(path, data, meta, truth, seconds)`` of ``demos`` demonstrations of ``kind`` with the
+    default expert, recorded into ``out/cache-demos-ENV-KIND-eN-sS`` unless they are there."""
+    cache = out / f"cache-demos-{data_hparams['env']}-{kind}-e{demos}-s{seed}"
     tick = time.perf_counter()
     if not (cache / "meta.json").exists():
-        record_demonstrations(data_hparams["env"], kind, args.demos, demonstration_steps(kind), args.demo_seed, cache,
-                              goals=3, image_size=data_hparams["image_size"], camera=data_hparams.get("camera"))
-    record_seconds = time.perf_counter() - tick
-    data, meta, truth = read_demonstrations(cache)
+        record_demonstrations(data_hparams["env"], kind, demos, default_steps(kind, expert_settings(kind)), seed,
+                              cache, goals=3, image_size=data_hparams["image_size"], camera=data_hparams.get("camera"))
+    return (cache, *read_demonstrations(cache), time.perf_counter() - tick)
+
+
+def measure_kind(model, env, data_hparams: dict, width, kind: str, args: argparse.Namespace, out: Path) -> dict:
+    """Record (or reuse) the demonstrations of ``kind``, run the primitives, write their outputs
+    under ``out/KIND``; returns the entry of ``results.json``."""
+    cache, data, meta, truth, record_seconds = recorded(data_hparams, kind, args.demos, args.demo_seed, args.out)
     tick = time.perf_counter()
-    width = latent_width_of_frames(model, validation_episodes(env, data_hparams).pixels.flatten(0, 1).numpy())
     metrics = run_primitives(model, env, data, truth, width, seed=args.seed)
     runs = metrics.pop("_runs")
     metrics = {"demos_path": shown(cache), **metrics}
@@ -65,13 +69,31 @@ def measure_kind(model, env, data_hparams: dict, kind: str, args: argparse.Names
             "seconds": {"record": round(record_seconds, 1), "primitives": round(time.perf_counter() - tick, 1)}}
 
 
+def measure_harmonics(model, env, data_hparams: dict, width, args: argparse.Namespace, out: Path) -> dict:
+    """Record (or reuse) ``--arc-demos`` arc demonstrations, synthesise and execute ``--pairs`` new
+    pairs, write the outputs under ``out/harmonics``; returns the entry of ``results.json``."""
+    cache, data, meta, truth, record_seconds = recorded(data_hparams, "arc", args.arc_demos, args.demo_seed, args.out)
+    tick = time.perf_counter()
+    metrics = run_synthesis(model, env, data, truth, width, pairs=args.pairs, seed=args.seed)
+    runs, harmonics, latents = metrics.pop("_runs"), metrics.pop("_harmonics"), metrics.pop("_latents")
+    metrics = {"demos_path": shown(cache), **metrics}
+    write_synthesis(metrics, runs, latents, harmonics, env, out / "harmonics")
+    return {"kind": "harmonics", "demonstrations": metrics["demonstrations"], "steps": meta["steps"],
+            "harmonics": metrics["harmonics"], "pairs": metrics["pairs"], "demo_seed": args.demo_seed,
+            "seed": args.seed, "kp": metrics["kp"], "kd": metrics["kd"], "tolerance": metrics["tolerance"],
+            "summary": metrics["summary"], "files": shown(out / "harmonics"),
+            "seconds": {"record": round(record_seconds, 1), "synthesis": round(time.perf_counter() - tick, 1)}}
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", type=Path, required=True, help="run directory of train.py (.../nvae/version_N)")
-    parser.add_argument("--demos", type=int, default=10, help="demonstrations per kind (default: 10)")
+    parser.add_argument("--demos", type=int, default=10, help="demonstrations per primitive kind (default: 10)")
+    parser.add_argument("--arc-demos", type=int, default=20, help="arc demonstrations of the harmonics (default: 20)")
+    parser.add_argument("--pairs", type=int, default=20, help="new start/goal pairs of the harmonics (default: 20)")
     parser.add_argument("--demo-seed", type=int, default=1, help="seed of the demonstrations (default: 1)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the changed goals (default: 0)")
-    parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS), help="demonstration kinds")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the changed goals and new pairs (default: 0)")
+    parser.add_argument("--kinds", nargs="+", choices=KINDS, default=list(KINDS), help="primitive kinds")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
     results_path = args.out / "results.json"
@@ -80,16 +102,17 @@ def main(argv: list[str] | None = None) -> dict:
     model, env, data_hparams = load_model_and_env(checkpoint)
     training = run_record(args.run)
     name = f"{data_hparams['env']}-seed{training['seed_everything']}"
-    for kind in args.kinds:
+    width = latent_width_of_frames(model, validation_episodes(env, data_hparams).pixels.flatten(0, 1).numpy())
+    command = "python -m demos.measure_primitives " + " ".join(sys.argv[1:] if argv is None else argv)
+    for kind in [*args.kinds, "harmonics"]:
         key = f"{name}/{kind}"
         if key in results["runs"]:
             print(f"{key}: done, skipped")
             continue
-        entry = measure_kind(model, env, data_hparams, kind, args, args.out / name)
+        entry = (measure_harmonics(model, env, data_hparams, width, args, args.out / name) if kind == "harmonics"
+                 else measure_kind(model, env, data_hparams, width, kind, args, args.out / name))
         results["runs"][key] = {"machine": machine(), "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-                                "command": "python -m demos.measure_primitives " + " ".join(
-                                    sys.argv[1:] if argv is None else argv),
-                                "training": training, "checkpoint": checkpoint.name, **entry}
+                                "command": command, "training": training, "checkpoint": checkpoint.name, **entry}
         write_results(args.out, "results", results, table(results))
     return results
 
@@ -108,7 +131,9 @@ def table(results: dict) -> list[str]:
              "| run | kind | demos | fit, latent | reproduced, latent | reproduced, joint | within target | "
              "changed goal reached | amplitude, latent | tempo, latent | tempo, joint | period error |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    for key, run in results["runs"].items():
+    primitives = {k: r for k, r in results["runs"].items() if r["kind"] != "harmonics"}
+    harmonics = {k: r for k, r in results["runs"].items() if r["kind"] == "harmonics"}
+    for key, run in primitives.items():
         s, n = run["summary"], run["demonstrations"]
         goal = f"{s['goal']['reached_rate']:.0%}" if "goal" in s else "-"
         period = f"{s['period']['relative_error_mean']:.1%}" if "period" in s else "-"
@@ -117,15 +142,31 @@ def table(results: dict) -> list[str]:
                      f"{nmse(s['reproduction'], 'latent')} | {nmse(s['reproduction'], 'joint')} | {within} | {goal} | "
                      f"{nmse(s.get('amplitude'), 'latent')} | {nmse(s.get('tempo'), 'latent')} | "
                      f"{nmse(s.get('tempo'), 'joint')} | {period} |")
+    lines += ["", "## Motion harmonics (issue 37, part 4)", "",
+              "New start/goal pairs drawn as the arc demonstrations' were; the curve from the harmonics that meets "
+              "the start and goal latents, tracked from pixels, beside P control to the goal image for as many "
+              "steps. DTW: distance of the true-state path to the expert's own arc for the pair, and to the nearest "
+              "demonstration (`demos.synthesis`). Cells: medians over the pairs.", "",
+              "| run | demos | harmonics | pairs | constraint error, max (latent widths) | "
+              "goal reached: harmonics / P | DTW to the expert: harmonics / P | DTW to the nearest demo: harmonics / P | harmonics closer |",
+              "|---|---|---|---|---|---|---|---|---|"]
+    for key, run in harmonics.items():
+        s = run["summary"]
+        h, p = s["harmonics"], s["p_control"]
+        lines.append(f"| {key.rsplit('/', 1)[0]} | {run['demonstrations']} | {run['harmonics']} | {run['pairs']} | "
+                     f"{s['constraint_error_widths_max']:.1e} | {h['reached_rate']:.0%} / {p['reached_rate']:.0%} | "
+                     f"{h['dtw_expert_median']:.3f} / {p['dtw_expert_median']:.3f} | "
+                     f"{h['dtw_nearest_demo_median']:.3f} / {p['dtw_nearest_demo_median']:.3f} | "
+                     f"{s['closer_to_expert_rate']:.0%} |")
     lines += ["", "Runs (training: precision, steps, wall time from the run's file times; here: seconds to record "
               "and to fit and execute):", ""]
     for key, run in results["runs"].items():
         t = run["training"]
+        seconds = ", ".join(f"{step} {value} s" for step, value in run["seconds"].items())
+        changes = (f", amplitude x{run['amplitude']:g}, tempo x{run['tempo']:.3g}" if "amplitude" in run else "")
         lines.append(f"- {key}: `{run['command']}`, {run['machine']}, {run['date']}; trained in {t['precision']}, "
-                     f"{t['max_steps']} steps, seed {t['seed_everything']}, {t['wall_minutes']} min; record "
-                     f"{run['seconds']['record']} s, primitives {run['seconds']['primitives']} s; Kp {run['kp']:g}, "
-                     f"Kd {run['kd']:g} per latent width, amplitude x{run['amplitude']:g}, tempo x{run['tempo']:.3g}; "
-                     f"figures `{run['files']}`.")
+                     f"{t['max_steps']} steps, seed {t['seed_everything']}, {t['wall_minutes']} min; {seconds}; "
+                     f"Kp {run['kp']:g}, Kd {run['kd']:g} per latent width{changes}; figures `{run['files']}`.")
     return lines
 
 

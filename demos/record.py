@@ -3,6 +3,7 @@ the frames are rendered.
 
     python -m demos.record --env pointmass --kind goals --demos 50 --goals 3 --out DIR
     python -m demos.record --env pointmass --kind circle|figure8 --demos 10 --out DIR
+    python -m demos.record --env pointmass --kind arc --demos 20 --out DIR
 
 The dataset is the training data's own format (``data_gen.dataset``; written by the chunk writer
 of ``data_gen.recording``, so ``load_dataset`` reads it and ``train.py fit --data.path DIR``
@@ -14,7 +15,8 @@ expert was told to do is kept for scoring only, in ``DIR/demonstrations.json``:
   ``start`` (S,) and, for ``goals``, ``goals`` (K, S), ``switch_steps`` (K−1 switching times
   τ_k: the index of the first action towards goal k+1) and ``reached`` (K flags: the state came
   within the switching radius of the goal); for a curve, its ``centre``, ``radii``, ``axes``,
-  ``rest``, ``period`` and ``phase`` (:func:`demos.experts.curve_reference` rebuilds r_t).
+  ``rest``, ``period`` and ``phase`` (:func:`demos.experts.curve_reference` rebuilds r_t); for an
+  arc, its ``goal``, ``axes``, ``bulge`` and ``move_steps`` (:func:`demos.experts.arc_reference`).
 
 ``meta.json`` holds the usual keys (``actions`` is ``"demonstration"``) and a ``demonstration``
 entry: the kind, the number of goals K of a discrete demonstration (what a learner is told) and
@@ -25,7 +27,10 @@ state, K via-points drawn uniformly in the state box (each at least ``min_separa
 box's largest side from the one before it), the true-state oracle towards each in turn. Rhythmic
 ones (:class:`demos.experts.CurveTracker`): a circle or a figure-eight in two state axes around
 the middle of the box, radii ``amplitude`` × half the box's sides, ``period`` steps per cycle, a
-uniform random phase, the robot starting at rest on the curve. Demonstration i draws everything
+uniform random phase, the robot starting at rest on the curve. Shaped reaches (the same tracker
+on :func:`demos.experts.arc_reference`): a uniform start and goal at least ``min_separation``
+apart, joined by a minimum-jerk arc that bulges ``bulge`` × their distance to the left and stays
+in the box, ``move_steps`` steps long, then the goal held. Demonstration i draws everything
 from ``SeedSequence([seed, i])``, as a dataset's episode i does.
 
 Nothing partial is written: the dataset is assembled in a hidden directory beside DIR and renamed
@@ -51,24 +56,42 @@ from data_gen.dataset import CHUNK_EPISODES, CHUNK_KEYS, FORMAT_VERSION, chunk_r
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.recording import assemble_dataset, episode_rng
 from data_gen.registry import env_class, make_env
-from demos.experts import CURVES, CurveTracker, ViaPointExpert, curve_reference, sample_via_points
+from demos.experts import CURVES, CurveTracker, ViaPointExpert, curve_reference, sample_arc, sample_via_points
 from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
 
-KINDS = ("goals", *CURVES)
+KINDS = ("goals", "arc", *CURVES)
+MIN_SEPARATION = {"goals": 0.2, "arc": 0.4}  # default, fraction of the state box's largest side
 SIDECAR = "demonstrations.json"
 ACTIONS = "demonstration"  # meta.json's action scheme
 
 
 def expert_settings(kind: str, *, kp: float = 8.0, tolerance: float = 0.02, hold: int = 3, max_steps: int = 25,
-                    min_separation: float = 0.2, amplitude: float = 0.5, period: float = 60.0,
-                    axes: tuple[int, int] = (0, 1)) -> dict:
+                    min_separation: float | None = None, amplitude: float = 0.5, period: float = 60.0,
+                    axes: tuple[int, int] = (0, 1), bulge: float = 0.3, move_steps: int = 40) -> dict:
     """The expert's settings as recorded in the sidecar (fractions are of the state box's largest
-    side for distances, of half its sides for ``amplitude``); only those of ``kind``."""
+    side for distances, of half its sides for ``amplitude``, of the start-goal distance for
+    ``bulge``); only those of ``kind``. ``min_separation`` defaults to the kind's
+    :data:`MIN_SEPARATION`."""
     common = {"oracle_space": "auto", "oracle_terms": "p", "kp": kp, "kp_units": "action per state-box width"}
+    if min_separation is None:
+        min_separation = MIN_SEPARATION.get(kind, 0.0)
     if kind == "goals":
         return {**common, "tolerance": tolerance, "hold": hold, "max_steps": max_steps,
                 "min_separation": min_separation}
+    if kind == "arc":
+        return {**common, "bulge": bulge, "move_steps": move_steps, "min_separation": min_separation,
+                "axes": list(axes)}
     return {**common, "amplitude": amplitude, "period": period, "axes": list(axes)}
+
+
+def default_steps(kind: str, expert: dict, goals: int = 3) -> int:
+    """Actions T of a demonstration when none are given: K × ``max_steps`` for via-points, the arc's
+    motion and a quarter of it to settle, two periods of a curve."""
+    if kind == "goals":
+        return goals * expert["max_steps"]
+    if kind == "arc":
+        return expert["move_steps"] + expert["move_steps"] // 4
+    return round(2 * expert["period"])
 
 
 def record_demonstration(env: MujocoEnv, kind: str, seed: int, index: int, steps: int, goals: int,
@@ -95,6 +118,12 @@ def record_demonstration(env: MujocoEnv, kind: str, seed: int, index: int, steps
         via = sample_via_points(env, rng, start, goals, expert["min_separation"] * box.max())
         policy = ViaPointExpert(oracle, via, expert["tolerance"] * box.max(), expert["hold"], expert["max_steps"])
         truth = {"start": start, "goals": via}
+    elif kind == "arc":
+        start, goal, reference = sample_arc(env, rng, tuple(expert["axes"]), expert["bulge"], expert["move_steps"],
+                                            steps, expert["min_separation"] * box.max())
+        policy = CurveTracker(oracle, reference)
+        truth = {"start": start, "goal": goal, "axes": list(expert["axes"]), "bulge": expert["bulge"],
+                 "move_steps": expert["move_steps"]}
     else:
         axes = tuple(expert["axes"])
         rest = env.sample_state(rng)
@@ -195,6 +224,12 @@ def check_arguments(env: str, kind: str, demos: int, steps: int, goals: int, out
         if not 0 < expert["tolerance"] < 1 or not 0 <= expert["min_separation"] < 1 or expert["max_steps"] < 1:
             raise UserError(f"tolerance must be in (0, 1), min_separation in [0, 1), max_steps >= 1; got "
                             f"{expert['tolerance']}, {expert['min_separation']}, {expert['max_steps']}")
+    elif kind == "arc":
+        if not 0 < expert["min_separation"] < 1 or expert["move_steps"] < 2 or expert["move_steps"] > steps \
+                or len(set(expert["axes"])) != 2 or min(expert["axes"]) < 0:
+            raise UserError(f"an arc needs min_separation in (0, 1), 2 <= move_steps <= steps and two distinct state "
+                            f"axes; got {expert['min_separation']}, {expert['move_steps']} of {steps}, "
+                            f"{expert['axes']}")
     else:
         if not 0 < expert["amplitude"] <= 1 or expert["period"] < 2 or len(set(expert["axes"])) != 2 \
                 or min(expert["axes"]) < 0:
@@ -261,7 +296,8 @@ def main(argv: list[str] | None = None) -> Path:
     parser = OneLineArgumentParser(prog="python -m demos.record", description=__doc__.splitlines()[0])
     add = parser.add_argument
     add("--env", default="pointmass", help="the robot (a built-in name, dmc:DOMAIN or package.module:Class)")
-    add("--kind", choices=KINDS, default="goals", help="via-points (goals) or a closed curve (default: goals)")
+    add("--kind", choices=KINDS, default="goals",
+        help="via-points (goals), a reach along an arc, or a closed curve (default: goals)")
     add("--demos", type=int, default=10, help="demonstrations N (default: 10)")
     add("--goals", type=int, default=3, help="via-points K per demonstration, --kind goals (default: 3)")
     add("--steps", type=int, default=None,
@@ -274,17 +310,20 @@ def main(argv: list[str] | None = None) -> Path:
         help="switching radius, fraction of the box's largest side (default: 0.02)")
     add("--hold", type=int, default=3, help="frames within the radius before switching (default: 3)")
     add("--max-steps", type=int, default=25, help="actions towards one goal before switching regardless (default: 25)")
-    add("--min-separation", type=float, default=0.2,
-        help="least distance between consecutive goals, fraction of the box's largest side (default: 0.2)")
+    add("--min-separation", type=float, default=None,
+        help="least distance between consecutive goals (an arc's start and goal), fraction of the box's largest side "
+             "(default: 0.2 for goals, 0.4 for an arc)")
     add("--amplitude", type=float, default=0.5, help="curve radii, fraction of half the box's sides (default: 0.5)")
     add("--period", type=float, default=60.0, help="curve period in steps (default: 60)")
-    add("--axes", type=int, nargs=2, default=(0, 1), help="the two state axes of the curve (default: 0 1)")
+    add("--axes", type=int, nargs=2, default=(0, 1), help="the two state axes of a curve or an arc (default: 0 1)")
+    add("--bulge", type=float, default=0.3, help="arc height, fraction of the start-goal distance (default: 0.3)")
+    add("--move-steps", type=int, default=40, help="steps of an arc's motion; it then holds the goal (default: 40)")
     add("--out", type=Path, required=True, help="dataset directory to create")
     args = parser.parse_args(argv)
     expert = expert_settings(args.kind, kp=args.kp, tolerance=args.tolerance, hold=args.hold, max_steps=args.max_steps,
                              min_separation=args.min_separation, amplitude=args.amplitude, period=args.period,
-                             axes=tuple(args.axes))
-    steps = args.steps or (args.goals * args.max_steps if args.kind == "goals" else round(2 * args.period))
+                             axes=tuple(args.axes), bulge=args.bulge, move_steps=args.move_steps)
+    steps = args.steps or default_steps(args.kind, expert, args.goals)
     out = record_demonstrations(args.env, args.kind, args.demos, steps, args.seed, args.out, goals=args.goals,
                                 image_size=args.image_size, camera=args.camera, expert=expert)
     print(f"wrote {args.demos} {args.kind} demonstrations of {steps} steps to {out} "

@@ -11,7 +11,7 @@ from conftest import error_line
 
 from data_gen.dataset import load_dataset
 from demos import record
-from demos.experts import curve_reference
+from demos.experts import arc_reference, curve_reference
 from demos.goals import visits_in_order
 from demos.record import SIDECAR, record_demonstrations
 
@@ -77,7 +77,25 @@ def test_a_closed_curve_is_tracked(kind, tmp_path):
     assert meta["demonstration"] == {"kind": kind, "truth": SIDECAR}
 
 
+def test_an_arc_is_tracked_from_its_start_to_its_goal_inside_the_box(tmp_path):
+    """Start and goal at least 0.4 of the box apart, the arc inside the box, the true states within
+    2 cm of it and at the goal once it is held."""
+    out = record_demonstrations("pointmass", "arc", demos=3, steps=50, seed=0, out=tmp_path / "arc", image_size=16)
+    data, meta = load_dataset(out)
+    for demo, states in zip(json.loads((out / SIDECAR).read_text())["per_demo"], data["state"].numpy()):
+        start, goal = np.asarray(demo["start"]), np.asarray(demo["goal"])
+        reference = arc_reference(start, goal, (0, 1), demo["bulge"], demo["move_steps"], 50)
+        assert np.linalg.norm(goal - start) >= 0.4 * 0.6 - 1e-6
+        assert reference.min() >= -0.3 and reference.max() <= 0.3
+        assert np.abs(states - reference).max() < 0.02 and np.linalg.norm(states[-1] - goal) < 0.002
+        midpoint = reference[demo["move_steps"] // 2] - (start + goal) / 2  # the bulge is to the left of the chord
+        chord = goal - start
+        assert chord[0] * midpoint[1] - chord[1] * midpoint[0] > 0
+    assert meta["demonstration"] == {"kind": "arc", "truth": SIDECAR}
+
+
 @pytest.mark.parametrize("argv, message", [
+    (["--kind", "arc", "--move-steps", "60", "--steps", "50"], "an arc needs min_separation in (0, 1), 2 <= move_steps"),
     (["--kind", "spiral"], "invalid choice: 'spiral'"),
     (["--goals", "3", "--steps", "5"], "--steps 5 is too short for 3 goals"),
     (["--kind", "circle", "--axes", "0", "2"], "pointmass has 2 state axes"),
