@@ -16,6 +16,8 @@ from conftest import TINY_TRAIN_ARGS, error_line, tiny_train_args
 from experiments import seeds as seeds_runner
 from experiments import study
 from experiments.study import MIXED, NOT_REPRODUCED, NOT_RUN, REPRODUCED
+from experiments.study import cli as study_cli
+from experiments.study import report as study_report
 
 TINY_STUDY_ARGS = ["--seeds", "0", *TINY_TRAIN_ARGS, "--eval_horizon", "5"]
 
@@ -44,7 +46,7 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
     def no_training(*args):
         raise AssertionError("a finished run was run again")
 
-    monkeypatch.setattr(study, "run_study_seed", no_training)
+    monkeypatch.setattr(study_cli, "run_study_seed", no_training)
     recorded = json.loads((tmp_path / "results.json").read_text())
     del recorded["runs"]["panda_base3/default/seed0"]["base_fold"]  # as a run made before the fold was measured
     precision = recorded["runs"]["pointmass/default/seed0"].pop("precision")  # or the precision recorded
@@ -100,7 +102,7 @@ def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_pa
     study.main(["--out", str(tmp_path), "--report"])
     assert (tmp_path / "RESULTS.md").read_text() == report
     made = []
-    monkeypatch.setattr(study, "run_study_seed", lambda env, variant, seed, out, args, *control_seed:
+    monkeypatch.setattr(study_cli, "run_study_seed", lambda env, variant, seed, out, args, *control_seed:
                         made.append((env, variant)) or {**made_run(env, variant, seed), "train_args": args})
     study.main(["--envs", "pointmass", "--out", str(tmp_path), "--seeds", "0"])
     assert made == [("pointmass", "default")]
@@ -109,10 +111,10 @@ def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_pa
 def test_observability_of_seed_0_of_each_named_posterior_row(tmp_path, monkeypatch):
     """Not for a plain run; for seed 0 of each posterior row named, the claim's shared run
     included, once; not where the run's checkpoints are not there."""
-    monkeypatch.setattr(study, "run_study_seed", lambda env, variant, seed, out, args, *control_seed:
+    monkeypatch.setattr(study_cli, "run_study_seed", lambda env, variant, seed, out, args, *control_seed:
                         {**made_run(env, variant, seed), "train_args": args})
     observed = []
-    monkeypatch.setattr(study, "evaluate_observability", lambda run, out: observed.append(run["variant"]) or {
+    monkeypatch.setattr(study_cli, "evaluate_observability", lambda run, out: observed.append(run["variant"]) or {
         **run, "observability": {"full_rank_fraction": 1.0, "condition_median": 2.0, "rank_histogram": [0, 0, 1]}})
     study.main(["--envs", "reacher3", "--out", str(tmp_path), "--seeds", "0"])
     assert observed == []
@@ -125,7 +127,7 @@ def test_observability_of_seed_0_of_each_named_posterior_row(tmp_path, monkeypat
     assert observed == ["default", "flow"]
     study.main(["--envs", "reacher3", "--variants", "diagonal", "--out", str(tmp_path), "--seeds", "0"])
     assert observed == ["default", "flow"]
-    monkeypatch.setattr(study, "OBSERVED_SEED", 1)  # seed 1's run has no checkpoints here: skipped
+    monkeypatch.setattr(study_cli, "OBSERVED_SEED", 1)  # seed 1's run has no checkpoints here: skipped
     summary = study.main(["--envs", "reacher3", "--variants", "full", "--out", str(tmp_path), "--seeds", "1"])
     assert observed == ["default", "flow"] and "observability" not in summary["runs"]["reacher3/full/seed1"]
 
@@ -443,8 +445,8 @@ def test_report_writes_the_headline_and_the_readme_copy_of_it(tmp_path, monkeypa
     leaving the rest of it as it was, only for the README's results; a README without the markers
     is a one-line error."""
     readme, ours = tmp_path / "README.md", tmp_path / "results" / "study"
-    monkeypatch.setattr(study, "README", readme)
-    monkeypatch.setattr(study, "README_RESULTS", ours)
+    monkeypatch.setattr(study_report, "README", readme)
+    monkeypatch.setattr(study_report, "README_RESULTS", ours)
     summary = {"runs": {"pointmass/default/seed0": made_run()}}
     for out in (ours, tmp_path / "other"):
         out.mkdir(parents=True)

@@ -1,0 +1,68 @@
+# The variants of experiments.study: named blocks of `train.py fit` arguments, each applied after
+# configs/envs/ENV.yaml and before the command's TRAIN_ARGS. In a block, a variant is a list of
+# arguments, or the name of the claim variant of the environment whose runs it shares (then it is
+# not run twice). Values that YAML would read as numbers or booleans are quoted: arguments are strings.
+
+# The claim variants of each environment, in the study's order: extra arguments where a claim
+# compares settings. Every environment of the study is a key here.
+claims:
+  pointmass: {default: []}
+  pointmass_gravity:
+    default: []
+    acceleration_bias: [--model.acceleration_bias, "true"]
+  reacher2:
+    future: [--model.reconstruction, future]
+    present: [--model.reconstruction, present]
+  reacher3: {default: []}
+  double_reacher: {default: []}
+  fetch: {default: []}
+  panda: {default: []}
+  panda_planar2: {default: []}
+  panda_base3: {default: []}
+  panda_base45: {default: []}
+  panda_base_elbow: {default: []}
+
+# The named variants of the comparisons, which run only when --variants names them.
+named:
+  # The paper's baselines on an environment: the NVAE (its claim variant), the NVAE with fixed and with full
+  # A, B, C, the VAE, VRNN and E2C, whose latent axes no action is tied to (so their P control acts on the
+  # axes matched to the actions, --eval_axes matched), and the NVAE and Full-NVAE without the transition's
+  # warm-up (whose A, B, C learn from the first step: the paper describes no warm-up).
+  baselines_pointmass:
+    nvae: default
+    nvae_fixed: [--model.transition, fixed]
+    nvae_full: [--model.transition, full]
+    vae: [--config, configs/vae.yaml, --eval_axes, matched]
+    vrnn: [--config, configs/vrnn.yaml, --eval_axes, matched]
+    e2c: [--config, configs/e2c.yaml, --eval_axes, matched]
+    nvae_no_warmup: [--model.transition_warmup_steps, "0"]
+    nvae_full_no_warmup: [--model.transition, full, --model.transition_warmup_steps, "0"]
+  # The same on reacher2, whose NVAE is its present-frame claim variant. reacher2's recipe holds A, B, C for
+  # its whole run; full ones held would stay at the diagonal ones' initial values (A = 0, B = -d, C = 1), the
+  # NVAE itself, so its Full-NVAE releases them after the point-mass recipe's warm-up of 200 steps.
+  baselines_reacher2:
+    nvae: present
+    nvae_fixed: [--model.transition, fixed]
+    nvae_full: [--model.transition, full, --model.transition_warmup_steps, "200"]
+    vae: [--config, configs/vae.yaml, --eval_axes, matched]
+    vrnn: [--config, configs/vrnn.yaml, --eval_axes, matched]
+    e2c: [--config, configs/e2c.yaml, --eval_axes, matched]
+    nvae_no_warmup: [--model.transition_warmup_steps, "0"]
+    nvae_full_no_warmup: [--model.transition, full, --model.transition_warmup_steps, "0"]
+  # Richer posteriors where the diagonal one fails.
+  posteriors:
+    diagonal: default
+    full: [--model.posterior, full]
+    flow: [--model.posterior, flow]
+  # One factor changed per row against the claim's run, on the robots that fail: the data's coverage and the
+  # camera, the two causes that experiments.view_diagnosis and experiments.camera_search measure before training.
+  remedies:
+    random_walk: default
+    uniform_actions: [--data.actions, uniform]
+    searched_camera: [--data.camera, searched]
+
+# The named block of each environment of each comparison, in the comparisons' and the tables' order.
+comparisons:
+  baselines: {pointmass: baselines_pointmass, reacher2: baselines_reacher2}
+  posteriors: {reacher3: posteriors, panda_base3: posteriors, panda: posteriors}
+  remedies: {fetch: remedies, panda_base3: remedies, panda: remedies}
