@@ -11,7 +11,16 @@ name as in file names, ``data_gen.registry.file_name``), a mapping from names to
       lookat: [0.45, 0.0, 0.3]   # metres, world coordinates of the point at the image centre
       note: "..."            # optional: where the pose came from
 
-as MuJoCo's free camera (``mjvCamera``) takes them. The camera sits at
+as MuJoCo's free camera (``mjvCamera``) takes them, or a pair of views side by side in one image
+
+    front_and_side:
+      views: [front, side_x]  # two cameras: of the MJCF, poses of this file, or poses themselves
+      note: "..."
+
+(:class:`CameraViews`): each view is rendered at the full image size and averaged over pairs of
+columns, so the H × H image holds view 1 in its left half and view 2 in its right half, each
+seen whole at half the horizontal resolution. The model and the dataset format are those of a
+single camera; what a second view adds is the coordinates that are depth in the first. The camera sits at
 lookat − distance · f with the view direction f = (cos e cos a, cos e sin a, sin e), image up
 (−sin e cos a, −sin e sin a, cos e), and sees with the model's free-camera field of view
 (``<visual><global fovy>``, 45° in every built-in model, as their own cameras). Poses are written
@@ -38,6 +47,23 @@ from nvae.errors import UserError
 
 CAMERA_DIR = Path(__file__).resolve().parents[1] / "configs" / "cameras"
 POSE_KEYS = ("azimuth", "elevation", "distance", "lookat")
+
+
+@dataclass(frozen=True)
+class CameraViews:
+    """Two cameras rendered side by side in one image (the module docstring): for each half, left
+    then right, the name of a camera of the MJCF model or of a pose of the same file, or a pose."""
+
+    views: tuple["str | CameraPose", "str | CameraPose"]
+
+    def as_dict(self) -> dict:
+        """The entry as the camera file holds it."""
+        return {"views": [view if isinstance(view, str) else view.as_dict() for view in self.views]}
+
+    def label(self) -> str:
+        """``A | B``: the views' names, or ``az A el E`` for an unnamed pose."""
+        return " | ".join(view if isinstance(view, str) else f"az {view.azimuth:g} el {view.elevation:g}"
+                          for view in self.views)
 
 
 @dataclass(frozen=True)
@@ -96,14 +122,26 @@ def camera_file(env: str, directory: Path | None = None) -> Path:
     return Path(directory or CAMERA_DIR) / f"{file_name(env)}.yaml"
 
 
-def pose_from_dict(entry: dict, where: str) -> CameraPose:
-    """A :class:`CameraPose` from a camera file's entry (its keys and an optional ``note``).
+def pose_from_dict(entry: dict, where: str) -> CameraPose | CameraViews:
+    """A :class:`CameraPose` from a camera file's entry (its keys and an optional ``note``), or
+    :class:`CameraViews` from one with ``views``.
 
     Raises:
-        UserError: a key is missing or unknown, or a value is not a number (``lookat``: three).
+        UserError: a key is missing or unknown, or a value is not a number (``lookat``: three);
+            ``views`` is not two names.
     """
     if not isinstance(entry, dict):
         raise UserError(f"{where}: expected a mapping with {', '.join(POSE_KEYS)}, got {entry!r}")
+    if "views" in entry:
+        views = entry["views"]
+        if set(entry) - {"views", "note"} or not isinstance(views, list) or len(views) != 2:
+            raise UserError(f"{where}: a pair of views is {{views: [VIEW, VIEW]}} (and an optional note), a view a "
+                            f"camera's name or a pose; got {entry!r}")
+        resolved = tuple(view if isinstance(view, str) else pose_from_dict(view, f"{where}, view {k + 1}")
+                         for k, view in enumerate(views))
+        if any(isinstance(view, CameraViews) for view in resolved):
+            raise UserError(f"{where}: a view of a pair must be a single camera")
+        return CameraViews(resolved)
     missing, unknown = set(POSE_KEYS) - set(entry), set(entry) - set(POSE_KEYS) - {"note"}
     if missing or unknown:
         raise UserError(f"{where}: missing {sorted(missing)}, unknown {sorted(unknown)}; a pose has "
@@ -118,7 +156,7 @@ def pose_from_dict(entry: dict, where: str) -> CameraPose:
     return pose
 
 
-def load_cameras(env: str, directory: Path | None = None) -> dict[str, CameraPose]:
+def load_cameras(env: str, directory: Path | None = None) -> dict[str, CameraPose | CameraViews]:
     """The named poses of the environment ``env``'s camera file (:func:`camera_file`); none where
     it has no file.
 
@@ -128,7 +166,7 @@ def load_cameras(env: str, directory: Path | None = None) -> dict[str, CameraPos
     return read_cameras(camera_file(env, directory))
 
 
-def read_cameras(path: Path) -> dict[str, CameraPose]:
+def read_cameras(path: Path) -> dict[str, CameraPose | CameraViews]:
     """The named poses of the camera file ``path`` (the module docstring); none where it does not
     exist."""
     if not path.is_file():
@@ -142,7 +180,7 @@ def read_cameras(path: Path) -> dict[str, CameraPose]:
     return {str(name): pose_from_dict(entry, f"{path}: camera {name!r}") for name, entry in entries.items()}
 
 
-def save_camera(env: str, name: str, pose: CameraPose, note: str = "", directory: Path | None = None,
+def save_camera(env: str, name: str, pose: CameraPose | CameraViews, note: str = "", directory: Path | None = None,
                 replace: bool = False) -> Path:
     """Write ``pose`` as the camera ``name`` into the environment ``env``'s camera file, keeping
     its other cameras; returns the file. A camera of that name with another pose is replaced only

@@ -93,16 +93,18 @@ def check_cached_dataset(path: str | Path, env: str, camera: str | None = None) 
 def check_camera(meta: dict, env: str, camera: str | None, dataset: str, remedy: str) -> None:
     """Raise a UserError if the frames of ``dataset`` (its ``meta``) were rendered from another
     camera of ``env`` than ``camera`` (None: the environment's own; a dataset that records no
-    camera was rendered by it), or from another pose of a free camera than its file holds now."""
+    camera was rendered by it), or from another pose of a free camera (or other views of a pair)
+    than its file holds now."""
     own, probe = make_env(env), make_env(env, camera=camera)
-    recorded, expected, pose = meta.get("camera", own.camera), probe.camera, probe.camera_pose
+    recorded, expected, now = meta.get("camera", own.camera), probe.camera, probe.camera_record
     own.close()
     probe.close()
     if recorded != expected:
         raise UserError(f"{dataset} was rendered from the camera {recorded!r}, this run's is {expected!r}; {remedy}")
-    if pose is not None and meta.get("camera_pose") != pose.as_dict():
-        raise UserError(f"{dataset} was rendered from the camera {recorded!r} at {meta.get('camera_pose')}, its "
-                        f"camera file now holds {pose.as_dict()}; {remedy}")
+    for key, value in now.items():
+        if meta.get(key) != value:
+            raise UserError(f"{dataset} was rendered from the camera {recorded!r} at {meta.get(key)}, its "
+                            f"camera file now holds {value}; {remedy}")
 
 
 def checked_meta(path: str | Path) -> dict:

@@ -23,7 +23,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from data_gen.cameras import CameraPose
+from data_gen.cameras import CameraPose, CameraViews
 from nvae.errors import UserError
 
 
@@ -88,6 +88,7 @@ class MujocoEnv(EnvBase):
         self._renderer: mujoco.Renderer | None = None
         self._image_size = image_size
         self._camera_pose: CameraPose | None = None
+        self._views: tuple[str | CameraPose, ...] = ()  # a pair of views (data_gen.cameras.CameraViews)
         self.set_camera(camera)
         self._frame_skip = frame_skip
         self._rng = np.random.default_rng(seed)
@@ -158,49 +159,104 @@ class MujocoEnv(EnvBase):
 
     @property
     def camera_pose(self) -> CameraPose | None:
-        """The free camera's pose (``data_gen.cameras``); None for a camera of the MJCF."""
+        """The free camera's pose (``data_gen.cameras``); None for a camera of the MJCF or a pair
+        of views."""
         return self._camera_pose
+
+    @property
+    def camera_views(self) -> tuple[str | CameraPose, ...]:
+        """The two views of a pair (each an MJCF camera's name or a free camera's pose), left then
+        right; empty for a single camera."""
+        return self._views
+
+    @property
+    def camera_record(self) -> dict:
+        """What a dataset's meta records of the camera beyond its name: ``{"camera_pose": ...}``
+        for a free camera, ``{"camera_views": [...]}`` (each an MJCF camera's name or a pose) for
+        a pair of views, nothing for a camera of the MJCF."""
+        if self._views:
+            return {"camera_views": [v.as_dict() if isinstance(v, CameraPose) else v for v in self._views]}
+        return {} if self._camera_pose is None else {"camera_pose": self._camera_pose.as_dict()}
 
     @property
     def model_cameras(self) -> tuple[str, ...]:
         """Names of the MJCF model's cameras."""
         return tuple(self._model.camera(i).name for i in range(self._model.ncam))
 
-    def set_camera(self, camera: str | CameraPose, poses: Mapping[str, CameraPose] | None = None,
-                   source: str = "the camera file") -> None:
+    def set_camera(self, camera: str | CameraPose | CameraViews,
+                   poses: Mapping[str, CameraPose | CameraViews] | None = None, source: str = "the camera file") -> None:
         """Render observations from ``camera`` from now on.
 
         Arguments:
             camera: the name of a camera of the MJCF model or of one of ``poses``, or a free
-                camera's pose itself (unnamed).
-            poses: named free cameras (``data_gen.cameras.load_cameras``), none by default.
+                camera's pose or a pair of views itself (unnamed; a pair's views are names).
+            poses: named free cameras and pairs of views (``data_gen.cameras.load_cameras``),
+                none by default.
             source: where ``poses`` come from, for the error message.
 
         Raises:
             UserError: (one line) ``camera`` names neither an MJCF camera nor one of ``poses``
-            (the message lists both), or both.
+            (the message lists both), or both; a view of a pair is itself a pair or unknown.
         """
         poses = poses or {}
         if isinstance(camera, CameraPose):
-            self._camera, self._camera_pose = "", camera
+            self._camera, self._camera_pose, self._views = "", camera, ()
             return
+        entry = camera if isinstance(camera, CameraViews) else self._named_camera(camera, poses, source)
+        if isinstance(entry, CameraViews):
+            views = tuple(view if isinstance(view, CameraPose) else self._named_camera(view, poses, source)
+                          for view in entry.views)
+            if any(isinstance(view, CameraViews) for view in views):
+                raise UserError(f"camera {camera!r} of {source}: a view of a pair must be a single camera")
+            if self._image_size % 2:
+                raise UserError(f"camera {camera!r} is a pair of views, which halves the image: give an even image "
+                                f"size, not {self._image_size}")
+            self._camera, self._camera_pose, self._views = camera if isinstance(camera, str) else "", None, views
+            return
+        self._camera, self._camera_pose, self._views = camera, None if isinstance(entry, str) else entry, ()
+
+    def _named_camera(self, camera: str, poses: Mapping[str, CameraPose | CameraViews],
+                      source: str) -> str | CameraPose | CameraViews:
+        """The MJCF camera's name, or the entry of ``poses``, that ``camera`` names (see
+        :meth:`set_camera`)."""
         in_model = camera in self.model_cameras
         if in_model == (camera in poses):
             listed = f"its MJCF cameras: {', '.join(self.model_cameras) or 'none'}; " + (
                 f"{source}: {', '.join(poses)}" if poses else f"no named poses in {source}")
             problem = "names both an MJCF camera and a pose of" if in_model else "is no camera of"
             raise UserError(f"camera {camera!r} {problem} {type(self).__name__} ({listed})")
-        self._camera, self._camera_pose = camera, None if in_model else poses[camera]
+        return camera if in_model else poses[camera]
 
     def camera_frame(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, float]:
         """The rendering camera at ``data`` (after ``mj_forward``): its position ``(3,)`` and
         orientation ``(3, 3)`` in world coordinates (columns: image right, image up, backward;
-        as ``cam_xpos``, ``cam_xmat``) and its vertical field of view in degrees."""
+        as ``cam_xpos``, ``cam_xmat``) and its vertical field of view in degrees.
+
+        Raises:
+            ValueError: the camera is a pair of views (each half has its own frame).
+        """
+        if self._views:
+            raise ValueError(f"camera {self._camera!r} is a pair of views, which has no single camera frame")
         if self._camera_pose is not None:
             return (*self._camera_pose.frame(), float(self._model.vis.global_.fovy))
         camera = self._model.camera(self._camera).id
         return (data.cam_xpos[camera].copy(), data.cam_xmat[camera].reshape(3, 3).copy(),
                 float(self._model.cam_fovy[camera]))
+
+    def view_frames(self, data: mujoco.MjData) -> list[tuple[np.ndarray, np.ndarray, float]]:
+        """:meth:`camera_frame` of each view: one for a single camera, two for a pair of views
+        (each of which sees the whole image size before its columns are halved)."""
+        if not self._views:
+            return [self.camera_frame(data)]
+        frames = []
+        for view in self._views:
+            if isinstance(view, CameraPose):
+                frames.append((*view.frame(), float(self._model.vis.global_.fovy)))
+            else:
+                camera = self._model.camera(view).id
+                frames.append((data.cam_xpos[camera].copy(), data.cam_xmat[camera].reshape(3, 3).copy(),
+                               float(self._model.cam_fovy[camera])))
+        return frames
 
     def sample_state(self, rng: np.random.Generator | None = None) -> np.ndarray:
         """A state drawn uniformly from the box [state_low, state_high].
@@ -287,7 +343,15 @@ class MujocoEnv(EnvBase):
         return TensorDict(out, batch_size=[], device=self.device)
 
     def _render(self, data: mujoco.MjData) -> np.ndarray:
-        """Image of ``data`` from the configured camera, uint8 (H, W, 3)."""
+        """Image of ``data`` from the configured camera, uint8 (H, W, 3); for a pair of views, each
+        rendered at (H, W) and averaged over pairs of columns, side by side."""
+        if self._views:
+            halves = [self._render_view(data, view).astype(np.uint16) for view in self._views]
+            return np.concatenate([((h[:, 0::2] + h[:, 1::2] + 1) // 2).astype(np.uint8) for h in halves], axis=1)
+        return self._render_view(data, self._camera if self._camera_pose is None else self._camera_pose)
+
+    def _render_view(self, data: mujoco.MjData, camera: str | CameraPose) -> np.ndarray:
+        """Image of ``data`` from one camera, uint8 (H, W, 3)."""
         if self._renderer is None:  # lazy: GL contexts cannot cross processes
             try:
                 self._renderer = mujoco.Renderer(self._model, self._image_size, self._image_size)
@@ -295,8 +359,7 @@ class MujocoEnv(EnvBase):
                 raise RuntimeError(f"cannot create an OpenGL context ({err}); headless machines "
                                    "need MUJOCO_GL=egl set before mujoco is imported (import "
                                    "data_gen before torchrl.envs)") from err
-        camera = self._camera if self._camera_pose is None else self._camera_pose.mjv()
-        self._renderer.update_scene(data, camera=camera)
+        self._renderer.update_scene(data, camera=camera.mjv() if isinstance(camera, CameraPose) else camera)
         return self._renderer.render().copy()
 
     def _make_specs(self) -> None:

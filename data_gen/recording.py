@@ -173,17 +173,18 @@ def generate_dataset(
 
 
 def _camera_pose(env: str, camera: str) -> dict:
-    """``{"camera_pose": ...}`` for a free camera of the environment's camera file, part of the
-    plan (a resumed run whose file holds another pose is refused); {} for an MJCF camera.
+    """``{"camera_pose": ...}`` for a free camera of the environment's camera file,
+    ``{"camera_views": ...}`` for a pair of views, part of the plan (a resumed run whose file
+    holds another pose is refused); {} for an MJCF camera.
 
     Raises:
         UserError: ``camera`` is no camera of ``env`` (the message lists them), checked before
         anything is written.
     """
     probe = make_env(env, camera=camera)
-    pose = probe.camera_pose
+    record = probe.camera_record
     probe.close()
-    return {} if pose is None else {"camera_pose": pose.as_dict()}
+    return record
 
 
 def _check_arguments(env: str, actions: str, shard: tuple[int, int] | None, out: Path,
@@ -383,8 +384,7 @@ def _metadata(plan: dict, probe: MujocoEnv) -> dict:
         "chunk_episodes": plan["chunk_episodes"],
         "camera": probe.camera,
     }
-    if probe.camera_pose is not None:
-        meta["camera_pose"] = probe.camera_pose.as_dict()
+    meta.update(probe.camera_record)
     if _end_effectors(probe):
         meta["end_effectors"] = list(_end_effectors(probe))
     return meta

@@ -2,7 +2,7 @@
 
     python -m experiments.camera_search [--envs fetch panda_base3 panda] [--states 1500] [--seed 0]
         [--image-size 64] [--azimuths 0 45 ...] [--elevations -90 -60 -30 0] [--distances 0.5 0.7 0.85 1]
-        [--lookats robot hand] [--candidates FILE] [--max-ambiguity 1e-4] [--min-framed 0.99]
+        [--lookats robot hand] [--candidates FILE] [--pairs 8] [--max-ambiguity 1e-4] [--min-framed 0.99]
         [--name searched] [--cameras configs/cameras] [--out results/camera_search]
 
 **Candidates.** Free-camera poses (``data_gen.cameras``: azimuth, elevation, distance, look-at
@@ -44,11 +44,25 @@ candidate, A (seconds each) in decreasing order of min_a V_a until a view passes
 best ``--shown``, at most ``--max-checks``; where none of those passes, the one with the
 smallest A is chosen and the report says so).
 
+**Axes no view shows.** An axis whose relative V stays below ``UNSEEABLE`` (a tenth of the
+view's most visible axis) in every framed candidate is not seen at this image size by any
+camera tried; min_a V_a then runs over the other axes, and the report gives that axis's best
+relative V, the number that says so. Without this rule the criterion would maximise the
+visibility of an axis that stays invisible anyway (fetch's gripper opening) at the price of the
+others.
+
+**Two views.** With ``--pairs N`` (default 8), every pair of the N best framed single views (the
+own camera among them where it ranks) is scored too, as the image of both side by side
+(:class:`data_gen.cameras.CameraViews`: each view at half the horizontal resolution), and
+competes under the same criterion; a pair is framed where both of its views frame the robot.
+A pair gives an axis that is depth in one view an image coordinate in the other.
+
 The report gives, for the chosen view and the environment's own, min_a V_a, min_a V_a / max_a
 V_a, A, F, each axis's V_a and relative V, and (where the environment has an end-effector site)
 the |r| of each axis with the image coordinate a one-to-one matching assigns it
 (:func:`experiments.view_diagnosis.end_effector_view`): whether the axis has an image
-coordinate of its own (not part of the criterion). The chosen pose is written as the camera
+coordinate of its own (not part of the criterion; not given for a pair). The chosen pose, or
+pair of poses, is written as the camera
 ``--name`` (default ``searched``) into the environment's camera file (``--cameras``, default
 ``configs/cameras/ENV.yaml``), unless the environment's own camera is chosen; train from it with
 ``--data.camera searched``. Writes ``OUT/results.json``, ``OUT/results.md`` (with the machine
@@ -64,7 +78,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 # data_gen first: it sets MUJOCO_GL, which MuJoCo reads on import
-from data_gen.cameras import CAMERA_DIR, CameraPose, image_coordinates, read_cameras, save_camera
+from data_gen.cameras import CAMERA_DIR, CameraPose, CameraViews, image_coordinates, read_cameras, save_camera
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.registry import NAME_FORMS, UnknownEnvError, env_class, make_env
 from data_gen.rendering import render_states
@@ -95,6 +109,8 @@ LOOKATS = ("robot", "hand")
 TOP_DOWN_AZIMUTH = 90  # at elevation -90: image right +x, image up +y
 MAX_AMBIGUITY = 1e-4
 MIN_FRAMED = 0.99
+UNSEEABLE = 0.1  # an axis below this relative V in every candidate is not seen at this image size
+PAIRS = 8  # best single views whose pairs are scored as two views side by side
 SHOWN, MAX_CHECKS = 4, 12
 OWN = "own camera"  # the label of the environment's own camera among the candidates
 
@@ -156,23 +172,45 @@ def candidate_grid(env: MujocoEnv, centres: np.ndarray, sites: np.ndarray | None
 
 def framed_share(env: MujocoEnv, centres: np.ndarray) -> float:
     """The share of states whose moving geom centres ``(N, G, 3)`` all project inside the image
-    of ``env``'s camera (a camera attached to a moving body is taken where it is at rest)."""
+    of ``env``'s camera, of both views of a pair (a camera attached to a moving body is taken where
+    it is at rest)."""
     data = mujoco.MjData(env._model)
     mujoco.mj_forward(env._model, data)
-    position, rotation, fovy = env.camera_frame(data)
-    seen = image_coordinates(centres.reshape(-1, 3), position, rotation, fovy, env.image_size)
-    inside = (seen[:, 2] > 0) & (np.abs(seen[:, :2]) <= env.image_size / 2).all(1)
-    return float(inside.reshape(centres.shape[:2]).all(1).mean())
+    framed = np.ones(centres.shape[0], dtype=bool)
+    for position, rotation, fovy in env.view_frames(data):  # a pair of views must frame the robot in both
+        seen = image_coordinates(centres.reshape(-1, 3), position, rotation, fovy, env.image_size)
+        inside = (seen[:, 2] > 0) & (np.abs(seen[:, :2]) <= env.image_size / 2).all(1)
+        framed &= inside.reshape(centres.shape[:2]).all(1)
+    return float(framed.mean())
 
 
 def visibility_scores(env: MujocoEnv, states: np.ndarray) -> dict:
     """min_a V_a, min_a V_a / max_a V_a and each axis's V_a and relative V of ``env``'s camera at
-    ``states`` (:func:`experiments.pixel_visibility.axis_visibility`)."""
+    ``states`` (:func:`experiments.pixel_visibility.axis_visibility`); ``min_v`` over every axis
+    until :func:`score_seen_axes` leaves out the unseeable ones."""
     axes = axis_visibility(env, states)
     return {"min_v": min(axis["squared_error"] for axis in axes),
             "min_relative_v": min(axis["relative"] for axis in axes),
             "axes": [{"axis": axis["axis"], "v": axis["squared_error"], "relative_v": axis["relative"]}
                      for axis in axes]}
+
+
+def unseeable_axes(rows: list[dict], min_framed: float, unseeable: float = UNSEEABLE) -> dict[str, float]:
+    """The axes that no framed candidate of ``rows`` shows at a relative V of ``unseeable`` or more,
+    each with its best relative V over them (the number that says it cannot be seen at this
+    image size); none if that would leave no axis."""
+    framed = [row for row in rows if row["framed"] >= min_framed] or rows
+    best = {axis["axis"]: max(r["axes"][k]["relative_v"] for r in framed) for k, axis in enumerate(rows[0]["axes"])}
+    hidden = {name: value for name, value in best.items() if value < unseeable}
+    return {} if len(hidden) == len(best) else hidden
+
+
+def score_seen_axes(rows: list[dict], hidden: dict[str, float]) -> None:
+    """Set each row's ``min_v`` to the least V over the axes not in ``hidden`` (``min_v_all`` keeps
+    the least over every axis)."""
+    for row in rows:
+        row["min_v_all"] = min(axis["v"] for axis in row["axes"])
+        row["min_v"] = min(axis["v"] for axis in row["axes"] if axis["axis"] not in hidden)
 
 
 def ambiguity_scores(env: MujocoEnv, states: np.ndarray, rng: np.random.Generator) -> dict:
@@ -188,11 +226,20 @@ def ambiguity_scores(env: MujocoEnv, states: np.ndarray, rng: np.random.Generato
 
 def own_image_coordinates(env: MujocoEnv, states: np.ndarray) -> list[dict] | None:
     """Per axis, the image coordinate of the end effector a one-to-one matching assigns it and
-    the |r| (:func:`experiments.view_diagnosis.end_effector_view`); None without an end effector."""
+    the |r| (:func:`experiments.view_diagnosis.end_effector_view`); None without an end effector
+    or for a pair of views."""
+    if env.camera_views:  # a pair of views: each half has image coordinates of its own
+        return None
     view = end_effector_view(env, states)
     if view is None:
         return None
     return [{"axis": axis["axis"], "matched": axis["matched"], "r": axis["matched_r"]} for axis in view["axes"]]
+
+
+def use_view(env: MujocoEnv, row: dict, own: str | CameraPose) -> None:
+    """Render ``env`` from the candidate ``row``'s pose (a pair of views resolved against the
+    ``poses`` of its file), or from ``own`` where the row is the environment's own camera."""
+    env.set_camera(own if row["pose"] is None else row["pose"], row.get("poses"))
 
 
 def passes(row: dict, max_ambiguity: float, min_framed: float) -> bool:
@@ -200,28 +247,51 @@ def passes(row: dict, max_ambiguity: float, min_framed: float) -> bool:
     return row["framed"] >= min_framed and row.get("ambiguity", np.inf) <= max_ambiguity
 
 
+def single_pose(row: dict, own: str | CameraPose) -> str | CameraPose | None:
+    """The single camera a candidate row is (its pose, or ``own`` for the environment's own
+    camera); None for a pair of views."""
+    return own if row["pose"] is None else row["pose"] if isinstance(row["pose"], CameraPose) else None
+
+
 def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.random.Generator,
            max_ambiguity: float = MAX_AMBIGUITY, min_framed: float = MIN_FRAMED, shown: int = SHOWN,
-           max_checks: int = MAX_CHECKS, progress: str | None = None) -> dict:
+           max_checks: int = MAX_CHECKS, pairs: int = 0, progress: str | None = None) -> dict:
     """Score ``candidates`` (``{"label", "pose", ...}``; a pose of None is ``env``'s own camera)
     by the criterion of the module docstring at ``states`` ``(M, S)``, the ambiguity's random moves
-    drawn by copies of ``rng``; ``env`` is left at its own camera.
+    drawn by copies of ``rng``; with ``pairs``, also every pair of the best ``pairs`` framed single
+    views, as two views side by side; ``env`` is left at its own camera.
 
     Returns:
-        ``{"rows": [...], "chosen": index, "chosen_passes": bool, "checked": k}``: each candidate's
-        row (label, pose, framed, min_v, min_relative_v, axes, and for the checked ones ambiguity),
-        in the criterion's order (decreasing min_v of the framed views, then the others).
+        ``{"rows": [...], "chosen": index, "chosen_passes": bool, "checked": k, "unseeable": {...}}``:
+        each candidate's row (label, pose, framed, min_v, min_v_all, min_relative_v, axes, and for
+        the checked ones ambiguity), in the criterion's order (decreasing min_v of the framed views,
+        then the others), and the axes left out of min_v (:func:`unseeable_axes`).
     """
     own = (env.camera, env.camera_pose)
     centres, _ = kinematics(env, states[:REFERENCE_STATES])
     rows = []
+
+    def score(candidate: dict, label: str) -> None:
+        use_view(env, candidate, own[1] or own[0])
+        if progress:
+            print(f"\r{progress}: visibility of {label}" + " " * 10, end="", file=sys.stderr)
+        rows.append({**candidate, "framed": framed_share(env, centres),
+                     **visibility_scores(env, states[:VISIBILITY_STATES])})
+
     try:
         for k, candidate in enumerate(candidates):
-            env.set_camera(candidate["pose"] if candidate["pose"] is not None else own[1] or own[0])
-            if progress:
-                print(f"\r{progress}: visibility of candidate {k + 1} of {len(candidates)}", end="", file=sys.stderr)
-            rows.append({**candidate, "framed": framed_share(env, centres),
-                         **visibility_scores(env, states[:VISIBILITY_STATES])})
+            score(candidate, f"candidate {k + 1} of {len(candidates)}")
+        hidden = unseeable_axes(rows, min_framed)
+        score_seen_axes(rows, hidden)
+        if pairs:
+            singles = sorted([row for row in rows if row["framed"] >= min_framed and single_pose(row, own[0])],
+                             key=lambda row: -row["min_v"])[:pairs]
+            combos = [(a, b) for i, a in enumerate(singles) for b in singles[i + 1:]]
+            for k, (a, b) in enumerate(combos):
+                views = CameraViews((single_pose(a, own[1] or own[0]), single_pose(b, own[1] or own[0])))
+                score({"label": f"{a['label']} | {b['label']}", "lookat": "pair", "pose": views,
+                       "poses": a.get("poses")}, f"pair {k + 1} of {len(combos)}")
+            score_seen_axes(rows, hidden)
         rows.sort(key=lambda row: (row["framed"] < min_framed, -row["min_v"]))
         checked = 0
         for row in rows:
@@ -232,7 +302,7 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
             if progress:
                 print(f"\r{progress}: ambiguity of candidate {checked + 1} ({row['label']})" + " " * 20, end="",
                       file=sys.stderr)
-            env.set_camera(row["pose"] if row["pose"] is not None else own[1] or own[0])
+            use_view(env, row, own[1] or own[0])
             row.update(ambiguity_scores(env, states, copy.deepcopy(rng)))
             checked += 1
         if progress:
@@ -242,7 +312,7 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
         chosen = passing[0] if passing else min(tried, key=lambda k: rows[k].get("ambiguity", np.inf))
     finally:
         env.set_camera(own[1] or own[0])
-    return {"rows": rows, "chosen": chosen, "chosen_passes": bool(passing), "checked": checked}
+    return {"rows": rows, "chosen": chosen, "chosen_passes": bool(passing), "checked": checked, "unseeable": hidden}
 
 
 def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndarray]]:
@@ -255,27 +325,28 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
         states = np.stack([env.sample_state(rng) for _ in range(args.states)])  # as view_diagnosis draws them
         centres, sites = kinematics(env, states[:REFERENCE_STATES])
         if args.candidates is not None:
-            candidates = [{"label": name, "lookat": "file", "pose": pose}
-                          for name, pose in read_cameras(args.candidates).items()]
+            poses = read_cameras(args.candidates)
+            candidates = [{"label": name, "lookat": "file", "pose": pose, "poses": poses}
+                          for name, pose in poses.items()]
         else:
             candidates = candidate_grid(env, centres, sites, args.azimuths, args.elevations, args.distances,
                                         args.lookats)
         own_camera = env.camera
         own = {"label": OWN, "lookat": "own", "pose": None}
         found = search(env, [own, *candidates], states, rng, args.max_ambiguity, args.min_framed, args.shown,
-                       args.max_checks, progress=env_name)
+                       args.max_checks, args.pairs, progress=env_name)
         rows, chosen = found["rows"], found["rows"][found["chosen"]]
         own_row = next(row for row in rows if row["pose"] is None)
         if "ambiguity" not in own_row:  # the reference the chosen view is compared with
             own_row.update(ambiguity_scores(env, states, copy.deepcopy(rng)))
         for row in (own_row, chosen):
-            env.set_camera(row["pose"] if row["pose"] is not None else own_camera)
+            use_view(env, row, own_camera)
             row["image_coordinates"] = own_image_coordinates(env, states)
         centre = (env.state_low + env.state_high) / 2
         views = [own_row] + [row for row in rows[:found["checked"]] if row is not own_row][:args.shown]
         images = []
         for row in views:
-            env.set_camera(row["pose"] if row["pose"] is not None else own_camera)
+            use_view(env, row, own_camera)
             images.append(env.render_state(centre))
         written = None
         if chosen["pose"] is not None and args.name:
@@ -285,10 +356,11 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
             written = _path(save_camera(env_name, args.name, chosen["pose"], note, args.cameras, args.replace))
         run = {"env": env_name, "own_camera": own_camera, "image_size": args.image_size, "states": args.states,
                "candidates": len(candidates), "checked": found["checked"], "chosen_passes": found["chosen_passes"],
-               "chosen": found["chosen"], "written": written, "name": args.name,
+               "chosen": found["chosen"], "written": written, "name": args.name, "unseeable": found["unseeable"],
                "seconds": round(time.perf_counter() - started, 1),
                "shown": [rows.index(row) for row in views],
-               "rows": [{**row, "pose": None if row["pose"] is None else row["pose"].as_dict()} for row in rows]}
+               "rows": [{**{k: v for k, v in row.items() if k != "poses"},
+                         "pose": None if row["pose"] is None else row["pose"].as_dict()} for row in rows]}
         return run, images
     finally:
         env.close()
@@ -304,6 +376,8 @@ def _pose(row: dict) -> str:
     pose = row["pose"]
     if pose is None:
         return "—"
+    if "views" in pose:
+        return " \\| ".join(view if isinstance(view, str) else _pose({"pose": view}) for view in pose["views"])
     lookat = ", ".join(f"{v:.3f}" for v in pose["lookat"])
     return f"{pose['azimuth']:g}° / {pose['elevation']:g}° / {pose['distance']:.3f} m / ({lookat})"
 
@@ -327,6 +401,9 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
              f"{run['candidates']} candidates and the own camera `{run['own_camera']}`, {run['states']} states at "
              f"{run['image_size']} × {run['image_size']}, {run['checked']} checked for ambiguity, "
              f"{run['seconds']:.0f} s. **Chosen: {chosen['label']}** ({_pose(chosen)}); {verdict}.", "",
+             *([f"Not seen at this image size, so left out of min V: " + ", ".join(
+                 f"{name} (at best {value:.3f} of its view's most visible axis)"
+                 for name, value in run["unseeable"].items()) + ".", ""] if run.get("unseeable") else []),
              "| view | min V | min V / own camera's | min relative V | ambiguity A | framed F |",
              "|---|---|---|---|---|---|"]
     for row in (own, chosen) if chosen is not own else (own,):
@@ -343,22 +420,26 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
                   "up, depth along the optical axis) and its |r| over the states:", "",
                   "| view | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
         for row in (own, chosen) if chosen is not own else (own,):
-            lines.append(f"| {row['label']} | " + " | ".join(f"{c['matched'] or '—'} {c['r']:.2f}"
-                                                       for c in row["image_coordinates"]) + " |")
+            cells = ([f"{c['matched'] or '—'} {c['r']:.2f}" for c in row["image_coordinates"]]
+                     if row.get("image_coordinates") else ["— (two views)"] * len(names))
+            lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
     lines += ["", f"The first {min(rows_shown, len(rows))} of {len(rows)} views in the criterion's order (framed "
               f"F ≥ {min_framed:.0%} first, then by min V; chosen: the first with A ≤ {max_ambiguity:g}; all of "
               "them in results.json). Pose: azimuth / elevation / distance / look-at point.", "",
               "| rank | view | pose | min V | min relative V | weakest axis | A | F |",
               "|---|---|---|---|---|---|---|---|"]
+    hidden = run.get("unseeable") or {}
+
+    def weakest(row: dict) -> str:
+        return min((a for a in row["axes"] if a["axis"] not in hidden), key=lambda axis: axis["v"])["axis"]
+
     for k, row in enumerate(rows[:rows_shown]):
-        weakest = min(row["axes"], key=lambda axis: axis["v"])["axis"]
         mark = " **(chosen)**" if k == run["chosen"] else ""
         lines.append(f"| {k + 1} | {row['label']}{mark} | {_pose(row)} | {row['min_v']:.3g} | "
-                     f"{row['min_relative_v']:.3f} | {weakest} | {_ambiguity(row)} | {row['framed']:.0%} |")
+                     f"{row['min_relative_v']:.3f} | {weakest(row)} | {_ambiguity(row)} | {row['framed']:.0%} |")
     if own not in rows[:rows_shown]:
         lines.append(f"| {rows.index(own) + 1} | {own['label']} | — | {own['min_v']:.3g} | "
-                     f"{own['min_relative_v']:.3f} | {min(own['axes'], key=lambda a: a['v'])['axis']} | "
-                     f"{_ambiguity(own)} | {own['framed']:.0%} |")
+                     f"{own['min_relative_v']:.3f} | {weakest(own)} | {_ambiguity(own)} | {own['framed']:.0%} |")
     return lines + [""]
 
 
@@ -370,8 +451,10 @@ def markdown(summary: dict) -> str:
              f"(far pairs closer than a 1% move, `experiments.view_diagnosis`) is at most {args['max_ambiguity']:g}, "
              "the one with the largest min V, the visibility of its least visible axis (squared colour error, 0-1 "
              "scale, over the image, of moving the axis from a quarter to three quarters of its range; median over "
-             f"{VISIBILITY_STATES} states, `experiments.pixel_visibility`); the environment's own camera competes. "
-             "Relative V: V over the view's most visible axis (reported, not scored). Figure: `views.png`.", ""]
+             f"{VISIBILITY_STATES} states, `experiments.pixel_visibility`), over the axes that some view shows at "
+             f"{UNSEEABLE:g} or more of its most visible axis; the environment's own camera competes, and so do the "
+             f"pairs of the {args.get('pairs', 0)} best single views side by side. Relative V: V over the view's most "
+             "visible axis (reported, not scored). Figure: `views.png`.", ""]
     for run in summary["runs"]:
         lines += env_lines(run, args["max_ambiguity"], args["min_framed"], args["rows_shown"])
     return "\n".join(lines).rstrip() + "\n"
@@ -416,6 +499,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--min-framed", type=float, default=MIN_FRAMED)
     parser.add_argument("--shown", type=int, default=SHOWN, help="best views checked for ambiguity and drawn")
     parser.add_argument("--max-checks", type=int, default=MAX_CHECKS, help="most views checked for ambiguity")
+    parser.add_argument("--pairs", type=int, default=PAIRS,
+                        help="score every pair of the best N single views as two views side by side "
+                             f"(default: {PAIRS}; 0: single views only)")
     parser.add_argument("--rows-shown", type=int, default=20, help="candidates listed in results.md")
     parser.add_argument("--name", default="searched", help="name of the camera written ('' writes none)")
     parser.add_argument("--replace", action="store_true",

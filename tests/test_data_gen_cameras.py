@@ -115,3 +115,43 @@ def test_an_evaluation_renders_from_the_checkpoints_camera(camera_dir, tmp_path)
         assert recorded["camera"] == "side" and env.camera == "side" and env.camera_pose == SIDE
     finally:
         env.close()
+
+
+def test_a_pair_of_views_renders_both_halved_side_by_side_and_is_recorded(tmp_path):
+    """The left half is the own camera's frame averaged over column pairs, the right half the other
+    view's; meta records both views; an odd image size and a pair inside a pair are refused."""
+    env = make_env("pointmass", image_size=16)
+    try:
+        state = np.array([0.1, -0.2], dtype=np.float32)
+        top = env.render_state(state).astype(np.uint16)
+        env.set_camera(SIDE)
+        side = env.render_state(state).astype(np.uint16)
+        poses = {"side": SIDE, "both": cameras.CameraViews(("top", "side"))}
+        env.set_camera("both", poses)
+        pair = env.render_state(state)
+        assert pair.shape == (16, 16, 3)
+        np.testing.assert_array_equal(pair[:, :8], (top[:, 0::2] + top[:, 1::2] + 1) // 2)
+        np.testing.assert_array_equal(pair[:, 8:], (side[:, 0::2] + side[:, 1::2] + 1) // 2)
+        assert env.camera == "both" and env.camera_record == {"camera_views": ["top", SIDE.as_dict()]}
+        assert len(env.view_frames(env._scratch)) == 2
+        with pytest.raises(ValueError, match="pair of views"):
+            env.camera_frame(env._scratch)
+        with pytest.raises(UserError, match="a view of a pair must be a single camera"):
+            env.set_camera("nested", {**poses, "nested": cameras.CameraViews(("both", "top"))})
+    finally:
+        env.close()
+    odd = make_env("pointmass", image_size=15)
+    try:
+        with pytest.raises(UserError, match="give an even image size, not 15"):
+            odd.set_camera(cameras.CameraViews(("top", "top")))
+    finally:
+        odd.close()
+
+
+def test_a_pair_in_a_camera_file_round_trips_with_a_pose_inside(tmp_path):
+    pair = cameras.CameraViews(("top", SIDE))
+    save_camera("pointmass", "top_and_side", pair, "a test pair", tmp_path)
+    assert load_cameras("pointmass", tmp_path) == {"top_and_side": pair}
+    (tmp_path / "pointmass.yaml").write_text("bad: {views: [top]}\n")
+    with pytest.raises(UserError, match="a pair of views is"):
+        load_cameras("pointmass", tmp_path)

@@ -1,5 +1,6 @@
 """experiments.camera_search: real renders of the point mass at 16 px. The search prefers a view
-that sees both axes to one that looks along an axis, and the CLI writes its report, its figure
+that sees both axes to one that looks along an axis, and two such views side by side to either
+alone; an axis no view shows is left out of the criterion; the CLI writes its report, its figure
 and the chosen pose as a named camera that loads back."""
 
 import numpy as np
@@ -28,6 +29,40 @@ def test_the_search_prefers_the_view_that_sees_every_axis():
     assert min(rows["edge-on"]["axes"], key=lambda axis: axis["v"])["axis"] == "y"
     assert rows["top"]["min_v"] > 2 * rows["edge-on"]["min_v"]
     assert rows["top"]["framed"] == 1.0 and "ambiguity" in rows["top"]
+
+
+FAR_ALONG_Y = CameraPose(90.0, 0.0, 1.5, (0.0, 0.0, 0.0))  # level and far: y, along the view, hardly shows
+FAR_ALONG_X = CameraPose(0.0, 0.0, 1.5, (0.0, 0.0, 0.0))  # the same for x
+
+
+def test_two_views_side_by_side_show_each_axis_about_as_well_as_their_better_view():
+    env = make_env("pointmass", image_size=16)
+    try:
+        rng = np.random.default_rng(0)
+        states = np.stack([env.sample_state(rng) for _ in range(60)])
+        candidates = [{"label": "along y", "pose": FAR_ALONG_Y}, {"label": "along x", "pose": FAR_ALONG_X}]
+        found = camera_search.search(env, candidates, states, rng, max_ambiguity=1.0, shown=3, pairs=2)
+    finally:
+        env.close()
+    rows = {row["label"]: row for row in found["rows"]}
+    (pair,) = [row for label, row in rows.items() if " | " in label]
+    assert len(rows) == 3 and found["unseeable"] == {} and pair["framed"] == 1.0
+    for k, axis in enumerate(pair["axes"]):  # each view at half the horizontal resolution
+        assert axis["v"] > 0.25 * max(rows[name]["axes"][k]["v"] for name in ("along y", "along x"))
+    assert pair["min_v"] > 5 * rows["along y"]["min_v"]  # it sees the y that the view along y hardly shows
+
+
+def test_an_axis_that_no_view_shows_is_left_out_of_the_criterion():
+    def row(v: list[float]) -> dict:
+        return {"framed": 1.0, "axes": [{"axis": name, "v": value, "relative_v": value / max(v)}
+                                        for name, value in zip(("x", "grip"), v)]}
+
+    rows = [row([100.0, 3.0]), row([50.0, 4.0])]
+    hidden = camera_search.unseeable_axes(rows, min_framed=0.99)
+    assert hidden == {"grip": 0.08}  # at best 4 / 50 of its view's most visible axis
+    camera_search.score_seen_axes(rows, hidden)
+    assert [r["min_v"] for r in rows] == [100.0, 50.0] and [r["min_v_all"] for r in rows] == [3.0, 4.0]
+    assert camera_search.unseeable_axes([row([0.001, 0.001])], 0.99) == {}  # never every axis
 
 
 def test_the_cli_writes_the_report_the_figure_and_the_chosen_camera(tmp_path):
