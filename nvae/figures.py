@@ -337,3 +337,32 @@ def side_by_side_figure(images: dict[str, np.ndarray], title: str = "", width: f
     if title:
         fig.suptitle(title, fontsize=11)
     return fig
+
+
+def error_cdf_figure(curves: dict[str, ArrayLike], tolerance: float, unit: str = "m", title: str = "") -> Figure:
+    """The empirical distribution of final errors: for each controller, the share of episodes
+    whose final distance to the goal is at most e, against e (log scale), with the success
+    tolerance. A curve to the left of another reaches the goal more closely more often.
+
+    Arguments:
+        curves: label → final errors ``(E,)`` of its episodes (all seeds pooled).
+        tolerance: success threshold, drawn as a dashed line.
+        unit: unit of the distance, for the axis label.
+        title: figure title.
+
+    Returns:
+        A one-panel figure.
+    """
+    fig, (ax,) = _figure(1, width=6.0, height=4.0)
+    floor = min(float(np.min(np.asarray(v, dtype=float))) for v in curves.values())
+    floor = max(floor, tolerance * 1e-4)
+    for k, (label, errors) in enumerate(curves.items()):
+        errors = np.sort(np.maximum(np.asarray(errors, dtype=float), floor))
+        share = np.arange(1, len(errors) + 1) / len(errors)
+        ax.step(np.concatenate([[floor], errors]), np.concatenate([[0.0], share]), where="post", color=f"C{k}",
+                lw=1.8, label=f"{label} ({len(errors)} episodes)")
+    ax.axvline(tolerance, color="k", ls="--", lw=1, label=f"tolerance {tolerance:.3g} {unit}")
+    ax.set(xscale="log", xlabel=f"final distance to goal [{unit}]", ylabel="share of episodes", ylim=(0, 1.02),
+           title=title or "final errors")
+    ax.legend(fontsize=8, loc="upper left")
+    return fig

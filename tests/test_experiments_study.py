@@ -470,3 +470,20 @@ def test_observability_of_a_decoder_that_does_not_draw_says_it_cannot_support_a_
     blind = {**drawing, "reconstruction_gain": 0.36}
     assert study.observability_text([blind]).endswith(
         "the decoder's held-out reconstruction gain, 0.360, is under 0.5: it cannot support a conclusion on observability")
+
+
+def test_report_draws_the_final_error_distribution_of_rows_that_record_it(tmp_path):
+    """Only runs with every episode's final error (and their oracle's) get the section and the figure."""
+    errors = {"final_errors": [0.001, 0.02, 0.3]}
+    oracle = {"kind": "state_pi", "success_rate": 1.0, "final_error_median": 0.0002, "steady_state_error": 0.0001,
+              "final_errors": [0.0001, 0.0002, 0.01]}
+    recorded = [made_run(seed=k, tolerance=0.03, **errors, oracle=oracle) for k in (10, 11)]
+    summary = {"runs": {f"pointmass/default/seed{r['seed']}": r for r in recorded}
+               | {"reacher2/future/seed0": made_run("reacher2", "future")}}
+    assert list(study_report.final_error_groups(summary["runs"])) == [("pointmass", "default")]
+    text = study_report.markdown(summary)
+    assert "- pointmass `default`, seeds 10, 11 (6 episodes of P): [distribution](figures/pointmass-default_" in text
+    study_report.write_reports(summary, tmp_path)
+    figure = tmp_path / study_report.final_errors_path("pointmass", "default")
+    assert 0 < figure.stat().st_size < 300_000
+    assert not (tmp_path / study_report.final_errors_path("reacher2", "future")).exists()

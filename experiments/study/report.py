@@ -1,6 +1,6 @@
 """The study's reports, rebuilt from results.json alone: RESULTS.md (the claims table, every run, each comparison's
-table with its side-by-side latent maps, the base-angle bins, the variants and the verdict rules), HEADLINE.md (one
-short row per claim) and the README's copy of the headline table."""
+table with its side-by-side latent maps, the final-error distributions, the base-angle bins, the variants and the
+verdict rules), HEADLINE.md (one short row per claim) and the README's copy of the headline table."""
 
 import inspect
 import json
@@ -36,7 +36,7 @@ from experiments.study.verdicts import (
     protocol_differences,
 )
 from nvae.errors import UserError
-from nvae.figures import side_by_side_figure
+from nvae.figures import error_cdf_figure, side_by_side_figure
 
 RESULTS_JSON, RESULTS_MD, HEADLINE_MD = "results.json", "RESULTS.md", "HEADLINE.md"
 README = ROOT / "README.md"
@@ -318,6 +318,53 @@ def first_paragraph(function: Callable) -> str:
     return " ".join(inspect.getdoc(function).split("\n\n")[0].split())
 
 
+def final_error_groups(runs: dict[str, dict]) -> dict[tuple[str, str], list[dict]]:
+    """The runs that record each episode's final error (P, PI and the oracle on the same pairs),
+    by environment and variant, in the order of the runs table."""
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for run in sorted(runs.values(), key=run_order):
+        if run.get("final_errors") and (run.get("oracle") or {}).get("final_errors"):
+            groups.setdefault((run["env"], run["variant"]), []).append(run)
+    return groups
+
+
+def final_errors_path(env: str, variant: str) -> str:
+    """Where, under the results directory, the final-error distribution of a row is drawn."""
+    return f"figures/{env}-{variant}_final_errors_cdf.png"
+
+
+def final_errors_figure(env: str, variant: str, chosen: list[dict], out: Path) -> Path:
+    """The distribution of final errors of P, PI (where recorded) and the oracle over the runs
+    ``chosen``, their episodes pooled (:func:`nvae.figures.error_cdf_figure`), into
+    :func:`final_errors_path`."""
+    curves = {"P from pixels": [e for r in chosen for e in r["final_errors"]]}
+    if all((r.get("pi") or {}).get("final_errors") for r in chosen):
+        curves["PI from pixels"] = [e for r in chosen for e in r["pi"]["final_errors"]]
+    curves["oracle (true state)"] = [e for r in chosen for e in r["oracle"]["final_errors"]]
+    seeds = ", ".join(str(r["seed"]) for r in chosen)
+    path = out / final_errors_path(env, variant)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_figure(error_cdf_figure(curves, chosen[0]["tolerance"], chosen[0]["state_unit"],
+                                 f"{env} {variant}, seeds {seeds}: final errors"), path)
+    return path
+
+
+def final_errors_lines(runs: dict[str, dict]) -> list[str]:
+    """The section that links each row's distribution of final errors."""
+    groups = final_error_groups(runs)
+    if not groups:
+        return []
+    lines = ["## Final errors", "",
+             "Each row's final distance to the goal over its episodes, all seeds pooled: the share of episodes that "
+             "end within e of the goal, against e, for P and PI from pixels and for the oracle on the same start/goal "
+             "pairs (recorded by runs from the held-out protocol on).", ""]
+    for (env, variant), chosen in groups.items():
+        episodes = sum(len(r["final_errors"]) for r in chosen)
+        lines.append(f"- {env} `{variant}`, seeds {', '.join(str(r['seed']) for r in chosen)} ({episodes} episodes of "
+                     f"P): [distribution]({final_errors_path(env, variant)})")
+    return lines + [""]
+
+
 def markdown(summary: dict) -> str:
     """RESULTS.md from the runs of results.json alone (the same JSON gives the same bytes): where
     and when, the claims table, every run, the base-angle bins, the variants and the verdict rules."""
@@ -361,6 +408,7 @@ def markdown(summary: dict) -> str:
         "",
     ]
     lines += [line for comparison in COMPARISONS for line in comparison_section(comparison, runs)]
+    lines += final_errors_lines(runs)
     binned = [r for r in ordered if "base_bins" in r]
     if binned:
         lines += ["## Smoothness and |r| by base angle", "",
@@ -450,10 +498,13 @@ def embedded_block(text: str) -> str:
 
 
 def write_reports(summary: dict, out: Path) -> None:
-    """RESULTS.md and HEADLINE.md from ``summary``, and, where ``out`` is :data:`README_RESULTS`,
-    the README's copy of the headline table."""
+    """RESULTS.md and HEADLINE.md from ``summary``, the final-error distributions
+    (:func:`final_errors_figure`), and, where ``out`` is :data:`README_RESULTS`, the README's copy of
+    the headline table."""
     (out / RESULTS_MD).write_text(markdown(summary))
     (out / HEADLINE_MD).write_text(headline(summary))
+    for (env, variant), chosen in final_error_groups(summary["runs"]).items():
+        final_errors_figure(env, variant, chosen, out)
     if out.resolve() == README_RESULTS.resolve() and README.is_file():
         prefix = README_RESULTS.relative_to(README.parent).as_posix() + "/"
         README.write_text(embedded(README.read_text(), headline(summary, prefix)))
