@@ -1,7 +1,7 @@
-"""README.md and docs/results.md quote no measured number by hand: the README's headline table is
-the one ``python -m experiments.study --report`` writes from results/study/results.json, its sample
-output of ``python train.py`` has the numbers of the log of the run it names, and outside those two
-blocks neither file holds a percentage, a decimal number or a duration other than the settings
+"""README.md, docs/results.md and docs/limitations.md quote no measured number by hand: the
+README's headline table is the one ``python -m experiments.study --report`` writes from
+results/study/results.json, its sample output of ``python train.py`` has the numbers of the log of
+the run it names, and outside those two blocks no file holds a percentage, a decimal number or a duration other than the settings
 listed in :data:`SETTINGS`, each with its reason."""
 
 import json
@@ -12,7 +12,7 @@ from experiments import study
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
-CHECKED = (README, ROOT / "docs" / "results.md")  # the files that may quote no measurement by hand
+CHECKED = (README, ROOT / "docs" / "results.md", ROOT / "docs" / "limitations.md")  # they quote no measurement by hand
 
 SAMPLE_BEGIN, SAMPLE_END = "<!-- sample-output:begin -->", "<!-- sample-output:end -->"
 SAMPLE_LOG = ROOT / "results" / "pointmass_seeds" / "default-seed2.log"  # the run the sample output is of
