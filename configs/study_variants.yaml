@@ -56,10 +56,14 @@ named:
     flow: [--model.posterior, flow]
   # One factor changed per row against the claim's run, on the robots that fail: the data's coverage and the
   # camera, the two causes that experiments.view_diagnosis and experiments.camera_search measure before training.
+  # searched_camera is the first search's choice (the largest least visibility of any single axis, which
+  # the invisible gripper opening and joint7 decided); chosen_camera the search's stated criterion today
+  # (the least visible direction of the axes some view shows, single views and pairs side by side).
   remedies:
     random_walk: default
     uniform_actions: [--data.actions, uniform]
     searched_camera: [--data.camera, searched]
+    chosen_camera: [--data.camera, chosen]
 
 # The named block of each environment of each comparison, in the comparisons' and the tables' order.
 comparisons:

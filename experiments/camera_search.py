@@ -30,24 +30,27 @@ environment's own camera scores as it does there):
 * the framed share F: the share of the first 200 states at which the centre of every moving geom
   projects inside the image.
 
-**Criterion.** The score of a view is its weakest axis's visibility, min_a V_a, in absolute
-terms (squared error per image of a fixed size; divided by H W it is the mean per pixel and
-compares image sizes). Not the visibility relative to the view's most visible axis, min_a V_a /
-max_a V_a, which the report also gives: that ratio is 1 for a view in which every axis is
-equally invisible (a camera far away, or looking past the robot), and under the Gaussian
-likelihood the reconstruction loss is the squared error, so what an axis weighs in it is its own
-V_a, not its share of the largest. Among the views with F ≥ ``--min-framed`` (the robot stays
-in the image) and A ≤ ``--max-ambiguity`` (default 10⁻⁴: at most one far pair in ten thousand
-looks closer than a 1% move), the one with the largest min_a V_a is chosen; the environment's
-own camera competes as one of them. Lexicographic and exact: V and F are measured for every
-candidate, A (seconds each) in decreasing order of min_a V_a until a view passes (at least the
-best ``--shown``, at most ``--max-checks``; where none of those passes, the one with the
-smallest A is chosen and the report says so).
+**Criterion.** The score of a view is W, the visibility of the least visible direction of a
+small move of the state (:func:`experiments.pixel_visibility.direction_visibility`: the least
+eigenvalue of the Gram matrix of the image changes of moving each axis by a tenth of its range,
+median over the first 20 states), in absolute terms (squared error per image of a fixed size).
+Not the least visibility of a single axis, min_a V_a, which the report also gives: a view can
+show every axis on its own and still move the image the same way for two of them (a move along
+the optical axis in one and across it in another), and then no decoder can tell those moves
+apart locally; W falls there, min_a V_a does not. Not relative measures either: a view in which
+everything is equally invisible (far away, or looking past the robot) scores 1 relatively, and
+under the Gaussian likelihood the reconstruction loss is the squared error itself. Among the
+views with F ≥ ``--min-framed`` (the robot stays in the image) and A ≤ ``--max-ambiguity``
+(default 10⁻⁴: at most one far pair in ten thousand looks closer than a 1% move), the one with
+the largest W is chosen; the environment's own camera competes as one of them. Lexicographic and
+exact: V, W and F are measured for every candidate, A (seconds each) in decreasing order of W
+until a view passes (at least the best ``--shown``, at most ``--max-checks``; where none of
+those passes, the one with the smallest A is chosen and the report says so).
 
 **Axes no view shows.** An axis whose relative V stays below ``UNSEEABLE`` (a tenth of the
 view's most visible axis) in every framed candidate is not seen at this image size by any
-camera tried; min_a V_a then runs over the other axes, and the report gives that axis's best
-relative V, the number that says so. Without this rule the criterion would maximise the
+camera tried; W and min_a V_a then run over the other axes, and the report gives that axis's
+best relative V, the number that says so. Without this rule the criterion would maximise the
 visibility of an axis that stays invisible anyway (fetch's gripper opening) at the price of the
 others.
 
@@ -57,7 +60,7 @@ own camera among them where it ranks) is scored too, as the image of both side b
 competes under the same criterion; a pair is framed where both of its views frame the robot.
 A pair gives an axis that is depth in one view an image coordinate in the other.
 
-The report gives, for the chosen view and the environment's own, min_a V_a, min_a V_a / max_a
+The report gives, for the chosen view and the environment's own, W, min_a V_a, min_a V_a / max_a
 V_a, A, F, each axis's V_a and relative V, and (where the environment has an end-effector site)
 the |r| of each axis with the image coordinate a one-to-one matching assigns it
 (:func:`experiments.view_diagnosis.end_effector_view`): whether the axis has an image
@@ -89,7 +92,7 @@ from matplotlib.figure import Figure
 
 from benchmarks.machine import machine, write_results
 from eval.common import save_figure
-from experiments.pixel_visibility import axis_visibility
+from experiments.pixel_visibility import axis_visibility, direction_visibility
 from experiments.view_diagnosis import (
     REFERENCE_STATES,
     VISIBILITY_STATES,
@@ -112,6 +115,7 @@ MIN_FRAMED = 0.99
 UNSEEABLE = 0.1  # an axis below this relative V in every candidate is not seen at this image size
 PAIRS = 8  # best single views whose pairs are scored as two views side by side
 SHOWN, MAX_CHECKS = 4, 12
+ROWS_KEPT = 40  # candidates kept in results.json, in the criterion's order (and the own camera)
 OWN = "own camera"  # the label of the environment's own camera among the candidates
 
 
@@ -263,9 +267,9 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
 
     Returns:
         ``{"rows": [...], "chosen": index, "chosen_passes": bool, "checked": k, "unseeable": {...}}``:
-        each candidate's row (label, pose, framed, min_v, min_v_all, min_relative_v, axes, and for
-        the checked ones ambiguity), in the criterion's order (decreasing min_v of the framed views,
-        then the others), and the axes left out of min_v (:func:`unseeable_axes`).
+        each candidate's row (label, pose, framed, w, min_v, min_v_all, min_relative_v, axes, and
+        for the checked ones ambiguity), in the criterion's order (decreasing w of the framed views,
+        then the others), and the axes left out of w and min_v (:func:`unseeable_axes`).
     """
     own = (env.camera, env.camera_pose)
     centres, _ = kinematics(env, states[:REFERENCE_STATES])
@@ -278,21 +282,31 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
         rows.append({**candidate, "framed": framed_share(env, centres),
                      **visibility_scores(env, states[:VISIBILITY_STATES])})
 
+    def directions(row: dict, seen: list[int], label: str) -> None:
+        use_view(env, row, own[1] or own[0])
+        if progress:
+            print(f"\r{progress}: directions of {label}" + " " * 10, end="", file=sys.stderr)
+        row["w"] = direction_visibility(env, states[:VISIBILITY_STATES], seen)
+
     try:
         for k, candidate in enumerate(candidates):
             score(candidate, f"candidate {k + 1} of {len(candidates)}")
         hidden = unseeable_axes(rows, min_framed)
+        seen = [a for a, name in enumerate(env.state_names) if name not in hidden]
         score_seen_axes(rows, hidden)
+        for k, row in enumerate(rows):
+            directions(row, seen, f"candidate {k + 1} of {len(rows)}")
         if pairs:
             singles = sorted([row for row in rows if row["framed"] >= min_framed and single_pose(row, own[0])],
-                             key=lambda row: -row["min_v"])[:pairs]
+                             key=lambda row: -row["w"])[:pairs]
             combos = [(a, b) for i, a in enumerate(singles) for b in singles[i + 1:]]
             for k, (a, b) in enumerate(combos):
                 views = CameraViews((single_pose(a, own[1] or own[0]), single_pose(b, own[1] or own[0])))
                 score({"label": f"{a['label']} | {b['label']}", "lookat": "pair", "pose": views,
                        "poses": a.get("poses")}, f"pair {k + 1} of {len(combos)}")
+                directions(rows[-1], seen, f"pair {k + 1} of {len(combos)}")
             score_seen_axes(rows, hidden)
-        rows.sort(key=lambda row: (row["framed"] < min_framed, -row["min_v"]))
+        rows.sort(key=lambda row: (row["framed"] < min_framed, -row["w"]))
         checked = 0
         for row in rows:
             if row["framed"] < min_framed or checked >= max_checks:
@@ -350,17 +364,18 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
             images.append(env.render_state(centre))
         written = None
         if chosen["pose"] is not None and args.name:
-            note = (f"python -m experiments.camera_search, {datetime.now(timezone.utc).date()}: min V "
-                    f"{chosen['min_v']:.4g} (own camera {own_camera}: {own_row['min_v']:.4g}), ambiguity "
+            note = (f"python -m experiments.camera_search, {datetime.now(timezone.utc).date()}: W "
+                    f"{chosen['w']:.4g} (own camera {own_camera}: {own_row['w']:.4g}), ambiguity "
                     f"{chosen.get('ambiguity', float('nan')):.2g} ({own_row['ambiguity']:.2g})")
             written = _path(save_camera(env_name, args.name, chosen["pose"], note, args.cameras, args.replace))
+        kept = rows[:ROWS_KEPT] + ([own_row] if own_row not in rows[:ROWS_KEPT] else [])  # chosen, shown among them
         run = {"env": env_name, "own_camera": own_camera, "image_size": args.image_size, "states": args.states,
                "candidates": len(candidates), "checked": found["checked"], "chosen_passes": found["chosen_passes"],
                "chosen": found["chosen"], "written": written, "name": args.name, "unseeable": found["unseeable"],
                "seconds": round(time.perf_counter() - started, 1),
-               "shown": [rows.index(row) for row in views],
-               "rows": [{**{k: v for k, v in row.items() if k != "poses"},
-                         "pose": None if row["pose"] is None else row["pose"].as_dict()} for row in rows]}
+               "shown": [kept.index(row) for row in views], "scored": len(rows),
+               "rows": [{**{k: v for k, v in row.items() if k != "poses"}, "rank": rows.index(row) + 1,
+                         "pose": None if row["pose"] is None else row["pose"].as_dict()} for row in kept]}
         return run, images
     finally:
         env.close()
@@ -401,13 +416,13 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
              f"{run['candidates']} candidates and the own camera `{run['own_camera']}`, {run['states']} states at "
              f"{run['image_size']} × {run['image_size']}, {run['checked']} checked for ambiguity, "
              f"{run['seconds']:.0f} s. **Chosen: {chosen['label']}** ({_pose(chosen)}); {verdict}.", "",
-             *([f"Not seen at this image size, so left out of min V: " + ", ".join(
+             *(["Not seen at this image size, so left out of W and min V: " + ", ".join(
                  f"{name} (at best {value:.3f} of its view's most visible axis)"
                  for name, value in run["unseeable"].items()) + ".", ""] if run.get("unseeable") else []),
-             "| view | min V | min V / own camera's | min relative V | ambiguity A | framed F |",
+             "| view | W | W / own camera's | min V | min relative V | ambiguity A | framed F |",
              "|---|---|---|---|---|---|"]
     for row in (own, chosen) if chosen is not own else (own,):
-        lines.append(f"| {row['label']} | {row['min_v']:.3g} | {row['min_v'] / own['min_v']:.2f} | "
+        lines.append(f"| {row['label']} | {row['w']:.3g} | {row['w'] / own['w']:.2f} | {row['min_v']:.3g} | "
                      f"{row['min_relative_v']:.3f} | {_ambiguity(row)} | {row['framed']:.0%} |")
     names = [axis["axis"] for axis in own["axes"]]
     lines += ["", "| view | " + " | ".join(f"V {name} (relative)" for name in names) + " |",
@@ -423,11 +438,13 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
             cells = ([f"{c['matched'] or '—'} {c['r']:.2f}" for c in row["image_coordinates"]]
                      if row.get("image_coordinates") else ["— (two views)"] * len(names))
             lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
-    lines += ["", f"The first {min(rows_shown, len(rows))} of {len(rows)} views in the criterion's order (framed "
-              f"F ≥ {min_framed:.0%} first, then by min V; chosen: the first with A ≤ {max_ambiguity:g}; all of "
-              "them in results.json). Pose: azimuth / elevation / distance / look-at point.", "",
-              "| rank | view | pose | min V | min relative V | weakest axis | A | F |",
-              "|---|---|---|---|---|---|---|---|"]
+    scored = run.get("scored", len(rows))
+    lines += ["", f"The first {min(rows_shown, len(rows))} of {scored} views in the criterion's order (framed "
+              f"F ≥ {min_framed:.0%} first, then by W; chosen: the first with A ≤ {max_ambiguity:g}; the first "
+              f"{min(ROWS_KEPT, scored)} and the own camera in results.json). Pose: azimuth / elevation / distance / "
+              "look-at point.", "",
+              "| rank | view | pose | W | min V | min relative V | weakest axis | A | F |",
+              "|---|---|---|---|---|---|---|---|---|"]
     hidden = run.get("unseeable") or {}
 
     def weakest(row: dict) -> str:
@@ -435,10 +452,10 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
 
     for k, row in enumerate(rows[:rows_shown]):
         mark = " **(chosen)**" if k == run["chosen"] else ""
-        lines.append(f"| {k + 1} | {row['label']}{mark} | {_pose(row)} | {row['min_v']:.3g} | "
+        lines.append(f"| {k + 1} | {row['label']}{mark} | {_pose(row)} | {row['w']:.3g} | {row['min_v']:.3g} | "
                      f"{row['min_relative_v']:.3f} | {weakest(row)} | {_ambiguity(row)} | {row['framed']:.0%} |")
     if own not in rows[:rows_shown]:
-        lines.append(f"| {rows.index(own) + 1} | {own['label']} | — | {own['min_v']:.3g} | "
+        lines.append(f"| {own.get('rank', rows.index(own) + 1)} | {own['label']} | — | {own['w']:.3g} | {own['min_v']:.3g} | "
                      f"{own['min_relative_v']:.3f} | {weakest(own)} | {_ambiguity(own)} | {own['framed']:.0%} |")
     return lines + [""]
 
@@ -449,12 +466,14 @@ def markdown(summary: dict) -> str:
              "The criterion (`experiments/camera_search.py`): among the views whose moving geoms stay in the image at "
              f"{args['min_framed']:.0%} or more of {REFERENCE_STATES} states (framed F) and whose ambiguity share A "
              f"(far pairs closer than a 1% move, `experiments.view_diagnosis`) is at most {args['max_ambiguity']:g}, "
-             "the one with the largest min V, the visibility of its least visible axis (squared colour error, 0-1 "
-             "scale, over the image, of moving the axis from a quarter to three quarters of its range; median over "
-             f"{VISIBILITY_STATES} states, `experiments.pixel_visibility`), over the axes that some view shows at "
+             "the one with the largest W, the visibility of the least visible direction of a small move of the state "
+             "(least eigenvalue of the Gram matrix of the image changes, squared colour error on a 0-1 scale, of "
+             f"moving each axis by a tenth of its range; median over {VISIBILITY_STATES} states, "
+             "`experiments.pixel_visibility.direction_visibility`), over the axes that some view shows at "
              f"{UNSEEABLE:g} or more of its most visible axis; the environment's own camera competes, and so do the "
-             f"pairs of the {args.get('pairs', 0)} best single views side by side. Relative V: V over the view's most "
-             "visible axis (reported, not scored). Figure: `views.png`.", ""]
+             f"pairs of the {args.get('pairs', 0)} best single views side by side. V: each axis alone, moved from a "
+             "quarter to three quarters of its range (reported, not scored); relative V: V over the view's most "
+             "visible axis. Figure: `views.png`.", ""]
     for run in summary["runs"]:
         lines += env_lines(run, args["max_ambiguity"], args["min_framed"], args["rows_shown"])
     return "\n".join(lines).rstrip() + "\n"
@@ -473,7 +492,7 @@ def figure(runs: list[dict], images: list[list[np.ndarray]], path: Path) -> None
             ax.imshow(image)
             mark = "chosen: " if index == run["chosen"] else ""
             label = f"own: {run['own_camera']}" if shown["pose"] is None else shown["label"]
-            ax.set_title(f"{mark}{label}\nmin V {shown['min_v']:.3g}, A {shown.get('ambiguity', float('nan')):.1g}",
+            ax.set_title(f"{mark}{label}\nW {shown['w']:.3g}, A {shown.get('ambiguity', float('nan')):.1g}",
                          fontsize=5)
         row[0].text(-0.1, 0.5, run["env"], transform=row[0].transAxes, rotation=90, ha="right", va="center",
                     fontsize=7)

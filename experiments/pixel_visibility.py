@@ -15,6 +15,9 @@ visibility at s is
 the squared error that confusing the two poses costs a decoder (in the [0, 1] colour scale of
 the likelihood), and the number of pixels whose colour changes. Each axis reports the median of
 both over the states and its visibility relative to the environment's most visible axis.
+:func:`direction_visibility` gives the same for the least visible combination of small moves of
+several axes (where two axes move the image alike, it falls while each V stays high); the camera
+search (``experiments.camera_search``) scores views by it.
 Writes ``OUT/results.json``, ``OUT/results.md`` (with the machine and the time taken) and
 ``OUT/visibility.png`` (the relative visibilities, log scale).
 """
@@ -35,6 +38,7 @@ from eval.common import save_figure
 
 ROOT = Path(__file__).resolve().parents[1]
 QUARTERS = (0.25, 0.75)  # the two values of the moved axis, as fractions of its range
+STEP = 0.1  # the small move of direction_visibility, as a fraction of each axis's range
 
 
 def axis_visibility(env: MujocoEnv, states: np.ndarray, progress: str | None = None) -> list[dict]:
@@ -56,6 +60,39 @@ def axis_visibility(env: MujocoEnv, states: np.ndarray, progress: str | None = N
     for axis in axes:
         axis["relative"] = axis["squared_error"] / most if most > 0 else 0.0
     return axes
+
+
+def direction_visibility(env: MujocoEnv, states: np.ndarray, axes: list[int], step: float = STEP) -> float:
+    """How well the image tells every direction of a small move of the state ``axes`` apart: the
+    median over ``states`` ``(N, S)`` of the least eigenvalue of the Gram matrix of the image
+    changes of the axes,
+
+        W(s) = λ_min(Dᵀ D),   D_{:,a} = (I(s + h e_a) − I(s − h e_a)) / 255,   h = ``step`` / 2 × range_a,
+
+    (the central difference of each axis over ``step`` of its range, the other axes kept, the
+    moved one kept in its box). W is the squared pixel change of the least visible unit
+    combination of the axes' moves: V measures each axis alone, W also falls where two axes move
+    the image the same way (a move along the camera's view in one axis and across it in another
+    can look alike), which a single V never shows.
+
+    Returns:
+        The median of W(s); 0 for no axes.
+    """
+    if not axes:
+        return 0.0
+    low, high = env.state_low, env.state_high
+    half = step / 2 * (high - low)
+    changes = []
+    for a in axes:
+        ends = []
+        for sign in (1, -1):
+            moved = states.copy()
+            moved[:, a] = np.clip(moved[:, a] + sign * half[a], low[a], high[a])
+            ends.append(render_states(env, moved).astype(np.float64) / 255)
+        changes.append((ends[0] - ends[1]).reshape(len(states), -1))
+    d = np.stack(changes, axis=-1)  # (N, pixels·3, A)
+    gram = np.einsum("npa,npb->nab", d, d)
+    return float(np.median(np.linalg.eigvalsh(gram)[:, 0]))
 
 
 def measure(env_name: str, states: int, seed: int, image_size: int) -> dict:

@@ -37,3 +37,24 @@ def test_an_unknown_environment_is_a_usage_error(tmp_path):
     with pytest.raises(SystemExit) as exit_info:
         pixel_visibility.main(["--envs", "nosuchrobot", "--out", str(tmp_path)])
     assert exit_info.value.code == 2
+
+
+def test_direction_visibility_falls_where_an_axis_moves_along_the_view():
+    """The point mass seen from above moves the image differently for x and y; seen level along
+    y, a small move in y hardly changes it, so the least visible direction is nearly invisible,
+    while x alone still shows."""
+    from data_gen.cameras import CameraPose
+    from experiments.pixel_visibility import direction_visibility
+
+    env = make_env("pointmass", image_size=16)
+    try:
+        rng = np.random.default_rng(0)
+        states = np.stack([env.sample_state(rng) for _ in range(10)])
+        above = direction_visibility(env, states, [0, 1])
+        env.set_camera(CameraPose(90.0, 0.0, 1.5, (0.0, 0.0, 0.0)))
+        along_y = direction_visibility(env, states, [0, 1])
+        x_alone = direction_visibility(env, states, [0])
+    finally:
+        env.close()
+    assert above > 5 * along_y and x_alone > 5 * along_y
+    assert direction_visibility(env, states, []) == 0.0

@@ -7,3 +7,15 @@ searched:
   lookat: [0.293, -0.006, 0.484]
   note: 'python -m experiments.camera_search, 2026-12-23: min V 8.481 (own camera front: 3.286), ambiguity
     0 (1.8e-06)'
+chosen:
+  views:
+  - azimuth: 90.0
+    elevation: -90.0
+    distance: 0.816
+    lookat: [0.293, -0.006, 0.484]
+  - azimuth: 90.0
+    elevation: 0.0
+    distance: 1.143
+    lookat: [0.293, -0.006, 0.484]
+  note: 'python -m experiments.camera_search, 2026-12-23: W 51.46 (own camera front: 14.22), ambiguity
+    9.2e-07 (1.8e-06)'

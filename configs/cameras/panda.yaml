@@ -7,3 +7,10 @@ searched:
   lookat: [0.029, 0.004, 0.532]
   note: 'python -m experiments.camera_search, 2026-12-23: min V 0.9561 (own camera side: 0.1633), ambiguity
     2.1e-05 (8.9e-06)'
+chosen:
+  azimuth: 90.0
+  elevation: -30.0
+  distance: 2.341
+  lookat: [0.014, 0.018, 0.535]
+  note: 'python -m experiments.camera_search, 2026-12-23: W 6.973 (own camera side: 3.831), ambiguity
+    1.4e-05 (8.9e-06)'

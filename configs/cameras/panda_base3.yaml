@@ -7,3 +7,10 @@ searched:
   lookat: [0.036, -0.006, 0.437]
   note: 'python -m experiments.camera_search, 2026-12-23: min V 261.2 (own camera side: 93.86), ambiguity
     2.3e-05 (4.6e-05)'
+chosen:
+  azimuth: 90.0
+  elevation: 0.0
+  distance: 2.11
+  lookat: [0.02, -0.0, 0.436]
+  note: 'python -m experiments.camera_search, 2026-12-23: W 68.16 (own camera side: 44.46), ambiguity
+    3.7e-05 (4.6e-05)'

@@ -37,7 +37,7 @@ matched to the actions, ``eval.control --axes matched``, and every row again on 
 without the true state, ``--axes actions``, with a verdict on the paper's claim that only the NVAE
 is P-controllable) and richer posteriors (diagonal, full, flow) on reacher3,
 panda_base3 and panda, with the posterior's correlation and ``eval.observability`` of seed 0, and
-remedies for the robots that fail (uniform random actions, the searched camera) on fetch,
+remedies for the robots that fail (uniform random actions, the searched and the chosen camera) on fetch,
 panda_base3 and panda.
 Named variants run only when ``--variants`` names them, so a plain run makes the claims'
 variants alone; a row that is a claim's own run (the baselines' NVAE, the diagonal posterior)

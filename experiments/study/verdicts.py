@@ -435,14 +435,17 @@ COMPARISONS = (
         "One factor changed per row against the claim's run (the study's camera, this project's random-walk "
         "actions), on the robots whose P control fails: uniform random actions in the data (`--data.actions "
         "uniform`, the study's own scheme, its Appendix 7.1.1, and the change that made reacher3 P-controllable), "
-        "and the camera chosen before training by the criterion of "
-        "`python -m experiments.camera_search` (`--data.camera searched`: the pose in `configs/cameras/ENV.yaml`, "
-        "its scores in `results/camera_search/results.md`). The diagnosis that chose them, measured before any "
-        "training: `results/view_diagnosis/results.md`.",
+        "and the camera chosen before training by `python -m experiments.camera_search`: first by the least "
+        "visibility of any single axis (`--data.camera searched`), which an axis that no camera shows at 64 px "
+        "decided, then by its criterion today, the least visible direction of the axes that some view shows, over "
+        "single views and pairs of views side by side (`--data.camera chosen`); the poses are in "
+        "`configs/cameras/ENV.yaml`, their scores in `results/camera_search/results.md`. The diagnosis behind "
+        "them, measured before any training: `results/view_diagnosis/results.md`.",
         COMPARISON_VARIANTS["remedies"],
         {"random_walk": "the study's camera, random-walk actions (the claim's run)",
          "uniform_actions": "the study's camera, uniform random actions",
-         "searched_camera": "the searched camera, random-walk actions"},
+         "searched_camera": "the first searched camera, random-walk actions",
+         "chosen_camera": "the chosen camera (least visible direction), random-walk actions"},
         COMPARED),
 )
 if [c.variants for c in COMPARISONS] != list(COMPARISON_VARIANTS.values()):
