@@ -71,8 +71,11 @@ def in_memory_batches(datamodule: SequenceDataModule, count: int, seed: int = 0)
             for _ in range(count)]
 
 
-def now() -> tuple[float, float]:
-    """(wall time, this process's CPU time over all its threads), in seconds."""
+def now(device: str | torch.device = "cpu") -> tuple[float, float]:
+    """(wall time, this process's CPU time over all its threads), in seconds, after the work
+    queued on a CUDA ``device`` has finished."""
+    if torch.device(device).type == "cuda":
+        torch.cuda.synchronize(device)
     return time.perf_counter(), time.process_time()
 
 
@@ -83,46 +86,58 @@ def rates(args: argparse.Namespace, start: tuple[float, float], end: tuple[float
 
 
 def bare_rate(args: argparse.Namespace, batches: list[dict[str, torch.Tensor]], precision: str = "32-true",
-              **overrides) -> dict[str, float]:
+              device: str = "cpu", **overrides) -> dict[str, float]:
     """Images/s of the plain loop: loss, backward, Adam step on in-memory batches (of the
-    default NVAE, or with the NVAE arguments ``overrides``), in Lightning's ``precision``
-    (``"32-true"`` or ``"bf16-mixed"``: the loss under ``torch.autocast``)."""
-    model = build_model(args, **overrides).train()
+    default NVAE, or with the NVAE arguments ``overrides``) on ``device``, the batches moved there
+    first, in Lightning's ``precision`` (``"32-true"`` or ``"bf16-mixed"``: the loss under
+    ``torch.autocast``)."""
+    model = build_model(args, **overrides).to(device).train()
+    batches = [{key: value.to(device) for key, value in batch.items()} for batch in batches]
     optimizer = torch.optim.Adam(model.parameters(), lr=model.hparams.lr)
     start = None
     for step, batch in enumerate(islice(cycle(batches), args.warmup + args.timed_steps)):
         if step == args.warmup:
-            start = now()
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16-mixed"):
-            terms, weights = model.loss_terms(batch), model.loss_weights()
-            loss = sum(weights[name] * value for name, value in terms.items())
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
-    return rates(args, start, now())
+            start = now(device)
+        train_step(model, optimizer, batch, precision)
+    return rates(args, start, now(device))
+
+
+def train_step(model: NVAE, optimizer: torch.optim.Optimizer, batch: dict[str, torch.Tensor], precision: str) -> None:
+    """One step of the plain loop: the weighted loss terms (under ``torch.autocast`` on the
+    model's device for ``"bf16-mixed"``), backward, Adam."""
+    device_type = next(model.parameters()).device.type
+    with torch.autocast(device_type, dtype=torch.bfloat16, enabled=precision == "bf16-mixed"):
+        terms, weights = model.loss_terms(batch), model.loss_weights()
+        loss = sum(weights[name] * value for name, value in terms.items())
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
 
 
 class StepTimer(L.Callback):
-    """:func:`now` at the end of step ``warmup`` and at the end of the last step."""
+    """:func:`now` at the end of step ``warmup`` and at the end of the last step (after the
+    device's queued work)."""
 
     def __init__(self, warmup: int):
         self.warmup = warmup
         self.start = self.end = (0.0, 0.0)
 
     def on_train_batch_end(self, trainer: L.Trainer, *args) -> None:
-        self.end = now()
+        self.end = now(trainer.strategy.root_device)
         if trainer.global_step == self.warmup:
             self.start = self.end
 
 
-def pipeline_rate(args: argparse.Namespace, datamodule: SequenceDataModule) -> dict[str, float]:
-    """Images/s of ``Trainer.fit`` on the DataModule, with train.py's permanent callbacks."""
+def pipeline_rate(args: argparse.Namespace, datamodule: SequenceDataModule, accelerator: str = "cpu"
+                  ) -> dict[str, float]:
+    """Images/s of ``Trainer.fit`` on the DataModule, with train.py's permanent callbacks, on
+    ``accelerator`` (``"cpu"`` or ``"gpu"``)."""
     timer = StepTimer(args.warmup)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = L.Trainer(
             max_steps=args.warmup + args.timed_steps, limit_val_batches=0, logger=False, default_root_dir=tmp,
             callbacks=[NumericalGuard(), RNGState(), CollapseMonitor(), LastCheckpoint(), timer],
-            enable_progress_bar=False, enable_model_summary=False, accelerator="cpu", devices=1,
+            enable_progress_bar=False, enable_model_summary=False, accelerator=accelerator, devices=1,
             precision=args.precision,
         )
         trainer.fit(build_model(args), datamodule=datamodule)
