@@ -455,8 +455,8 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
         lines.append(f"| {k + 1} | {row['label']}{mark} | {_pose(row)} | {row['w']:.3g} | {row['min_v']:.3g} | "
                      f"{row['min_relative_v']:.3f} | {weakest(row)} | {_ambiguity(row)} | {row['framed']:.0%} |")
     if own not in rows[:rows_shown]:
-        lines.append(f"| {own.get('rank', rows.index(own) + 1)} | {own['label']} | — | {own['w']:.3g} | {own['min_v']:.3g} | "
-                     f"{own['min_relative_v']:.3f} | {weakest(own)} | {_ambiguity(own)} | {own['framed']:.0%} |")
+        lines.append(f"| {own.get('rank', rows.index(own) + 1)} | {own['label']} | — | {own['w']:.3g} | "
+                     f"{own['min_v']:.3g} | {own['min_relative_v']:.3f} | {weakest(own)} | {_ambiguity(own)} | {own['framed']:.0%} |")
     return lines + [""]
 
 
@@ -482,7 +482,7 @@ def markdown(summary: dict) -> str:
 def figure(runs: list[dict], images: list[list[np.ndarray]], path: Path) -> None:
     """Per environment a row: its own camera, then the best views checked, at the centre of the box."""
     columns = max(len(views) for views in images)
-    fig = Figure(figsize=(1.25 * columns, 1.45 * len(runs)), layout="constrained")
+    fig = Figure(figsize=(1.6 * columns, 1.7 * len(runs)), layout="constrained")
     axes = np.array(fig.subplots(len(runs), columns, squeeze=False))
     for row, run, views in zip(axes, runs, images):
         for ax in row:
@@ -491,7 +491,7 @@ def figure(runs: list[dict], images: list[list[np.ndarray]], path: Path) -> None
             shown = run["rows"][index]
             ax.imshow(image)
             mark = "chosen: " if index == run["chosen"] else ""
-            label = f"own: {run['own_camera']}" if shown["pose"] is None else shown["label"]
+            label = f"own: {run['own_camera']}" if shown["pose"] is None else shown["label"].replace(" | ", " |\n")
             ax.set_title(f"{mark}{label}\nW {shown['w']:.3g}, A {shown.get('ambiguity', float('nan')):.1g}",
                          fontsize=5)
         row[0].text(-0.1, 0.5, run["env"], transform=row[0].transAxes, rotation=90, ha="right", va="center",
