@@ -14,7 +14,7 @@ and every seed of one environment before the next (so that the table fills row b
 
 1. trains with :func:`experiments.seeds.run_seed`: ``python train.py fit --data.env ENV`` with
    the environment's settings (``configs/envs/ENV.yaml``), then the variant's arguments
-   (``configs/study_variants.yaml``: :data:`VARIANTS`, or a named variant's), then TRAIN_ARGS,
+   (``configs/study/variants.yaml``: :data:`VARIANTS`, or a named variant's), then TRAIN_ARGS,
    from an empty dataset cache.
    ``train.py`` evaluates the best checkpoint: the latent map (|r| per axis after axis matching,
    affine R², local smoothness, reconstruction gain, posterior correlation) and P control from
@@ -57,7 +57,7 @@ protocol (:mod:`experiments.protocol`): the development seeds (the default), on 
 settings were chosen, or the report seeds, on which none was, into ``results/study_report`` by
 default.
 
-The package: :mod:`~experiments.study.plan` (the variants, read from ``configs/study_variants.yaml``, and the
+The package: :mod:`~experiments.study.plan` (the variants, read from ``configs/study/variants.yaml``, and the
 runs to make), :mod:`~experiments.study.runs` (training and evaluating one run),
 :mod:`~experiments.study.verdicts` (the thresholds, the claims, their rules and the comparisons),
 :mod:`~experiments.study.report` (RESULTS.md, HEADLINE.md and the README's copy of the headline table) and

@@ -1,4 +1,4 @@
-"""What the study runs: the variants of each environment, read from ``configs/study_variants.yaml`` (the claims'
+"""What the study runs: the variants of each environment, read from ``configs/study/variants.yaml`` (the claims'
 and the comparisons' named ones), the key of a run in results.json, the runs that a command plans, in the order
 that fills the tables row by row, and where a run's study evaluations and figures are kept."""
 
@@ -10,11 +10,11 @@ from experiments.seeds import ROOT
 from nvae.errors import UserError
 
 Variant = list[str] | str  # `train.py fit` arguments, or the claim variant whose runs a named variant shares
-VARIANTS_FILE = ROOT / "configs" / "study_variants.yaml"
+VARIANTS_FILE = ROOT / "configs" / "study" / "variants.yaml"
 
 
 def read_variants(path: Path) -> tuple[dict[str, dict[str, list[str]]], dict[str, dict[str, dict[str, Variant]]]]:
-    """The variants of ``path`` (``configs/study_variants.yaml``): its ``claims`` block, and each
+    """The variants of ``path`` (``configs/study/variants.yaml``): its ``claims`` block, and each
     comparison's environments with the ``named`` block that each one names, in the file's order.
 
     Returns:

@@ -369,7 +369,7 @@ class Comparison:
         title: the table's heading.
         about: what the table compares and how, a paragraph of RESULTS.md.
         variants: ``{env: {variant: arguments}}`` in the table's order, a comparison's of
-            ``configs/study_variants.yaml``: ``train.py fit`` arguments as in :data:`VARIANTS`, or the
+            ``configs/study/variants.yaml``: ``train.py fit`` arguments as in :data:`VARIANTS`, or the
             name of the claim variant whose runs the row shares (the claim's run is the row's, and is
             not run twice).
         labels: each variant in words.
