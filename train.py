@@ -39,6 +39,7 @@ import re
 import sys
 import warnings
 from pathlib import Path
+from typing import Optional
 
 import torch
 from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
@@ -55,6 +56,7 @@ from models.precision import default_precision
 from models.resume import LastCheckpoint, RNGState, prepare_fit
 from nvae.errors import UserError, exit_on_user_error, fail, traceback_requested
 
+ROOT = Path(__file__).resolve().parent
 TRAINER_DEFAULTS = {
     "precision": default_precision(),
     "max_steps": 500,
@@ -125,11 +127,15 @@ def env_of(args: list[str]) -> str | None:
 def with_env_config(args: list[str]) -> list[str]:
     """``fit`` arguments with the environment's settings (:func:`env_config`) read first, as the
     first ``--config``, so that every option given on the command line or in another config
-    file overrides them."""
+    file overrides them; ``--env_config`` records the file (the run prints it, and its
+    ``config.yaml`` keeps it)."""
     if not args or args[0] != "fit":
         return args
     path = env_config(env_of(args[1:]))
-    return ["fit", "--config", str(path), *args[1:]] if path is not None else args
+    if path is None:
+        return args
+    shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+    return ["fit", "--config", str(path), "--env_config", str(shown), *args[1:]]
 
 
 def model_names() -> list[str]:
@@ -198,10 +204,16 @@ class TrainCLI(LightningCLI):
                             help="hidden width of the refit decoder's stem (0: a linear stem)")
         parser.add_argument("--decoder_refit_frames", type=int, default=decoder_refit.FRAMES,
                             help="random training frames the decoder refit fits (0: every training frame)")
+        parser.add_argument("--env_config", type=Optional[str], default=None,
+                            help="the environment's settings file that train.py read first (set by train.py from "
+                                 "--data.env; recorded in the run's config.yaml)")
 
     def parse_arguments(self, parser, args) -> None:
         super().parse_arguments(parser, args)
         if self.config.get("subcommand") == "fit":
+            if self.config.fit.env_config:
+                print(f"settings          {self.config.fit.env_config} (the environment's), then any other --config "
+                      "and the options given", flush=True)
             prepare_fit(self.config.fit)
             check_refit_arguments(self.config.fit)
             control_logger_axes(self.config.fit)

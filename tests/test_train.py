@@ -45,6 +45,13 @@ def test_tiny_run_writes_checkpoints_logs_and_eval(tiny_run, tmp_path):
     assert [e["final_error"] for e in control["per_episode"]] == pytest.approx(final_errors)
 
 
+def test_the_run_records_the_environment_settings_it_read_first(tiny_run):
+    """The tiny run trains the point mass: its config.yaml names configs/envs/pointmass.yaml."""
+    import yaml
+
+    assert yaml.safe_load((tiny_run / "config.yaml").read_text())["env_config"] == "configs/envs/pointmass.yaml"
+
+
 def test_the_evaluated_checkpoint_has_the_refit_decoder_and_the_resumable_one_does_not(tiny_run):
     best = next((tiny_run / "checkpoints").glob("best-*.ckpt"))
     record = torch.load(best, weights_only=True)[decoder_refit.RECORD_KEY]
@@ -216,6 +223,30 @@ def test_every_environment_has_a_settings_file():
     assert sorted(p.stem for p in ENV_CONFIGS.glob("*.yaml")) == sorted(name.replace(":", "_") for name in names)
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "configs" / "envs").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_environment_settings_file_parses_through_the_cli(path, capsys):
+    """``--print_config`` of each file's environment: every key of the file is an option (a
+    misspelt one fails the parse), and the parsed config holds the file's values."""
+    import yaml
+
+    settings = yaml.safe_load(path.read_text())
+    with pytest.raises(SystemExit) as exit_info:
+        main(["fit", "--data.env", settings["data"]["env"], "--print_config"])
+    assert exit_info.value.code in (0, None)
+    parsed = yaml.safe_load(capsys.readouterr().out)
+    assert parsed["env_config"] == str(path.relative_to(ROOT))
+
+    def found(expected: dict, config: dict, where: str) -> None:
+        for key, value in expected.items():
+            here = config["init_args"] if "init_args" in config and key not in config else config
+            if isinstance(value, dict):
+                found(value, here[key], f"{where}{key}.")
+            else:
+                assert here[key] == value, f"{path.name}: {where}{key}"
+
+    found(settings, parsed, "")
+
+
 def test_the_environment_is_found_on_the_command_line_or_in_a_config(tmp_path):
     from train import env_of, with_env_config
 
@@ -225,7 +256,8 @@ def test_the_environment_is_found_on_the_command_line_or_in_a_config(tmp_path):
     assert env_of(["--data.env", "reacher2"]) == env_of(["--data.env=reacher2"]) == "reacher2"
     assert env_of(["--config", str(config)]) == "fetch"
     assert env_of(["--config", str(config), "--data.env", "panda"]) == "panda"
-    assert with_env_config(["fit", "--data.env", "reacher2"])[:3] == ["fit", "--config", str(ROOT / "configs/envs/reacher2.yaml")]
+    applied = ["fit", "--config", str(ROOT / "configs/envs/reacher2.yaml"), "--env_config", "configs/envs/reacher2.yaml"]
+    assert with_env_config(["fit", "--data.env", "reacher2"])[:5] == applied
     assert with_env_config(["validate", "--data.env", "reacher2"]) == ["validate", "--data.env", "reacher2"]
 
 
