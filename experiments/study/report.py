@@ -252,8 +252,9 @@ def comparison_row(comparison: Comparison, env: str, variant: str, chosen: list[
 
 
 def latent_maps_path(comparison: Comparison, env: str) -> str:
-    """Where the side-by-side latent maps of one environment of a comparison are, under OUT."""
-    return f"figures/{comparison.title.lower()}-{env}_latent_maps.png"
+    """Where the side-by-side latent maps of one environment of a comparison are, under OUT (named
+    by the first word of its title: ``figures/remedies-fetch_latent_maps.png``)."""
+    return f"figures/{comparison.title.split()[0].lower()}-{env}_latent_maps.png"
 
 
 def has_named_runs(comparison: Comparison, env: str, runs: dict[str, dict]) -> bool:
