@@ -143,3 +143,31 @@ class PandaBaseElbowEnv(PandaEnv):
     state_names = action_names = ("joint1", "joint4")
     state_low, state_high = _limits(*state_names, joint1=HALF_TURN)
     fixed = _ready_except(*state_names, joint2=0.0)
+
+
+class PandaMarkerEnv(PandaEnv):
+    """The 7-joint Panda with a red ball on a short arm beside its flange, ``marker["offset"]``
+    metres from the flange axis along the hand's x (across the palm), of radius
+    ``marker["size"]``: joint 7 turns the hand about that axis, which the palm alone, narrow and
+    symmetric under a half turn, barely shows at 64 px; the ball moves on a circle as q7 turns.
+    It changes the robot's look, so it is not the study's Panda: train on it with
+    ``--data.env data_gen.panda:PandaMarkerEnv`` (and ``--config configs/envs/panda.yaml``);
+    ``python -m experiments.flange_marker`` measures what a marker of each size shows; the
+    default is the smallest it measured that shows joint 7 at the camera search's bar."""
+
+    marker = {"size": 0.1, "offset": 0.3, "rgba": (0.9, 0.1, 0.1, 1.0)}
+
+    @classmethod
+    def _mjcf(cls) -> str:
+        spec = mujoco.MjSpec.from_string(super()._mjcf())
+        hand = spec.body("hand")
+        arm = hand.add_geom()
+        arm.name, arm.type = "marker_arm", mujoco.mjtGeom.mjGEOM_CAPSULE
+        arm.fromto = [0.0, 0.0, 0.03, cls.marker["offset"], 0.0, 0.03]
+        arm.size = [0.01, 0.0, 0.0]
+        arm.rgba = [0.15, 0.15, 0.15, 1.0]
+        ball = hand.add_geom()
+        ball.name, ball.type = "marker", mujoco.mjtGeom.mjGEOM_SPHERE
+        ball.pos, ball.size = [cls.marker["offset"], 0.0, 0.03], [cls.marker["size"], 0.0, 0.0]
+        ball.rgba = list(cls.marker["rgba"])
+        return spec.to_xml()

@@ -64,9 +64,17 @@ named:
     uniform_actions: [--data.actions, uniform]
     searched_camera: [--data.camera, searched]
     chosen_camera: [--data.camera, chosen]
+  # The same on the 7-joint Panda, and its flange with a marker that shows joint 7 (its size:
+  # experiments.flange_marker); the Panda's settings are read first, then the marked robot replaces it.
+  remedies_panda:
+    random_walk: default
+    uniform_actions: [--data.actions, uniform]
+    searched_camera: [--data.camera, searched]
+    chosen_camera: [--data.camera, chosen]
+    flange_marker: [--config, configs/envs/panda.yaml, --data.env, "data_gen.panda:PandaMarkerEnv"]
 
 # The named block of each environment of each comparison, in the comparisons' and the tables' order.
 comparisons:
   baselines: {pointmass: baselines_pointmass, reacher2: baselines_reacher2}
   posteriors: {reacher3: posteriors, panda_base3: posteriors, panda: posteriors}
-  remedies: {fetch: remedies, panda_base3: remedies, panda: remedies}
+  remedies: {fetch: remedies, panda_base3: remedies, panda: remedies_panda}
