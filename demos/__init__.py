@@ -8,7 +8,8 @@ fitted by dynamic programming over segments), :mod:`demos.goals` (identification
 pixels and its scores, ``python -m demos.goals``), :mod:`demos.dmp` (discrete and rhythmic DMPs,
 batched over latent axes), :mod:`demos.primitives` (DMPs of latent trajectories changed and
 executed from pixels, ``python -m demos.primitives``), :mod:`demos.figures`, :mod:`demos.measure`
-and :mod:`demos.measure_primitives` (the measured runs behind ``results/demos/``).
+and :mod:`demos.measure_primitives` (the measured runs behind ``results/demos/``);
+:mod:`demos.cli` holds what the three CLIs share (the checkpoint and the demonstrations it can read).
 
 Layer: above ``benchmarks`` and ``eval`` (it reads checkpoints through ``eval.common`` and
 describes the machine with ``benchmarks.machine``), below ``experiments``.

@@ -32,22 +32,19 @@ import torch
 from torch import Tensor, nn
 
 from controllers.episode import run_episode
-from controllers.latent import PAPER_GAINS, latent_width_of_frames
+from controllers.latent import PAPER_GAINS
 from controllers.laws import PIDController
 from controllers.oracle import make_oracle
 from data_gen.mujoco_env import MujocoEnv
+from demos.cli import open_demonstrations
 from demos.experts import ViaPointExpert
-from demos.record import check_compatible, read_demonstrations
-from demos.segmentation import MIN_SUPPORT, SwitchingFit, fit_switching_p
+from demos.segmentation import SwitchingFit, fit_switching_p
 from eval.common import (
     base_parser,
-    load_for_cli,
     positive_float,
     positive_int,
-    require_env,
     save_figure,
     to_jsonable,
-    validation_episodes,
     writable_dir,
     write_json,
 )
@@ -119,15 +116,12 @@ def demonstration_goals(truth: dict) -> np.ndarray:
     return np.asarray(truth["goals"], dtype=np.float32)
 
 
-def check_demonstrations(meta: dict, truth: dict, model: nn.Module, env: MujocoEnv, data_hparams: dict,
-                         path: Path) -> None:
-    """Refuse demonstrations that the checkpoint cannot read (:func:`demos.record.check_compatible`)
-    or that have no discrete goals.
+def check_goals(truth: dict, path: Path) -> None:
+    """Refuse demonstrations without discrete goals.
 
     Raises:
-        UserError: one line naming what differs.
+        UserError: one line naming the kind.
     """
-    check_compatible(meta, model, env, data_hparams, path)
     if truth.get("kind") != "goals":
         raise UserError(f"{path} holds {truth.get('kind')!r} demonstrations; goal identification needs discrete "
                         "ones (python -m demos.record --kind goals)")
@@ -280,13 +274,8 @@ def main(argv: list[str] | None = None) -> dict:
     add("--limit", type=positive_int, default=None, help="only the first N demonstrations")
     add("--no-oracle", dest="oracle", action="store_false", help="skip the expert's run on the true goals")
     args = parser.parse_args(argv)
-    if args.out.exists() and any(args.out.iterdir()):
-        raise UserError(f"{args.out} exists and is not empty; choose another --out")
-    model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
-    env = require_env(env, "demos.goals", args.checkpoint, data_hparams)
-    data, meta, truth = read_demonstrations(args.demos)
-    check_demonstrations(meta, truth, model, env, data_hparams, args.demos)
-    width = latent_width_of_frames(model, validation_episodes(env, data_hparams).pixels.flatten(0, 1).numpy())
+    opened = open_demonstrations(args, "demos.goals", check_goals)
+    model, env, data, truth, width = opened.model, opened.env, opened.data, opened.truth, opened.width
     metrics = run_goals(model, env, data, truth, width, goals=args.goals, threshold=args.threshold, kp=args.kp,
                         horizon_per_goal=args.horizon_per_goal, tolerance=args.tolerance, seed=args.seed,
                         limit=args.limit, oracle=args.oracle)

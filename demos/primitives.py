@@ -39,24 +39,21 @@ import torch
 from torch import Tensor, nn
 
 from controllers.episode import run_episode
-from controllers.latent import PAPER_GAINS, LatentTracker, latent_width_of_frames
+from controllers.latent import PAPER_GAINS, LatentTracker
 from controllers.laws import PIDController
 from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
+from demos.cli import open_demonstrations
 from demos.dmp import DiscreteDMP, RhythmicDMP, fit_discrete_dmp, fit_rhythmic_dmp, normalised_mse
 from demos.experts import CURVES
-from demos.record import check_compatible, read_demonstrations
 from eval.common import (
     base_parser,
-    load_for_cli,
     non_negative_float,
     positive_float,
     positive_int,
-    require_env,
     save_figure,
     save_gif,
     to_jsonable,
-    validation_episodes,
     writable_dir,
     write_json,
 )
@@ -301,13 +298,8 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     if args.settle < 0:
         raise UserError(f"--settle must be non-negative, got {args.settle}")
-    if args.out.exists() and any(args.out.iterdir()):
-        raise UserError(f"{args.out} exists and is not empty; choose another --out")
-    model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
-    env = require_env(env, "demos.primitives", args.checkpoint, data_hparams)
-    data, meta, truth = read_demonstrations(args.demos)
-    check_compatible(meta, model, env, data_hparams, args.demos)
-    width = latent_width_of_frames(model, validation_episodes(env, data_hparams).pixels.flatten(0, 1).numpy())
+    opened = open_demonstrations(args, "demos.primitives")
+    model, env, data, truth, width = opened.model, opened.env, opened.data, opened.truth, opened.width
     metrics = run_primitives(model, env, data, truth, width, kp=args.kp, kd=args.kd, tolerance=args.tolerance,
                              settle=args.settle, amplitude=args.amplitude, tempo=args.tempo, seed=args.seed,
                              limit=args.limit)

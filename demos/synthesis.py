@@ -33,23 +33,20 @@ from dtaidistance import dtw_ndim
 from torch import Tensor, nn
 
 from controllers.episode import run_episode
-from controllers.latent import PAPER_GAINS, LatentPID, LatentTracker, latent_width_of_frames
+from controllers.latent import PAPER_GAINS, LatentPID, LatentTracker
 from controllers.laws import PIDController
 from controllers.oracle import make_oracle
 from data_gen.mujoco_env import MujocoEnv
+from demos.cli import open_demonstrations
 from demos.experts import CurveTracker, sample_arc
 from demos.harmonics import MotionHarmonics, fit_harmonics
-from demos.record import check_compatible, read_demonstrations
 from eval.common import (
     base_parser,
-    load_for_cli,
     non_negative_float,
     positive_float,
     positive_int,
-    require_env,
     save_figure,
     to_jsonable,
-    validation_episodes,
     writable_dir,
     write_json,
 )
@@ -178,6 +175,17 @@ def summary_line(metrics: dict) -> str:
             f"on {s['closer_to_expert_rate']:.0%}")
 
 
+def check_arcs(truth: dict, path: Path) -> None:
+    """Refuse demonstrations that are not arcs.
+
+    Raises:
+        UserError: one line naming the kind.
+    """
+    if truth.get("kind") != "arc":
+        raise UserError(f"{path} holds {truth.get('kind')!r} demonstrations; motion harmonics need reaches of one "
+                        "shape between different starts and goals (python -m demos.record --kind arc)")
+
+
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = base_parser("python -m demos.synthesis", "Fit motion harmonics to arc demonstrations, synthesise new "
@@ -192,16 +200,8 @@ def main(argv: list[str] | None = None) -> dict:
         help=f"goal radius, fraction of the state box's largest side (default: {TOLERANCE})")
     add("--seed", type=int, default=0, help="seed of the new pairs (default: 0)")
     args = parser.parse_args(argv)
-    if args.out.exists() and any(args.out.iterdir()):
-        raise UserError(f"{args.out} exists and is not empty; choose another --out")
-    model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
-    env = require_env(env, "demos.synthesis", args.checkpoint, data_hparams)
-    data, meta, truth = read_demonstrations(args.demos)
-    check_compatible(meta, model, env, data_hparams, args.demos)
-    if truth.get("kind") != "arc":
-        raise UserError(f"{args.demos} holds {truth.get('kind')!r} demonstrations; motion harmonics need reaches of "
-                        "one shape between different starts and goals (python -m demos.record --kind arc)")
-    width = latent_width_of_frames(model, validation_episodes(env, data_hparams).pixels.flatten(0, 1).numpy())
+    opened = open_demonstrations(args, "demos.synthesis", check_arcs)
+    model, env, data, truth, width = opened.model, opened.env, opened.data, opened.truth, opened.width
     metrics = run_synthesis(model, env, data, truth, width, pairs=args.pairs, kp=args.kp, kd=args.kd,
                             tolerance=args.tolerance, seed=args.seed)
     runs, harmonics, latents = metrics.pop("_runs"), metrics.pop("_harmonics"), metrics.pop("_latents")
