@@ -29,6 +29,17 @@ class Opened:
     width: Tensor  # (D,) latent widths w_x of the checkpoint's validation frames
 
 
+def require_kind(kind: str, needs: str) -> Callable[[dict, Path], None]:
+    """A ``check_kind`` for :func:`open_demonstrations` that refuses demonstrations of any kind
+    but ``kind``, saying what the method ``needs`` (``"goal identification needs discrete
+    ones"``) and how to record them."""
+    def check(truth: dict, path: Path) -> None:
+        if truth.get("kind") != kind:
+            raise UserError(f"{path} holds {truth.get('kind')!r} demonstrations; {needs} "
+                            f"(python -m demos.record --kind {kind})")
+    return check
+
+
 def open_demonstrations(args: argparse.Namespace, program: str,
                         check_kind: Callable[[dict, Path], None] | None = None) -> Opened:
     """The checkpoint ``args.checkpoint`` (on ``args.device``, robot ``args.env``), the

@@ -36,7 +36,7 @@ from controllers.latent import PAPER_GAINS
 from controllers.laws import PIDController
 from controllers.oracle import make_oracle
 from data_gen.mujoco_env import MujocoEnv
-from demos.cli import open_demonstrations
+from demos.cli import open_demonstrations, require_kind
 from demos.experts import ViaPointExpert
 from demos.segmentation import SwitchingFit, fit_switching_p
 from eval.common import (
@@ -114,17 +114,6 @@ def visits_in_order(states: np.ndarray, goals: np.ndarray, radius: float) -> dic
 def demonstration_goals(truth: dict) -> np.ndarray:
     """``(K, S)`` the goals of one demonstration's sidecar entry (for scoring only)."""
     return np.asarray(truth["goals"], dtype=np.float32)
-
-
-def check_goals(truth: dict, path: Path) -> None:
-    """Refuse demonstrations without discrete goals.
-
-    Raises:
-        UserError: one line naming the kind.
-    """
-    if truth.get("kind") != "goals":
-        raise UserError(f"{path} holds {truth.get('kind')!r} demonstrations; goal identification needs discrete "
-                        "ones (python -m demos.record --kind goals)")
 
 
 def identify(model: nn.Module, pixels: np.ndarray, actions: np.ndarray, goals: int, u_max: float = 1.0
@@ -274,7 +263,7 @@ def main(argv: list[str] | None = None) -> dict:
     add("--limit", type=positive_int, default=None, help="only the first N demonstrations")
     add("--no-oracle", dest="oracle", action="store_false", help="skip the expert's run on the true goals")
     args = parser.parse_args(argv)
-    opened = open_demonstrations(args, "demos.goals", check_goals)
+    opened = open_demonstrations(args, "demos.goals", require_kind("goals", "goal identification needs discrete ones"))
     model, env, data, truth, width = opened.model, opened.env, opened.data, opened.truth, opened.width
     metrics = run_goals(model, env, data, truth, width, goals=args.goals, threshold=args.threshold, kp=args.kp,
                         horizon_per_goal=args.horizon_per_goal, tolerance=args.tolerance, seed=args.seed,

@@ -148,7 +148,8 @@ def table(results: dict) -> list[str]:
               "steps. DTW: distance of the true-state path to the expert's own arc for the pair, and to the nearest "
               "demonstration (`demos.synthesis`). Cells: medians over the pairs.", "",
               "| run | demos | harmonics | pairs | constraint error, max (latent widths) | "
-              "goal reached: harmonics / P | DTW to the expert: harmonics / P | DTW to the nearest demo: harmonics / P | harmonics closer |",
+              "goal reached: harmonics / P | DTW to the expert: harmonics / P | "
+              "DTW to the nearest demo: harmonics / P | harmonics closer |",
               "|---|---|---|---|---|---|---|---|---|"]
     for key, run in harmonics.items():
         s = run["summary"]

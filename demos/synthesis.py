@@ -37,7 +37,7 @@ from controllers.latent import PAPER_GAINS, LatentPID, LatentTracker
 from controllers.laws import PIDController
 from controllers.oracle import make_oracle
 from data_gen.mujoco_env import MujocoEnv
-from demos.cli import open_demonstrations
+from demos.cli import open_demonstrations, require_kind
 from demos.experts import CurveTracker, sample_arc
 from demos.harmonics import MotionHarmonics, fit_harmonics
 from eval.common import (
@@ -175,17 +175,6 @@ def summary_line(metrics: dict) -> str:
             f"on {s['closer_to_expert_rate']:.0%}")
 
 
-def check_arcs(truth: dict, path: Path) -> None:
-    """Refuse demonstrations that are not arcs.
-
-    Raises:
-        UserError: one line naming the kind.
-    """
-    if truth.get("kind") != "arc":
-        raise UserError(f"{path} holds {truth.get('kind')!r} demonstrations; motion harmonics need reaches of one "
-                        "shape between different starts and goals (python -m demos.record --kind arc)")
-
-
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = base_parser("python -m demos.synthesis", "Fit motion harmonics to arc demonstrations, synthesise new "
@@ -200,7 +189,8 @@ def main(argv: list[str] | None = None) -> dict:
         help=f"goal radius, fraction of the state box's largest side (default: {TOLERANCE})")
     add("--seed", type=int, default=0, help="seed of the new pairs (default: 0)")
     args = parser.parse_args(argv)
-    opened = open_demonstrations(args, "demos.synthesis", check_arcs)
+    opened = open_demonstrations(args, "demos.synthesis", require_kind(
+        "arc", "motion harmonics need reaches of one shape between different starts and goals"))
     model, env, data, truth, width = opened.model, opened.env, opened.data, opened.truth, opened.width
     metrics = run_synthesis(model, env, data, truth, width, pairs=args.pairs, kp=args.kp, kd=args.kd,
                             tolerance=args.tolerance, seed=args.seed)
