@@ -159,6 +159,8 @@ def other_dt(demos, out):
     ("dt", "was recorded at dt = 0.25 s, the checkpoint's model steps 0.5 s"),
     ("short", "demonstration 0: the demonstration has 4 actions, shorter than 3 goals need"),
     ("K", ": 36 goals are more than the demonstration's 75 actions can support"),
+    ("kind", "holds 'circle' demonstrations; goal identification needs discrete ones (python -m demos.record "
+             "--kind goals)"),
 ])
 def test_bad_demonstrations_and_k_give_one_line_and_write_nothing(case, message, demos_16px, untrained_checkpoint,
                                                                   tmp_path, capsys):
@@ -171,6 +173,9 @@ def test_bad_demonstrations_and_k_give_one_line_and_write_nothing(case, message,
                                       out=tmp_path / "big")
     elif case == "dt":
         demos = other_dt(demos_16px, tmp_path / "dt")
+    elif case == "kind":
+        demos = record_demonstrations("pointmass", "circle", demos=1, steps=8, seed=0, image_size=16,
+                                      out=tmp_path / "circle")
     elif case == "short":
         demos = record_demonstrations("pointmass", "goals", demos=1, steps=4, seed=0, goals=1, image_size=16,
                                       out=tmp_path / "short")
