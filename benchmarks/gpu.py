@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> dict:
         parser.error(f"--device {args.device}: torch {torch.__version__} sees no CUDA device here "
                      "(a CPU build, or no GPU); --device cpu checks the script itself")
     started = time.perf_counter()
-    datamodule = prepared_datamodule(argparse.Namespace(**{**vars(args), "num_workers": args.num_workers}))
+    datamodule = prepared_datamodule(args)
     batches = in_memory_batches(datamodule, count=16)
     precisions = device_precisions(args.device)
     rates = {precision: bare_rate(args, batches, precision, args.device)["wall"] for precision in precisions}
