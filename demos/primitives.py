@@ -109,7 +109,7 @@ def fit_primitive(latents: Tensor, dt: float, rhythmic: bool) -> DiscreteDMP | R
 def run_discrete(model: nn.Module, env: MujocoEnv, dmp: DiscreteDMP, latents: Tensor, states: np.ndarray,
                  width: Tensor, goal_state: np.ndarray, *, kp: float, kd: float, tolerance_m: float, settle: int,
                  amplitude: float, tempo: float) -> tuple[dict, dict]:
-    """One via-point demonstration's primitive: reproduced, sent to ``goal_state``, at
+    """One discrete (via-point or arc) demonstration's primitive: reproduced, sent to ``goal_state``, at
     ``amplitude`` and at ``tempo``. Returns ``(row, runs)``: the scores and what the figures draw."""
     start = states[0]
     path, _ = dmp.rollout()
