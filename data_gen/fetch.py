@@ -61,13 +61,18 @@ class FetchEnv(MujocoEnv):
         seed: int | None = None,
         device: str | torch.device = "cpu",
     ) -> None:
-        super().__init__(XML_PATH, image_size=image_size, camera="front",
+        super().__init__(xml=self._mjcf(), image_size=image_size, camera="front",
                          frame_skip=frame_skip, seed=seed, device=device)
         model = self._model
         self._grip = model.site("grip").id
-        self._qpos_adr = {name: model.jnt_qposadr[model.joint(name).id]
-                          for name in ("yaw", "shoulder", "elbow", "wrist", "left_finger",
-                                       "right_finger")}
+        joints = ("yaw", "shoulder", "elbow", "wrist", "left_finger", "right_finger")
+        self._qpos_adr = {name: model.jnt_qposadr[model.joint(name).id] for name in joints
+                          if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) >= 0}
+
+    @classmethod
+    def _mjcf(cls) -> str:
+        """The MJCF model: ``fetch.xml``."""
+        return XML_PATH.read_text()
 
     def read_state(self, data: mujoco.MjData) -> np.ndarray:
         """Site "grip" position (x, y, z) and finger opening, float64 (4,)."""
@@ -82,9 +87,9 @@ class FetchEnv(MujocoEnv):
         cos_elbow = (reach ** 2 + height ** 2 - 2 * LINK ** 2) / (2 * LINK ** 2)
         elbow = -np.arccos(np.clip(cos_elbow, -1.0, 1.0))  # negative: elbow up
         shoulder = np.arctan2(height, reach) + np.arctan2(-np.sin(elbow), 1 + np.cos(elbow))
-        angles = {"yaw": yaw, "shoulder": shoulder, "elbow": elbow,
-                  "wrist": -(shoulder + elbow), "left_finger": state[3] / 2,
-                  "right_finger": state[3] / 2}
+        angles = {"yaw": yaw, "shoulder": shoulder, "elbow": elbow, "wrist": -(shoulder + elbow)}
+        if len(state) > 3:  # the opening, where the gripper moves
+            angles.update(left_finger=state[3] / 2, right_finger=state[3] / 2)
         for name, angle in angles.items():
             data.qpos[self._qpos_adr[name]] = angle
         data.qvel[:] = 0.0
@@ -93,6 +98,31 @@ class FetchEnv(MujocoEnv):
         """Hold ``action``, scaled down near the faces of the state box, for ``frame_skip``
         physics steps (the fingers' soft joint limits alone would let them press 1 cm in)."""
         room = (np.stack([self.state_low, self.state_high]) - self.read_state(self._data))
-        room /= SPEED * self.dt  # the actions that would reach each face in one step
+        room /= SPEED[:len(self.action_names)] * self.dt  # the actions that would reach each face in one step
         self._data.ctrl[:] = np.clip(action, room[0], room[1])  # MuJoCo clamps to [-1, 1]
         mujoco.mj_step(self._model, self._data, nstep=self._frame_skip)
+
+
+class FetchReachEnv(FetchEnv):
+    """fetch with its gripper held closed: state and actions (x, y, z) only, the same arm, camera,
+    workspace and servos. The opening is the axis that no camera tried shows at 64 px
+    (``results/camera_search``), so this is fetch's reaching task alone: P control on x, y, z."""
+
+    state_names = ("x", "y", "z")
+    action_names = ("x", "y", "z")
+    state_low = FetchEnv.state_low[:3]
+    state_high = FetchEnv.state_high[:3]
+
+    @classmethod
+    def _mjcf(cls) -> str:
+        """``fetch.xml`` without the gripper's actuator and with the finger joints welded shut."""
+        spec = mujoco.MjSpec.from_file(str(XML_PATH))
+        spec.delete(spec.actuator("grip"))
+        spec.delete(spec.equality("fingers"))
+        for name in ("left_finger", "right_finger"):
+            spec.delete(spec.joint(name))
+        return spec.to_xml()
+
+    def read_state(self, data: mujoco.MjData) -> np.ndarray:
+        """Site "grip" position (x, y, z), float64 (3,)."""
+        return data.site_xpos[self._grip].copy()

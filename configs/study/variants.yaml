@@ -64,6 +64,14 @@ named:
     uniform_actions: [--data.actions, uniform]
     searched_camera: [--data.camera, searched]
     chosen_camera: [--data.camera, chosen]
+  # The same on fetch, and fetch with its gripper held closed (data_gen.fetch.FetchReachEnv: the opening is the
+  # axis no camera tried shows at 64 px), its reaching task alone, from the study's camera.
+  remedies_fetch:
+    random_walk: default
+    uniform_actions: [--data.actions, uniform]
+    searched_camera: [--data.camera, searched]
+    chosen_camera: [--data.camera, chosen]
+    reach_only: [--config, configs/envs/fetch.yaml, --data.env, "data_gen.fetch:FetchReachEnv"]
   # The same on the 7-joint Panda, and its flange with a marker that shows joint 7 (its size:
   # experiments.flange_marker); the Panda's settings are read first, then the marked robot replaces it.
   remedies_panda:
@@ -77,4 +85,4 @@ named:
 comparisons:
   baselines: {pointmass: baselines_pointmass, reacher2: baselines_reacher2}
   posteriors: {reacher3: posteriors, panda_base3: posteriors, panda: posteriors}
-  remedies: {fetch: remedies, panda_base3: remedies, panda: remedies_panda}
+  remedies: {fetch: remedies_fetch, panda_base3: remedies, panda: remedies_panda}

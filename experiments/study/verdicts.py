@@ -440,14 +440,16 @@ COMPARISONS = (
         "decided, then by its criterion today, the least visible direction of the axes that some view shows, over "
         "single views and pairs of views side by side (`--data.camera chosen`); the poses are in "
         "`configs/cameras/ENV.yaml`, their scores in `results/camera_search/results.md`; and, on the Panda, a "
-        "red ball on an arm beside its flange, large enough to show joint 7 (`results/flange_marker/results.md`). "
+        "red ball on an arm beside its flange, large enough to show joint 7 (`results/flange_marker/results.md`), "
+        "and on fetch its gripper held closed, which leaves the reaching task on the axes a camera shows. "
         "The diagnosis behind them, measured before any training: `results/view_diagnosis/results.md`.",
         COMPARISON_VARIANTS["remedies"],
         {"random_walk": "the study's camera, random-walk actions (the claim's run)",
          "uniform_actions": "the study's camera, uniform random actions",
          "searched_camera": "the first searched camera, random-walk actions",
          "chosen_camera": "the chosen camera (least visible direction), random-walk actions",
-         "flange_marker": "a red ball beside the flange (it changes the robot's look), the study's camera"},
+         "flange_marker": "a red ball beside the flange (it changes the robot's look), the study's camera",
+         "reach_only": "the gripper held closed: x, y, z only, the study's camera"},
         COMPARED),
 )
 if [c.variants for c in COMPARISONS] != list(COMPARISON_VARIANTS.values()):
