@@ -317,22 +317,30 @@ def image_rows_figure(rows: dict[str, np.ndarray], title: str = "") -> Figure:
     return fig
 
 
-def side_by_side_figure(images: dict[str, np.ndarray], title: str = "", width: float = 4.0) -> Figure:
-    """Images side by side, one panel each, titled with its key (e.g. the latent map of each model).
+def side_by_side_figure(images: dict[str, np.ndarray], title: str = "", width: float = 4.0,
+                        columns: int | None = None) -> Figure:
+    """Images side by side, one panel each, titled with its key (e.g. the latent map of each model),
+    in rows of ``columns`` panels (default: one row).
 
     Arguments:
         images: name → uint8 image ``(H, W, 3)`` or ``(H, W, 4)``; sizes may differ.
         title: figure title.
         width: inches per panel.
+        columns: panels per row (None: all in one row).
 
     Returns:
         The figure.
     """
     aspect = max(image.shape[0] / image.shape[1] for image in images.values())
-    fig, axes = _figure(len(images), width=width, height=width * aspect + 0.5)
+    columns = len(images) if columns is None else max(1, min(columns, len(images)))
+    rows = -(-len(images) // columns)
+    fig = Figure(figsize=(width * columns, (width * aspect + 0.5) * rows), layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = np.atleast_1d(fig.subplots(rows, columns, squeeze=False).ravel())
+    for ax in axes:
+        ax.set_axis_off()
     for ax, (name, image) in zip(axes, images.items()):
         ax.imshow(image)
-        ax.set_axis_off()
         ax.set_title(name, fontsize=10)
     if title:
         fig.suptitle(title, fontsize=11)

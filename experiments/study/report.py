@@ -265,7 +265,7 @@ def has_named_runs(comparison: Comparison, env: str, runs: dict[str, dict]) -> b
 
 
 def latent_maps_figure(comparison: Comparison, env: str, runs: dict[str, dict], out: Path) -> Path | None:
-    """One latent map per row of a comparison side by side, each of its lowest seed (the saved
+    """One latent map per row of a comparison, two to a row, each of its lowest seed (the saved
     ``latent_map.png`` of the run, from ``OUT/figures``), into :func:`latent_maps_path`; None
     (and no file) where no row has one."""
     images, source = {}, "latent_map/latent_map.png"
@@ -277,7 +277,7 @@ def latent_maps_figure(comparison: Comparison, env: str, runs: dict[str, dict], 
     if not images:
         return None
     path = out / latent_maps_path(comparison, env)
-    save_figure(side_by_side_figure(images, f"{env}: latent map of each model"), path)
+    save_figure(side_by_side_figure(images, f"{env}: latent map of each model", width=6.0, columns=2), path)
     return path
 
 
