@@ -40,6 +40,7 @@ import torch
 
 from benchmarks.machine import machine, write_results
 from benchmarks.training import (
+    add_workload_arguments,
     bare_rate,
     build_model,
     images,
@@ -107,13 +108,7 @@ def end_to_end(args: argparse.Namespace, precision: str) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--device", default="cuda", help="cuda, cuda:N, or cpu to check the script itself")
-    parser.add_argument("--env", default="pointmass")
-    parser.add_argument("--episodes", type=int, default=200)
-    parser.add_argument("--steps", type=int, default=30, help="actions per recorded episode")
-    parser.add_argument("--image-size", type=int, default=64)
-    parser.add_argument("--seq-len", type=int, default=10)
-    parser.add_argument("--batch-size", type=int, default=32)
-    parser.add_argument("--num-workers", type=int, default=4, help="DataLoader workers of the loader check")
+    add_workload_arguments(parser, num_workers=4)
     parser.add_argument("--warmup", type=int, default=10)
     parser.add_argument("--timed-steps", type=int, default=100)
     parser.add_argument("--cpu-steps", type=int, default=10, help="timed steps of the CPU's rate")

@@ -160,17 +160,24 @@ def images(args: argparse.Namespace) -> int:
     return args.batch_size * (args.seq_len + 1)
 
 
-def parse_args(argv: list[str] | None, timed_steps: int = 100, repeats: int = 5) -> argparse.Namespace:
-    """The benchmark's options (shared by :mod:`benchmarks.step_variants`, with its own defaults
-    of ``--timed-steps`` and ``--repeats``)."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_workload_arguments(parser: argparse.ArgumentParser, num_workers: int = 0) -> None:
+    """The options of what a timed step trains on: the dataset (``--env``, ``--episodes``,
+    ``--steps``, ``--image-size``) and the batch (``--seq-len``, ``--batch-size``, ``--num-workers``),
+    shared by the training benchmarks and :mod:`benchmarks.gpu`."""
     parser.add_argument("--env", default="pointmass")
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--steps", type=int, default=30, help="actions per recorded episode")
     parser.add_argument("--image-size", type=int, default=64)
     parser.add_argument("--seq-len", type=int, default=10)
     parser.add_argument("--batch-size", type=int, default=32)
-    parser.add_argument("--num-workers", type=int, default=0, help="DataLoader workers of the pipeline")
+    parser.add_argument("--num-workers", type=int, default=num_workers, help="DataLoader workers of the pipeline")
+
+
+def parse_args(argv: list[str] | None, timed_steps: int = 100, repeats: int = 5) -> argparse.Namespace:
+    """The benchmark's options (shared by :mod:`benchmarks.step_variants`, with its own defaults
+    of ``--timed-steps`` and ``--repeats``)."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_workload_arguments(parser)
     parser.add_argument("--precision", choices=["32-true", "bf16-mixed"], default=default_precision(),
                         help="Lightning precision of the default loop and the pipeline (default: train.py's)")
     parser.add_argument("--warmup", type=int, default=10)
