@@ -189,7 +189,8 @@ class MujocoEnv(EnvBase):
 
         Arguments:
             camera: the name of a camera of the MJCF model or of one of ``poses``, or a free
-                camera's pose or a pair of views itself (unnamed; a pair's views are names).
+                camera's pose or a pair of views itself (unnamed; a pair's views are names, resolved
+                against ``poses``, or poses).
             poses: named free cameras and pairs of views (``data_gen.cameras.load_cameras``),
                 none by default.
             source: where ``poses`` come from, for the error message.
@@ -237,26 +238,21 @@ class MujocoEnv(EnvBase):
         """
         if self._views:
             raise ValueError(f"camera {self._camera!r} is a pair of views, which has no single camera frame")
-        if self._camera_pose is not None:
-            return (*self._camera_pose.frame(), float(self._model.vis.global_.fovy))
-        camera = self._model.camera(self._camera).id
-        return (data.cam_xpos[camera].copy(), data.cam_xmat[camera].reshape(3, 3).copy(),
-                float(self._model.cam_fovy[camera]))
+        return self._frame_of(self._camera if self._camera_pose is None else self._camera_pose, data)
 
     def view_frames(self, data: mujoco.MjData) -> list[tuple[np.ndarray, np.ndarray, float]]:
         """:meth:`camera_frame` of each view: one for a single camera, two for a pair of views
         (each of which sees the whole image size before its columns are halved)."""
-        if not self._views:
-            return [self.camera_frame(data)]
-        frames = []
-        for view in self._views:
-            if isinstance(view, CameraPose):
-                frames.append((*view.frame(), float(self._model.vis.global_.fovy)))
-            else:
-                camera = self._model.camera(view).id
-                frames.append((data.cam_xpos[camera].copy(), data.cam_xmat[camera].reshape(3, 3).copy(),
-                               float(self._model.cam_fovy[camera])))
-        return frames
+        return [self._frame_of(view, data) for view in self._views] if self._views else [self.camera_frame(data)]
+
+    def _frame_of(self, view: str | CameraPose, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, float]:
+        """Position, orientation and vertical field of view of one camera (an MJCF camera's name
+        or a free camera's pose) at ``data``."""
+        if isinstance(view, CameraPose):
+            return (*view.frame(), float(self._model.vis.global_.fovy))
+        camera = self._model.camera(view).id
+        return (data.cam_xpos[camera].copy(), data.cam_xmat[camera].reshape(3, 3).copy(),
+                float(self._model.cam_fovy[camera]))
 
     def sample_state(self, rng: np.random.Generator | None = None) -> np.ndarray:
         """A state drawn uniformly from the box [state_low, state_high].
