@@ -277,7 +277,7 @@ def latent_maps_figure(comparison: Comparison, env: str, runs: dict[str, dict], 
     if not images:
         return None
     path = out / latent_maps_path(comparison, env)
-    save_figure(side_by_side_figure(images, f"{env}: latent map of each model", width=6.0, columns=2), path)
+    save_figure(side_by_side_figure(images, f"{env}: latent map of each model", width=4.5, columns=2), path)
     return path
 
 
