@@ -22,9 +22,7 @@ class Opened:
 
     model: nn.Module
     env: MujocoEnv
-    data_hparams: dict
     data: dict  # load_dataset's TensorDict: pixels, state, action per demonstration
-    meta: dict
     truth: dict  # the sidecar, for scoring only
     width: Tensor  # (D,) latent widths w_x of the checkpoint's validation frames
 
@@ -66,4 +64,4 @@ def open_demonstrations(args: argparse.Namespace, program: str,
     if check_kind is not None:
         check_kind(truth, args.demos)
     width = latent_width_of_frames(model, validation_episodes(env, data_hparams).pixels.flatten(0, 1).numpy())
-    return Opened(model, env, data_hparams, data, meta, truth, width)
+    return Opened(model, env, data, truth, width)
