@@ -8,15 +8,17 @@ RUN_DIR is a run directory of ``python train.py fit`` (``.../nvae/version_N``); 
 checkpoint (the one ``train.py`` evaluated, with the refit decoder) is used. Records ``--demos``
 demonstrations of ``--goals`` via-points (``demos.record``, the default expert) into
 ``OUT/cache-demos-.../`` (reused when there; not committed), runs :func:`demos.goals.run_goals`
-on every one of them, writes its ``metrics.json`` and ``goals.png`` to ``OUT/goals/`` and then
-``OUT/results.json`` and ``OUT/results.md``: the machine, the training precision and seed (from
-the run's ``config.yaml``), the run's wall time (from the times of its files: ``config.yaml``,
-written when fit starts, to the newest file of the run), the time of each step here, and the
-scores against the issue's target (every goal visited in order on at least 90% of the
-demonstrations).
+on every one of them and writes its ``metrics.json`` and ``goals.png`` to ``OUT/ENV-seedS/goals/``.
+``OUT/results.json`` keeps one entry per trained run (a measured one is not redone): the machine,
+the training precision, seeds and split of the held-out protocol (from the run's ``config.yaml``),
+the run's wall time (from the times of its files: ``config.yaml``, written when fit starts, to the
+newest file of the run), the time of each step here, and the scores against the issue's target
+(every goal visited in order on at least 90% of the demonstrations). ``OUT/results.md`` is the
+table over all runs.
 """
 
 import argparse
+import json
 import sys
 import time
 from datetime import datetime, timezone
@@ -29,6 +31,7 @@ from controllers.latent import latent_width_of_frames
 from demos.goals import run_goals, write_outputs
 from demos.record import expert_settings, read_demonstrations, record_demonstrations
 from eval.common import load_model_and_env, validation_episodes
+from eval.protocol import split_of_run
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -48,14 +51,21 @@ def best_checkpoint(run_dir: Path) -> Path:
 
 
 def run_record(run_dir: Path) -> dict:
-    """What the run's directory says of it: precision, seeds, max steps and its wall time."""
+    """What the run's directory says of it: precision, seeds, max steps, the split of the held-out
+    protocol it belongs to (:func:`eval.protocol.split_of_run`) and its wall time."""
     config = yaml.safe_load((run_dir / "config.yaml").read_text())
     files = [p for p in run_dir.rglob("*") if p.is_file()]
     seconds = max(p.stat().st_mtime for p in files) - (run_dir / "config.yaml").stat().st_mtime
+    seed, eval_seed = config.get("seed_everything"), config.get("eval_seed")
     return {"run": shown(run_dir), "precision": str(config["trainer"]["precision"]),
-            "seed_everything": config.get("seed_everything"), "data_seed": config["data"].get("seed"),
-            "env": config["data"].get("env"), "max_steps": config["trainer"]["max_steps"],
-            "wall_minutes": round(seconds / 60, 1)}
+            "seed_everything": seed, "data_seed": config["data"].get("seed"), "eval_seed": eval_seed,
+            "split": split_of_run(seed, eval_seed), "env": config["data"].get("env"),
+            "max_steps": config["trainer"]["max_steps"], "wall_minutes": round(seconds / 60, 1)}
+
+
+def run_name(training: dict) -> str:
+    """The key of a trained run in the results: ``ENV-seedS``."""
+    return f"{training['env']}-seed{training['seed_everything']}"
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -68,6 +78,13 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--seed", type=int, default=0, help="seed of the execution's new starts")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "demos" / "goals")
     args = parser.parse_args(argv)
+    results_path = args.out / "results.json"
+    results = json.loads(results_path.read_text()) if results_path.exists() else {"runs": {}}
+    training = run_record(args.run)
+    name = run_name(training)
+    if name in results["runs"]:
+        print(f"{name}: done, skipped")
+        return results
     started = time.perf_counter()
     checkpoint = best_checkpoint(args.run)
     model, env, data_hparams = load_model_and_env(checkpoint)
@@ -85,69 +102,94 @@ def main(argv: list[str] | None = None) -> dict:
     goals_seconds = time.perf_counter() - tick
     runs = metrics.pop("_runs")
     metrics = {"checkpoint": shown(checkpoint), "demos_path": shown(cache), **metrics}
-    write_outputs(metrics, runs, env, args.out / "goals")
+    write_outputs(metrics, runs, env, args.out / name / "goals")
     headline = {k: v for k, v in metrics.items() if k != "per_demo"}
     headline["failures"] = [{"demo": row["demo"], "first_missed_goal": row["visited"].index(False) + 1,
                              "closest_m": row["closest"][row["visited"].index(False)]}
                             for row in metrics["per_demo"] if not row["success"]]
-    summary = {"machine": machine(), "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-               "command": "python -m demos.measure " + " ".join(sys.argv[1:] if argv is None else argv),
-               "training": run_record(args.run), "checkpoint": checkpoint.name,
-               "demonstrations": {"count": args.demos, "goals": args.goals, "seed": args.demo_seed,
-                                  "steps": meta["steps"], "expert": truth["expert"]},
-               "seconds": {"record": round(record_seconds, 1), "identify_and_execute": round(goals_seconds, 1),
-                           "all": round(time.perf_counter() - started, 1)},
-               "target": TARGET, "target_met": metrics["success_rate"] >= TARGET, "results": headline}
-    write_results(args.out, "results", summary, table(summary))
-    return summary
+    results["runs"][name] = {
+        "machine": machine(), "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "command": "python -m demos.measure " + " ".join(sys.argv[1:] if argv is None else argv),
+        "training": training, "checkpoint": checkpoint.name, "files": shown(args.out / name / "goals"),
+        "demonstrations": {"count": args.demos, "goals": args.goals, "seed": args.demo_seed,
+                           "steps": meta["steps"], "expert": truth["expert"]},
+        "seconds": {"record": round(record_seconds, 1), "identify_and_execute": round(goals_seconds, 1),
+                    "all": round(time.perf_counter() - started, 1)},
+        "target": TARGET, "target_met": metrics["success_rate"] >= TARGET, "results": headline}
+    write_results(args.out, "results", results, table(results))
+    return results
 
 
-def table(summary: dict) -> list[str]:
-    """The lines of ``results.md``, from ``summary`` alone."""
-    r, t, d, sec = summary["results"], summary["training"], summary["demonstrations"], summary["seconds"]
-    sw, ge = r.get("switch_error_steps", {}), r.get("goal_error_widths", {})
-    n = r["demonstrations"]
-    visits = ", ".join(f"goal {k + 1} {rate:.0%}" for k, rate in enumerate(r["goal_visit_rate"]))
-    gain = ", ".join(f"{g:.2f}" for g in r["gain_per_width_mean"])
-    verdict = "met" if summary["target_met"] else "not met"
+def split_summary(results: dict) -> list[str]:
+    """One line per split of the held-out protocol: on how many runs the target was met, and the
+    lowest rate of every goal visited in order."""
+    lines = []
+    for split_name in ("report", "development", "other"):
+        runs = [r for r in results["runs"].values() if r["training"].get("split", "other") == split_name]
+        if runs:
+            met = sum(r["target_met"] for r in runs)
+            lowest = min(r["results"]["success_rate"] for r in runs)
+            lines.append(f"- {split_name} runs: target met on {met} of {len(runs)}; lowest rate of every goal visited "
+                         f"in order {lowest:.0%}.")
+    return lines
+
+
+def table(results: dict) -> list[str]:
+    """The lines of ``results.md``, from ``results`` alone."""
+    def row(name: str, summary: dict) -> str:
+        r, t = summary["results"], summary["training"]
+        sw, ge = r.get("switch_error_steps", {}), r.get("goal_error_widths", {})
+        visits = ", ".join(f"{rate:.0%}" for rate in r["goal_visit_rate"])
+        missed = "; ".join(f"{f['demo']}: goal {f['first_missed_goal']} ({f['closest_m'] * 1000:.0f} mm)"
+                           for f in r["failures"]) or "none"
+        verdict = "met" if summary["target_met"] else "not met"
+        return (f"| {name} | {t.get('split', 'other')} | {r['success_rate']:.0%} of {r['demonstrations']} "
+                f"(**{verdict}**) | {visits} | {r.get('oracle_success_rate', float('nan')):.0%} | "
+                f"{sw.get('exact', float('nan')):.0%} / {sw.get('within_1', float('nan')):.0%} of "
+                f"{sw.get('switches', 0)} | {sw.get('mean', float('nan')):.2f} / {sw.get('max', 'n/a')} | "
+                f"{ge.get('median', float('nan')):.3f} / {ge.get('max', float('nan')):.3f} | "
+                f"{', '.join(f'{g:.2f}' for g in r['gain_per_width_mean'])} | {r['fit_rmse_median']:.3f} | {missed} |")
+
+    def run_line(name: str, summary: dict) -> str:
+        t, sec, r = summary["training"], summary["seconds"], summary["results"]
+        return (f"- {name}: `{summary['command'].strip()}`, {summary['machine']}, {summary['date']}; checkpoint "
+                f"`{summary['checkpoint']}` of `{t['run']}`, trained in {t['precision']} precision, {t['max_steps']} "
+                f"steps, seed {t['seed_everything']} (data seed {t['data_seed']}, evaluation pairs seed "
+                f"{t.get('eval_seed')}), run wall time {t['wall_minutes']} min; here: recording {sec['record']} s, "
+                f"identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all; Kp "
+                f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths, {r['horizon']} "
+                f"steps, starts seed {r['seed']}; figures `{summary.get('files', '')}`.")
+
+    first = next(iter(results["runs"].values()))
+    d, r = first["demonstrations"], first["results"]
     return [
         "# Goal identification from one demonstration, executed from pixels (issue 37, parts 1-2)",
         "",
-        f"Measured {summary['date']} on {summary['machine']}; the model trained in {t['precision']} precision, "
-        f"seed {t['seed_everything']} (data seed {t['data_seed']}; the development seed), {t['max_steps']} steps, "
-        f"run wall time {t['wall_minutes']} min (`python train.py fit`: dataset, training, decoder refit, evaluation; "
-        f"from the run's file times, on a machine shared with other jobs). Here: recording "
-        f"{sec['record']} s, identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all.",
-        "",
-        f"Command: `{summary['command'].strip()}`; checkpoint `{summary['checkpoint']}` of `{t['run']}`.",
-        f"Demonstrations: {d['count']} of {d['goals']} via-points each, {d['steps']} steps, seed {d['seed']} "
+        f"Target: every goal visited in order on at least {first['target']:.0%} of the demonstrations. Per run: "
+        f"{d['count']} demonstrations of {d['goals']} via-points each, {d['steps']} steps, seed {d['seed']} "
         f"(`demos.record --kind goals`: the state-space P oracle, kp {d['expert']['kp']:g} per box width, switching "
-        f"within {d['expert']['tolerance']:g} of the box after {d['expert']['hold']} held frames).",
-        f"Execution: one new uniform start per demonstration (seed {r['seed']}), P from pixels at Kp {r['kp']:g} per "
-        f"latent width, switching below {r['threshold']:g} latent widths, {r['horizon']} steps; visited: within "
-        f"{r['tolerance']:g} of the box's largest side ({r['tolerance_m'] * 1000:.0f} mm).",
+        f"within {d['expert']['tolerance']:g} of the box after {d['expert']['hold']} held frames). Each demonstration's "
+        "goals are identified from its frames and actions alone, then executed by P control from pixels from one new "
+        f"uniform start; a goal is visited when the true state comes within {r['tolerance']:g} of the box's largest "
+        "side. Split: the held-out protocol's (`configs/protocol/splits.yaml`); the headline numbers are the report "
+        "runs'.",
         "",
-        "| measure | value |",
-        "|---|---|",
-        f"| every goal visited in order (target >= {summary['target']:.0%}: **{verdict}**) | "
-        f"{r['success_rate']:.0%} of {n} |",
-        f"| goal visited in order | {visits} |",
-        f"| the expert on the true goals from the same starts | {r.get('oracle_success_rate', float('nan')):.0%} |",
-        f"| demonstrations whose expert reached every goal | {r['demos_reaching_every_goal']} of {n} |",
-        f"| switching times exact / within 1 step | {sw.get('exact', float('nan')):.0%} / "
-        f"{sw.get('within_1', float('nan')):.0%} of {sw.get('switches', 0)} |",
-        f"| switching-time error, mean / max | {sw.get('mean', float('nan')):.2f} / {sw.get('max', 'n/a')} steps |",
-        f"| identified goal vs the goal image's latent, median / max | {ge.get('median', float('nan')):.3f} / "
-        f"{ge.get('max', float('nan')):.3f} latent widths |",
-        f"| fitted gain per latent width, mean per axis (expert: {r['expert_kp_per_box_width']:g} per box width) | "
-        f"{gain} |",
-        f"| fit residual, median RMSE | {r['fit_rmse_median']:.3f} action units |",
+        *split_summary(results),
         "",
-        "Missed: " + ("; ".join(f"demonstration {f['demo']}, goal {f['first_missed_goal']} (closest "
-                                f"{f['closest_m'] * 1000:.1f} mm)" for f in r["failures"]) or "none") + ".",
+        "| run | split | every goal visited in order | per goal | expert on the true goals, same starts | "
+        "switching times exact / within 1 step | switching error mean / max (steps) | identified goal vs the goal "
+        "image's latent, median / max (latent widths) | fitted gain per latent width, per axis | fit RMSE, median "
+        "(action units) | missed (demonstration: first missed goal, closest) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+        *(row(name, summary) for name, summary in results["runs"].items()),
         "",
-        "Per demonstration: `goals/metrics.json`; the first demonstration's latents, fit and execution: "
-        "`goals/goals.png`. Method: `demos/segmentation.py` (dynamic programming over segments, K_p diagonal and "
+        "Runs (the run wall time is from its files' times: dataset, training, decoder refit and evaluations, on a "
+        "machine shared with other jobs):",
+        "",
+        *(run_line(name, summary) for name, summary in results["runs"].items()),
+        "",
+        "Per demonstration: `RUN/goals/metrics.json`; the first demonstration's latents, fit and execution: "
+        "`RUN/goals/goals.png`. Method: `demos/segmentation.py` (dynamic programming over segments, K_p diagonal and "
         "shared, saturated steps fitted by the clipped law).",
     ]
 

@@ -28,7 +28,7 @@ from pathlib import Path
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
 from demos.experts import CURVES
-from demos.measure import ROOT, best_checkpoint, run_record, shown
+from demos.measure import ROOT, best_checkpoint, run_name, run_record, shown
 from demos.primitives import run_primitives, write_outputs
 from demos.synthesis import run_synthesis
 from demos.synthesis import write_outputs as write_synthesis
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> dict:
     checkpoint = best_checkpoint(args.run)
     model, env, data_hparams = load_model_and_env(checkpoint)
     training = run_record(args.run)
-    name = f"{data_hparams['env']}-seed{training['seed_everything']}"
+    name = run_name(training)
     width = latent_width_of_frames(model, validation_episodes(env, data_hparams).pixels.flatten(0, 1).numpy())
     command = "python -m demos.measure_primitives " + " ".join(sys.argv[1:] if argv is None else argv)
     for kind in [*args.kinds, "harmonics"]:
@@ -117,6 +117,27 @@ def main(argv: list[str] | None = None) -> dict:
     return results
 
 
+def split_of(run: dict) -> str:
+    """The held-out protocol's split of the run's training (``"other"`` where it was not recorded)."""
+    return run["training"].get("split", "other")
+
+
+def discrete_summary(results: dict) -> list[str]:
+    """One line per split: the discrete primitives' demonstrations within the nMSE target and the
+    lowest rate of changed goals reached, over the runs of that split."""
+    lines = []
+    for name in ("report", "development", "other"):
+        runs = [r for r in results["runs"].values() if split_of(r) == name and r["kind"] not in CURVES
+                and r["kind"] != "harmonics"]
+        if runs:
+            within, count = sum(r["within_nmse_target"] for r in runs), sum(r["demonstrations"] for r in runs)
+            lowest = min(r["summary"]["goal"]["reached_rate"] for r in runs if "goal" in r["summary"])
+            trained = len({r["training"]["run"] for r in runs})
+            lines.append(f"- {name} runs ({trained} trained, discrete kinds): {within} of {count} demonstrations "
+                         f"within the nMSE target; changed goal reached on at least {lowest:.0%} per run and kind.")
+    return lines
+
+
 def table(results: dict) -> list[str]:
     """The lines of ``results.md``, from ``results`` alone."""
     def nmse(part: dict | None, space: str) -> str:
@@ -128,9 +149,10 @@ def table(results: dict) -> list[str]:
              "over the target's variance about its mean (`demos.dmp.normalised_mse`). Latent: the executed latents "
              "against the target path; joint: the true state against the demonstration (stretched for the tempo, "
              "scaled about the curve's centre for a rhythmic amplitude).", "",
-             "| run | kind | demos | fit, latent | reproduced, latent | reproduced, joint | within target | "
+             *discrete_summary(results), "",
+             "| run | split | kind | demos | fit, latent | reproduced, latent | reproduced, joint | within target | "
              "changed goal reached | amplitude, latent | tempo, latent | tempo, joint | period error |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     primitives = {k: r for k, r in results["runs"].items() if r["kind"] != "harmonics"}
     harmonics = {k: r for k, r in results["runs"].items() if r["kind"] == "harmonics"}
     for key, run in primitives.items():
@@ -138,7 +160,7 @@ def table(results: dict) -> list[str]:
         goal = f"{s['goal']['reached_rate']:.0%}" if "goal" in s else "-"
         period = f"{s['period']['relative_error_mean']:.1%}" if "period" in s else "-"
         within = f"{run['within_nmse_target']} of {n}" if run["kind"] not in CURVES else "-"
-        lines.append(f"| {key.rsplit('/', 1)[0]} | {run['kind']} | {n} | {nmse(s['fit'], 'latent')} | "
+        lines.append(f"| {key.rsplit('/', 1)[0]} | {split_of(run)} | {run['kind']} | {n} | {nmse(s['fit'], 'latent')} | "
                      f"{nmse(s['reproduction'], 'latent')} | {nmse(s['reproduction'], 'joint')} | {within} | {goal} | "
                      f"{nmse(s.get('amplitude'), 'latent')} | {nmse(s.get('tempo'), 'latent')} | "
                      f"{nmse(s.get('tempo'), 'joint')} | {period} |")
@@ -147,14 +169,14 @@ def table(results: dict) -> list[str]:
               "the start and goal latents, tracked from pixels, beside P control to the goal image for as many "
               "steps. DTW: distance of the true-state path to the expert's own arc for the pair, and to the nearest "
               "demonstration (`demos.synthesis`). Cells: medians over the pairs.", "",
-              "| run | demos | harmonics | pairs | constraint error, max (latent widths) | "
+              "| run | split | demos | harmonics | pairs | constraint error, max (latent widths) | "
               "goal reached: harmonics / P | DTW to the expert: harmonics / P | "
               "DTW to the nearest demo: harmonics / P | harmonics closer |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for key, run in harmonics.items():
         s = run["summary"]
         h, p = s["harmonics"], s["p_control"]
-        lines.append(f"| {key.rsplit('/', 1)[0]} | {run['demonstrations']} | {run['harmonics']} | {run['pairs']} | "
+        lines.append(f"| {key.rsplit('/', 1)[0]} | {split_of(run)} | {run['demonstrations']} | {run['harmonics']} | {run['pairs']} | "
                      f"{s['constraint_error_widths_max']:.1e} | {h['reached_rate']:.0%} / {p['reached_rate']:.0%} | "
                      f"{h['dtw_expert_median']:.3f} / {p['dtw_expert_median']:.3f} | "
                      f"{h['dtw_nearest_demo_median']:.3f} / {p['dtw_nearest_demo_median']:.3f} | "
@@ -166,7 +188,8 @@ def table(results: dict) -> list[str]:
         seconds = ", ".join(f"{step} {value} s" for step, value in run["seconds"].items())
         changes = (f", amplitude x{run['amplitude']:g}, tempo x{run['tempo']:.3g}" if "amplitude" in run else "")
         lines.append(f"- {key}: `{run['command']}`, {run['machine']}, {run['date']}; trained in {t['precision']}, "
-                     f"{t['max_steps']} steps, seed {t['seed_everything']}, {t['wall_minutes']} min; {seconds}; "
+                     f"{t['max_steps']} steps, seed {t['seed_everything']} (evaluation pairs seed {t.get('eval_seed')}), "
+                     f"{t['wall_minutes']} min; {seconds}; "
                      f"Kp {run['kp']:g}, Kd {run['kd']:g} per latent width{changes}; figures `{run['files']}`.")
     return lines
 

@@ -21,7 +21,7 @@ control figures are copied to ``DIR/figures``. Runs are sequential, so each has 
 machine. DIR defaults to ``results/ENV_seeds`` (``results/ENV_seeds_report`` for the report split).
 
 ``--split`` picks the seeds and the control evaluation's seed C of the held-out protocol
-(:mod:`experiments.protocol`, ``configs/protocol/splits.yaml``): the development seeds (the default),
+(:mod:`eval.protocol`, ``configs/protocol/splits.yaml``): the development seeds (the default),
 on which settings are chosen, or the report seeds, on which none is.
 """
 
@@ -41,7 +41,7 @@ import yaml
 from benchmarks.machine import machine
 from data_gen.datamodule import data_dt
 from data_gen.registry import env_config, file_name
-from experiments.protocol import SPLITS, Split, checked_seeds, split
+from eval.protocol import SPLITS, Split, checked_seeds, split
 from models.decoder_refit import RECORD_KEY
 from nvae.errors import exit_on_user_error
 

@@ -96,7 +96,7 @@ def test_a_run_made_with_other_environment_settings_is_not_finished(tmp_path):
 def test_the_report_split_runs_report_seeds_on_the_report_control_pairs(tmp_path):
     """A report seed's control is evaluated on the pairs of the report split's control seed, and
     its table says under which protocol it was measured."""
-    from experiments.protocol import split
+    from eval.protocol import split
 
     report = split("report")
     summary = seeds.main(["--env", "pointmass", "--split", "report", "--seeds", str(report.seeds[0]),

@@ -53,7 +53,7 @@ thresholds of :data:`THRESHOLDS`) and links to the figures; HEADLINE.md holds on
 claim (its verdict and each seed's key numbers), for the README. OUT defaults to ``results/study``.
 
 ``--split`` picks the seeds and the control evaluation's start/goal pairs of the held-out
-protocol (:mod:`experiments.protocol`): the development seeds (the default), on which the
+protocol (:mod:`eval.protocol`): the development seeds (the default), on which the
 settings were chosen, or the report seeds, on which none was, into ``results/study_report`` by
 default.
 

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from data_gen.datamodule import data_dt
-from experiments.protocol import SPLITS, checked_seeds, split
+from eval.protocol import SPLITS, checked_seeds, split
 from experiments.seeds import ROOT, env_settings, finished_run, protocol_record, training_precision
 from experiments.study.plan import (
     BASE_AXIS,

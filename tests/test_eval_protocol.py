@@ -1,9 +1,9 @@
-"""experiments.protocol: the frozen split of development and report seeds and their control
+"""eval.protocol: the frozen split of development and report seeds and their control
 streams, and the refusal of a seed on the wrong side of it."""
 
 import pytest
 
-from experiments.protocol import PROTOCOL, checked_seeds, split
+from eval.protocol import PROTOCOL, checked_seeds, split, split_of_run
 from nvae.errors import UserError
 
 
@@ -29,3 +29,11 @@ def test_a_protocol_whose_splits_overlap_is_refused(tmp_path):
         split("report", path)
     with pytest.raises(UserError, match="unknown split 'test'"):
         split("test")
+
+
+def test_a_run_is_a_report_run_only_on_a_report_seed_and_the_report_pairs():
+    dev, report = split("development"), split("report")
+    assert split_of_run(report.seeds[0], report.control_seed) == "report"
+    assert split_of_run(dev.seeds[0], dev.control_seed) == "development"
+    assert split_of_run(report.seeds[0], dev.control_seed) == "other"
+    assert split_of_run(5, report.control_seed) == "other"

@@ -62,3 +62,14 @@ def checked_seeds(chosen: Split, seeds: list[int] | None) -> tuple[int, ...]:
         where = "is not a report seed" if chosen.name == "report" else "is a report seed: use --split report"
         raise UserError(f"seed {wrong[0]} {where} (report seeds {list(report)}, configs/protocol/splits.yaml)")
     return tuple(dict.fromkeys(seeds))
+
+
+def split_of_run(seed: int | None, control_seed: int | None) -> str:
+    """The split a trained run belongs to: ``"report"`` where both its training seed and the seed of
+    its evaluation pairs (``--eval_seed``) are the report split's, ``"development"`` where both are
+    the development split's, else ``"other"`` (a seed of neither, or seeds of both)."""
+    for name in SPLITS:
+        chosen = split(name)
+        if seed in chosen.seeds and control_seed == chosen.control_seed:
+            return name
+    return "other"

@@ -1,0 +1,30 @@
+"""demos.measure and demos.measure_primitives: the measured runs keep one entry per trained run,
+labelled with its split of the held-out protocol, and do not redo a measured one."""
+
+import json
+
+from demos import measure, measure_primitives
+
+
+def test_goal_identification_is_measured_once_per_run_and_labelled_with_its_split(tiny_run, tmp_path, capsys):
+    out = tmp_path / "goals"
+    argv = ["--run", str(tiny_run), "--demos", "2", "--goals", "2", "--out", str(out)]
+    results = measure.main(argv)
+    (name, run), = results["runs"].items()
+    assert name == f"{run['training']['env']}-seed{run['training']['seed_everything']}"
+    assert run["training"]["split"] == "development"  # seed 0 and evaluation pairs seed 0
+    assert (out / name / "goals" / "metrics.json").is_file()
+    assert json.loads((out / "results.json").read_text()) == results
+    table = (out / "results.md").read_text()
+    assert f"| {name} | development | " in table and "- development runs: target met on" in table
+    measure.main(argv)
+    assert f"{name}: done, skipped" in capsys.readouterr().out
+
+
+def test_the_primitives_table_names_each_runs_split(tiny_run, tmp_path):
+    out = tmp_path / "primitives"
+    results = measure_primitives.main(["--run", str(tiny_run), "--kinds", "goals", "--demos", "2",
+                                       "--arc-demos", "3", "--pairs", "2", "--out", str(out)])
+    assert {run["kind"] for run in results["runs"].values()} == {"goals", "harmonics"}
+    table = (out / "results.md").read_text()
+    assert "| development | goals | 2 |" in table and "- development runs (1 trained, discrete kinds):" in table
