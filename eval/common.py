@@ -121,7 +121,7 @@ def write_json(data: dict, path: Path) -> Path:
     return path
 
 
-MAX_FIGURE_SIDE = 1400  # px, the longest side of a saved figure (results/README.md: what is committed)
+MAX_FIGURE_SIDE = 1000  # px, the longest side of a saved figure (results/README.md: what is committed)
 PALETTE_COLOURS = 128  # of a saved PNG: a dense latent map of seven joints stays under 300 KB
 
 

@@ -50,8 +50,8 @@ CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callb
 CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/prediction_gain")
 FIGURES = [  # (file under the run's eval/, name after the run's prefix in DIR/figures)
     ("latent_map/latent_map.png", "latent_map.png"), ("latent_map/reconstructions.png", "reconstructions.png"),
-    ("control/trajectories.png", "trajectories.png"), ("control/errors.png", "errors.png"),
-]
+    ("control/trajectories.png", "trajectories.png"),
+]  # not the error curves (control/errors.png): no table links them
 
 
 def scalar_curve(run_dir: Path, tag: str) -> list[tuple[int, float]]:

@@ -32,7 +32,7 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
         assert 0 <= run["pi"]["success_rate"] <= 1 and 0 <= run["oracle"]["success_rate"] <= 1
         assert (tmp_path / run["run_dir"] / "eval" / "control_pi" / "metrics.json").is_file()
         assert all((tmp_path / path).is_file() for path in run["figures"].values()), key
-        assert len(run["figures"]) == 6
+        assert len(run["figures"]) == 4  # latent map, reconstructions, P and PI trajectories
     assert summary["runs"]["pointmass/default/seed0"]["oracle"]["kind"] == "state_pi"
     bins = summary["runs"]["panda_base3/default/seed0"]["base_bins"]
     assert bins["axis"] == "joint1" and len(bins["counts"]) == study.BASE_BINS.value and sum(bins["counts"]) == 4096

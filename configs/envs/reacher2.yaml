@@ -19,8 +19,8 @@
 # thin arm in the image is a nonlinear function of its joint angles; 30000 steps of 36 frames
 # learn 10000 frames by heart; a linear stem at 1e-2 diverges when run longer and the MLP stem
 # collapses at 1e-2, so it runs at 3e-3 (variants linear-stem-refit, mlp-stem-10k-frames).
-# Why the transition is held: released at step 200 (variant learned-abc of
-# results/reacher2_seeds_future), C falls and the latent shrinks, and P control degrades.
+# Why the transition is held: released at step 200 (variant learned-abc, in the lab notebook's
+# future-frame runs), C falls and the latent shrinks, and P control degrades.
 data:
   env: reacher2
   actions: uniform

@@ -58,7 +58,7 @@ OBSERVED_SEED = 0  # the seed whose checkpoint eval.observability evaluates, whe
 
 PI_EVAL = "control_pi"  # the PI evaluation's folder under the run's eval/
 P_ACTIONS_EVAL = "control_p_actions"  # that of P on the axes matched to the actions (evaluate_p_on_action_axes)
-PI_FIGURES = [(f"{PI_EVAL}/trajectories.png", "pi_trajectories.png"), (f"{PI_EVAL}/errors.png", "pi_errors.png")]
+PI_FIGURES = [(f"{PI_EVAL}/trajectories.png", "pi_trajectories.png")]
 OBSERVABILITY_FIGURE = ("observability/observability.png", "observability.png")
 
 

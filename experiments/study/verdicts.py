@@ -26,7 +26,7 @@ P_CONTROLLABLE = Threshold(
 DISENTANGLED = Threshold(
     "DISENTANGLED", 0.9, "worst-axis |r| (after axis matching) of a disentangled latent: every true axis has its own "
     "latent axis that follows it almost linearly (at most 19% of its variance unexplained); public reproductions "
-    "report 0.98-0.99, a lost joint scores about 0.1 (results/reacher2_seeds_dt0.1)")
+    "report 0.98-0.99, a lost joint scores about 0.1 (reacher2 at Δt 0.1 s, docs/notes/2026-12-lab-notebook.md)")
 SMOOTH = Threshold(
     "SMOOTH", 0.6, "local smoothness (k = 10 nearest neighbours) of a smooth latent map: on average 6 of a state's "
     "10 true neighbours stay its latent neighbours; P-controllable point-mass maps score 0.84-0.91 (ties on the "
