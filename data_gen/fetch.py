@@ -112,6 +112,7 @@ class FetchReachEnv(FetchEnv):
     action_names = ("x", "y", "z")
     state_low = FetchEnv.state_low[:3]
     state_high = FetchEnv.state_high[:3]
+    cameras_of = "fetch"  # the same arm, seen by fetch's named cameras
 
     @classmethod
     def _mjcf(cls) -> str:

@@ -62,6 +62,9 @@ class MujocoEnv(EnvBase):
     tessellation: tuple[int, int] | None = None
     #: physics steps per action when the constructor is given none
     default_frame_skip: int = 1
+    #: the environment whose camera file (``configs/cameras/NAME.yaml``) this one's named cameras
+    #: come from, where it is a variant of that robot seen the same way; None: its own name's
+    cameras_of: str | None = None
 
     def __init__(
         self,

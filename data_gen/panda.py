@@ -156,6 +156,7 @@ class PandaMarkerEnv(PandaEnv):
     default is the smallest it measured that shows joint 7 at the camera search's bar."""
 
     marker = {"size": 0.1, "offset": 0.3, "rgba": (0.9, 0.1, 0.1, 1.0)}
+    cameras_of = "panda"  # the same arm, seen by the Panda's named cameras
 
     @classmethod
     def _mjcf(cls) -> str:

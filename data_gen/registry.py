@@ -119,7 +119,8 @@ def make_env(name: str, camera: str | None = None, **kwargs) -> MujocoEnv:
     Arguments:
         name: a built-in name, ``dmc:DOMAIN`` or ``package.module:Class``.
         camera: the camera that renders observations: a camera of the environment's MJCF or a
-            pose of its camera file (``data_gen.cameras``); None: the environment's own.
+            pose of its camera file (``data_gen.cameras``; that of the environment its class's
+            ``cameras_of`` names, where it names one); None: the environment's own.
         **kwargs: constructor arguments (e.g. ``image_size``, ``seed``).
 
     Returns:
@@ -133,8 +134,9 @@ def make_env(name: str, camera: str | None = None, **kwargs) -> MujocoEnv:
     if camera is not None:
         from data_gen.cameras import camera_file, load_cameras
 
+        cameras = env.cameras_of or name
         try:
-            env.set_camera(camera, load_cameras(name), str(camera_file(name)))
+            env.set_camera(camera, load_cameras(cameras), str(camera_file(cameras)))
         except Exception:
             env.close()
             raise

@@ -24,3 +24,22 @@ def test_the_reaching_fetch_moves_its_hand_as_fetch_does_with_the_gripper_shut()
     finally:
         full.close()
         reach.close()
+
+
+def test_the_reaching_fetch_is_seen_by_fetchs_named_cameras():
+    """make_env resolves a named camera of FetchReachEnv in fetch's camera file (``cameras_of``):
+    the chosen pair of views renders the hand where fetch's own chosen pair does."""
+    from data_gen.registry import make_env
+
+    full = make_env("fetch", camera="chosen", image_size=16)
+    reach = make_env("data_gen.fetch:FetchReachEnv", camera="chosen", image_size=16)
+    try:
+        start = full.sample_state(np.random.default_rng(2))
+        start[3] = full.state_low[3]  # the gripper shut, as the reaching fetch holds it
+        seen, seen_reach = full.render_state(start), reach.render_state(start[:3])
+        assert seen_reach.shape == (16, 16, 3)
+        assert np.abs(seen.astype(int) - seen_reach.astype(int)).mean() < 8  # the same view, fingers aside
+        assert np.abs(seen_reach.astype(int) - reach.render_state(reach.state_high).astype(int)).mean() > 1
+    finally:
+        full.close()
+        reach.close()

@@ -65,13 +65,16 @@ named:
     searched_camera: [--data.camera, searched]
     chosen_camera: [--data.camera, chosen]
   # The same on fetch, and fetch with its gripper held closed (data_gen.fetch.FetchReachEnv: the opening is the
-  # axis no camera tried shows at 64 px), its reaching task alone, from the study's camera.
+  # axis no camera tried shows at 64 px), its reaching task alone, from the study's camera and from the chosen
+  # pair of views (both causes removed at once: the pair was chosen on x, y, z, as the opening is unseeable).
   remedies_fetch:
     random_walk: default
     uniform_actions: [--data.actions, uniform]
     searched_camera: [--data.camera, searched]
     chosen_camera: [--data.camera, chosen]
     reach_only: [--config, configs/envs/fetch.yaml, --data.env, "data_gen.fetch:FetchReachEnv"]
+    reach_only_chosen_camera: [--config, configs/envs/fetch.yaml, --data.env, "data_gen.fetch:FetchReachEnv",
+                               --data.camera, chosen]
   # The same on the 7-joint Panda, and its flange with a marker that shows joint 7 (its size:
   # experiments.flange_marker); the Panda's settings are read first, then the marked robot replaces it.
   remedies_panda:
