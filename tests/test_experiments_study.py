@@ -487,3 +487,19 @@ def test_report_draws_the_final_error_distribution_of_rows_that_record_it(tmp_pa
     figure = tmp_path / study_report.final_errors_path("pointmass", "default")
     assert 0 < figure.stat().st_size < 300_000
     assert not (tmp_path / study_report.final_errors_path("reacher2", "future")).exists()
+
+
+def test_the_readme_headlines_the_report_seeds_above_the_development_seeds():
+    """Each claim's verdict and numbers on the report split come first, the development split's
+    below them; a split without runs says so, and the comparisons give both verdicts."""
+    development = {"runs": {study.run_key("pointmass", "default", s): made_run(seed=s) for s in (0, 1, 2)}}
+    report = {"runs": {study.run_key("pointmass", "default", 10): made_run(seed=10, p=0.5)}}
+    block = study.readme_headline(development, report)
+    row = next(line for line in block.splitlines() if line.startswith("| pointmass | smooth latent"))
+    assert "report: **not reproduced**<br>development: **reproduced**" in row
+    assert row.index("**report** *seed 10:*") < row.index("**development** *seeds 0, 1, 2:*")
+    assert "P success: 50%" in row and "no report run has finished yet" not in block
+    reacher2 = next(line for line in block.splitlines() if line.startswith("| reacher2 | P-controllable"))
+    assert "report: **not yet run**" in reacher2 and "**report** n/a" in reacher2
+    assert "; development seeds **" in block and "report seeds **not yet run**" in block
+    assert "no report run has finished yet" in study.readme_headline(development, None)

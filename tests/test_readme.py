@@ -48,7 +48,7 @@ def test_readme_headline_is_the_generated_table():
     summary = json.loads((study.README_RESULTS / study.RESULTS_JSON).read_text())
     remedy = "run python -m experiments.study --report"
     assert (study.README_RESULTS / study.HEADLINE_MD).read_text() == study.headline(summary), remedy
-    assert study.embedded_block(README.read_text()) == study.headline(summary, "results/study/"), remedy
+    assert study.embedded_block(README.read_text()) == study.readme_block(), remedy
 
 
 def test_sample_output_has_the_numbers_of_its_runs_log():

@@ -40,7 +40,8 @@ from nvae.figures import error_cdf_figure, side_by_side_figure
 
 RESULTS_JSON, RESULTS_MD, HEADLINE_MD = "results.json", "RESULTS.md", "HEADLINE.md"
 README = ROOT / "README.md"
-README_RESULTS = ROOT / "results" / "study"  # the results whose headline table the README embeds
+README_RESULTS = ROOT / "results" / "study"  # the development split's results, beside the report's in the README
+README_REPORT_RESULTS = ROOT / "results" / "study_report"  # the report split's, which the README headlines
 HEADLINE_BEGIN, HEADLINE_END = "<!-- headline:begin -->", "<!-- headline:end -->"  # its markers there
 # A decoder Jacobian says which latent directions the image shows only where the decoder draws the robot: an
 # observability number stands for the model only where its decoder's held-out reconstruction gain reaches this.
@@ -483,6 +484,65 @@ def headline(summary: dict, prefix: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
+def split_runs_text(summary: dict | None, name: str) -> str:
+    """``N NAME runs, finished between ... and ..., on MACHINES`` (or that none has run)."""
+    ordered = sorted((summary or {}).get("runs", {}).values(), key=run_order)
+    if not ordered:
+        return f"no {name} run has finished yet"
+    machines = "; ".join(machine_marks(ordered)[1])
+    return (f"{len(ordered)} {name} runs, finished between {min(r['finished'] for r in ordered)} and "
+            f"{max(r['finished'] for r in ordered)}, on {machines}")
+
+
+def readme_headline(development: dict, report: dict | None) -> str:
+    """The README's headline table, from the two splits' results.json alone: for each claim, its
+    verdict, the rule's reason and each seed's :func:`headline_numbers` on the report seeds of the
+    held-out protocol (on which no setting was chosen) above those on the development seeds (on
+    which the settings were chosen), so that the difference shows what the tuning was worth; then
+    the verdict of each comparison that tests a claim, on both. Links point from the README."""
+    report = report or {"runs": {}}
+    dev_md = f"{README_RESULTS.relative_to(README.parent).as_posix()}/{RESULTS_MD}"
+    report_md = f"{README_REPORT_RESULTS.relative_to(README.parent).as_posix()}/{RESULTS_MD}"
+    splits = (("report", report["runs"]), ("development", development["runs"]))
+    lines = [
+        f"Written by `python -m experiments.study --report` (either split) from the two splits' `results.json` "
+        f"alone, never by hand: {split_runs_text(report, 'report')}; {split_runs_text(development, 'development')}. "
+        f"Each seed's numbers with their mean ± sd, every run with its wall time and figures, and the verdict rules: "
+        f"[report seeds]({report_md}), [development seeds]({dev_md}).",
+        "",
+        *([protocol_text(report).strip(), ""] if report.get("protocol") else []),
+        table_row(["environment", "the study's claim", "verdict", "why", "key numbers (each seed)",
+                   "protocol, where it differs from the study's"]),
+        "|---|---|---|---|---|---|",
+    ]
+    for claim in CLAIMS:
+        by_split = {name: claim_runs(claim, runs) for name, runs in splits}
+        verdicts = {name: claim.verdict(by_variant) for name, by_variant in by_split.items()}
+        numbers = [f"**{name}** {claim_numbers(by_variant, headline_numbers(claim), spread=False)}"
+                   for name, by_variant in by_split.items()]
+        lines.append(table_row([
+            claim.env, claim.claim,
+            "<br>".join(f"{name}: **{v.verdict}**" for name, v in verdicts.items()),
+            "<br>".join(f"{name}: {v.reason}" for name, v in verdicts.items()),
+            "<br>".join(numbers), protocol_cell(by_split["development"])]))
+    for comparison in (c for c in COMPARISONS if c.verdict is not None):
+        overall = {name: overall_verdict(comparison_verdicts(comparison, runs)) for name, runs in splits}
+        anchor = comparison.title.lower().replace(" ", "-")
+        lines += ["", f"{comparison.title} ([report]({report_md}#{anchor}), [development]({dev_md}#{anchor})), on the "
+                      f"claim that {comparison.claim}: "
+                      + "; ".join(f"{name} seeds **{v.verdict}** ({v.reason})" for name, v in overall.items()) + "."]
+    return "\n".join(lines) + "\n"
+
+
+def readme_block() -> str:
+    """:func:`readme_headline` of the results.json files of both splits, as they are on disk."""
+    def read(out: Path) -> dict | None:
+        path = out / RESULTS_JSON
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    return readme_headline(read(README_RESULTS) or {"runs": {}}, read(README_REPORT_RESULTS))
+
+
 def embedded(text: str, block: str) -> str:
     """``text`` (the README) with what lies between its headline markers replaced by ``block``."""
     if text.count(HEADLINE_BEGIN) != 1 or text.count(HEADLINE_END) != 1 or text.index(HEADLINE_BEGIN) > text.index(
@@ -500,15 +560,15 @@ def embedded_block(text: str) -> str:
 
 def write_reports(summary: dict, out: Path) -> None:
     """RESULTS.md and HEADLINE.md from ``summary``, the final-error distributions
-    (:func:`final_errors_figure`), and, where ``out`` is :data:`README_RESULTS`, the README's copy of
-    the headline table."""
+    (:func:`final_errors_figure`), and, where ``out`` is either split's results
+    (:data:`README_RESULTS`, :data:`README_REPORT_RESULTS`), the README's headline table
+    (:func:`readme_block`: both splits, as written)."""
     (out / RESULTS_MD).write_text(markdown(summary))
     (out / HEADLINE_MD).write_text(headline(summary))
     for (env, variant), chosen in final_error_groups(summary["runs"]).items():
         final_errors_figure(env, variant, chosen, out)
-    if out.resolve() == README_RESULTS.resolve() and README.is_file():
-        prefix = README_RESULTS.relative_to(README.parent).as_posix() + "/"
-        README.write_text(embedded(README.read_text(), headline(summary, prefix)))
+    if out.resolve() in (README_RESULTS.resolve(), README_REPORT_RESULTS.resolve()) and README.is_file():
+        README.write_text(embedded(README.read_text(), readme_block()))
 
 
 def write(summary: dict, out: Path) -> None:

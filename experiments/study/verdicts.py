@@ -449,7 +449,8 @@ COMPARISONS = (
          "searched_camera": "the first searched camera, random-walk actions",
          "chosen_camera": "the chosen camera (least visible direction), random-walk actions",
          "flange_marker": "a red ball beside the flange (it changes the robot's look), the study's camera",
-         "reach_only": "the gripper held closed: x, y, z only, the study's camera"},
+         "reach_only": "the gripper held closed: x, y, z only, the study's camera",
+         "reach_only_chosen_camera": "the gripper held closed: x, y, z only, the chosen pair of views"},
         COMPARED),
 )
 if [c.variants for c in COMPARISONS] != list(COMPARISON_VARIANTS.values()):
