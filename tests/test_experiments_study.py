@@ -447,6 +447,7 @@ def test_report_writes_the_headline_and_the_readme_copy_of_it(tmp_path, monkeypa
     readme, ours = tmp_path / "README.md", tmp_path / "results" / "study"
     monkeypatch.setattr(study_report, "README", readme)
     monkeypatch.setattr(study_report, "README_RESULTS", ours)
+    monkeypatch.setattr(study_report, "README_REPORT_RESULTS", tmp_path / "results" / "study_report")
     summary = {"runs": {"pointmass/default/seed0": made_run()}}
     for out in (ours, tmp_path / "other"):
         out.mkdir(parents=True)
@@ -456,9 +457,10 @@ def test_report_writes_the_headline_and_the_readme_copy_of_it(tmp_path, monkeypa
     assert "stale" in readme.read_text() and (tmp_path / "other" / "HEADLINE.md").is_file()
     study.main(["--out", str(ours), "--report"])
     assert (ours / "HEADLINE.md").read_text() == study.headline(summary)
-    assert readme.read_text() == (f"# title\n\n{study.HEADLINE_BEGIN}\n{study.headline(summary, 'results/study/')}"
-                                  f"{study.HEADLINE_END}\n\nafter\n")
-    assert study.embedded_block(readme.read_text()) == study.headline(summary, "results/study/")
+    block = study.readme_headline(summary, None)  # no report run yet
+    assert readme.read_text() == f"# title\n\n{study.HEADLINE_BEGIN}\n{block}{study.HEADLINE_END}\n\nafter\n"
+    assert study.embedded_block(readme.read_text()) == block == study.readme_block()
+    assert "](results/study/RESULTS.md)" in block and "no report run has finished yet" in block
     readme.write_text("# title\n")
     assert "needs one line <!-- headline:begin -->" in error_line(study.main, ["--out", str(ours), "--report"], capsys)
 

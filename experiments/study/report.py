@@ -43,6 +43,11 @@ README = ROOT / "README.md"
 README_RESULTS = ROOT / "results" / "study"  # the development split's results, beside the report's in the README
 README_REPORT_RESULTS = ROOT / "results" / "study_report"  # the report split's, which the README headlines
 HEADLINE_BEGIN, HEADLINE_END = "<!-- headline:begin -->", "<!-- headline:end -->"  # its markers there
+# How the control numbers' unit, the latent width, is set: said beside every table of control numbers.
+WIDTH_DISCLOSURE = (
+    "P and PI act on the latent error in latent workspace widths, w = 2√3 σ of the latent means of 256 states that "
+    "the simulator samples uniformly in the state box and renders (`controllers.latent.latent_width`): a use of "
+    "the simulator that a robot without one would replace by its own frames (`latent_width_of_frames`).")
 # A decoder Jacobian says which latent directions the image shows only where the decoder draws the robot: an
 # observability number stands for the model only where its decoder's held-out reconstruction gain reaches this.
 OBSERVING_DECODER_GAIN = 0.5
@@ -392,6 +397,8 @@ def markdown(summary: dict) -> str:
         *([protocol_text(summary).strip(), ""] if summary.get("protocol") else []),
         "## Claims",
         "",
+        WIDTH_DISCLOSURE,
+        "",
         "| environment | the study's claim | numbers (each seed, then mean ± sd) | verdict | why | protocol, where it "
         "differs from the study's | figures (by seed) |",
         "|---|---|---|---|---|---|---|",
@@ -401,7 +408,7 @@ def markdown(summary: dict) -> str:
         "",
         "P, PI and oracle: success, median final error and steady-state error (mean error over the last 10% of the "
         "horizon) on the same start/goal pairs; the oracle drives the true state (resolved motion rate control on "
-        "the arms, PI on the state elsewhere).",
+        f"the arms, PI on the state elsewhere). {WIDTH_DISCLOSURE}",
         "",
         "| environment | variant | seed | Δt | wall time | finished | steps | \\|r\\| per axis | affine R² | "
         "smoothness | reconstruction gain | P | PI | oracle | figures |",
@@ -508,7 +515,7 @@ def readme_headline(development: dict, report: dict | None) -> str:
         f"Written by `python -m experiments.study --report` (either split) from the two splits' `results.json` "
         f"alone, never by hand: {split_runs_text(report, 'report')}; {split_runs_text(development, 'development')}. "
         f"Each seed's numbers with their mean ± sd, every run with its wall time and figures, and the verdict rules: "
-        f"[report seeds]({report_md}), [development seeds]({dev_md}).",
+        f"[report seeds]({report_md}), [development seeds]({dev_md}). {WIDTH_DISCLOSURE}",
         "",
         *([protocol_text(report).strip(), ""] if report.get("protocol") else []),
         table_row(["environment", "the study's claim", "verdict", "why", "key numbers (each seed)",
