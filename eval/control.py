@@ -43,7 +43,7 @@ from tqdm import tqdm
 
 from controllers.axes import AXES, Episodes, control_axes
 from controllers.episode import control_task, run_episode, summarise
-from controllers.latent import PAPER_GAINS, LatentPID
+from controllers.latent import PAPER_GAINS, LatentPID, latent_width_of_frames
 from controllers.laws import PIDController
 from controllers.oracle import make_oracle
 from data_gen.mujoco_env import MujocoEnv
@@ -68,6 +68,7 @@ from nvae.figures import errors_figure, trajectories_figure
 
 PID_TERMS = ("p", "pi", "pd", "pid")
 CONTROLLERS = (*PID_TERMS, "oracle")
+WIDTH_SOURCES = ("states", "frames")  # what sets the latent width (run_control's width_from)
 SHOWN_EPISODES = 5
 
 
@@ -111,6 +112,7 @@ def run_control(
     oracle_space: str = "auto",
     axes: str = "model",
     validation: Episodes | None = None,
+    width_from: str = "states",
 ) -> dict:
     """Closed-loop control over random start/goal pairs; writes metrics, figures and a GIF.
 
@@ -141,6 +143,10 @@ def run_control(
             (see :func:`controllers.axes.control_axes`; unused by the oracle).
         validation: the episodes ``"matched"`` and ``"actions"`` match on, the checkpoint's
             validation episodes (:func:`eval.common.validation_episodes`).
+        width_from: what sets the latent width w: ``"states"``, 256 states the simulator samples
+            uniformly in the state box and renders (:func:`controllers.latent.latent_width`), or
+            ``"frames"``, the frames of ``validation`` (the training data's distribution, no state
+            sampled: :func:`controllers.latent.latent_width_of_frames`).
 
     Returns:
         The metrics written to ``metrics.json``, as plain Python (lists, floats).
@@ -156,8 +162,13 @@ def run_control(
         latent_axes, signs, axes_record = torch.arange(model.latent_dim), torch.ones(model.latent_dim), None
     else:
         latent_axes, signs, axes_record = control_axes(model, env, axes, validation)
+    if width_from not in WIDTH_SOURCES or (width_from == "frames" and validation is None):
+        raise UserError(f"width_from must be one of {', '.join(WIDTH_SOURCES)} ('frames' with validation episodes); "
+                        f"got {width_from!r}")
     writable_dir(out_dir)
     width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed)
+    if width_from == "frames":
+        width = latent_width_of_frames(model, validation.pixels.flatten(0, 1))
     order = [*latent_axes.tolist(), *(d for d in range(model.latent_dim) if d not in latent_axes.tolist())][:2]
     shown_axes = (order[0], order[-1])  # the latent panel: the axes of the first two actions
 
@@ -199,6 +210,7 @@ def run_control(
                   "paper_defaults": PAPER_GAINS},
         "u_max": u_max,
         "latent_width": width,
+        "latent_width_from": width_from,
         "episodes": episodes,
         "horizon": horizon,
         "dt": env.dt,
@@ -278,6 +290,9 @@ def main(argv: list[str] | None = None) -> dict:
     add("--oracle-space", choices=("auto", "task", "joint"), default="auto",
         help="oracle in task space (resolved motion rate; default for arms) or joint/state space (PID)")
     add("--no-gif", dest="gif", action="store_false", help="skip rollout.gif")
+    add("--width-from", choices=WIDTH_SOURCES, default="states",
+        help="what sets the latent width: 256 states the simulator samples and renders, or the frames of the "
+             "checkpoint's validation episodes, the training data's distribution (default: states)")
     args = parser.parse_args(argv)
     terms = args.oracle_terms or "p" if args.controller == "oracle" else args.controller
     ki = _term_gain(parser, terms, "i", args.ki)
@@ -286,16 +301,16 @@ def main(argv: list[str] | None = None) -> dict:
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
     env = require_env(env, "eval.control", args.checkpoint, data_hparams)
     validation = None
-    if args.axes != "model" and args.controller != "oracle":
+    if (args.axes != "model" or args.width_from == "frames") and args.controller != "oracle":
         if args.env not in (None, data_hparams["env"]):
-            raise UserError(f"--axes {args.axes} matches on the validation episodes of the checkpoint's environment, "
-                            f"{data_hparams['env']}, not --data.env {args.env}")
+            raise UserError(f"--axes {args.axes} and --width-from frames use the validation episodes of the "
+                            f"checkpoint's environment, {data_hparams['env']}, not --data.env {args.env}")
         validation = validation_episodes(env, data_hparams)
     metrics = run_control(model, env, args.out, controller=args.controller, episodes=args.episodes,
                           horizon=args.horizon, kp=args.kp, ki=ki, kd=kd, tolerance=args.tolerance, seed=args.seed,
                           gif=args.gif, env_name=args.env or data_hparams["env"], u_max=args.u_max, oracle=args.oracle,
                           oracle_terms=args.oracle_terms, tensorboard=args.tensorboard, oracle_space=args.oracle_space,
-                          axes=args.axes, validation=validation)
+                          axes=args.axes, validation=validation, width_from=args.width_from)
     line = (f"{args.controller.upper()} control, {args.episodes} episodes x {args.horizon} steps: success "
             f"{metrics['success_rate']:.0%} (< {metrics['tolerance_m']:.3g}); final error "
             f"mean {metrics['final_error_mean']:.4f}, median {metrics['final_error_median']:.4f}, "

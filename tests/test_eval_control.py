@@ -134,3 +134,25 @@ def test_subprocess_error_is_one_line_without_traceback(tmp_path):
     result = run_python("-m", "eval.control", str(tmp_path / "none.ckpt"), "--out", str(tmp_path), NVAE_TRACEBACK="0")
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [f"error: checkpoint not found: {tmp_path / 'none.ckpt'}"]
+
+
+def test_the_latent_width_can_come_from_the_validation_frames_alone(trained, tiny_checkpoint, tmp_path):
+    """``width_from="frames"`` sets w from the validation episodes' frames (no state sampled), and
+    says so in the metrics; without episodes it is refused; the CLI takes it as --width-from."""
+    from controllers.latent import latent_width_of_frames
+    from eval.control import main
+
+    model, env, data_hparams = trained
+    validation = validation_episodes(env, data_hparams)
+    metrics = run_control(model, env, tmp_path / "frames", width_from="frames", validation=validation, episodes=1,
+                          horizon=2, gif=False, oracle=False)
+    expected = latent_width_of_frames(model, validation.pixels.flatten(0, 1))
+    assert metrics["latent_width_from"] == "frames"
+    assert np.allclose(metrics["latent_width"], expected.numpy())
+    states = run_control(model, env, tmp_path / "states", episodes=1, horizon=2, gif=False, oracle=False)
+    assert states["latent_width_from"] == "states" and not np.allclose(states["latent_width"], expected.numpy())
+    with pytest.raises(UserError, match="'frames' with validation episodes"):
+        run_control(model, env, tmp_path / "none", width_from="frames", episodes=1, horizon=2, oracle=False)
+    cli = main([str(tiny_checkpoint), "--out", str(tmp_path / "cli"), "--width-from", "frames", "--episodes", "1",
+                "--horizon", "2", "--no-oracle", "--no-gif"])
+    assert cli["latent_width_from"] == "frames"
