@@ -49,7 +49,7 @@ from controllers.axes import Axes
 from data_gen import SequenceDataModule
 from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_dt, data_image_size
 from data_gen.dataset import read_meta
-from data_gen.registry import env_config
+from data_gen.registry import env_configs
 from models import LatentModel, decoder_refit, model_classes
 from models.guards import CollapseMonitor, NumericalGuard
 from models.precision import default_precision
@@ -125,17 +125,18 @@ def env_of(args: list[str]) -> str | None:
 
 
 def with_env_config(args: list[str]) -> list[str]:
-    """``fit`` arguments with the environment's settings (:func:`env_config`) read first, as the
-    first ``--config``, so that every option given on the command line or in another config
-    file overrides them; ``--env_config`` records the file (the run prints it, and its
-    ``config.yaml`` keeps it)."""
+    """``fit`` arguments with the environment's settings files (:func:`env_configs`: a shared
+    base, then its own) read first, as the first ``--config`` files, so that every option given
+    on the command line or in another config file overrides them; ``--env_config`` records the
+    files, joined by ``", "`` (the run prints them, and its ``config.yaml`` keeps them)."""
     if not args or args[0] != "fit":
         return args
-    path = env_config(env_of(args[1:]))
-    if path is None:
+    paths = env_configs(env_of(args[1:]))
+    if not paths:
         return args
-    shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
-    return ["fit", "--config", str(path), "--env_config", str(shown), *args[1:]]
+    shown = [str(path.relative_to(ROOT) if path.is_relative_to(ROOT) else path) for path in paths]
+    configs = [arg for path in paths for arg in ("--config", str(path))]
+    return ["fit", *configs, "--env_config", ", ".join(shown), *args[1:]]
 
 
 def model_names() -> list[str]:

@@ -65,6 +65,9 @@ class MujocoEnv(EnvBase):
     #: the environment whose camera file (``configs/cameras/NAME.yaml``) this one's named cameras
     #: come from, where it is a variant of that robot seen the same way; None: its own name's
     cameras_of: str | None = None
+    #: the settings file shared by this robot's family, ``configs/envs/base/NAME.yaml``, read before
+    #: the environment's own (``data_gen.registry.env_configs``); None: none
+    config_base: str | None = None
 
     def __init__(
         self,

@@ -65,6 +65,7 @@ class PandaEnv(ArticulatedEnv):
     state_high = HIGH
     end_effectors = ("tcp",)
     default_frame_skip = 50
+    config_base = "panda"  # every Panda's training settings: configs/envs/base/panda.yaml
     fixed: dict[str, float] = {}  # joint name -> angle it is welded at (constrained variants)
 
     def __init__(
@@ -151,7 +152,7 @@ class PandaMarkerEnv(PandaEnv):
     ``marker["size"]``: joint 7 turns the hand about that axis, which the palm alone, narrow and
     symmetric under a half turn, barely shows at 64 px; the ball moves on a circle as q7 turns.
     It changes the robot's look, so it is not the study's Panda: train on it with
-    ``--data.env data_gen.panda:PandaMarkerEnv`` (and ``--config configs/envs/panda.yaml``);
+    ``--data.env data_gen.panda:PandaMarkerEnv`` (every Panda's settings apply: ``config_base``);
     ``python -m experiments.flange_marker`` measures what a marker of each size shows; the
     default is the smallest it measured that shows joint 7 at the camera search's bar."""
 

@@ -149,11 +149,45 @@ def file_name(name: str) -> str:
     return name.replace(":", "_")
 
 
-def env_config(env: str | None) -> Path | None:
-    """The settings file of an environment: ``configs/envs/NAME.yaml`` for a built-in name,
-    ``configs/envs/dmc_DOMAIN.yaml`` for ``dmc:DOMAIN``; None for ``package.module:Class`` (pass
-    your own with ``--config``), for no environment, and where the file does not exist."""
-    if env is None or not (env in ENVS or env.startswith(DMC_PREFIX)):
+def env_configs(env: str | None) -> list[Path]:
+    """The settings files of an environment, in the order they are read: the shared base its
+    class names (``config_base``: ``configs/envs/base/NAME.yaml``, e.g. one file for every
+    Panda), then its own, ``configs/envs/NAME.yaml`` for a built-in name or
+    ``configs/envs/dmc_DOMAIN.yaml`` for ``dmc:DOMAIN``. A ``package.module:Class`` has no file of
+    its own (pass yours with ``--config``); an environment that cannot be resolved has none (the
+    CLI reports it), and a file that does not exist is left out."""
+    if env is None:
+        return []
+    base = None
+    if not env.startswith(DMC_PREFIX):  # dm_control's tasks share no base (and need not import here)
+        try:
+            base = env_class(env).config_base
+        except Exception:  # an unknown or unimportable name: the CLI's own error says why
+            return []
+    paths = [ENV_CONFIGS / "base" / f"{base}.yaml"] if base else []
+    if env in ENVS or env.startswith(DMC_PREFIX):
+        paths.append(ENV_CONFIGS / f"{file_name(env)}.yaml")
+    return [path for path in paths if path.is_file()]
+
+
+def merged(base: dict, override: dict) -> dict:
+    """``base`` with ``override``'s values in its place, nested mappings merged key by key (as a
+    later ``--config`` file overrides an earlier one)."""
+    out = dict(base)
+    for key, value in override.items():
+        out[key] = merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def env_settings(env: str | None) -> dict | None:
+    """The settings of the environment's files (:func:`env_configs`), parsed and merged in their
+    order, so that editing a comment changes nothing; None where it has none."""
+    import yaml
+
+    paths = env_configs(env)
+    if not paths:
         return None
-    path = ENV_CONFIGS / f"{file_name(env)}.yaml"
-    return path if path.is_file() else None
+    settings: dict = {}
+    for path in paths:
+        settings = merged(settings, yaml.safe_load(path.read_text()) or {})
+    return settings

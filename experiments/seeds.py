@@ -40,7 +40,7 @@ import yaml
 
 from benchmarks.machine import machine
 from data_gen.datamodule import data_dt
-from data_gen.registry import env_config, file_name
+from data_gen.registry import env_settings, file_name
 from eval.protocol import SPLITS, Split, checked_seeds, split
 from models.decoder_refit import RECORD_KEY
 from nvae.errors import exit_on_user_error
@@ -119,12 +119,6 @@ def best_checkpoint(run_dir: Path) -> Path:
         raise SystemExit(f"error: no best-*.ckpt in {run_dir / 'checkpoints'}; train the run first")
     return found[-1]
 
-
-def env_settings(env: str) -> dict | None:
-    """The settings of the environment's file in ``configs/envs`` (:func:`data_gen.registry.env_config`) as
-    parsed, so that editing its comments changes nothing; None where it has none."""
-    path = env_config(env)
-    return yaml.safe_load(path.read_text()) if path is not None else None
 
 
 def finished_run(runs: dict, key: str, train_args: list[str], path: Path,

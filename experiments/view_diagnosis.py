@@ -72,13 +72,12 @@ from data_gen.cameras import image_coordinates  # first: data_gen sets MUJOCO_GL
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-import yaml  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from benchmarks.machine import machine, write_results  # noqa: E402
 from data_gen.mujoco_env import MujocoEnv
 from data_gen.policies import sample_actions
-from data_gen.registry import NAME_FORMS, UnknownEnvError, env_class, env_config, make_env
+from data_gen.registry import NAME_FORMS, UnknownEnvError, env_class, env_settings, make_env
 from data_gen.rendering import render_states
 from eval.common import save_figure
 from experiments.pixel_visibility import axis_visibility
@@ -295,8 +294,7 @@ def end_effector_view(env: MujocoEnv, states: np.ndarray) -> dict | None:
 def dataset_scheme(env_name: str) -> tuple[str, int]:
     """The action scheme and the actions per episode of the environment's dataset: ``data.actions``
     and ``data.steps`` of its ``configs/envs`` file, else the datamodule's defaults."""
-    path = env_config(env_name)
-    data = (yaml.safe_load(path.read_text()) or {}).get("data", {}) if path is not None else {}
+    data = (env_settings(env_name) or {}).get("data", {})
     return data.get("actions", "random_walk"), data.get("steps", 30)
 
 

@@ -225,16 +225,20 @@ def test_every_environment_has_a_settings_file():
 
 @pytest.mark.parametrize("path", sorted((ROOT / "configs" / "envs").glob("*.yaml")), ids=lambda p: p.stem)
 def test_every_environment_settings_file_parses_through_the_cli(path, capsys):
-    """``--print_config`` of each file's environment: every key of the file is an option (a
-    misspelt one fails the parse), and the parsed config holds the file's values."""
+    """``--print_config`` of each file's environment: every key of the file and of its shared base
+    is an option (a misspelt one fails the parse), and the parsed config holds their merged values."""
     import yaml
 
-    settings = yaml.safe_load(path.read_text())
+    from data_gen.registry import env_configs, env_settings
+
+    env = yaml.safe_load(path.read_text())["data"]["env"]
+    settings = env_settings(env)
     with pytest.raises(SystemExit) as exit_info:
-        main(["fit", "--data.env", settings["data"]["env"], "--print_config"])
+        main(["fit", "--data.env", env, "--print_config"])
     assert exit_info.value.code in (0, None)
     parsed = yaml.safe_load(capsys.readouterr().out)
-    assert parsed["env_config"] == str(path.relative_to(ROOT))
+    assert parsed["env_config"] == ", ".join(str(p.relative_to(ROOT)) for p in env_configs(env))
+    assert env_configs(env)[-1] == path
 
     def found(expected: dict, config: dict, where: str) -> None:
         for key, value in expected.items():
@@ -259,6 +263,23 @@ def test_the_environment_is_found_on_the_command_line_or_in_a_config(tmp_path):
     applied = ["fit", "--config", str(ROOT / "configs/envs/reacher2.yaml"), "--env_config", "configs/envs/reacher2.yaml"]
     assert with_env_config(["fit", "--data.env", "reacher2"])[:5] == applied
     assert with_env_config(["validate", "--data.env", "reacher2"]) == ["validate", "--data.env", "reacher2"]
+    base, own = ROOT / "configs/envs/base/panda.yaml", ROOT / "configs/envs/panda_base3.yaml"
+    assert with_env_config(["fit", "--data.env", "panda_base3"])[:7] == [
+        "fit", "--config", str(base), "--config", str(own), "--env_config",
+        "configs/envs/base/panda.yaml, configs/envs/panda_base3.yaml"]
+    assert with_env_config(["fit", "--data.env", "data_gen.panda:PandaMarkerEnv"])[:3] == ["fit", "--config", str(base)]
+
+
+def test_every_shared_base_is_some_environments_and_its_settings_are_merged_under_the_environments():
+    """Each file of configs/envs/base is the ``config_base`` of a built-in environment, and an
+    environment's own file overrides its base key by key."""
+    from data_gen.registry import ENVS, env_class, env_settings, merged
+
+    bases = {p.stem for p in (ROOT / "configs" / "envs" / "base").glob("*.yaml")}
+    assert bases and bases <= {env_class(name).config_base for name in ENVS}
+    assert env_settings("panda_base3")["model"]["initial_damping"] == 2.0  # from the base
+    assert env_settings("panda_base3")["data"]["env"] == "panda_base3"
+    assert merged({"model": {"a": 1, "b": 2}, "c": 3}, {"model": {"b": 4}}) == {"model": {"a": 1, "b": 4}, "c": 3}
 
 
 def test_environment_settings_apply_and_the_command_line_overrides_them(tmp_path, capsys, monkeypatch):

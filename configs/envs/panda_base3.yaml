@@ -1,15 +1,7 @@
 # Panda, base q1 (±90°), shoulder q2 and elbow q4; Δt = 0.25 s (the environment's; why:
 # data_gen/panda.py).
 # Status: MEASURED, and it fails, 3 seeds: results/study/RESULTS.md; measured before training:
-# results/view_diagnosis/results.md. reacher2's future-frame settings (configs/envs/reacher2.yaml)
-# with the prior's damping d = 2/s = 0.5/Δt, so that its initial velocity decay per step, 1 − Δt·d,
-# is 0.5 as on reacher2.
+# results/view_diagnosis/results.md.
+# The settings: configs/envs/base/panda.yaml.
 data:
   env: panda_base3
-model:
-  transition_warmup_steps: 1000
-  initial_damping: 2.0
-trainer:
-  max_steps: 1000
-decoder_refit_steps: 10000
-eval_horizon: 50

@@ -76,13 +76,13 @@ named:
     reach_only_chosen_camera: [--config, configs/envs/fetch.yaml, --data.env, "data_gen.fetch:FetchReachEnv",
                                --data.camera, chosen]
   # The same on the 7-joint Panda, and its flange with a marker that shows joint 7 (its size:
-  # experiments.flange_marker); the Panda's settings are read first, then the marked robot replaces it.
+  # experiments.flange_marker), trained with every Panda's settings (configs/envs/base/panda.yaml, its class's base).
   remedies_panda:
     random_walk: default
     uniform_actions: [--data.actions, uniform]
     searched_camera: [--data.camera, searched]
     chosen_camera: [--data.camera, chosen]
-    flange_marker: [--config, configs/envs/panda.yaml, --data.env, "data_gen.panda:PandaMarkerEnv"]
+    flange_marker: [--data.env, "data_gen.panda:PandaMarkerEnv"]
 
 # The named block of each environment of each comparison, in the comparisons' and the tables' order.
 comparisons:
