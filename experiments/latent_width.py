@@ -28,6 +28,7 @@ from benchmarks.machine import machine, write_results
 from demos.measure import best_checkpoint, run_record
 from eval.common import load_model_and_env, validation_episodes
 from eval.control import WIDTH_SOURCES, run_control
+from experiments.seeds import error_text
 from nvae.errors import exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,9 +65,6 @@ def measure_run(run_dir: Path) -> dict:
 
 def table(results: dict) -> list[str]:
     """The lines of ``results.md``, from ``results`` alone."""
-    def error(value: float, unit: str) -> str:
-        return f"{value * 1000:.1f} mm" if unit == "m" else f"{value:.3f} {unit}"
-
     lines = ["# The latent width from the simulator's states or from the robot's own frames", "",
              "P control from pixels (Kp = 8 per latent width, the run's own evaluation pairs, horizon and a 5% "
              "tolerance) with the latent width w = 2√3 σ of the latent means set from 256 states the simulator "
@@ -79,8 +77,8 @@ def table(results: dict) -> list[str]:
         states, frames = entry["width_from"]["states"], entry["width_from"]["frames"]
         ratio = ", ".join(f"{r:.2f}" for r in entry["width_ratio"])
         lines.append(f"| {name} | {entry['training']['split']} | {ratio} | {states['success_rate']:.0%} / "
-                     f"{frames['success_rate']:.0%} | {error(states['final_error_median'], entry['state_unit'])} / "
-                     f"{error(frames['final_error_median'], entry['state_unit'])} |")
+                     f"{frames['success_rate']:.0%} | {error_text(states['final_error_median'], entry['state_unit'])} / "
+                     f"{error_text(frames['final_error_median'], entry['state_unit'])} |")
     lines += ["", "Runs:", ""]
     for name, entry in results["runs"].items():
         t = entry["training"]
