@@ -158,7 +158,7 @@ def table(results: dict) -> list[str]:
                 f"{t.get('eval_seed')}), run wall time {t['wall_minutes']} min; here: recording {sec['record']} s, "
                 f"identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all; Kp "
                 f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths, {r['horizon']} "
-                f"steps, starts seed {r['seed']}; figures `{summary.get('files', '')}`.")
+                f"steps, starts seed {r['seed']}; outputs `{summary.get('files', '')}`.")
 
     first = next(iter(results["runs"].values()))
     d, r = first["demonstrations"], first["results"]
@@ -189,7 +189,7 @@ def table(results: dict) -> list[str]:
         *(run_line(name, summary) for name, summary in results["runs"].items()),
         "",
         "Per demonstration: `RUN/goals/metrics.json`; the first demonstration's latents, fit and execution: "
-        "`RUN/goals/goals.png`. Method: `demos/segmentation.py` (dynamic programming over segments, K_p diagonal and "
+        "`RUN/goals/goals.png` (where a run's figures are kept: `results/README.md`). Method: `demos/segmentation.py` (dynamic programming over segments, K_p diagonal and "
         "shared, saturated steps fitted by the clipped law).",
     ]
 

@@ -190,7 +190,7 @@ def table(results: dict) -> list[str]:
         lines.append(f"- {key}: `{run['command']}`, {run['machine']}, {run['date']}; trained in {t['precision']}, "
                      f"{t['max_steps']} steps, seed {t['seed_everything']} (evaluation pairs seed {t.get('eval_seed')}), "
                      f"{t['wall_minutes']} min; {seconds}; "
-                     f"Kp {run['kp']:g}, Kd {run['kd']:g} per latent width{changes}; figures `{run['files']}`.")
+                     f"Kp {run['kp']:g}, Kd {run['kd']:g} per latent width{changes}; outputs `{run['files']}`.")
     return lines
 
 
