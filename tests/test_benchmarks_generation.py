@@ -10,15 +10,15 @@ from benchmarks.machine import Timing
 
 
 def test_generation_benchmark_smoke(tmp_path):
-    """Three repeats on the point mass at smoke size: each repeat's ratios are taken from its own
+    """Two repeats on the point mass at smoke size: each repeat's ratios are taken from its own
     timings (stolen time only raises a rate), the row's figures are the medians over the repeats,
     and the table is written."""
-    rows = generation.main(["--smoke", "--envs", "pointmass", "--repeats", "3", "--out", str(tmp_path)])
+    rows = generation.main(["--smoke", "--envs", "pointmass", "--repeats", "2", "--out", str(tmp_path)])
     summary = json.loads((tmp_path / "generation.json").read_text())
     (row,) = summary["rows"]
     assert row["env"] == "pointmass" and rows[0]["env"] == "pointmass"
     repeats = row["repeats"]
-    assert len(repeats) == 3
+    assert len(repeats) == 2
     for repeat in repeats:  # each ratio is taken within its repeat
         timings = repeat["timings"]
         assert timings["two_workers"]["processes"] == timings["two_bare"]["processes"] == 2

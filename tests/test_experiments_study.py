@@ -421,7 +421,6 @@ def test_headline_of_hand_made_results():
            "2026-12-11T00:00:00+00:00, on 2 CPU cores, precision not recorded." in text
     assert "Baselines ([table](RESULTS.md#baselines)), on the claim that only the NVAE" in text
     assert "**not yet run** (pointmass: not yet run; reacher2: not yet run)." in text
-    assert "[RESULTS.md](results/study/RESULTS.md)" in study.headline(summary, "results/study/")
     assert study.headline({"runs": dict(reversed(summary["runs"].items()))}) == text
 
 

@@ -454,15 +454,15 @@ def headline_numbers(claim: Claim) -> tuple[str, ...]:
     return tuple(dict.fromkeys(["worst |r|" if key == "|r|" else key for key in claim.numbers] + ["P"]))
 
 
-def headline(summary: dict, prefix: str = "") -> str:
+def headline(summary: dict) -> str:
     """HEADLINE.md from the runs of results.json alone (the same JSON gives the same bytes): the
     machines and dates, one row per claim (its verdict, the rule's reason and each seed's
     :func:`headline_numbers`, formatted as in RESULTS.md) and the verdict of each comparison that
-    tests a claim. Its links to RESULTS.md start with ``prefix``, the path from where the table is
-    read to ``OUT`` (``results/study/`` in the README's copy)."""
+    tests a claim, linking to the RESULTS.md beside it. (The README's table is
+    :func:`readme_headline`, of both splits.)"""
     runs = summary["runs"]
     ordered = sorted(runs.values(), key=run_order)
-    results = f"{prefix}{RESULTS_MD}"
+    results = RESULTS_MD
     when = "No run has finished yet."
     if ordered:
         machines = list(machine_marks(ordered)[1])
