@@ -32,6 +32,7 @@ from demos.goals import run_goals, write_outputs
 from demos.record import expert_settings, read_demonstrations, record_demonstrations
 from eval.common import load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
+from nvae.errors import UserError, exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,6 +69,21 @@ def run_name(training: dict) -> str:
     return f"{training['env']}-seed{training['seed_everything']}"
 
 
+def measured(results: dict, key: str, training: dict) -> bool:
+    """Whether ``key`` of ``results`` is measured, from the same run directory as ``training``'s.
+
+    Raises:
+        UserError: it was measured from another run of that environment and seed (remove its
+            entry, or write to another ``--out``).
+    """
+    done = results["runs"].get(key)
+    if done is not None and done["training"]["run"] != training["run"]:
+        raise UserError(f"{key} was measured from {done['training']['run']}, not {training['run']}: remove its "
+                        "entry from results.json or give another --out")
+    return done is not None
+
+
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", type=Path, required=True, help="run directory of train.py (.../nvae/version_N)")
@@ -82,7 +98,7 @@ def main(argv: list[str] | None = None) -> dict:
     results = json.loads(results_path.read_text()) if results_path.exists() else {"runs": {}}
     training = run_record(args.run)
     name = run_name(training)
-    if name in results["runs"]:
+    if measured(results, name, training):
         print(f"{name}: done, skipped")
         return results
     started = time.perf_counter()

@@ -28,12 +28,13 @@ from pathlib import Path
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
 from demos.experts import CURVES
-from demos.measure import ROOT, best_checkpoint, run_name, run_record, shown
+from demos.measure import ROOT, best_checkpoint, measured, run_name, run_record, shown
 from demos.primitives import run_primitives, write_outputs
 from demos.synthesis import run_synthesis
 from demos.synthesis import write_outputs as write_synthesis
 from demos.record import KINDS, default_steps, expert_settings, read_demonstrations, record_demonstrations
 from eval.common import load_model_and_env, validation_episodes
+from nvae.errors import exit_on_user_error
 
 NMSE_TARGET = 0.05  # discrete primitives: joint-space nMSE of the reproduction
 GOAL_TARGET = 0.9  # discrete primitives: changed goals reached
@@ -85,6 +86,7 @@ def measure_harmonics(model, env, data_hparams: dict, width, args: argparse.Name
             "seconds": {"record": round(record_seconds, 1), "synthesis": round(time.perf_counter() - tick, 1)}}
 
 
+@exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--run", type=Path, required=True, help="run directory of train.py (.../nvae/version_N)")
@@ -106,7 +108,7 @@ def main(argv: list[str] | None = None) -> dict:
     command = "python -m demos.measure_primitives " + " ".join(sys.argv[1:] if argv is None else argv)
     for kind in [*args.kinds, "harmonics"]:
         key = f"{name}/{kind}"
-        if key in results["runs"]:
+        if measured(results, key, training):
             print(f"{key}: done, skipped")
             continue
         entry = (measure_harmonics(model, env, data_hparams, width, args, args.out / name) if kind == "harmonics"

@@ -301,7 +301,7 @@ def main(argv: list[str] | None = None) -> dict:
     model, env, data_hparams = load_for_cli(args.checkpoint, args.device, args.env)
     env = require_env(env, "eval.control", args.checkpoint, data_hparams)
     validation = None
-    if (args.axes != "model" or args.width_from == "frames") and args.controller != "oracle":
+    if (args.axes != "model" and args.controller != "oracle") or args.width_from == "frames":
         if args.env not in (None, data_hparams["env"]):
             raise UserError(f"--axes {args.axes} and --width-from frames use the validation episodes of the "
                             f"checkpoint's environment, {data_hparams['env']}, not --data.env {args.env}")

@@ -2,6 +2,9 @@
 labelled with its split of the held-out protocol, and do not redo a measured one."""
 
 import json
+import shutil
+
+from conftest import error_line
 
 from demos import measure, measure_primitives
 
@@ -19,6 +22,9 @@ def test_goal_identification_is_measured_once_per_run_and_labelled_with_its_spli
     assert f"| {name} | development | " in table and "- development runs: target met on" in table
     measure.main(argv)
     assert f"{name}: done, skipped" in capsys.readouterr().out
+    other = shutil.copytree(tiny_run, tmp_path / "another" / "version_0")  # the same environment and seed
+    line = error_line(measure.main, ["--run", str(other), "--demos", "2", "--goals", "2", "--out", str(out)], capsys)
+    assert f"{name} was measured from " in line and "give another --out" in line
 
 
 def test_the_primitives_table_names_each_runs_split(tiny_run, tmp_path):
