@@ -203,7 +203,8 @@ def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: 
                          "goal_latents": goal_latents, "true_goals": true_goals, "states": run["states"],
                          "true_switches": per_demo[i]["switch_steps"]})
     metrics = {"demonstrations": count, "goals": goals, "horizon": horizon, "threshold": threshold, "kp": kp,
-               "tolerance": tolerance, "tolerance_m": radius, "seed": seed, "latent_width": width,
+               "tolerance": tolerance, "tolerance_m": radius, "state_unit": env.state_unit, "seed": seed,
+               "latent_width": width,
                "expert": expert, **_summary(rows, goals, width.numpy(), expert, oracle), "per_demo": rows}
     return {**to_jsonable(metrics), "_runs": runs}
 

@@ -30,7 +30,7 @@ from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
 from demos.goals import run_goals, write_outputs
 from demos.record import expert_settings, read_demonstrations, record_demonstrations
-from eval.common import load_model_and_env, validation_episodes
+from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
 from nvae.errors import UserError, exit_on_user_error
 
@@ -42,6 +42,7 @@ def shown(path: Path) -> str:
     machine's directories."""
     path = Path(path).resolve()
     return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
+SHOWN_MISSES = 5  # missed demonstrations listed in a run's row
 TARGET = 0.9  # the issue's target: every goal visited in order on >= 90% of the demonstrations
 
 
@@ -136,6 +137,11 @@ def main(argv: list[str] | None = None) -> dict:
     return results
 
 
+def unit(results: dict) -> str:
+    """The state unit of a run's goal results (metres where an older record did not say)."""
+    return results.get("state_unit", "m")
+
+
 def split_summary(results: dict) -> list[str]:
     """One line per split of the held-out protocol: on how many runs the target was met, and the
     lowest rate of every goal visited in order."""
@@ -156,8 +162,10 @@ def table(results: dict) -> list[str]:
         r, t = summary["results"], summary["training"]
         sw, ge = r.get("switch_error_steps", {}), r.get("goal_error_widths", {})
         visits = ", ".join(f"{rate:.0%}" for rate in r["goal_visit_rate"])
-        missed = "; ".join(f"{f['demo']}: goal {f['first_missed_goal']} ({f['closest_m'] * 1000:.0f} mm)"
-                           for f in r["failures"]) or "none"
+        missed = "; ".join(f"{f['demo']}: goal {f['first_missed_goal']} ({error_text(f['closest_m'], unit(r))})"
+                           for f in r["failures"][:SHOWN_MISSES]) or "none"
+        if len(r["failures"]) > SHOWN_MISSES:
+            missed += f"; ... ({len(r['failures'])} in all: `{summary.get('files', 'RUN/goals')}/metrics.json`)"
         verdict = "met" if summary["target_met"] else "not met"
         return (f"| {name} | {t.get('split', 'other')} | {r['success_rate']:.0%} of {r['demonstrations']} "
                 f"(**{verdict}**) | {visits} | {r.get('oracle_success_rate', float('nan')):.0%} | "
@@ -174,7 +182,7 @@ def table(results: dict) -> list[str]:
                 f"{t.get('eval_seed')}), run wall time {t['wall_minutes']} min; here: recording {sec['record']} s, "
                 f"identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all; Kp "
                 f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths, {r['horizon']} "
-                f"steps, starts seed {r['seed']}; outputs `{summary.get('files', '')}`.")
+                f"steps, starts seed {r['seed']}, visited within {error_text(r['tolerance_m'], unit(r))}; outputs `{summary.get('files', '')}`.")
 
     first = next(iter(results["runs"].values()))
     d, r = first["demonstrations"], first["results"]
@@ -187,7 +195,7 @@ def table(results: dict) -> list[str]:
         f"within {d['expert']['tolerance']:g} of the box after {d['expert']['hold']} held frames). Each demonstration's "
         "goals are identified from its frames and actions alone, then executed by P control from pixels from one new "
         f"uniform start; a goal is visited when the true state comes within {r['tolerance']:g} of the box's largest "
-        "side. Split: the held-out protocol's (`configs/protocol/splits.yaml`); the headline numbers are the report "
+        "side (in state units: each run's below). Split: the held-out protocol's (`configs/protocol/splits.yaml`); the headline numbers are the report "
         "runs'.",
         "",
         *split_summary(results),

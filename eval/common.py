@@ -115,6 +115,14 @@ def to_jsonable(value: Any) -> Any:
     return value
 
 
+def error_text(value: float, unit: str) -> str:
+    """An error in the state's unit: millimetres to one decimal for metres, else three decimals
+    and the unit; an error too small for those decimals (but not 0) in two significant digits."""
+    value, unit, decimals = (value * 1000, "mm", 1) if unit == "m" else (value, unit, 3)
+    shown = f"{value:.{decimals}f}"
+    return f"{value:.2g} {unit}" if value != 0 and float(shown) == 0 else f"{shown} {unit}"
+
+
 def write_json(data: dict, path: Path) -> Path:
     """Write ``data`` (tensors and arrays allowed) as indented JSON; returns ``path``."""
     path.write_text(json.dumps(to_jsonable(data), indent=2) + "\n")

@@ -26,9 +26,8 @@ import yaml
 
 from benchmarks.machine import machine, write_results
 from demos.measure import best_checkpoint, run_record
-from eval.common import load_model_and_env, validation_episodes
+from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.control import WIDTH_SOURCES, run_control
-from experiments.seeds import error_text
 from nvae.errors import exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]

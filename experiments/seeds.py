@@ -41,6 +41,7 @@ import yaml
 from benchmarks.machine import machine
 from data_gen.datamodule import data_dt
 from data_gen.registry import env_settings, file_name
+from eval.common import error_text
 from eval.protocol import SPLITS, Split, checked_seeds, split
 from models.decoder_refit import RECORD_KEY
 from nvae.errors import exit_on_user_error
@@ -146,14 +147,6 @@ def finished_run(runs: dict, key: str, train_args: list[str], path: Path,
               "running it again", flush=True)
         return None
     return done
-
-
-def error_text(value: float, unit: str) -> str:
-    """An error in the state's unit: millimetres to one decimal for metres, else three decimals
-    and the unit; an error too small for those decimals (but not 0) in two significant digits."""
-    value, unit, decimals = (value * 1000, "mm", 1) if unit == "m" else (value, unit, 3)
-    shown = f"{value:.{decimals}f}"
-    return f"{value:.2g} {unit}" if value != 0 and float(shown) == 0 else f"{shown} {unit}"
 
 
 def training_precision(run_dir: Path) -> str:

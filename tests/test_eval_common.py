@@ -9,7 +9,7 @@ import torch
 from conftest import exit_stderr
 
 from eval import control, latent_map, observability
-from eval.common import env_at_dt
+from eval.common import env_at_dt, error_text
 from nvae.errors import UserError
 
 
@@ -89,3 +89,11 @@ def test_a_dense_wide_figure_is_saved_small_and_keeps_its_colours(tmp_path):
         corner = np.asarray(image.convert("RGB"))[-5, 5]
     assert path.stat().st_size < 300_000
     assert corner[0] > 200 and corner[1] < 60 and corner[2] < 60
+
+
+def test_errors_are_in_the_state_unit_and_small_ones_are_not_shown_as_zero():
+    assert error_text(0.0078, "m") == "7.8 mm"
+    assert error_text(0.00003, "m") == "0.03 mm"
+    assert error_text(0.0, "m") == "0.0 mm"
+    assert error_text(0.0123, "rad") == "0.012 rad"
+    assert error_text(0.00012, "rad") == "0.00012 rad"

@@ -17,14 +17,6 @@ def test_controllable_from_is_the_step_after_which_success_stays_high():
     assert seeds.controllable_from(curve[:3], 0.9) is None
 
 
-def test_errors_are_in_the_state_unit_and_small_ones_are_not_shown_as_zero():
-    assert seeds.error_text(0.0078, "m") == "7.8 mm"
-    assert seeds.error_text(0.00003, "m") == "0.03 mm"
-    assert seeds.error_text(0.0, "m") == "0.0 mm"
-    assert seeds.error_text(0.0123, "rad") == "0.012 rad"
-    assert seeds.error_text(0.00012, "rad") == "0.00012 rad"
-
-
 def test_wall_times_are_marked_with_their_machine_only_where_runs_used_more_than_one():
     runs = [{"machine": "B", "finished": "2026-02"}, {"machine": "A", "finished": "2026-01"},
             {"machine": "A", "finished": "2026-03"}]

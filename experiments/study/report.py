@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from eval.common import save_figure
-from experiments.seeds import ROOT, error_text, machine_marks, protocol_text, ran_on
+from eval.common import error_text, save_figure
+from experiments.seeds import ROOT, machine_marks, protocol_text, ran_on
 from experiments.study.plan import (
     MATCHED,
     OBSERVABILITY_FIGURE,
