@@ -454,6 +454,10 @@ def headline_numbers(claim: Claim) -> tuple[str, ...]:
     return tuple(dict.fromkeys(["worst |r|" if key == "|r|" else key for key in claim.numbers] + ["P"]))
 
 
+HEADLINE_HEADER = ("| environment | the study's claim | verdict | why | key numbers (each seed) | protocol, where it "
+                   "differs from the study's |", "|---|---|---|---|---|---|")  # of HEADLINE.md and the README's table
+
+
 def headline(summary: dict) -> str:
     """HEADLINE.md from the runs of results.json alone (the same JSON gives the same bytes): the
     machines and dates, one row per claim (its verdict, the rule's reason and each seed's
@@ -474,9 +478,7 @@ def headline(summary: dict) -> str:
         f"[{RESULTS_MD}]({results}). {when}",
         "",
         *([protocol_text(summary).strip(), ""] if summary.get("protocol") else []),
-        table_row(["environment", "the study's claim", "verdict", "why", "key numbers (each seed)",
-                   "protocol, where it differs from the study's"]),
-        "|---|---|---|---|---|---|",
+        *HEADLINE_HEADER,
     ]
     for claim in CLAIMS:
         by_variant = claim_runs(claim, runs)
@@ -518,9 +520,7 @@ def readme_headline(development: dict, report: dict | None) -> str:
         f"[report seeds]({report_md}), [development seeds]({dev_md}). {WIDTH_DISCLOSURE}",
         "",
         *([protocol_text(report).strip(), ""] if report.get("protocol") else []),
-        table_row(["environment", "the study's claim", "verdict", "why", "key numbers (each seed)",
-                   "protocol, where it differs from the study's"]),
-        "|---|---|---|---|---|---|",
+        *HEADLINE_HEADER,
     ]
     for claim in CLAIMS:
         by_split = {name: claim_runs(claim, runs) for name, runs in splits}
