@@ -182,7 +182,8 @@ def table(results: dict) -> list[str]:
                 f"{t.get('eval_seed')}), run wall time {t['wall_minutes']} min; here: recording {sec['record']} s, "
                 f"identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all; Kp "
                 f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths, {r['horizon']} "
-                f"steps, starts seed {r['seed']}, visited within {error_text(r['tolerance_m'], unit(r))}; outputs `{summary.get('files', '')}`.")
+                f"steps, starts seed {r['seed']}, visited within {error_text(r['tolerance_m'], unit(r))}; outputs "
+                f"`{summary.get('files', '')}`.")
 
     first = next(iter(results["runs"].values()))
     d, r = first["demonstrations"], first["results"]
@@ -195,8 +196,8 @@ def table(results: dict) -> list[str]:
         f"within {d['expert']['tolerance']:g} of the box after {d['expert']['hold']} held frames). Each demonstration's "
         "goals are identified from its frames and actions alone, then executed by P control from pixels from one new "
         f"uniform start; a goal is visited when the true state comes within {r['tolerance']:g} of the box's largest "
-        "side (in state units: each run's below). Split: the held-out protocol's (`configs/protocol/splits.yaml`); the headline numbers are the report "
-        "runs'.",
+        "side (in state units: each run's below). Split: the held-out protocol's (`configs/protocol/splits.yaml`); "
+        "the headline numbers are the report runs'.",
         "",
         *split_summary(results),
         "",
@@ -213,8 +214,9 @@ def table(results: dict) -> list[str]:
         *(run_line(name, summary) for name, summary in results["runs"].items()),
         "",
         "Per demonstration: `RUN/goals/metrics.json`; the first demonstration's latents, fit and execution: "
-        "`RUN/goals/goals.png` (where a run's figures are kept: `results/README.md`). Method: `demos/segmentation.py` (dynamic programming over segments, K_p diagonal and "
-        "shared, saturated steps fitted by the clipped law).",
+        "`RUN/goals/goals.png` (where a run's figures are kept: `results/README.md`). Method: "
+        "`demos/segmentation.py` (dynamic programming over segments, K_p diagonal and shared, saturated steps fitted "
+        "by the clipped law).",
     ]
 
 
