@@ -22,7 +22,7 @@ from tensordict import TensorDict, TensorDictBase
 from torch import Tensor, nn
 from torchrl.envs import EnvBase
 
-from controllers.latent import PAPER_GAINS, LatentPID, latent_width
+from controllers.latent import PAPER_GAINS, LatentPID, latent_width, latent_width_of_frames
 from controllers.laws import PIDController
 from data_gen.kinematics import end_effector_positions
 from data_gen.mujoco_env import MujocoEnv
@@ -195,17 +195,21 @@ def summarise(
 
 
 def control_task(
-    model: nn.Module, env: MujocoEnv, episodes: int, tolerance: float, seed: int, width_states: int = 256
+    model: nn.Module, env: MujocoEnv, episodes: int, tolerance: float, seed: int, width_states: int = 256,
+    width_frames: Tensor | None = None,
 ) -> tuple[Tensor, list[tuple[np.ndarray, np.ndarray]], float]:
     """What a control evaluation fixes from its seed: the latent width, the start/goal pairs and
-    the success radius.
+    the success radius. The width is that of ``width_states`` states the simulator samples and
+    renders, or, where ``width_frames`` (uint8 ``(N, H, W, 3)``) are given, that of those frames
+    alone (:func:`~controllers.latent.latent_width_of_frames`); the pairs are the same either way.
 
     Returns:
         ``(w_x (D,), [(start (S,), goal (S,))] * episodes, tolerance × the largest side of the
         state box)``; the widths and the pairs come from independent streams of ``seed``.
     """
     width_rng, episode_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    width = latent_width(model, env, width_rng, num_states=width_states)
+    width = (latent_width(model, env, width_rng, num_states=width_states) if width_frames is None
+             else latent_width_of_frames(model, width_frames))
     pairs = [(env.sample_state(episode_rng), env.sample_state(episode_rng)) for _ in range(episodes)]
     return width, pairs, tolerance * float(np.max(env.state_high - env.state_low))
 

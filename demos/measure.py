@@ -137,6 +137,15 @@ def main(argv: list[str] | None = None) -> dict:
     return results
 
 
+SPLIT_ORDER = ("report", "development", "other")  # of the tables' per-split summaries
+
+
+def split_of(run: dict) -> str:
+    """The held-out protocol's split of a measured run's training (``"other"`` where it was not
+    recorded)."""
+    return run["training"].get("split", "other")
+
+
 def unit(results: dict) -> str:
     """The state unit of a run's goal results (metres where an older record did not say)."""
     return results.get("state_unit", "m")
@@ -146,8 +155,8 @@ def split_summary(results: dict) -> list[str]:
     """One line per split of the held-out protocol: on how many runs the target was met, and the
     lowest rate of every goal visited in order."""
     lines = []
-    for split_name in ("report", "development", "other"):
-        runs = [r for r in results["runs"].values() if r["training"].get("split", "other") == split_name]
+    for split_name in SPLIT_ORDER:
+        runs = [r for r in results["runs"].values() if split_of(r) == split_name]
         if runs:
             met = sum(r["target_met"] for r in runs)
             lowest = min(r["results"]["success_rate"] for r in runs)
@@ -159,7 +168,7 @@ def split_summary(results: dict) -> list[str]:
 def table(results: dict) -> list[str]:
     """The lines of ``results.md``, from ``results`` alone."""
     def row(name: str, summary: dict) -> str:
-        r, t = summary["results"], summary["training"]
+        r = summary["results"]
         sw, ge = r.get("switch_error_steps", {}), r.get("goal_error_widths", {})
         visits = ", ".join(f"{rate:.0%}" for rate in r["goal_visit_rate"])
         missed = "; ".join(f"{f['demo']}: goal {f['first_missed_goal']} ({error_text(f['closest_m'], unit(r))})"
@@ -167,7 +176,7 @@ def table(results: dict) -> list[str]:
         if len(r["failures"]) > SHOWN_MISSES:
             missed += f"; ... ({len(r['failures'])} in all: `{summary.get('files', 'RUN/goals')}/metrics.json`)"
         verdict = "met" if summary["target_met"] else "not met"
-        return (f"| {name} | {t.get('split', 'other')} | {r['success_rate']:.0%} of {r['demonstrations']} "
+        return (f"| {name} | {split_of(summary)} | {r['success_rate']:.0%} of {r['demonstrations']} "
                 f"(**{verdict}**) | {visits} | {r.get('oracle_success_rate', float('nan')):.0%} | "
                 f"{sw.get('exact', float('nan')):.0%} / {sw.get('within_1', float('nan')):.0%} of "
                 f"{sw.get('switches', 0)} | {sw.get('mean', float('nan')):.2f} / {sw.get('max', 'n/a')} | "

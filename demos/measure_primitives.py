@@ -28,7 +28,7 @@ from pathlib import Path
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
 from demos.experts import CURVES
-from demos.measure import ROOT, best_checkpoint, measured, run_name, run_record, shown
+from demos.measure import ROOT, SPLIT_ORDER, best_checkpoint, measured, run_name, run_record, shown, split_of
 from demos.primitives import run_primitives, write_outputs
 from demos.synthesis import run_synthesis
 from demos.synthesis import write_outputs as write_synthesis
@@ -119,16 +119,11 @@ def main(argv: list[str] | None = None) -> dict:
     return results
 
 
-def split_of(run: dict) -> str:
-    """The held-out protocol's split of the run's training (``"other"`` where it was not recorded)."""
-    return run["training"].get("split", "other")
-
-
 def discrete_summary(results: dict) -> list[str]:
     """One line per split: the discrete primitives' demonstrations within the nMSE target and the
     lowest rate of changed goals reached, over the runs of that split."""
     lines = []
-    for name in ("report", "development", "other"):
+    for name in SPLIT_ORDER:
         runs = [r for r in results["runs"].values() if split_of(r) == name and r["kind"] not in CURVES
                 and r["kind"] != "harmonics"]
         if runs:

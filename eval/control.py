@@ -43,7 +43,7 @@ from tqdm import tqdm
 
 from controllers.axes import AXES, Episodes, control_axes
 from controllers.episode import control_task, run_episode, summarise
-from controllers.latent import PAPER_GAINS, LatentPID, latent_width_of_frames
+from controllers.latent import PAPER_GAINS, LatentPID
 from controllers.laws import PIDController
 from controllers.oracle import make_oracle
 from data_gen.mujoco_env import MujocoEnv
@@ -166,9 +166,8 @@ def run_control(
         raise UserError(f"width_from must be one of {', '.join(WIDTH_SOURCES)} ('frames' with validation episodes); "
                         f"got {width_from!r}")
     writable_dir(out_dir)
-    width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed)
-    if width_from == "frames":
-        width = latent_width_of_frames(model, validation.pixels.flatten(0, 1))
+    frames = validation.pixels.flatten(0, 1) if width_from == "frames" else None
+    width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed, width_frames=frames)
     order = [*latent_axes.tolist(), *(d for d in range(model.latent_dim) if d not in latent_axes.tolist())][:2]
     shown_axes = (order[0], order[-1])  # the latent panel: the axes of the first two actions
 

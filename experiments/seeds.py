@@ -121,7 +121,6 @@ def best_checkpoint(run_dir: Path) -> Path:
     return found[-1]
 
 
-
 def finished_run(runs: dict, key: str, train_args: list[str], path: Path,
                  remedy: str = "name these arguments with another --variant", dt: float | None = None,
                  settings: dict | None = None) -> dict | None:

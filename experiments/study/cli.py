@@ -8,8 +8,9 @@ from collections.abc import Callable
 from pathlib import Path
 
 from data_gen.datamodule import data_dt
+from data_gen.registry import env_settings
 from eval.protocol import SPLITS, checked_seeds, split
-from experiments.seeds import ROOT, env_settings, finished_run, protocol_record, training_precision
+from experiments.seeds import ROOT, finished_run, protocol_record, training_precision
 from experiments.study.plan import (
     BASE_AXIS,
     OBSERVED_SEED,
