@@ -32,6 +32,7 @@ from demos.goals import run_goals, write_outputs
 from demos.record import expert_settings, read_demonstrations, record_demonstrations
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
+from models import best_checkpoint
 from nvae.errors import UserError, exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,12 +45,6 @@ def shown(path: Path) -> str:
     return str(path.relative_to(ROOT)) if path.is_relative_to(ROOT) else str(path)
 SHOWN_MISSES = 5  # missed demonstrations listed in a run's row
 TARGET = 0.9  # the issue's target: every goal visited in order on >= 90% of the demonstrations
-
-
-def best_checkpoint(run_dir: Path) -> Path:
-    """The run's ``best-step=K.ckpt`` with the largest K (``last.ckpt`` where there is none)."""
-    best = sorted((run_dir / "checkpoints").glob("best-step=*.ckpt"), key=lambda p: int(p.stem.split("=")[1]))
-    return best[-1] if best else run_dir / "checkpoints" / "last.ckpt"
 
 
 def run_record(run_dir: Path) -> dict:

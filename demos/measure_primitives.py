@@ -28,12 +28,13 @@ from pathlib import Path
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
 from demos.experts import CURVES
-from demos.measure import ROOT, SPLIT_ORDER, best_checkpoint, measured, run_name, run_record, shown, split_of
+from demos.measure import ROOT, SPLIT_ORDER, measured, run_name, run_record, shown, split_of
 from demos.primitives import run_primitives, write_outputs
 from demos.synthesis import run_synthesis
 from demos.synthesis import write_outputs as write_synthesis
 from demos.record import KINDS, default_steps, expert_settings, read_demonstrations, record_demonstrations
 from eval.common import load_model_and_env, validation_episodes
+from models import best_checkpoint
 from nvae.errors import exit_on_user_error
 
 NMSE_TARGET = 0.05  # discrete primitives: joint-space nMSE of the reproduction

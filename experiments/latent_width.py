@@ -25,9 +25,10 @@ import numpy as np
 import yaml
 
 from benchmarks.machine import machine, write_results
-from demos.measure import best_checkpoint, run_record
+from demos.measure import run_record
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.control import WIDTH_SOURCES, run_control
+from models import best_checkpoint
 from nvae.errors import exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]

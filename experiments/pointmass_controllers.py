@@ -17,11 +17,11 @@ import time
 from datetime import datetime, timezone
 from pathlib import Path
 
+from benchmarks.machine import machine, write_results
 from controllers.latent import PAPER_GAINS
 from eval.common import load_model_and_env
 from eval.control import run_control
-from benchmarks.machine import machine, write_results
-from experiments.seeds import best_checkpoint
+from models import best_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLERS = ("p", "pi", "pid")

@@ -43,6 +43,7 @@ from data_gen.datamodule import data_dt
 from data_gen.registry import env_settings, file_name
 from eval.common import error_text
 from eval.protocol import SPLITS, Split, checked_seeds, split
+from models import best_checkpoint
 from models.decoder_refit import RECORD_KEY
 from nvae.errors import exit_on_user_error
 
@@ -111,14 +112,6 @@ def copy_figures(eval_dir: Path, figures: list[tuple[str, str]], out: Path, pref
         shutil.copy(eval_dir / source, out / target)
         copied[source] = target.as_posix()
     return copied
-
-
-def best_checkpoint(run_dir: Path) -> Path:
-    """The ``best-step=K.ckpt`` of a run (the lowest held-out negative ELBO)."""
-    found = sorted((run_dir / "checkpoints").glob("best-*.ckpt"))
-    if not found:
-        raise SystemExit(f"error: no best-*.ckpt in {run_dir / 'checkpoints'}; train the run first")
-    return found[-1]
 
 
 def finished_run(runs: dict, key: str, train_args: list[str], path: Path,

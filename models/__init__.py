@@ -12,7 +12,7 @@ from models.vae import VAE
 from models.vrnn import VRNN
 from nvae.errors import UserError
 
-__all__ = ["E2C", "LatentModel", "NVAE", "VAE", "VRNN", "load_checkpoint", "model_classes"]
+__all__ = ["CheckpointError", "E2C", "LatentModel", "NVAE", "VAE", "VRNN", "best_checkpoint", "load_checkpoint", "model_classes"]
 
 
 class CheckpointError(UserError, ValueError):
@@ -30,6 +30,23 @@ def model_classes() -> dict[str, type[LatentModel]]:
         if cls is not LatentModel:
             found[f"{cls.__module__}:{cls.__qualname__}"] = cls
     return found
+
+
+def best_checkpoint(run_dir: str | Path) -> Path:
+    """The checkpoint of a ``train.py`` run directory that evaluation reads: its
+    ``checkpoints/best-step=K.ckpt`` (the lowest held-out negative ELBO; the largest K where
+    several are kept), or ``checkpoints/last.ckpt`` where there is none.
+
+    Raises:
+        CheckpointError: the directory holds neither.
+    """
+    folder = Path(run_dir) / "checkpoints"
+    best = sorted(folder.glob("best-step=*.ckpt"), key=lambda p: int(p.stem.split("=")[1]))
+    if best:
+        return best[-1]
+    if (folder / "last.ckpt").is_file():
+        return folder / "last.ckpt"
+    raise CheckpointError(f"no best-step=*.ckpt or last.ckpt in {folder}; train the run first")
 
 
 def load_checkpoint(path: str | Path, device: str | torch.device = "cpu") -> tuple[LatentModel, dict]:

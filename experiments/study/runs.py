@@ -18,8 +18,9 @@ from data_gen.registry import env_class
 from eval.common import load_model_and_env, validation_episodes
 from eval.control import run_control
 from eval.observability import run_observability
-from experiments.seeds import best_checkpoint, copy_figures, figure_prefix, final_errors, run_seed
+from experiments.seeds import copy_figures, figure_prefix, final_errors, run_seed
 from experiments.study.plan import BASE_AXIS, BASE_BIN_COUNT, OBSERVABILITY_FIGURE, P_ACTIONS_EVAL, PI_EVAL, PI_FIGURES
+from models import best_checkpoint
 from nvae.metrics import binned_scores, correlation_matrix, off_diagonal_share
 
 
