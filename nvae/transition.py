@@ -10,6 +10,7 @@ from nvae.distributions import diagonal_gaussian
 from nvae.networks import mlp
 
 TransitionMode = Literal["diagonal", "fixed", "full"]
+DAMPING_PER_STEP = 0.5  # Δt·d of the default prior: its velocity halves per step without an action
 
 
 class Coefficients(NamedTuple):
@@ -30,8 +31,9 @@ class NewtonianTransition(nn.Module):
     ``mode="diagonal"``: [A, log(−B / d), log C] = f_ψ(x_t, v_t, u_t), an MLP, so B < 0 (damping)
     and C > 0 (each action pushes its own latent axis forward). The output layer starts at zero,
     so training starts from the damped double integrator A = 0, B = −d, C = 1, with d the
-    ``initial_damping``: d = 1/Δt starts from a prior in which the velocity follows the action
-    within one step (v_{t+1} = Δt C u_t), the motion of a damping-dominated robot.
+    ``initial_damping``. By default d = 0.5/Δt: the prior's velocity then decays by 1 − Δt d = 0.5
+    per step whatever the robot's Δt (d = 1/Δt would make the velocity follow the action within
+    one step, v_{t+1} = Δt C u_t, the motion of a damping-dominated robot).
     ``mode="fixed"``: A = 0, B = 0, C = 1, the paper's fixed-ABC ablation (a double integrator).
     ``mode="full"``: [A, B, C] = f_ψ(x_t, v_t, u_t) as full, unconstrained D × D, D × D and D × A
     matrices, the paper's "Full-NVAE" ablation; it starts at A = 0, B = −I, C = I (padded or cut
@@ -48,7 +50,8 @@ class NewtonianTransition(nn.Module):
         hidden, layers: width and depth of f_ψ (paper: 3 × 32).
         mode: ``"diagonal"``, ``"fixed"`` or ``"full"``.
         acceleration_bias: learn the constant acceleration g.
-        initial_damping: d, −B at initialisation (1/s); unused in mode ``fixed``.
+        initial_damping: d, −B at initialisation (1/s); None: :data:`DAMPING_PER_STEP` / Δt.
+            Unused in mode ``fixed``.
     """
 
     def __init__(
@@ -61,9 +64,10 @@ class NewtonianTransition(nn.Module):
         layers: int = 3,
         mode: TransitionMode = "diagonal",
         acceleration_bias: bool = False,
-        initial_damping: float = 1.0,
+        initial_damping: float | None = None,
     ):
         super().__init__()
+        initial_damping = DAMPING_PER_STEP / dt if initial_damping is None else initial_damping
         if not initial_damping > 0:
             raise ValueError(f"initial_damping must be > 0, got {initial_damping}")
         if mode not in ("diagonal", "fixed", "full"):

@@ -46,6 +46,15 @@ def test_transition_starts_as_a_damped_double_integrator():
     assert (A == 0).all() and (B == -1).all() and (C == 1).all()
 
 
+@pytest.mark.parametrize("dt", [0.1, 0.25, 0.5])
+def test_default_damping_halves_the_velocity_per_step(dt):
+    """d = 0.5/Δt by default: without an action, v_{t+1} = (1 − Δt d) v_t = v_t / 2 at any Δt."""
+    transition = NewtonianTransition(2, 2, dt)
+    v = torch.randn(6, 2)
+    _, v_next = transition(torch.randn(6, 2), v, torch.zeros(6, 2))
+    torch.testing.assert_close(v_next, v / 2)
+
+
 @pytest.mark.parametrize("mode", ["diagonal", "full"])
 def test_damping_of_one_over_dt_starts_from_a_first_order_prior(mode):
     """With B = −1/Δt at initialisation the velocity forgets v_t: v_{t+1} = Δt C u_t and
@@ -79,7 +88,7 @@ def test_transition_rejects_bad_configuration():
 
 def test_full_transition_has_no_sign_constraints_and_full_matrices():
     torch.manual_seed(0)
-    transition = NewtonianTransition(3, 2, dt=0.1, mode="full")
+    transition = NewtonianTransition(3, 2, dt=0.1, mode="full", initial_damping=1.0)
     A, B, C = transition.coefficients(torch.randn(4, 3), torch.randn(4, 3), torch.randn(4, 2))
     torch.testing.assert_close(A, torch.zeros(4, 3, 3))  # starts at A = 0, B = −I, C = I
     torch.testing.assert_close(B, -torch.eye(3).expand(4, 3, 3))

@@ -277,7 +277,7 @@ def test_every_shared_base_is_some_environments_and_its_settings_are_merged_unde
 
     bases = {p.stem for p in (ROOT / "configs" / "envs" / "base").glob("*.yaml")}
     assert bases and bases <= {env_class(name).config_base for name in ENVS}
-    assert env_settings("panda_base3")["model"]["initial_damping"] == 2.0  # from the base
+    assert env_settings("panda_base3")["model"]["transition_warmup_steps"] == 1000  # from the base
     assert env_settings("panda_base3")["data"]["env"] == "panda_base3"
     assert merged({"model": {"a": 1, "b": 2}, "c": 3}, {"model": {"b": 4}}) == {"model": {"a": 1, "b": 4}, "c": 3}
 

@@ -4,14 +4,13 @@
 # Status: MEASURED, and failing with the study's camera and the random walk, 3 seeds:
 # results/study/RESULTS.md (its "Remedies for the robots that fail" compares uniform actions and
 # the searched camera); why it fails, measured before training: results/view_diagnosis/results.md.
-# reacher2's future-frame settings (configs/envs/reacher2.yaml) with the Newtonian prior's damping
-# d = 5/s = 0.5/Δt, so that its initial velocity decay per step, 1 − Δt·d, is 0.5 as on the point
-# mass and reacher2; a control horizon of 100 steps (10 s).
+# reacher2's future-frame settings (configs/envs/reacher2.yaml), the prior's default damping
+# d = 0.5/Δt (nvae/transition.py: its velocity halves per step, as on the point mass and reacher2)
+# and a control horizon of 100 steps (10 s).
 data:
   env: fetch
 model:
   transition_warmup_steps: 1000
-  initial_damping: 5.0
 trainer:
   max_steps: 1000
 decoder_refit_steps: 10000
