@@ -34,6 +34,7 @@ from controllers.episode import run_episode  # noqa: E402
 from controllers.latent import PAPER_GAINS, LatentPID, latent_width  # noqa: E402
 from controllers.laws import PIDController  # noqa: E402
 from eval.common import load_for_cli, writable_dir  # noqa: E402
+from eval.tables import markdown_table  # noqa: E402
 from benchmarks.machine import machine, write_results  # noqa: E402
 from nvae.encoding import encode_pixels, torch_threads  # noqa: E402
 from nvae.errors import OneLineArgumentParser, exit_on_user_error  # noqa: E402
@@ -142,18 +143,23 @@ def main(argv: list[str] | None = None) -> list[dict]:
     command = "python -m benchmarks.control " + " ".join(argv if argv is not None else __import__("sys").argv[1:])
     summary = {"measured": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": machine(),
                "duration_min": minutes, "command": command.strip(), "rows": rows}
-    lines = [
-        f"Measured {summary['measured']} on {summary['machine']}, in {minutes:.1f} min: `{summary['command']}`.",
-        "",
-        "| env | model | image | device | threads | pipeline steps/s | plain loop steps/s | render | encode | control | physics |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        parts = " | ".join(f"{r['ms_per_step'][p]:.2f} ms ({r['share'][p]:.0%})" for p in PARTS)
-        lines.append(f"| {r['env']} | {r['model']} | {r['image_size']}px | {r['device']} | {r['torch_threads']} | "
-                     f"{r['pipeline_steps_per_s']:.0f} | {r['loop_steps_per_s']:.0f} | {parts} |")
-    write_results(args.out, "control", summary, lines)
+    write_results(args.out, "control", summary, table(summary))
     return rows
+
+
+def table(summary: dict) -> list[str]:
+    """The lines of ``control.md``, from ``summary`` alone."""
+    return [
+        f"Measured {summary['measured']} on {summary['machine']}, in {summary['duration_min']:.1f} min: "
+        f"`{summary['command']}`.",
+        "",
+        *markdown_table(["env", "model", "image", "device", "threads", "pipeline steps/s", "plain loop steps/s",
+                         *PARTS],
+                        ([r["env"], r["model"], f"{r['image_size']}px", r["device"], r["torch_threads"],
+                          f"{r['pipeline_steps_per_s']:.0f}", f"{r['loop_steps_per_s']:.0f}",
+                          *(f"{r['ms_per_step'][p]:.2f} ms ({r['share'][p]:.0%})" for p in PARTS)]
+                         for r in summary["rows"])),
+    ]
 
 
 if __name__ == "__main__":

@@ -57,6 +57,7 @@ import data_gen.kinematics  # noqa: F401  (one-off import of pytorch-kinematics,
 import mujoco  # noqa: E402  (after data_gen)
 import numpy as np
 from benchmarks.machine import StealMeter, Timing, machine, steal_text, write_results
+from eval.tables import markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -229,19 +230,15 @@ def write_table(summary: dict, args: argparse.Namespace) -> None:
         f"{summary['load_average_before_after'][0]} / {summary['load_average_before_after'][1]} "
         f"(other work on the machine makes the ratios unreliable); {steal_text(summary['steal_share'])}.",
         "",
-        "| env | bare loop | 1 worker | 2 bare loops | 2 workers | 1 worker / bare | "
-        "2 workers / 2 bare | 2 workers / 1 | 2 bare / 1 bare | steal, 2 processes | "
-        "2 workers / 1, steal removed | 2 bare / 1 bare, steal removed |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        *markdown_table(
+            ["env", "bare loop", "1 worker", "2 bare loops", "2 workers", "1 worker / bare", "2 workers / 2 bare",
+             "2 workers / 1", "2 bare / 1 bare", "steal, 2 processes", "2 workers / 1, steal removed",
+             "2 bare / 1 bare, steal removed"],
+            ([r["env"], *(f"{r[key]:.0f}" for key in ("bare_fps", "one_worker_fps", "two_bare_fps", "two_workers_fps")),
+              f"{r['pipeline_vs_bare']:.0%}", f"{r['two_workers_vs_two_bare']:.0%}", f"{r['two_vs_one']:.2f}×",
+              f"{r['two_bare_vs_bare']:.2f}×", _percent(r["two_process_steal"]), _times(r["two_vs_one_without_steal"]),
+              _times(r["two_bare_vs_bare_without_steal"])] for r in rows)),
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['env']} | {r['bare_fps']:.0f} | {r['one_worker_fps']:.0f} | {r['two_bare_fps']:.0f} | "
-            f"{r['two_workers_fps']:.0f} | {r['pipeline_vs_bare']:.0%} | "
-            f"{r['two_workers_vs_two_bare']:.0%} | {r['two_vs_one']:.2f}× | "
-            f"{r['two_bare_vs_bare']:.2f}× | {_percent(r['two_process_steal'])} | "
-            f"{_times(r['two_vs_one_without_steal'])} | {_times(r['two_bare_vs_bare_without_steal'])} |"
-        )
     write_results(args.out, "generation", summary, lines)
 
 

@@ -49,6 +49,7 @@ from benchmarks.training import (
     prepared_datamodule,
     train_step,
 )
+from eval.tables import markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -150,19 +151,17 @@ def main(argv: list[str] | None = None) -> dict:
 def table(summary: dict) -> list[str]:
     """The lines of ``gpu.md``, from ``summary`` alone."""
     c, fit = summary["config"], summary["end_to_end"]
+    rows = [[f"plain loop, {c['device']}", precision, f"{rate:.0f}",
+             f"{summary['speedup_over_cpu_fp32'][precision]:.1f}×"] for precision, rate in summary["images_per_s"].items()]
+    rows.append(["plain loop, cpu", "32-true", f"{summary['cpu_fp32_images_per_s']:.0f}", "1.0×"])
+    rows.append([f"Trainer.fit with {c['num_workers']} loader workers, {c['device']}", summary["pipeline_precision"],
+                 f"{summary['pipeline_images_per_s']:.0f}", f"{summary['pipeline_vs_bare']:.2f} of the plain loop's"])
     lines = ["# The GPU path", "",
              f"Measured {summary['date']} on {summary['device']} (host: {summary['machine']}) in "
              f"{summary['seconds']} s: `python -m benchmarks.gpu --device {c['device']}`. Training images/s of the "
              f"default NVAE on {c['env']} at {c['image_size']} px, batches of {c['batch_size']} windows of "
              f"{c['seq_len']} transitions ({summary['images_per_step']} images a step).", "",
-             "| loop | precision | images/s | over the CPU's fp32 |", "|---|---|---|---|"]
-    for precision, rate in summary["images_per_s"].items():
-        lines.append(f"| plain loop, {c['device']} | {precision} | {rate:.0f} | "
-                     f"{summary['speedup_over_cpu_fp32'][precision]:.1f}× |")
-    lines.append(f"| plain loop, cpu | 32-true | {summary['cpu_fp32_images_per_s']:.0f} | 1.0× |")
-    lines.append(f"| Trainer.fit with {c['num_workers']} loader workers, {c['device']} | "
-                 f"{summary['pipeline_precision']} | {summary['pipeline_images_per_s']:.0f} | "
-                 f"{summary['pipeline_vs_bare']:.2f} of the plain loop's |")
+             *markdown_table(["loop", "precision", "images/s", "over the CPU's fp32"], rows)]
     sync = summary["sync_free"]
     verdict = ("passed: no step synchronised the host with the device" if sync["passed"] else
                f"failed: {sync['error']}" if sync["passed"] is False else sync["error"])

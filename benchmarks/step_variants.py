@@ -23,6 +23,7 @@ import torch
 
 from benchmarks.machine import StealMeter, machine, steal_text, write_results
 from benchmarks.training import bare_rate, images, in_memory_batches, parse_args, prepared_datamodule
+from eval.tables import markdown_table
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,11 @@ def main(argv: list[str] | None = None) -> dict:
     return summary
 
 
+def train_text(train_args: list[str] | None) -> str:
+    """A variant's ``train.py`` arguments as the table gives them, each in backticks."""
+    return "not a `train.py` option" if train_args is None else " ".join(f"`{arg}`" for arg in train_args)
+
+
 def write_table(summary: dict, args: argparse.Namespace) -> None:
     """``step_variants.json`` and the ``step_variants.md`` table under ``args.out``."""
     lines = [
@@ -114,16 +120,10 @@ def write_table(summary: dict, args: argparse.Namespace) -> None:
         f"median over {args.repeats} repeats; the ratio is taken within each repeat); "
         f"{steal_text(summary['steal_share'])}.",
         "",
-        "| variant | `train.py` arguments | step time | step time / fp32 default |",
-        "|---|---|---|---|",
+        *markdown_table(["variant", "`train.py` arguments", "step time", "step time / fp32 default"],
+                        ([row["variant"], train_text(row["train_args"]), f"{row['step_seconds'] * 1000:.0f} ms",
+                          f"{row['step_time_vs_default']:.2f}"] for row in summary["rows"])),
     ]
-    for row in summary["rows"]:
-        if row["train_args"] is None:
-            train = "not a `train.py` option"
-        else:
-            train = " ".join(f"`{arg}`" for arg in row["train_args"])
-        lines.append(f"| {row['variant']} | {train} | {row['step_seconds'] * 1000:.0f} ms | "
-                     f"{row['step_time_vs_default']:.2f} |")
     write_results(args.out, "step_variants", summary, lines)
 
 

@@ -26,6 +26,7 @@ import numpy as np  # noqa: E402
 
 from benchmarks.generation import bare_loop  # noqa: E402
 from benchmarks.machine import StealMeter, machine, steal_text, write_results  # noqa: E402
+from eval.tables import markdown_table  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SETTINGS = ((28, 16), (16, 8), COARSE_TESSELLATION, (8, 4))
@@ -74,21 +75,26 @@ def main(argv: list[str] | None = None) -> list[dict]:
     summary = {"machine": machine(), "date": datetime.now(timezone.utc).isoformat(timespec="seconds"),
                "seconds": round(time.perf_counter() - started, 1), "steal_share": steal.share,
                "frames": args.frames, "repeats": args.repeats, "arms_use": list(COARSE_TESSELLATION), "rows": rows}
-    lines = [
-        f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
-        f"`python -m benchmarks.tessellation --envs {' '.join(args.envs)} --frames {args.frames} "
-        f"--repeats {args.repeats}` ({args.frames} frames of one random-action trajectory per setting, "
-        f"best of {args.repeats}; {steal_text(steal.share)}). "
-        f"The arms render at {COARSE_TESSELLATION[0]} × {COARSE_TESSELLATION[1]}, the point masses at MuJoCo's 28 × 16.",
-        "",
-        "| env | slices × stacks | frames/s | speed-up | mean \\|difference\\| (of 255) | pixels off by > 16 |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(f"| {r['env']} | {r['slices']} × {r['stacks']} | {r['fps']:.0f} | {r['speedup']:.2f}× | "
-                     f"{r['mean_abs_difference']:.3f} | {r['pixels_off_by_more_than_16']:.2%} |")
-    write_results(args.out, "tessellation", summary, lines)
+    write_results(args.out, "tessellation", summary, table(summary, args.envs))
     return rows
+
+
+def table(summary: dict, envs: list[str]) -> list[str]:
+    """The lines of ``tessellation.md``, from ``summary`` and the ``--envs`` it measured."""
+    frames, repeats = summary["frames"], summary["repeats"]
+    return [
+        f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: "
+        f"`python -m benchmarks.tessellation --envs {' '.join(envs)} --frames {frames} --repeats {repeats}` "
+        f"({frames} frames of one random-action trajectory per setting, best of {repeats}; "
+        f"{steal_text(summary['steal_share'])}). The arms render at {COARSE_TESSELLATION[0]} × "
+        f"{COARSE_TESSELLATION[1]}, the point masses at MuJoCo's 28 × 16.",
+        "",
+        *markdown_table(["env", "slices × stacks", "frames/s", "speed-up", "mean \\|difference\\| (of 255)",
+                         "pixels off by > 16"],
+                        ([r["env"], f"{r['slices']} × {r['stacks']}", f"{r['fps']:.0f}", f"{r['speedup']:.2f}×",
+                          f"{r['mean_abs_difference']:.3f}", f"{r['pixels_off_by_more_than_16']:.2%}"]
+                         for r in summary["rows"])),
+    ]
 
 
 if __name__ == "__main__":

@@ -46,6 +46,7 @@ from data_gen import SequenceDataModule
 from data_gen.datamodule import WindowDataset, data_action_dim, data_dt
 from benchmarks.machine import StealMeter, machine, steal_text, write_results
 from benchmarks.peak import peak_rates, step_flops
+from eval.tables import markdown_table
 from models import NVAE
 from models.guards import CollapseMonitor, NumericalGuard
 from models.precision import default_precision
@@ -260,18 +261,25 @@ def write_table(summary: dict, args: argparse.Namespace) -> None:
                f"--batch-size {args.batch_size} --seq-len {args.seq_len} --timed-steps {args.timed_steps} "
                f"--num-workers {args.num_workers} --precision {args.precision}")
     ratios = summary["default_vs_fp32_pairs"]
+    peak_rows = [[f"peak, {kind}", f"matmul {peaks[kind]['matmul']:.0f}, conv {peaks[kind]['conv']:.0f}", "", ""]
+                 for kind in ("fp32", "bf16")]
+    loop_rows = [[label, f"{gflops[name]:.0f}", f"{share[name]['matmul']:.0%}", f"{share[name]['conv']:.0%}"]
+                 for label, name in (("bare loop, fp32", "bare"), (f"bare loop, {args.precision}", "bare_default"),
+                                     (f"pipeline, {args.precision}", "pipeline"))]
     lines = [
         f"Measured {summary['date']} on {summary['machine']}, in {summary['seconds'] / 60:.1f} min: `{command}` "
         f"(default NVAE, {args.env}, {args.image_size}×{args.image_size}, B = {args.batch_size}, "
         f"L + 1 = {args.seq_len + 1} frames; {args.repeats} alternating repeats; rates are the best "
         f"repeat); {steal_text(summary['steal_share'])}.",
         "",
-        f"| training images/s | bare loop, fp32 | bare loop, {args.precision} | Lightning pipeline, {args.precision} | "
-        "pipeline / bare (best) | pipeline / bare (median of pairs) | same, CPU time | DataLoader alone | loader / bare |",
-        "|---|---|---|---|---|---|---|---|---|",
-        f"| {args.env} | {best['bare']:.0f} | {best['bare_default']:.0f} | {best['pipeline']:.0f} | "
-        f"{summary['pipeline_vs_bare']:.0%} | {summary['pipeline_vs_bare_median']:.0%} | "
-        f"{summary['pipeline_vs_bare_cpu_median']:.0%} | {best['loader']:.0f} | {summary['loader_vs_bare']:.1f}× |",
+        *markdown_table(
+            ["training images/s", "bare loop, fp32", f"bare loop, {args.precision}",
+             f"Lightning pipeline, {args.precision}", "pipeline / bare (best)", "pipeline / bare (median of pairs)",
+             "same, CPU time", "DataLoader alone", "loader / bare"],
+            [[args.env, f"{best['bare']:.0f}", f"{best['bare_default']:.0f}", f"{best['pipeline']:.0f}",
+              *(f"{summary[key]:.0%}" for key in ("pipeline_vs_bare", "pipeline_vs_bare_median",
+                                                  "pipeline_vs_bare_cpu_median")),
+              f"{best['loader']:.0f}", f"{summary['loader_vs_bare']:.1f}×"]]),
         "",
         f"Bare loop in {args.precision} / fp32, each repeat: " + ", ".join(f"{r:.2f}×" for r in ratios)
         + f" (median {statistics.median(ratios):.2f}×); the pipeline over the fp32 bare loop, median of pairs: "
@@ -283,15 +291,7 @@ def write_table(summary: dict, args: argparse.Namespace) -> None:
         "image. Peaks measured in the same run: a 2048² matrix product, and the network's own convolutions "
         "at a step's shapes (forward, each timed alone).",
         "",
-        "| | GFLOP/s | share of the matmul peak | share of the conv peak |",
-        "|---|---|---|---|",
-        f"| peak, fp32 | matmul {peaks['fp32']['matmul']:.0f}, conv {peaks['fp32']['conv']:.0f} | | |",
-        f"| peak, bf16 | matmul {peaks['bf16']['matmul']:.0f}, conv {peaks['bf16']['conv']:.0f} | | |",
-        f"| bare loop, fp32 | {gflops['bare']:.0f} | {share['bare']['matmul']:.0%} | {share['bare']['conv']:.0%} |",
-        f"| bare loop, {args.precision} | {gflops['bare_default']:.0f} | {share['bare_default']['matmul']:.0%} "
-        f"| {share['bare_default']['conv']:.0%} |",
-        f"| pipeline, {args.precision} | {gflops['pipeline']:.0f} | {share['pipeline']['matmul']:.0%} "
-        f"| {share['pipeline']['conv']:.0%} |",
+        *markdown_table(["", "GFLOP/s", "share of the matmul peak", "share of the conv peak"], peak_rows + loop_rows),
         "",
         f"Shares are of the {dtype} peak for the {args.precision} rows, of the fp32 peak for the fp32 row.",
     ]

@@ -32,6 +32,7 @@ from demos.goals import run_goals, write_outputs
 from demos.record import expert_settings, read_demonstrations, record_demonstrations
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
+from eval.tables import markdown_table
 from models import best_checkpoint
 from nvae.errors import UserError, exit_on_user_error
 
@@ -162,7 +163,7 @@ def split_summary(results: dict) -> list[str]:
 
 def table(results: dict) -> list[str]:
     """The lines of ``results.md``, from ``results`` alone."""
-    def row(name: str, summary: dict) -> str:
+    def row(name: str, summary: dict) -> list[str]:
         r = summary["results"]
         sw, ge = r.get("switch_error_steps", {}), r.get("goal_error_widths", {})
         visits = ", ".join(f"{rate:.0%}" for rate in r["goal_visit_rate"])
@@ -171,12 +172,12 @@ def table(results: dict) -> list[str]:
         if len(r["failures"]) > SHOWN_MISSES:
             missed += f"; ... ({len(r['failures'])} in all: `{summary.get('files', 'RUN/goals')}/metrics.json`)"
         verdict = "met" if summary["target_met"] else "not met"
-        return (f"| {name} | {split_of(summary)} | {r['success_rate']:.0%} of {r['demonstrations']} "
-                f"(**{verdict}**) | {visits} | {r.get('oracle_success_rate', float('nan')):.0%} | "
+        return [name, split_of(summary), f"{r['success_rate']:.0%} of {r['demonstrations']} (**{verdict}**)", visits,
+                f"{r.get('oracle_success_rate', float('nan')):.0%}",
                 f"{sw.get('exact', float('nan')):.0%} / {sw.get('within_1', float('nan')):.0%} of "
-                f"{sw.get('switches', 0)} | {sw.get('mean', float('nan')):.2f} / {sw.get('max', 'n/a')} | "
-                f"{ge.get('median', float('nan')):.3f} / {ge.get('max', float('nan')):.3f} | "
-                f"{', '.join(f'{g:.2f}' for g in r['gain_per_width_mean'])} | {r['fit_rmse_median']:.3f} | {missed} |")
+                f"{sw.get('switches', 0)}", f"{sw.get('mean', float('nan')):.2f} / {sw.get('max', 'n/a')}",
+                f"{ge.get('median', float('nan')):.3f} / {ge.get('max', float('nan')):.3f}",
+                ", ".join(f"{g:.2f}" for g in r["gain_per_width_mean"]), f"{r['fit_rmse_median']:.3f}", missed]
 
     def run_line(name: str, summary: dict) -> str:
         t, sec, r = summary["training"], summary["seconds"], summary["results"]
@@ -205,12 +206,13 @@ def table(results: dict) -> list[str]:
         "",
         *split_summary(results),
         "",
-        "| run | split | every goal visited in order | per goal | expert on the true goals, same starts | "
-        "switching times exact / within 1 step | switching error mean / max (steps) | identified goal vs the goal "
-        "image's latent, median / max (latent widths) | fitted gain per latent width, per axis | fit RMSE, median "
-        "(action units) | missed (demonstration: first missed goal, closest) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
-        *(row(name, summary) for name, summary in results["runs"].items()),
+        *markdown_table(["run", "split", "every goal visited in order", "per goal",
+                         "expert on the true goals, same starts", "switching times exact / within 1 step",
+                         "switching error mean / max (steps)",
+                         "identified goal vs the goal image's latent, median / max (latent widths)",
+                         "fitted gain per latent width, per axis", "fit RMSE, median (action units)",
+                         "missed (demonstration: first missed goal, closest)"],
+                        (row(name, summary) for name, summary in results["runs"].items())),
         "",
         "Runs (the run wall time is from its files' times: dataset, training, decoder refit and evaluations, on a "
         "machine shared with other jobs):",

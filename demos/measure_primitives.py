@@ -34,6 +34,7 @@ from demos.synthesis import run_synthesis
 from demos.synthesis import write_outputs as write_synthesis
 from demos.record import KINDS, default_steps, expert_settings, read_demonstrations, record_demonstrations
 from eval.common import load_model_and_env, validation_episodes
+from eval.tables import markdown_table
 from models import best_checkpoint
 from nvae.errors import exit_on_user_error
 
@@ -147,38 +148,42 @@ def table(results: dict) -> list[str]:
              "over the target's variance about its mean (`demos.dmp.normalised_mse`). Latent: the executed latents "
              "against the target path; joint: the true state against the demonstration (stretched for the tempo, "
              "scaled about the curve's centre for a rhythmic amplitude).", "",
-             *discrete_summary(results), "",
-             "| run | split | kind | demos | fit, latent | reproduced, latent | reproduced, joint | within target | "
-             "changed goal reached | amplitude, latent | tempo, latent | tempo, joint | period error |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             *discrete_summary(results), ""]
     primitives = {k: r for k, r in results["runs"].items() if r["kind"] != "harmonics"}
     harmonics = {k: r for k, r in results["runs"].items() if r["kind"] == "harmonics"}
-    for key, run in primitives.items():
+
+    def primitive_row(key: str, run: dict) -> list[object]:
         s, n = run["summary"], run["demonstrations"]
         goal = f"{s['goal']['reached_rate']:.0%}" if "goal" in s else "-"
         period = f"{s['period']['relative_error_mean']:.1%}" if "period" in s else "-"
         within = f"{run['within_nmse_target']} of {n}" if run["kind"] not in CURVES else "-"
-        lines.append(f"| {key.rsplit('/', 1)[0]} | {split_of(run)} | {run['kind']} | {n} | {nmse(s['fit'], 'latent')} | "
-                     f"{nmse(s['reproduction'], 'latent')} | {nmse(s['reproduction'], 'joint')} | {within} | {goal} | "
-                     f"{nmse(s.get('amplitude'), 'latent')} | {nmse(s.get('tempo'), 'latent')} | "
-                     f"{nmse(s.get('tempo'), 'joint')} | {period} |")
+        return [key.rsplit("/", 1)[0], split_of(run), run["kind"], n, nmse(s["fit"], "latent"),
+                nmse(s["reproduction"], "latent"), nmse(s["reproduction"], "joint"), within, goal,
+                nmse(s.get("amplitude"), "latent"), nmse(s.get("tempo"), "latent"), nmse(s.get("tempo"), "joint"),
+                period]
+
+    def harmonics_row(key: str, run: dict) -> list[object]:
+        s = run["summary"]
+        h, p = s["harmonics"], s["p_control"]
+        return [key.rsplit("/", 1)[0], split_of(run), run["demonstrations"], run["harmonics"], run["pairs"],
+                f"{s['constraint_error_widths_max']:.1e}", f"{h['reached_rate']:.0%} / {p['reached_rate']:.0%}",
+                f"{h['dtw_expert_median']:.3f} / {p['dtw_expert_median']:.3f}",
+                f"{h['dtw_nearest_demo_median']:.3f} / {p['dtw_nearest_demo_median']:.3f}",
+                f"{s['closer_to_expert_rate']:.0%}"]
+
+    lines += markdown_table(["run", "split", "kind", "demos", "fit, latent", "reproduced, latent", "reproduced, joint",
+                             "within target", "changed goal reached", "amplitude, latent", "tempo, latent",
+                             "tempo, joint", "period error"],
+                            (primitive_row(key, run) for key, run in primitives.items()))
     lines += ["", "## Motion harmonics (issue 37, part 4)", "",
               "New start/goal pairs drawn as the arc demonstrations' were; the curve from the harmonics that meets "
               "the start and goal latents, tracked from pixels, beside P control to the goal image for as many "
               "steps. DTW: distance of the true-state path to the expert's own arc for the pair, and to the nearest "
-              "demonstration (`demos.synthesis`). Cells: medians over the pairs.", "",
-              "| run | split | demos | harmonics | pairs | constraint error, max (latent widths) | "
-              "goal reached: harmonics / P | DTW to the expert: harmonics / P | "
-              "DTW to the nearest demo: harmonics / P | harmonics closer |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
-    for key, run in harmonics.items():
-        s = run["summary"]
-        h, p = s["harmonics"], s["p_control"]
-        lines.append(f"| {key.rsplit('/', 1)[0]} | {split_of(run)} | {run['demonstrations']} | {run['harmonics']} | {run['pairs']} | "
-                     f"{s['constraint_error_widths_max']:.1e} | {h['reached_rate']:.0%} / {p['reached_rate']:.0%} | "
-                     f"{h['dtw_expert_median']:.3f} / {p['dtw_expert_median']:.3f} | "
-                     f"{h['dtw_nearest_demo_median']:.3f} / {p['dtw_nearest_demo_median']:.3f} | "
-                     f"{s['closer_to_expert_rate']:.0%} |")
+              "demonstration (`demos.synthesis`). Cells: medians over the pairs.", ""]
+    lines += markdown_table(["run", "split", "demos", "harmonics", "pairs", "constraint error, max (latent widths)",
+                             "goal reached: harmonics / P", "DTW to the expert: harmonics / P",
+                             "DTW to the nearest demo: harmonics / P", "harmonics closer"],
+                            (harmonics_row(key, run) for key, run in harmonics.items()))
     lines += ["", "Runs (training: precision, steps, wall time from the run's file times; here: seconds to record "
               "and to fit and execute):", ""]
     for key, run in results["runs"].items():

@@ -92,6 +92,7 @@ from matplotlib.figure import Figure
 
 from benchmarks.machine import machine, write_results
 from eval.common import save_figure
+from eval.tables import markdown_table
 from experiments.pixel_visibility import axis_visibility, direction_visibility
 from experiments.view_diagnosis import (
     REFERENCE_STATES,
@@ -403,10 +404,16 @@ def _ambiguity(row: dict) -> str:
     return f"{row['ambiguity']:.2g} ({row['below_reference']:,} of {row['far_pairs']:,})"
 
 
+def _cell(label: str) -> str:
+    """A view's label as a table cell: the ``|`` between a pair's two views escaped."""
+    return label.replace("|", "\\|")
+
+
 def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: int) -> list[str]:
     """One environment's section: the chosen view against the own camera, then the candidates."""
     rows, chosen = run["rows"], run["rows"][run["chosen"]]
     own = next(row for row in rows if row["pose"] is None)
+    compared = (own, chosen) if chosen is not own else (own,)  # the rows of the first three tables
     verdict = ("the environment's own camera stays: no candidate scores higher" if chosen is own else
                f"written as `{run['name']}` to `{run['written']}`" if run["written"] else "not written (no --name)")
     if not run["chosen_passes"]:
@@ -419,44 +426,39 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
              *(["Not seen at this image size, so left out of W and min V: " + ", ".join(
                  f"{name} (at best {value:.3f} of its view's most visible axis)"
                  for name, value in run["unseeable"].items()) + ".", ""] if run.get("unseeable") else []),
-             "| view | W | W / own camera's | min V | min relative V | ambiguity A | framed F |",
-             "|---|---|---|---|---|---|"]
-    for row in (own, chosen) if chosen is not own else (own,):
-        lines.append(f"| {row['label']} | {row['w']:.3g} | {row['w'] / own['w']:.2f} | {row['min_v']:.3g} | "
-                     f"{row['min_relative_v']:.3f} | {_ambiguity(row)} | {row['framed']:.0%} |")
+             *markdown_table(["view", "W", "W / own camera's", "min V", "min relative V", "ambiguity A", "framed F"],
+                             ([_cell(row["label"]), f"{row['w']:.3g}", f"{row['w'] / own['w']:.2f}", f"{row['min_v']:.3g}",
+                               f"{row['min_relative_v']:.3f}", _ambiguity(row), f"{row['framed']:.0%}"]
+                              for row in compared))]
     names = [axis["axis"] for axis in own["axes"]]
-    lines += ["", "| view | " + " | ".join(f"V {name} (relative)" for name in names) + " |",
-              "|---|" + "---|" * len(names)]
-    for row in (own, chosen) if chosen is not own else (own,):
-        lines.append(f"| {row['label']} | " + " | ".join(f"{axis['v']:.3g} ({axis['relative_v']:.3f})"
-                                                   for axis in row["axes"]) + " |")
+    visibilities = ([_cell(row["label"]), *(f"{axis['v']:.3g} ({axis['relative_v']:.3f})" for axis in row["axes"])]
+                    for row in compared)
+    lines += ["", *markdown_table(["view", *(f"V {name} (relative)" for name in names)], visibilities)]
     if own.get("image_coordinates"):
+        def coordinates(row: dict) -> list[str]:
+            return ([f"{c['matched'] or '—'} {c['r']:.2f}" for c in row["image_coordinates"]]
+                    if row.get("image_coordinates") else ["— (two views)"] * len(names))
+
         lines += ["", "The end effector's image coordinate that a one-to-one matching assigns each axis (u right, v "
                   "up, depth along the optical axis) and its |r| over the states:", "",
-                  "| view | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
-        for row in (own, chosen) if chosen is not own else (own,):
-            cells = ([f"{c['matched'] or '—'} {c['r']:.2f}" for c in row["image_coordinates"]]
-                     if row.get("image_coordinates") else ["— (two views)"] * len(names))
-            lines.append(f"| {row['label']} | " + " | ".join(cells) + " |")
+                  *markdown_table(["view", *names], ([_cell(row["label"]), *coordinates(row)] for row in compared))]
     scored = run.get("scored", len(rows))
     lines += ["", f"The first {min(rows_shown, len(rows))} of {scored} views in the criterion's order (framed "
               f"F ≥ {min_framed:.0%} first, then by W; chosen: the first with A ≤ {max_ambiguity:g}; the first "
               f"{min(ROWS_KEPT, scored)} and the own camera in results.json). Pose: azimuth / elevation / distance / "
-              "look-at point.", "",
-              "| rank | view | pose | W | min V | min relative V | weakest axis | A | F |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "look-at point.", ""]
     hidden = run.get("unseeable") or {}
 
-    def weakest(row: dict) -> str:
-        return min((a for a in row["axes"] if a["axis"] not in hidden), key=lambda axis: axis["v"])["axis"]
+    def ranked(rank: int, label: str, pose: str, row: dict) -> list[object]:
+        weakest = min((a for a in row["axes"] if a["axis"] not in hidden), key=lambda axis: axis["v"])["axis"]
+        return [rank, label, pose, f"{row['w']:.3g}", f"{row['min_v']:.3g}", f"{row['min_relative_v']:.3f}", weakest,
+                _ambiguity(row), f"{row['framed']:.0%}"]
 
-    for k, row in enumerate(rows[:rows_shown]):
-        mark = " **(chosen)**" if k == run["chosen"] else ""
-        lines.append(f"| {k + 1} | {row['label']}{mark} | {_pose(row)} | {row['w']:.3g} | {row['min_v']:.3g} | "
-                     f"{row['min_relative_v']:.3f} | {weakest(row)} | {_ambiguity(row)} | {row['framed']:.0%} |")
+    ranks = [ranked(k + 1, _cell(row["label"]) + (" **(chosen)**" if k == run["chosen"] else ""), _pose(row), row)
+             for k, row in enumerate(rows[:rows_shown])]
     if own not in rows[:rows_shown]:
-        lines.append(f"| {own.get('rank', rows.index(own) + 1)} | {own['label']} | — | {own['w']:.3g} | "
-                     f"{own['min_v']:.3g} | {own['min_relative_v']:.3f} | {weakest(own)} | {_ambiguity(own)} | {own['framed']:.0%} |")
+        ranks.append(ranked(own.get("rank", rows.index(own) + 1), _cell(own["label"]), "—", own))
+    lines += markdown_table(["rank", "view", "pose", "W", "min V", "min relative V", "weakest axis", "A", "F"], ranks)
     return lines + [""]
 
 

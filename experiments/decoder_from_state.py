@@ -43,6 +43,7 @@ from torch import Tensor, nn
 from benchmarks.machine import machine, write_results
 from data_gen.datamodule import SequenceDataModule
 from data_gen.policies import ACTION_SCHEMES
+from eval.tables import markdown_table
 from models.decoder_refit import FOURIER_BANDS
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.encoding import encode_frames
@@ -197,14 +198,15 @@ def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | N
 
 def markdown(summary: dict) -> str:
     steps = [step for step, _ in summary["runs"][0]["gain"]]
-    lines = [f"Measured on {summary['machine']} in {summary['minutes']:.1f} min: `{summary['command']}`.", "",
-             "| input | decoder | width | lr | schedule | batch | blur | ms per step | "
-             + " | ".join(f"gain at {s}" for s in steps) + " |", "|" + "---|" * (8 + len(steps))]
-    for r in summary["runs"]:
+
+    def row(r: dict) -> list[object]:
         width = f"{r['width']}×" if r.get("width") else "-"
-        lines.append(f"| {r['input']} | {r['decoder']} | {width} | {r['lr']:g} | {r.get('schedule', 'constant')} | {r['batch']} | "
-                     f"{r['blur']:g} | {r['step_ms']} | "
-                     + " | ".join(f"{g:.3f}" for _, g in r["gain"]) + " |")
+        return [r["input"], r["decoder"], width, f"{r['lr']:g}", r.get("schedule", "constant"), r["batch"],
+                f"{r['blur']:g}", r["step_ms"], *(f"{g:.3f}" for _, g in r["gain"])]
+
+    lines = [f"Measured on {summary['machine']} in {summary['minutes']:.1f} min: `{summary['command']}`.", "",
+             *markdown_table(["input", "decoder", "width", "lr", "schedule", "batch", "blur", "ms per step",
+                              *(f"gain at {s}" for s in steps)], map(row, summary["runs"]))]
     return "\n".join(lines) + "\n"
 
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from benchmarks.machine import machine, write_results
 from data_gen.panda import PandaEnv, PandaMarkerEnv
+from eval.tables import markdown_table
 from experiments.camera_search import UNSEEABLE
 from experiments.pixel_visibility import axis_visibility
 
@@ -55,6 +56,14 @@ def measure(size: float | None, offset: float | None, image_size: int, states: i
             "joint7_relative_v": joint7["relative"], "joint7_seen": joint7["relative"] >= UNSEEABLE}
 
 
+def table_row(row: dict) -> list[str]:
+    """The cells of one marker and image size in the table: the marker, the image, each joint's
+    relative V, whether joint 7 is seen."""
+    marker = "none" if row["marker_size"] is None else f"{row['marker_size']:g} m, {row['marker_offset']:g} m"
+    return [marker, f"{row['image_size']} px", *(f"{axis['relative_v']:.3f}" for axis in row["axes"]),
+            "yes" if row["joint7_seen"] else "no"]
+
+
 def markdown(summary: dict) -> str:
     rows = summary["rows"]
     names = [axis["axis"] for axis in rows[0]["axes"]]
@@ -63,13 +72,7 @@ def markdown(summary: dict) -> str:
              f"joint's; {summary['states']} uniform states, `experiments.pixel_visibility`), without and with a red "
              "ball of radius r on an arm of length l beside the flange (`data_gen.panda.PandaMarkerEnv`). "
              f"Seen: joint 7 at {UNSEEABLE:g} or more, the camera search's bar.", "",
-             "| marker (r, l) | image | " + " | ".join(names) + " | joint 7 seen |",
-             "|---|---|" + "---|" * len(names) + "---|"]
-    for row in rows:
-        marker = "none" if row["marker_size"] is None else f"{row['marker_size']:g} m, {row['marker_offset']:g} m"
-        lines.append(f"| {marker} | {row['image_size']} px | "
-                     + " | ".join(f"{axis['relative_v']:.3f}" for axis in row["axes"])
-                     + f" | {'yes' if row['joint7_seen'] else 'no'} |")
+             *markdown_table(["marker (r, l)", "image", *names, "joint 7 seen"], map(table_row, rows))]
     return "\n".join(lines) + "\n"
 
 

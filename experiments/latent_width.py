@@ -28,6 +28,7 @@ from benchmarks.machine import machine, write_results
 from demos.measure import run_record
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.control import WIDTH_SOURCES, run_control
+from eval.tables import markdown_table
 from models import best_checkpoint
 from nvae.errors import exit_on_user_error
 
@@ -70,15 +71,17 @@ def table(results: dict) -> list[str]:
              "tolerance) with the latent width w = 2√3 σ of the latent means set from 256 states the simulator "
              "samples uniformly in the state box and renders (`states`, what the study's control numbers use), or "
              "from the frames of the run's validation episodes alone (`frames`: the training data's distribution, "
-             "no state sampled). Written by `python -m experiments.latent_width` from `results.json`.", "",
-             "| run (directory) | split | w(frames) / w(states), per axis | P success: states / frames | median final error: "
-             "states / frames |", "|---|---|---|---|---|"]
-    for name, entry in results["runs"].items():
+             "no state sampled). Written by `python -m experiments.latent_width` from `results.json`.", ""]
+
+    def row(name: str, entry: dict) -> list[str]:
         states, frames = entry["width_from"]["states"], entry["width_from"]["frames"]
-        ratio = ", ".join(f"{r:.2f}" for r in entry["width_ratio"])
-        lines.append(f"| {name} | {entry['training']['split']} | {ratio} | {states['success_rate']:.0%} / "
-                     f"{frames['success_rate']:.0%} | {error_text(states['final_error_median'], entry['state_unit'])} / "
-                     f"{error_text(frames['final_error_median'], entry['state_unit'])} |")
+        errors = (error_text(source["final_error_median"], entry["state_unit"]) for source in (states, frames))
+        return [name, entry["training"]["split"], ", ".join(f"{r:.2f}" for r in entry["width_ratio"]),
+                f"{states['success_rate']:.0%} / {frames['success_rate']:.0%}", " / ".join(errors)]
+
+    lines += markdown_table(["run (directory)", "split", "w(frames) / w(states), per axis",
+                             "P success: states / frames", "median final error: states / frames"],
+                            (row(name, entry) for name, entry in results["runs"].items()))
     lines += ["", "Runs:", ""]
     for name, entry in results["runs"].items():
         t = entry["training"]

@@ -35,6 +35,7 @@ from data_gen.mujoco_env import MujocoEnv
 from data_gen.registry import ENVS, NAME_FORMS, UnknownEnvError, make_env
 from data_gen.rendering import render_states
 from eval.common import save_figure
+from eval.tables import markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 QUARTERS = (0.25, 0.75)  # the two values of the moved axis, as fractions of its range
@@ -111,11 +112,10 @@ def markdown(summary: dict) -> str:
              "Visibility V of a state axis: the summed squared colour difference (0-1 scale) between two renders "
              "of a state with that axis at a quarter and at three quarters of its range; medians over "
              f"{summary['runs'][0]['states']} uniform states. Relative: V over the environment's most visible axis.",
-             "", "| environment | axis | V | pixels changed | relative V |", "|---|---|---|---|---|"]
-    for run in summary["runs"]:
-        for axis in run["axes"]:
-            lines.append(f"| {run['env']} | {axis['axis']} | {axis['squared_error']:.3g} | "
-                         f"{axis['pixels_changed']:.0f} of {run['image_size'] ** 2} | {axis['relative']:.3f} |")
+             "", *markdown_table(["environment", "axis", "V", "pixels changed", "relative V"],
+                                 ([run["env"], axis["axis"], f"{axis['squared_error']:.3g}",
+                                   f"{axis['pixels_changed']:.0f} of {run['image_size'] ** 2}",
+                                   f"{axis['relative']:.3f}"] for run in summary["runs"] for axis in run["axes"]))]
     return "\n".join(lines) + "\n"
 
 

@@ -21,6 +21,7 @@ from benchmarks.machine import machine, write_results
 from controllers.latent import PAPER_GAINS
 from eval.common import load_model_and_env
 from eval.control import run_control
+from eval.tables import markdown_table
 from models import best_checkpoint
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -54,22 +55,28 @@ def main(argv: list[str] | None = None) -> list[dict]:
                "minutes": round((time.perf_counter() - started) / 60, 1),
                "command": "python -m experiments.pointmass_controllers " + " ".join(sys.argv[1:] if argv is None else argv),
                "episodes": args.episodes, "horizon": args.horizon, "rows": rows}
-    lines = [
-        f"Measured {summary['date']} on {summary['machine']} ({summary['minutes']} min in all).",
-        f"Command: `{summary['command'].strip()}`; {args.episodes} start/goal pairs, horizon {args.horizon}, "
-        "gains per latent width (oracle: per state-box width), the same pairs for every controller.",
-        "",
-        "| run | controller | success | median final error | steady-state error | steps within tolerance "
-        "| oracle success | oracle median final error |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(f"| {r['run']} | {r['controller'].upper()} | {r['success_rate']:.0%} | "
-                     f"{r['final_error_median'] * 1000:.1f} mm | {r['steady_state_error'] * 1000:.1f} mm | "
-                     f"{r['within_tolerance_pct']:.0f}% | {r['oracle_success_rate']:.0%} | "
-                     f"{r['oracle_final_error_median'] * 1000:.1f} mm |")
-    write_results(args.runs, "controllers", summary, lines)
+    write_results(args.runs, "controllers", summary, table(summary))
     return rows
+
+
+def table(summary: dict) -> list[str]:
+    """The lines of ``controllers.md``, from ``summary`` alone."""
+    def row(r: dict) -> list[str]:
+        return [r["run"], r["controller"].upper(), f"{r['success_rate']:.0%}",
+                f"{r['final_error_median'] * 1000:.1f} mm", f"{r['steady_state_error'] * 1000:.1f} mm",
+                f"{r['within_tolerance_pct']:.0f}%", f"{r['oracle_success_rate']:.0%}",
+                f"{r['oracle_final_error_median'] * 1000:.1f} mm"]
+
+    return [
+        f"Measured {summary['date']} on {summary['machine']} ({summary['minutes']} min in all).",
+        f"Command: `{summary['command'].strip()}`; {summary['episodes']} start/goal pairs, horizon "
+        f"{summary['horizon']}, gains per latent width (oracle: per state-box width), the same pairs for every "
+        "controller.",
+        "",
+        *markdown_table(["run", "controller", "success", "median final error", "steady-state error",
+                         "steps within tolerance", "oracle success", "oracle median final error"],
+                        map(row, summary["rows"])),
+    ]
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from benchmarks.machine import machine
 from benchmarks.step_variants import TRAINABLE_VARIANTS
+from eval.tables import markdown_table
 from experiments.seeds import CONTROLLABLE, ROOT, controllable_label, run_seed
 
 
@@ -66,13 +67,12 @@ def markdown(summary: dict) -> str:
         f"`python -m experiments.pointmass_variants --seeds {' '.join(map(str, summary['seeds']))}` "
         f"(each variant stops at its first seed under {CONTROLLABLE:.0%} P-control success).",
         "",
-        "| variant | seed | wall time | P-controllable from (frames) | worst \\|r\\| | affine R² | P-control success |",
-        "|---|---|---|---|---|---|---|",
+        *markdown_table(["variant", "seed", "wall time", "P-controllable from (frames)", "worst \\|r\\|", "affine R²",
+                         "P-control success"],
+                        ([r["variant"], r["seed"], f"{r['wall_seconds'] / 60:.1f} min", controllable_label(r),
+                          f"{min(r['pearson']):.3f}", f"{r['r2']:.3f}", f"{r['success_rate']:.0%} of {r['episodes']}"]
+                         for r in summary["results"])),
     ]
-    for r in summary["results"]:
-        lines.append(f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min | "
-                     f"{controllable_label(r)} | {min(r['pearson']):.3f} | {r['r2']:.3f} | "
-                     f"{r['success_rate']:.0%} of {r['episodes']} |")
     return "\n".join(lines)
 
 

@@ -43,6 +43,7 @@ from data_gen.datamodule import data_dt
 from data_gen.registry import env_settings, file_name
 from eval.common import error_text
 from eval.protocol import SPLITS, Split, checked_seeds, split
+from eval.tables import markdown_table
 from models import best_checkpoint
 from models.decoder_refit import RECORD_KEY
 from nvae.errors import exit_on_user_error
@@ -263,25 +264,20 @@ def machine_marks(runs: list[dict]) -> tuple[str, dict[str, str]]:
 def table(runs: list[dict], unit: str, marks: dict[str, str]) -> str:
     """The Markdown table of runs: one row per (variant, seed), each wall time followed by its
     machine's mark in ``marks`` (:func:`machine_marks`)."""
-    names = runs[0]["state_names"]
-    lines = [
-        "| variant | seed | wall time | steps | P-controllable from (frames) | "
-        + " | ".join(f"\\|r\\| {n}" for n in names)
-        + " | affine R² | smoothness | reconstruction gain | prediction gain | P-control success | median final error |",
-        "|" + "---|" * (11 + len(names)),
-    ]
-    for r in runs:
+    def row(r: dict) -> list[object]:
         error = error_text(r["final_error_median"], unit)
         if r.get("ee_final_error_median_m") is not None:
             error += f" (end effector {r['ee_final_error_median_m'] * 1000:.1f} mm)"
         prediction = "n/a" if r["prediction_gain"] is None else f"{r['prediction_gain']:.3f}"
-        lines.append(
-            f"| {r['variant']} | {r['seed']} | {r['wall_seconds'] / 60:.1f} min{marks[ran_on(r)]} | {r['optimizer_steps']} | {controllable_label(r)} | "
-            + " | ".join(f"{p:.3f}" for p in r["pearson"])
-            + f" | {r['r2']:.3f} | {r['local_smoothness']:.3f} | {r['reconstruction_gain']:.3f} | {prediction} | "
-            f"{r['success_rate']:.0%} of {r['episodes']} | {error} |"
-        )
-    return "\n".join(lines)
+        return [r["variant"], r["seed"], f"{r['wall_seconds'] / 60:.1f} min{marks[ran_on(r)]}", r["optimizer_steps"],
+                controllable_label(r), *(f"{p:.3f}" for p in r["pearson"]), f"{r['r2']:.3f}",
+                f"{r['local_smoothness']:.3f}", f"{r['reconstruction_gain']:.3f}", prediction,
+                f"{r['success_rate']:.0%} of {r['episodes']}", error]
+
+    header = ["variant", "seed", "wall time", "steps", "P-controllable from (frames)",
+              *(f"\\|r\\| {n}" for n in runs[0]["state_names"]), "affine R²", "smoothness", "reconstruction gain",
+              "prediction gain", "P-control success", "median final error"]
+    return "\n".join(markdown_table(header, map(row, runs)))
 
 
 def markdown(summary: dict) -> str:

@@ -27,6 +27,7 @@ from data_gen.policies import ACTION_SCHEMES
 from data_gen.recording import record_episode
 from data_gen.registry import NAME_FORMS, UnknownEnvError, make_env
 from eval.common import save_figure
+from eval.tables import markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 BINS = 10
@@ -63,12 +64,11 @@ def markdown(summary: dict) -> str:
              f"Shares of all frames of {summary['episodes']} episodes of {summary['steps']} actions. At a limit: "
              f"within {EDGE:.0%} of the box's side at that end (uniform coverage: {EDGE:.0%}). Bins: {BINS} equal "
              f"bins of the box (uniform: {1 / BINS:.0%} each).", "",
-             "| environment | actions | axis | at low limit | at high limit | fullest bin | emptiest bin |",
-             "|---|---|---|---|---|---|---|"]
-    for run in summary["runs"]:
-        for axis in run["axes"]:
-            lines.append(f"| {run['env']} | {run['actions']} | {axis['axis']} | {axis['at_low']:.1%} | "
-                         f"{axis['at_high']:.1%} | {axis['fullest_bin']:.1%} | {axis['emptiest_bin']:.1%} |")
+             *markdown_table(["environment", "actions", "axis", "at low limit", "at high limit", "fullest bin",
+                              "emptiest bin"],
+                             ([run["env"], run["actions"], axis["axis"],
+                               *(f"{axis[key]:.1%}" for key in ("at_low", "at_high", "fullest_bin", "emptiest_bin"))]
+                              for run in summary["runs"] for axis in run["axes"]))]
     return "\n".join(lines) + "\n"
 
 

@@ -80,6 +80,7 @@ from data_gen.policies import sample_actions
 from data_gen.registry import NAME_FORMS, UnknownEnvError, env_class, env_settings, make_env
 from data_gen.rendering import render_states
 from eval.common import save_figure
+from eval.tables import markdown_table
 from experiments.pixel_visibility import axis_visibility
 from experiments.state_coverage import EDGE, coverage, scaled_states
 from nvae.metrics import correlation_matrix, match_axes
@@ -351,18 +352,21 @@ def env_lines(run: dict) -> list[str]:
              f"{run['states']} uniform states at {run['image_size']} × {run['image_size']}, {run['pairs']:,} pairs, "
              f"{run['far_pairs']:,} far (d ≥ {FAR}); D_ref = {run['reference']:.3g}. **Far pairs with D < D_ref: "
              f"{_share(run['below_reference'], run['far_pairs'])}.** Worst far pairs: "
-             + "; ".join(_pair(pair) for pair in run["worst"]) + ".",
-             "", f"| axis | relative V | pixels changed | dataset frames at low / high face ({run['actions']}) | "
-             "pairs far along it with D < D_ref | look-alike ratio: median | min | reflected: median D / D_ref | "
-             "reflections below D_ref |", "|---|---|---|---|---|---|---|---|---|"]
-    for axis in run["axes"]:
-        alike = ("— | —" if axis["look_alike_median"] is None
-                 else f"{axis['look_alike_median']:.3g} | {axis['look_alike_min']:.3g}")
-        mirror = "— | —" if axis["reflection_ratio"] is None else (
-            f"{axis['reflection_ratio']:.3g} | {_share(axis['reflection_below'], axis['reflected_states'])}")
-        lines.append(f"| {axis['axis']} | {axis['relative_visibility']:.3f} | {axis['pixels_changed']:.0f} | "
-                     f"{axis['at_low']:.1%} / {axis['at_high']:.1%} | "
-                     f"{_share(axis['below_reference'], axis['far_pairs'])} | {alike} | {mirror} |")
+             + "; ".join(_pair(pair) for pair in run["worst"]) + ".", ""]
+
+    def row(axis: dict) -> list[str]:
+        alike = (["—", "—"] if axis["look_alike_median"] is None
+                 else [f"{axis['look_alike_median']:.3g}", f"{axis['look_alike_min']:.3g}"])
+        mirror = ["—", "—"] if axis["reflection_ratio"] is None else [
+            f"{axis['reflection_ratio']:.3g}", _share(axis["reflection_below"], axis["reflected_states"])]
+        return [axis["axis"], f"{axis['relative_visibility']:.3f}", f"{axis['pixels_changed']:.0f}",
+                f"{axis['at_low']:.1%} / {axis['at_high']:.1%}", _share(axis["below_reference"], axis["far_pairs"]),
+                *alike, *mirror]
+
+    lines += markdown_table(["axis", "relative V", "pixels changed",
+                             f"dataset frames at low / high face ({run['actions']})",
+                             "pairs far along it with D < D_ref", "look-alike ratio: median", "min",
+                             "reflected: median D / D_ref", "reflections below D_ref"], map(row, run["axes"]))
     names = ", ".join(axis["axis"] for axis in run["axes"])
     lines += ["", f"Worst far pairs and the most alike reflection, states ({names}):", ""]
     lines += [f"- {pair['state_a']} and {pair['state_b']}: {_pair(pair)}" for pair in run["worst"]]
@@ -387,15 +391,14 @@ def explain_lines(run: dict) -> list[str]:
                   f"for {RELEASE_STEPS} (low / high face; the band: within {EDGE:.0%} of the face). The dataset's "
                   f"{run['actions']} actions ({run['episodes']} episodes of {run['steps']}): "
                   f"{pushes['saturated']:.1%} of the action components at ±1; the commanded travel is the median "
-                  "over episodes of the farthest the actions push the axis, in box widths.", "",
-                  "| axis | full-action step (box) | steps to the face | share of later steps in the band | "
-                  "overshoot (box) | steps to leave | commanded travel (box widths) | frames at low / high face |",
-                  "|---|---|---|---|---|---|---|---|"]
-        for servo, travel, axis in zip(run["servo"], pushes["travel"], run["axes"]):
-            lines.append(f"| {servo['axis']} | {_faces(servo, 'step', '.1%')} | {_faces(servo, 'steps_to_face', 'd')} | "
-                         f"{_faces(servo, 'held', '.0%')} | {_faces(servo, 'overshoot', '.2%')} | "
-                         f"{_faces(servo, 'steps_to_leave', 'd')} | {travel:.2f} | "
-                         f"{axis['at_low']:.1%} / {axis['at_high']:.1%} |")
+                  "over episodes of the farthest the actions push the axis, in box widths.", ""]
+        lines += markdown_table(
+            ["axis", "full-action step (box)", "steps to the face", "share of later steps in the band",
+             "overshoot (box)", "steps to leave", "commanded travel (box widths)", "frames at low / high face"],
+            ([servo["axis"], _faces(servo, "step", ".1%"), _faces(servo, "steps_to_face", "d"),
+              _faces(servo, "held", ".0%"), _faces(servo, "overshoot", ".2%"), _faces(servo, "steps_to_leave", "d"),
+              f"{travel:.2f}", f"{axis['at_low']:.1%} / {axis['at_high']:.1%}"]
+             for servo, travel, axis in zip(run["servo"], pushes["travel"], run["axes"])))
         lines.append("")
     view = run.get("view")
     if view is not None:
@@ -403,15 +406,17 @@ def explain_lines(run: dict) -> list[str]:
                   f"a move of {VIEW_MOVE:.0%} of the box along each axis, and each axis's |r| with the site's image "
                   "position u (right), v (up) and its depth along the optical axis; matched: the coordinate a "
                   f"one-to-one matching assigns it. The camera looks along {tuple(view['optical_axis'])} in world "
-                  "coordinates (x, y, z).", "",
-                  "| axis | pixels across the image | apparent size change | \\|r\\| u / v / depth | matched | "
-                  "relative V | look-alike ratio |", "|---|---|---|---|---|---|---|"]
-        for seen, axis in zip(view["axes"], run["axes"]):
-            r = " / ".join(f"{seen['r'][c]:.2f}" for c in CAMERA_COORDINATES)
+                  "coordinates (x, y, z).", ""]
+
+        def seen_row(seen: dict, axis: dict) -> list[str]:
             alike = "—" if axis["look_alike_median"] is None else f"{axis['look_alike_median']:.3g}"
-            lines.append(f"| {seen['axis']} | {seen['pixels_across']:.2f} | {seen['size_change']:.2f}% | {r} | "
-                         f"{seen['matched'] or '—'} {seen['matched_r']:.2f} | {axis['relative_visibility']:.3f} | "
-                         f"{alike} |")
+            return [seen["axis"], f"{seen['pixels_across']:.2f}", f"{seen['size_change']:.2f}%",
+                    " / ".join(f"{seen['r'][c]:.2f}" for c in CAMERA_COORDINATES),
+                    f"{seen['matched'] or '—'} {seen['matched_r']:.2f}", f"{axis['relative_visibility']:.3f}", alike]
+
+        lines += markdown_table(["axis", "pixels across the image", "apparent size change", "\\|r\\| u / v / depth",
+                                 "matched", "relative V", "look-alike ratio"],
+                                map(seen_row, view["axes"], run["axes"]))
         matched = ", ".join(f"{seen['axis']} {seen['matched_r']:.2f} ({seen['matched']})"
                             for seen in view["axes"] if seen["matched"])
         lines += ["", f"A latent holding exactly the image position and the depth of `{view['site']}` would score "

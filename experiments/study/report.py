@@ -12,6 +12,7 @@ import numpy as np
 from PIL import Image
 
 from eval.common import error_text, save_figure
+from eval.tables import markdown_table
 from experiments.seeds import ROOT, machine_marks, protocol_text, ran_on
 from experiments.study.plan import (
     MATCHED,
@@ -53,9 +54,9 @@ WIDTH_DISCLOSURE = (
 OBSERVING_DECODER_GAIN = 0.5
 
 
-def table_row(cells: list[str]) -> str:
-    """A Markdown table row, with the ``|`` inside cells (as in \\|r\\|) escaped."""
-    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+def escaped(cells: list[str]) -> list[str]:
+    """The cells of a table row with each ``|`` inside them (as in \\|r\\|) escaped, to stay in their cell."""
+    return [c.replace("|", "\\|") for c in cells]
 
 
 def formatted(value: float | None, kind: str, unit: str) -> str:
@@ -127,15 +128,15 @@ def claim_numbers(by_variant: dict[str, list[dict]], keys: tuple[str, ...], spre
     return "<br>".join(lines) or "n/a"
 
 
-def claim_row(claim: Claim, runs: dict[str, dict]) -> str:
+def claim_row(claim: Claim, runs: dict[str, dict]) -> list[str]:
     """The claims table's row of one claim: its numbers per variant and seed, verdict, reason, figures."""
     by_variant = claim_runs(claim, runs)
     verdict = claim.verdict(by_variant)
     figures = [f"{variant_name(variant, by_variant)}latent map {links(chosen, 'latent_map/latent_map.png')}; "
                f"P {links(chosen, 'control/trajectories.png')}; PI {links(chosen, PI_FIGURES[0][0])}"
                for variant, chosen in by_variant.items() if chosen]
-    return table_row([claim.env, claim.claim, claim_numbers(by_variant, claim.numbers), f"**{verdict.verdict}**",
-                      verdict.reason, protocol_cell(by_variant), "<br>".join(figures) or "n/a"])
+    return escaped([claim.env, claim.claim, claim_numbers(by_variant, claim.numbers), f"**{verdict.verdict}**",
+                    verdict.reason, protocol_cell(by_variant), "<br>".join(figures) or "n/a"])
 
 
 def run_order(run: dict) -> tuple:
@@ -148,7 +149,7 @@ def run_order(run: dict) -> tuple:
     return env_index, run["env"], variant_index, run["variant"], run["seed"]
 
 
-def run_row(run: dict, machine_mark: str) -> str:
+def run_row(run: dict, machine_mark: str) -> list[str]:
     """The runs table's row of one run, its wall time followed by ``machine_mark``."""
     unit, pi, oracle = run["state_unit"], run["pi"], run["oracle"]
     minutes = (run["wall_seconds"] + run["evaluation_seconds"]) / 60
@@ -165,20 +166,21 @@ def run_row(run: dict, machine_mark: str) -> str:
         f"{oracle['kind']}: {oracle['success_rate']:.0%}, {error_text(oracle['final_error_median'], unit)}",
         figures,
     ]
-    return table_row(cells)
+    return escaped(cells)
 
 
 def bins_table(run: dict) -> list[str]:
     """Lines of the base-angle table of one run: each bin's range, states, smoothness and |r|."""
     bins, names = run["base_bins"], run["state_names"]
-    lines = [f"{run['env']}/{run['variant']}, seed {run['seed']}:", "",
-             f"| {bins['axis']} (°) | states | smoothness | " + " | ".join(f"\\|r\\| {n}" for n in names) + " |",
-             "|" + "---|" * (3 + len(names))]
-    for b, count in enumerate(bins["counts"]):
+
+    def row(b: int, count: int) -> list[str]:
         low, high = (np.degrees(bins["edges"][b + i]) for i in (0, 1))
-        cells = [f"{low:.0f} to {high:.0f}", str(count), formatted(bins["smoothness"][b], "ratio", ""),
-                 *(formatted(r, "ratio", "") for r in bins["pearson"][b])]
-        lines.append(table_row(cells))
+        return escaped([f"{low:.0f} to {high:.0f}", str(count), formatted(bins["smoothness"][b], "ratio", ""),
+                        *(formatted(r, "ratio", "") for r in bins["pearson"][b])])
+
+    lines = [f"{run['env']}/{run['variant']}, seed {run['seed']}:", "",
+             *markdown_table([f"{bins['axis']} (°)", "states", "smoothness", *(f"\\|r\\| {n}" for n in names)],
+                             (row(b, count) for b, count in enumerate(bins["counts"])))]
     fold = run.get("base_fold")
     if fold is not None:
         lines += ["", f"Best \\|r\\| of a latent axis with {fold['axis']}: {fold['abs_r']:.2f}; "
@@ -243,7 +245,7 @@ def matches_axes(comparison: Comparison) -> bool:
                if not isinstance(named, str))
 
 
-def comparison_row(comparison: Comparison, env: str, variant: str, chosen: list[dict]) -> str:
+def comparison_row(comparison: Comparison, env: str, variant: str, chosen: list[dict]) -> list[str]:
     """The row of one variant of one environment in a comparison's table."""
     unit = chosen[0]["state_unit"] if chosen else ""
     numbers = [seed_cell([NUMBERS[key].value(r) for r in chosen], NUMBERS[key].kind, unit)
@@ -253,8 +255,8 @@ def comparison_row(comparison: Comparison, env: str, variant: str, chosen: list[
     observed = [observability_text(chosen)] if comparison.observability else []
     figures = (f"latent map {links(chosen, 'latent_map/latent_map.png')}; P {links(chosen, 'control/trajectories.png')}"
                if chosen else "n/a")
-    return table_row([env, f"`{variant}`", comparison.labels[variant], arguments_text(env, variant, comparison),
-                      ", ".join(str(r["seed"]) for r in chosen) or "not yet run", *numbers, *axes, *observed, figures])
+    return escaped([env, f"`{variant}`", comparison.labels[variant], arguments_text(env, variant, comparison),
+                    ", ".join(str(r["seed"]) for r in chosen) or "not yet run", *numbers, *axes, *observed, figures])
 
 
 def latent_maps_path(comparison: Comparison, env: str) -> str:
@@ -302,11 +304,11 @@ def comparison_section(comparison: Comparison, runs: dict[str, dict]) -> list[st
              *([f"observability (seed {OBSERVED_SEED})"] if comparison.observability else [])]
     lines = [f"## {comparison.title}", "", comparison.about, "",
              f"`python -m experiments.study --envs {' '.join(envs)} --variants {' '.join(names)}`", "",
-             table_row(["environment", "variant", "model", "arguments", "seeds",
-                        *(NUMBERS[key].label for key in comparison.numbers), *extra, "figures (by seed)"]),
-             "|" + "---|" * (6 + len(comparison.numbers) + len(extra))]
-    lines += [comparison_row(comparison, env, variant, chosen) for env in envs
-              for variant, chosen in comparison_rows(comparison, env, runs).items()]
+             *markdown_table(escaped(["environment", "variant", "model", "arguments", "seeds",
+                                      *(NUMBERS[key].label for key in comparison.numbers), *extra,
+                                      "figures (by seed)"]),
+                             (comparison_row(comparison, env, variant, chosen) for env in envs
+                              for variant, chosen in comparison_rows(comparison, env, runs).items()))]
     drawn = [env for env in envs if has_named_runs(comparison, env, runs)]
     if drawn:
         lines += ["", "Latent maps side by side (each row's lowest seed): "
@@ -399,10 +401,9 @@ def markdown(summary: dict) -> str:
         "",
         WIDTH_DISCLOSURE,
         "",
-        "| environment | the study's claim | numbers (each seed, then mean ± sd) | verdict | why | protocol, where it "
-        "differs from the study's | figures (by seed) |",
-        "|---|---|---|---|---|---|---|",
-        *(claim_row(claim, runs) for claim in CLAIMS),
+        *markdown_table(["environment", "the study's claim", "numbers (each seed, then mean ± sd)", "verdict", "why",
+                         "protocol, where it differs from the study's", "figures (by seed)"],
+                        (claim_row(claim, runs) for claim in CLAIMS)),
         "",
         "## Runs",
         "",
@@ -410,10 +411,9 @@ def markdown(summary: dict) -> str:
         "horizon) on the same start/goal pairs; the oracle drives the true state (resolved motion rate control on "
         f"the arms, PI on the state elsewhere). {WIDTH_DISCLOSURE}",
         "",
-        "| environment | variant | seed | Δt | wall time | finished | steps | \\|r\\| per axis | affine R² | "
-        "smoothness | reconstruction gain | P | PI | oracle | figures |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-        *(run_row(r, marks[ran_on(r)]) for r in ordered),
+        *markdown_table(["environment", "variant", "seed", "Δt", "wall time", "finished", "steps", "\\|r\\| per axis",
+                         "affine R²", "smoothness", "reconstruction gain", "P", "PI", "oracle", "figures"],
+                        (run_row(r, marks[ran_on(r)]) for r in ordered)),
         "",
     ]
     lines += [line for comparison in COMPARISONS for line in comparison_section(comparison, runs)]
@@ -454,8 +454,8 @@ def headline_numbers(claim: Claim) -> tuple[str, ...]:
     return tuple(dict.fromkeys(["worst |r|" if key == "|r|" else key for key in claim.numbers] + ["P"]))
 
 
-HEADLINE_HEADER = ("| environment | the study's claim | verdict | why | key numbers (each seed) | protocol, where it "
-                   "differs from the study's |", "|---|---|---|---|---|---|")  # of HEADLINE.md and the README's table
+HEADLINE_COLUMNS = ("environment", "the study's claim", "verdict", "why", "key numbers (each seed)",
+                    "protocol, where it differs from the study's")  # of HEADLINE.md and the README's table
 
 
 def headline(summary: dict) -> str:
@@ -478,14 +478,15 @@ def headline(summary: dict) -> str:
         f"[{RESULTS_MD}]({results}). {when}",
         "",
         *([protocol_text(summary).strip(), ""] if summary.get("protocol") else []),
-        *HEADLINE_HEADER,
     ]
-    for claim in CLAIMS:
+
+    def row(claim: Claim) -> list[str]:
         by_variant = claim_runs(claim, runs)
         verdict = claim.verdict(by_variant)
-        lines.append(table_row([claim.env, claim.claim, f"**{verdict.verdict}**", verdict.reason,
-                                claim_numbers(by_variant, headline_numbers(claim), spread=False),
-                                protocol_cell(by_variant)]))
+        return escaped([claim.env, claim.claim, f"**{verdict.verdict}**", verdict.reason,
+                        claim_numbers(by_variant, headline_numbers(claim), spread=False), protocol_cell(by_variant)])
+
+    lines += markdown_table(HEADLINE_COLUMNS, map(row, CLAIMS))
     for comparison in (c for c in COMPARISONS if c.verdict is not None):
         overall = overall_verdict(comparison_verdicts(comparison, runs))
         lines += ["", f"{comparison.title} ([table]({results}#{comparison.title.lower().replace(' ', '-')})), "
@@ -520,18 +521,18 @@ def readme_headline(development: dict, report: dict | None) -> str:
         f"[report seeds]({report_md}), [development seeds]({dev_md}). {WIDTH_DISCLOSURE}",
         "",
         *([protocol_text(report).strip(), ""] if report.get("protocol") else []),
-        *HEADLINE_HEADER,
     ]
-    for claim in CLAIMS:
+
+    def row(claim: Claim) -> list[str]:
         by_split = {name: claim_runs(claim, runs) for name, runs in splits}
         verdicts = {name: claim.verdict(by_variant) for name, by_variant in by_split.items()}
         numbers = [f"**{name}** {claim_numbers(by_variant, headline_numbers(claim), spread=False)}"
                    for name, by_variant in by_split.items()]
-        lines.append(table_row([
-            claim.env, claim.claim,
-            "<br>".join(f"{name}: **{v.verdict}**" for name, v in verdicts.items()),
-            "<br>".join(f"{name}: {v.reason}" for name, v in verdicts.items()),
-            "<br>".join(numbers), protocol_cell(by_split["development"])]))
+        return escaped([claim.env, claim.claim, "<br>".join(f"{name}: **{v.verdict}**" for name, v in verdicts.items()),
+                        "<br>".join(f"{name}: {v.reason}" for name, v in verdicts.items()), "<br>".join(numbers),
+                        protocol_cell(by_split["development"])])
+
+    lines += markdown_table(HEADLINE_COLUMNS, map(row, CLAIMS))
     for comparison in (c for c in COMPARISONS if c.verdict is not None):
         overall = {name: overall_verdict(comparison_verdicts(comparison, runs)) for name, runs in splits}
         anchor = comparison.title.lower().replace(" ", "-")
