@@ -7,9 +7,10 @@ identified and executed from pixels, and the table of what came out.
 RUN_DIR is a run directory of ``python train.py fit`` (``.../nvae/version_N``); its best
 checkpoint (the one ``train.py`` evaluated, with the refit decoder) is used. Records ``--demos``
 demonstrations of ``--goals`` via-points (``demos.record``, the default expert) into
-``OUT/cache-demos-.../`` (reused when there; not committed), runs :func:`demos.goals.run_goals`
+``OUT/cache-demos-.../`` (reused when there and recorded by today's expert; not committed), runs :func:`demos.goals.run_goals`
 on every one of them and writes its ``metrics.json`` and ``goals.png`` to ``OUT/ENV-seedS/goals/``.
-``OUT/results.json`` keeps one entry per trained run (a measured one is not redone): the machine,
+``OUT/results.json`` keeps one entry per trained run (a measured one is not redone, unless its
+demonstrations' expert differs from today's: then it is measured again and replaced): the machine,
 the training precision, seeds and split of the held-out protocol (from the run's ``config.yaml``),
 the run's wall time (from the times of its files: ``config.yaml``, written when fit starts, to the
 newest file of the run), the time of each step here, and the scores against the issue's target
@@ -19,6 +20,7 @@ table over all runs.
 
 import argparse
 import json
+import shutil
 import sys
 import time
 from datetime import datetime, timezone
@@ -66,8 +68,10 @@ def run_name(training: dict) -> str:
     return f"{training['env']}-seed{training['seed_everything']}"
 
 
-def measured(results: dict, key: str, training: dict) -> bool:
-    """Whether ``key`` of ``results`` is measured, from the same run directory as ``training``'s.
+def measured(results: dict, key: str, training: dict, expert: dict | None = None) -> bool:
+    """Whether ``key`` of ``results`` is measured, from the same run directory as ``training``'s
+    (and, where ``expert`` is given, on demonstrations of that expert: one measured on another's
+    counts as not measured).
 
     Raises:
         UserError: it was measured from another run of that environment and seed (remove its
@@ -77,6 +81,10 @@ def measured(results: dict, key: str, training: dict) -> bool:
     if done is not None and done["training"]["run"] != training["run"]:
         raise UserError(f"{key} was measured from {done['training']['run']}, not {training['run']}: remove its "
                         "entry from results.json or give another --out")
+    if done is not None and expert is not None and done["demonstrations"]["expert"] != expert:
+        print(f"{key}: measured on demonstrations of another expert ({done['demonstrations']['expert']}), "
+              "measuring again", flush=True)
+        return False
     return done is not None
 
 
@@ -95,7 +103,8 @@ def main(argv: list[str] | None = None) -> dict:
     results = json.loads(results_path.read_text()) if results_path.exists() else {"runs": {}}
     training = run_record(args.run)
     name = run_name(training)
-    if measured(results, name, training):
+    expert = expert_settings("goals")
+    if measured(results, name, training, expert):
         print(f"{name}: done, skipped")
         return results
     started = time.perf_counter()
@@ -103,10 +112,12 @@ def main(argv: list[str] | None = None) -> dict:
     model, env, data_hparams = load_model_and_env(checkpoint)
     cache = args.out / f"cache-demos-{data_hparams['env']}-e{args.demos}-k{args.goals}-s{args.demo_seed}"
     tick = time.perf_counter()
+    if (cache / "meta.json").exists() and read_demonstrations(cache)[2]["expert"] != expert:
+        shutil.rmtree(cache)  # recorded by another expert
     if not (cache / "meta.json").exists():
-        steps = args.goals * expert_settings("goals")["max_steps"]
+        steps = args.goals * expert["max_steps"]
         record_demonstrations(data_hparams["env"], "goals", args.demos, steps, args.demo_seed, cache, goals=args.goals,
-                              image_size=data_hparams["image_size"], camera=data_hparams.get("camera"))
+                              image_size=data_hparams["image_size"], camera=data_hparams.get("camera"), expert=expert)
     record_seconds = time.perf_counter() - tick
     data, meta, truth = read_demonstrations(cache)
     tick = time.perf_counter()

@@ -24,8 +24,13 @@ the sidecar's name.
 
 Discrete demonstrations (:class:`demos.experts.ViaPointExpert`): start at rest at a uniform
 state, K via-points drawn uniformly in the state box (each at least ``min_separation`` of the
-box's largest side from the one before it), the true-state oracle towards each in turn. Rhythmic
-ones (:class:`demos.experts.CurveTracker`): a circle or a figure-eight in two state axes around
+box's largest side from the one before it), and towards each in turn a switching P controller on
+the true state, u_t = clip(K_p (s*_k − s_t) / (high − low)) on every robot, arms included
+(:data:`GOALS_ORACLE_SPACE`): goal identification (``demos.goals``) inverts that law, so its
+demonstrator must be one. The arms' default oracle, resolved motion rate control along a
+constant-speed joint ramp, is not: its actions follow the ramp, not the distance to the goal, and
+a switching P law fitted even to its true states misses the goals. Rhythmic
+ones (:class:`demos.experts.CurveTracker`, with the environment's own oracle): a circle or a figure-eight in two state axes around
 the middle of the box, radii ``amplitude`` × half the box's sides, ``period`` steps per cycle, a
 uniform random phase, the robot starting at rest on the curve. Shaped reaches (the same tracker
 on :func:`demos.experts.arc_reference`): a uniform start and goal at least ``min_separation``
@@ -62,6 +67,7 @@ from nvae.errors import OneLineArgumentParser, UserError, exit_on_user_error
 KINDS = ("goals", "arc", *CURVES)
 MIN_SEPARATION = {"goals": 0.2, "arc": 0.4}  # default, fraction of the state box's largest side
 SIDECAR = "demonstrations.json"
+GOALS_ORACLE_SPACE = "joint"  # via-points: P on the true state error on every robot (module doc)
 ACTIONS = "demonstration"  # meta.json's action scheme
 
 
@@ -76,7 +82,7 @@ def expert_settings(kind: str, *, kp: float = 8.0, tolerance: float = 0.02, hold
     if min_separation is None:
         min_separation = MIN_SEPARATION.get(kind, 0.0)
     if kind == "goals":
-        return {**common, "tolerance": tolerance, "hold": hold, "max_steps": max_steps,
+        return {**common, "oracle_space": GOALS_ORACLE_SPACE, "tolerance": tolerance, "hold": hold, "max_steps": max_steps,
                 "min_separation": min_separation}
     if kind == "arc":
         return {**common, "bulge": bulge, "move_steps": move_steps, "min_separation": min_separation,

@@ -16,9 +16,10 @@ from test_controllers_episode import BallFinder
 
 from controllers.latent import latent_width_of_frames
 from data_gen.dataset import load_dataset
+from data_gen.registry import make_env
 from demos import goals as goals_cli
 from demos.goals import SwitchingLatentP, run_goals, visits_in_order
-from demos.record import SIDECAR, record_demonstrations
+from demos.record import SIDECAR, expert_settings, record_demonstration, record_demonstrations
 from demos.segmentation import SATURATED, fit_switching_p, free_gain_costs, optimal_segments, shared_gain_costs
 from models import NVAE
 from nvae.errors import UserError
@@ -59,6 +60,20 @@ def test_the_fit_recovers_switching_times_goals_and_gain_of_a_known_law(seed):
     np.testing.assert_allclose(fit.gain, gain, rtol=0.05)
     assert fit.rmse < 0.05
     np.testing.assert_allclose(fit.actions(x[:65]), u, atol=0.15)
+
+
+@pytest.mark.parametrize("env_name", ["reacher2", "reacher3"])
+def test_an_arms_via_point_expert_is_the_switching_p_law_the_fit_inverts(env_name):
+    """On the true joint angles (in box widths) of a recorded arm demonstration, the fit finds the
+    expert's goals, switching times and gain: the demonstrator is the law the fit assumes."""
+    env = make_env(env_name, image_size=16)
+    expert = expert_settings("goals")
+    arrays, truth = record_demonstration(env, "goals", 1, 0, 3 * expert["max_steps"], 3, expert)
+    box = env.state_high - env.state_low
+    fit = fit_switching_p(arrays["state"] / box, arrays["action"], 3)
+    assert fit.switches.tolist() == truth["switch_steps"] and all(truth["reached"])
+    np.testing.assert_allclose(fit.goals, np.asarray(truth["goals"]) / box, atol=1e-3)
+    np.testing.assert_allclose(fit.gain, expert["kp"], rtol=1e-3)
 
 
 def test_the_saturated_steps_term_pins_a_switch_inside_a_saturated_run():

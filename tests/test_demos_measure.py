@@ -1,5 +1,6 @@
 """demos.measure and demos.measure_primitives: the measured runs keep one entry per trained run,
-labelled with its split of the held-out protocol, and do not redo a measured one."""
+labelled with its split of the held-out protocol, and do not redo a measured one (unless its
+demonstrations' expert changed)."""
 
 import json
 import shutil
@@ -7,6 +8,7 @@ import shutil
 from conftest import error_line
 
 from demos import measure, measure_primitives
+from demos.record import SIDECAR, expert_settings
 
 
 def test_goal_identification_is_measured_once_per_run_and_labelled_with_its_split(tiny_run, tmp_path, capsys):
@@ -22,6 +24,16 @@ def test_goal_identification_is_measured_once_per_run_and_labelled_with_its_spli
     assert f"| {name} | development | " in table and "- development runs: target met on" in table
     measure.main(argv)
     assert f"{name}: done, skipped" in capsys.readouterr().out
+    stale = json.loads((out / "results.json").read_text())  # as if measured on another expert's demonstrations
+    stale["runs"][name]["demonstrations"]["expert"]["oracle_space"] = "auto"
+    (out / "results.json").write_text(json.dumps(stale))
+    (cache,) = out.glob("cache-demos-*")
+    sidecar = json.loads((cache / SIDECAR).read_text())
+    (cache / SIDECAR).write_text(json.dumps({**sidecar, "expert": stale["runs"][name]["demonstrations"]["expert"]}))
+    results = measure.main(argv)
+    assert "measuring again" in capsys.readouterr().out
+    assert results["runs"][name]["demonstrations"]["expert"] == expert_settings("goals")
+    assert json.loads((cache / SIDECAR).read_text())["expert"] == expert_settings("goals")  # recorded again
     other = shutil.copytree(tiny_run, tmp_path / "another" / "version_0")  # the same environment and seed
     line = error_line(measure.main, ["--run", str(other), "--demos", "2", "--goals", "2", "--out", str(out)], capsys)
     assert f"{name} was measured from " in line and "give another --out" in line
