@@ -81,11 +81,17 @@ def measured(results: dict, key: str, training: dict, expert: dict | None = None
     if done is not None and done["training"]["run"] != training["run"]:
         raise UserError(f"{key} was measured from {done['training']['run']}, not {training['run']}: remove its "
                         "entry from results.json or give another --out")
-    if done is not None and expert is not None and done["demonstrations"]["expert"] != expert:
-        print(f"{key}: measured on demonstrations of another expert ({done['demonstrations']['expert']}), "
-              "measuring again", flush=True)
+    if done is not None and expert is not None and recorded_expert(done) != expert:
+        print(f"{key}: measured on demonstrations of another expert ({recorded_expert(done)}), measuring again",
+              flush=True)
         return False
     return done is not None
+
+
+def recorded_expert(entry: dict) -> dict:
+    """The expert of the demonstrations an entry of ``results.json`` was measured on (goal
+    identification keeps it under ``demonstrations``, the primitives at the top)."""
+    return entry["expert"] if "expert" in entry else entry["demonstrations"]["expert"]
 
 
 @exit_on_user_error

@@ -7,10 +7,12 @@ motions synthesised from the harmonics of arc demonstrations, and one table over
 
 RUN_DIR is a run directory of ``python train.py fit``; its best checkpoint is used (as
 :mod:`demos.measure`). For each kind, ``--demos`` demonstrations are recorded with the default
-expert into ``OUT/cache-demos-ENV-KIND-eN-sS/`` (reused when there; not committed), then
+expert into ``OUT/cache-demos-ENV-KIND-eN-sS/`` (reused when there and recorded by today's expert;
+not committed), then
 :func:`demos.primitives.run_primitives` writes ``metrics.json``, ``paths.png``, ``decoded.png``
 and ``reproduction.gif`` to ``OUT/ENV-seedS/KIND/``. ``OUT/results.json`` keeps one entry per run
-and kind (a finished one is not redone), with the machine, the training record and the time of
+and kind (a finished one is not redone, unless its demonstrations' expert differs from today's),
+with the machine, the training record and the time of
 each step. Then ``--arc-demos`` arc demonstrations are recorded and
 :func:`demos.synthesis.run_synthesis` runs ``--pairs`` new start/goal pairs, written to
 ``OUT/ENV-seedS/harmonics/``. ``OUT/results.md`` is the table over all of them, against the
@@ -20,6 +22,7 @@ issue's targets: discrete joint-space nMSE ≤ ``NMSE_TARGET`` and the changed g
 
 import argparse
 import json
+import shutil
 import sys
 import time
 from datetime import datetime, timezone
@@ -45,12 +48,15 @@ DEFAULT_OUT = ROOT / "results" / "demos" / "primitives"
 
 def recorded(data_hparams: dict, kind: str, demos: int, seed: int, out: Path) -> tuple[Path, dict, dict, dict, float]:
     """``(path, data, meta, truth, seconds)`` of ``demos`` demonstrations of ``kind`` with the
-    default expert, recorded into ``out/cache-demos-ENV-KIND-eN-sS`` unless they are there."""
-    cache = out / f"cache-demos-{data_hparams['env']}-{kind}-e{demos}-s{seed}"
+    default expert, recorded into ``out/cache-demos-ENV-KIND-eN-sS`` unless they are there (by
+    that expert)."""
+    cache, expert = out / f"cache-demos-{data_hparams['env']}-{kind}-e{demos}-s{seed}", expert_settings(kind)
     tick = time.perf_counter()
+    if (cache / "meta.json").exists() and read_demonstrations(cache)[2]["expert"] != expert:
+        shutil.rmtree(cache)  # recorded by another expert
     if not (cache / "meta.json").exists():
-        record_demonstrations(data_hparams["env"], kind, demos, default_steps(kind, expert_settings(kind)), seed,
-                              cache, goals=3, image_size=data_hparams["image_size"], camera=data_hparams.get("camera"))
+        record_demonstrations(data_hparams["env"], kind, demos, default_steps(kind, expert), seed, cache, goals=3,
+                              image_size=data_hparams["image_size"], camera=data_hparams.get("camera"), expert=expert)
     return (cache, *read_demonstrations(cache), time.perf_counter() - tick)
 
 
@@ -64,6 +70,7 @@ def measure_kind(model, env, data_hparams: dict, width, kind: str, args: argpars
     metrics = {"demos_path": shown(cache), **metrics}
     write_outputs(metrics, runs, model, env, out / kind)
     return {"kind": kind, "primitive": metrics["primitive"], "demonstrations": metrics["demonstrations"],
+            "expert": truth["expert"],
             "steps": meta["steps"], "demo_seed": args.demo_seed, "seed": args.seed, "kp": metrics["kp"],
             "kd": metrics["kd"], "amplitude": metrics["amplitude"], "tempo": metrics["tempo"],
             "tolerance": metrics["tolerance"], "summary": metrics["summary"],
@@ -81,7 +88,8 @@ def measure_harmonics(model, env, data_hparams: dict, width, args: argparse.Name
     runs, harmonics, latents = metrics.pop("_runs"), metrics.pop("_harmonics"), metrics.pop("_latents")
     metrics = {"demos_path": shown(cache), **metrics}
     write_synthesis(metrics, runs, latents, harmonics, env, out / "harmonics")
-    return {"kind": "harmonics", "demonstrations": metrics["demonstrations"], "steps": meta["steps"],
+    return {"kind": "harmonics", "demonstrations": metrics["demonstrations"], "expert": truth["expert"],
+            "steps": meta["steps"],
             "harmonics": metrics["harmonics"], "pairs": metrics["pairs"], "demo_seed": args.demo_seed,
             "seed": args.seed, "kp": metrics["kp"], "kd": metrics["kd"], "tolerance": metrics["tolerance"],
             "summary": metrics["summary"], "files": shown(out / "harmonics"),
@@ -110,7 +118,7 @@ def main(argv: list[str] | None = None) -> dict:
     command = "python -m demos.measure_primitives " + " ".join(sys.argv[1:] if argv is None else argv)
     for kind in [*args.kinds, "harmonics"]:
         key = f"{name}/{kind}"
-        if measured(results, key, training):
+        if measured(results, key, training, expert_settings("arc" if kind == "harmonics" else kind)):
             print(f"{key}: done, skipped")
             continue
         entry = (measure_harmonics(model, env, data_hparams, width, args, args.out / name) if kind == "harmonics"
