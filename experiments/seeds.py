@@ -1,7 +1,7 @@
 """One environment's training recipe over several seeds, end to end and timed, resumably.
 
     python -m experiments.seeds --env reacher2 [--split development|report] [--seeds 0 1 2]
-        [--variant fixed-abc] [--out DIR] [TRAIN_ARGS ...]   # e.g. --model.transition fixed
+        [--variant NAME] [--out DIR] [TRAIN_ARGS ...]   # e.g. --model.transition fixed
     python -m experiments.seeds --env reacher2 --report   # rebuild results.md from results.json
 
 For each seed S this runs, in a fresh process and with an empty dataset cache,
@@ -10,7 +10,9 @@ For each seed S this runs, in a fresh process and with an empty dataset cache,
         --data.root DIR/cache-S TRAIN_ARGS
 
 (so the environment's settings of ``configs/envs/ENV.yaml`` apply, and TRAIN_ARGS override
-them), measures the wall time from start to the final printed summary (dataset generation,
+them). A variant named in the ``seeds`` block of ``configs/study/variants.yaml`` (the study's
+variants file: :func:`seeds_variants`) puts its arguments before TRAIN_ARGS; any other name labels
+TRAIN_ARGS alone, for a trial not yet worth naming. The runner measures the wall time from start to the final printed summary (dataset generation,
 training and evaluation included), and collects the latent-map and control metrics that
 ``train.py`` wrote and the validation curves of its TensorBoard logs. Each run is written to
 ``DIR/results.json`` (keyed by variant and seed) and ``DIR/results.md`` as soon as it ends,
@@ -49,12 +51,27 @@ from models.decoder_refit import RECORD_KEY
 from nvae.errors import exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
+VARIANTS_FILE = ROOT / "configs" / "study" / "variants.yaml"  # the variants of the study and of this runner
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
 CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/prediction_gain")
 FIGURES = [  # (file under the run's eval/, name after the run's prefix in DIR/figures)
     ("latent_map/latent_map.png", "latent_map.png"), ("latent_map/reconstructions.png", "reconstructions.png"),
     ("control/trajectories.png", "trajectories.png"),
 ]  # not the error curves (control/errors.png): no table links them
+
+
+def seeds_variants(env: str, path: Path = VARIANTS_FILE) -> dict[str, list[str]]:
+    """The named variants of this runner on ``env``: ``{name: train.py arguments}`` of its entry in
+    the ``seeds`` block of ``path`` (none where it has no entry).
+
+    Raises:
+        ValueError: a variant whose arguments are not a list of strings.
+    """
+    named = (yaml.safe_load(path.read_text()).get("seeds") or {}).get(env) or {}
+    for name, arguments in named.items():
+        if not (isinstance(arguments, list) and all(isinstance(a, str) for a in arguments)):
+            raise ValueError(f"{path}: seeds: {env}: {name!r} is {arguments!r}, not a list of strings")
+    return named
 
 
 def scalar_curve(run_dir: Path, tag: str) -> list[tuple[int, float]]:
@@ -284,9 +301,16 @@ def markdown(summary: dict) -> str:
     """``results.md``: where, when and how, then the table and the variants' arguments."""
     runs = sorted(summary["runs"].values(), key=lambda r: (r["variant"], r["seed"]))
     minutes = sum(r["wall_seconds"] for r in runs) / 60
-    variants = {r["variant"]: r["train_args"] for r in runs}
-    arguments = "\n".join(f"- `{name}`: `{' '.join(['python -m experiments.seeds --env', summary['env'], '--variant', name, *args])}`"
-                          for name, args in variants.items())
+    variants, named = {r["variant"]: r["train_args"] for r in runs}, seeds_variants(summary["env"])
+
+    def command(name: str, args: list[str]) -> str:
+        block = named.get(name)
+        if block is None or args[:len(block)] != block:
+            return f"`{' '.join(['python -m experiments.seeds --env', summary['env'], '--variant', name, *args])}`"
+        line = ' '.join(['python -m experiments.seeds --env', summary['env'], '--variant', name, *args[len(block):]])
+        return f"`{line}` (its arguments in `configs/study/variants.yaml`: `{' '.join(block)}`)"
+
+    arguments = "\n".join(f"- `{name}`: {command(name, args)}" for name, args in variants.items())
     where, marks = machine_marks(runs)
     return (
         f"# {summary['env']}: the recipe of `configs/envs/{file_name(summary['env'])}.yaml` over seeds\n\n"
@@ -340,12 +364,15 @@ def main(argv: list[str] | None = None) -> dict:
                         help="seeds and control pairs of the held-out protocol, configs/protocol/splits.yaml "
                              "(default: development)")
     parser.add_argument("--seeds", type=int, nargs="+", default=None, help="seeds (default: the split's)")
-    parser.add_argument("--variant", default="default", help="name of these training arguments in the table")
+    parser.add_argument("--variant", default="default",
+                        help="a named variant of the environment (configs/study/variants.yaml, block seeds), or the "
+                             "name of these TRAIN_ARGS in the table (default: default)")
     parser.add_argument("--out", type=Path, default=None,
                         help="results directory (default: results/ENV_seeds, a : in ENV as _; results/ENV_seeds_report "
                              "for the report split)")
     parser.add_argument("--report", action="store_true", help="only rebuild results.md from results.json")
     args, train_args = parser.parse_known_args(argv)
+    train_args = [*seeds_variants(args.env).get(args.variant, []), *train_args]
     chosen = split(args.split)
     seeds = checked_seeds(chosen, args.seeds)
     out = (args.out or ROOT / "results" / results_folder(args.env, chosen)).resolve()

@@ -63,6 +63,28 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     assert json.loads((tmp_path / "results.json").read_text())["runs"].keys() == {"default/seed0"}
 
 
+def test_a_named_variant_runs_its_arguments_of_the_variants_file_before_the_command_lines(tmp_path, monkeypatch):
+    class Ran(Exception):
+        pass
+
+    def ran(env, seed, out, name, train_args, control_seed):
+        raise Ran(name, train_args)
+
+    monkeypatch.setattr(seeds, "run_seed", ran)
+    named = seeds.seeds_variants("pointmass")["600-steps"]
+    assert named[:2] == ["--trainer.max_steps", "600"]
+    with pytest.raises(Ran) as run:
+        seeds.main(["--env", "pointmass", "--seeds", "0", "--variant", "600-steps", "--out", str(tmp_path),
+                    "--trainer.max_steps", "3"])
+    assert run.value.args == ("600-steps", [*named, "--trainer.max_steps", "3"])  # the command line's last wins
+    with pytest.raises(Ran) as run:
+        seeds.main(["--env", "pointmass", "--seeds", "0", "--variant", "a-trial", "--out", str(tmp_path), "--x", "1"])
+    assert run.value.args == ("a-trial", ["--x", "1"])  # an unnamed label: the command line's arguments alone
+    (tmp_path / "variants.yaml").write_text("seeds:\n  pointmass:\n    bad: [--trainer.max_steps, 600]\n")
+    with pytest.raises(ValueError, match="not a list of strings"):
+        seeds.seeds_variants("pointmass", tmp_path / "variants.yaml")
+
+
 def test_a_run_recorded_at_another_dt_is_not_finished(tmp_path):
     runs = {"default/seed0": {"train_args": [], "dt": 0.5}, "old/seed0": {"train_args": []}}
     path = tmp_path / "results.json"

@@ -1,7 +1,8 @@
-# The variants of experiments.study: named blocks of `train.py fit` arguments, each applied after
-# configs/envs/ENV.yaml and before the command's TRAIN_ARGS. In a block, a variant is a list of
-# arguments, or the name of the claim variant of the environment whose runs it shares (then it is
-# not run twice). Values that YAML would read as numbers or booleans are quoted: arguments are strings.
+# The variants of experiments.study (and, in the last block, of experiments.seeds): named blocks of
+# `train.py fit` arguments, each applied after configs/envs/ENV.yaml and before the command's
+# TRAIN_ARGS. In a block, a variant is a list of arguments, or the name of the claim variant of the
+# environment whose runs it shares (then it is not run twice). Values that YAML would read as
+# numbers or booleans are quoted: arguments are strings.
 
 # The claim variants of each environment, in the study's order: extra arguments where a claim
 # compares settings. Every environment of the study is a key here.
@@ -89,3 +90,17 @@ comparisons:
   baselines: {pointmass: baselines_pointmass, reacher2: baselines_reacher2}
   posteriors: {reacher3: posteriors, panda_base3: posteriors, panda: posteriors}
   remedies: {fetch: remedies_fetch, panda_base3: remedies, panda: remedies_panda}
+
+# The named variants of experiments.seeds (one environment's recipe over seeds), per environment:
+# `--variant NAME` runs NAME's arguments, then the command's TRAIN_ARGS. Each was measured against
+# the environment's recipe (configs/envs/ENV.yaml) in results/ENV_seeds.
+seeds:
+  pointmass:
+    600-steps: [--trainer.max_steps, "600", --model.kl_end_step, "500", --decoder_refit_steps, "5000"]
+  reacher2:
+    # the random walk in place of uniform actions, with the linear-stem refit it was measured with
+    random-walk: [--data.actions, random_walk, --decoder_refit_steps, "10000", --decoder_refit_lr, "1e-2",
+                  --decoder_refit_stem_hidden, "0", --decoder_refit_frames, "10000"]
+    linear-stem-refit: [--decoder_refit_steps, "10000", --decoder_refit_lr, "1e-2", --decoder_refit_stem_hidden, "0",
+                        --decoder_refit_frames, "10000"]
+    mlp-stem-10k-frames: [--decoder_refit_frames, "10000"]
