@@ -10,7 +10,8 @@ demonstrations of ``--goals`` via-points (``demos.record``, the default expert) 
 ``OUT/cache-demos-.../`` (reused when there and recorded by today's expert; not committed), runs :func:`demos.goals.run_goals`
 on every one of them and writes its ``metrics.json`` and ``goals.png`` to ``OUT/ENV-seedS/goals/``.
 ``OUT/results.json`` keeps one entry per trained run (a measured one is not redone, unless its
-demonstrations' expert differs from today's: then it is measured again and replaced): the machine,
+demonstrations' expert or the execution's patience differs from today's: then it is measured
+again and replaced): the machine,
 the training precision, seeds and split of the held-out protocol (from the run's ``config.yaml``),
 the run's wall time (from the times of its files: ``config.yaml``, written when fit starts, to the
 newest file of the run), the time of each step here, and the scores against the issue's target
@@ -30,7 +31,7 @@ import yaml
 
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
-from demos.goals import run_goals, write_outputs
+from demos.goals import PATIENCE, run_goals, write_outputs
 from demos.record import expert_settings, read_demonstrations, record_demonstrations
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
@@ -110,7 +111,7 @@ def main(argv: list[str] | None = None) -> dict:
     training = run_record(args.run)
     name = run_name(training)
     expert = expert_settings("goals")
-    if measured(results, name, training, expert):
+    if measured(results, name, training, expert) and results["runs"][name]["results"].get("patience") == PATIENCE:
         print(f"{name}: done, skipped")
         return results
     started = time.perf_counter()
@@ -203,8 +204,9 @@ def table(results: dict) -> list[str]:
                 f"steps, seed {t['seed_everything']} (data seed {t['data_seed']}, evaluation pairs seed "
                 f"{t.get('eval_seed')}), run wall time {t['wall_minutes']} min; here: recording {sec['record']} s, "
                 f"identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all; Kp "
-                f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths, {r['horizon']} "
-                f"steps, starts seed {r['seed']}, visited within {error_text(r['tolerance_m'], unit(r))}; outputs "
+                f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths"
+                + (f" or after {r['patience']} steps without a new least error" if r.get("patience") else "")
+                + f", {r['horizon']} steps, starts seed {r['seed']}, visited within {error_text(r['tolerance_m'], unit(r))}; outputs "
                 f"`{summary.get('files', '')}`.")
 
     first = next(iter(results["runs"].values()))
@@ -214,8 +216,10 @@ def table(results: dict) -> list[str]:
         "",
         f"Target: every goal visited in order on at least {first['target']:.0%} of the demonstrations. Per run: "
         f"{d['count']} demonstrations of {d['goals']} via-points each, {d['steps']} steps, seed {d['seed']} "
-        f"(`demos.record --kind goals`: the state-space P oracle, kp {d['expert']['kp']:g} per box width, switching "
-        f"within {d['expert']['tolerance']:g} of the box after {d['expert']['hold']} held frames). Each demonstration's "
+        f"(`demos.record --kind goals`: a switching P controller on the true state, kp {d['expert']['kp']:g} per box "
+        f"width, switching within {d['expert']['tolerance']:g} of the box after {d['expert']['hold']} held frames; on "
+        "the arms too, where the oracle of eval.control would track a joint ramp that no switching P law fits: "
+        "[goal_demonstrator](../../goal_demonstrator/results.md)). Each demonstration's "
         "goals are identified from its frames and actions alone, then executed by P control from pixels from one new "
         f"uniform start; a goal is visited when the true state comes within {r['tolerance']:g} of the box's largest "
         "side (in state units: each run's below). Split: the held-out protocol's (`configs/protocol/splits.yaml`); "

@@ -121,6 +121,18 @@ def test_the_switching_controller_moves_on_below_its_threshold():
     assert policy.k == 0 and policy.switches == []
 
 
+def test_the_switching_controller_moves_on_from_a_goal_its_error_stopped_approaching():
+    """A goal the law cannot reach (the robot stuck 0.5 widths short of it): after ``patience``
+    steps without a new least error the next goal is taken; without patience it waits for ever."""
+    goals = torch.tensor([[1.0, 0.0], [0.0, 0.0]])
+    for patience, switches in ((3, [5]), (None, [])):
+        policy = SwitchingLatentP(goals_cli.PIDController(kp=2.0), torch.ones(2), goals, threshold=0.1,
+                                  patience=patience)
+        for x in ([0.0, 0.0], [0.3, 0.0], [0.5, 0.0], [0.5, 0.0], [0.49, 0.0], [0.5, 0.0], [0.5, 0.0]):
+            policy(None, torch.tensor(x))
+        assert policy.switches == switches
+
+
 @pytest.fixture(scope="module")
 def demos_16px(tmp_path_factory):
     """Three 3-goal demonstrations of the 16 px point mass, seed 1."""
