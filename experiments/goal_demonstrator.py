@@ -1,6 +1,6 @@
 """Is the demonstrator the law that goal identification inverts? The switching P fit on true states.
 
-    python -m experiments.goal_demonstrator [--envs pointmass reacher2 reacher3] [--demos 50]
+    python -m experiments.goal_demonstrator [--envs pointmass reacher2 reacher3 double_reacher] [--demos 50]
         [--seed 1] [--out results/goal_demonstrator]
 
 Goal identification (``demos.goals``) fits u_t = clip(K_p (x*_k − x_t)) piecewise to a
@@ -90,7 +90,7 @@ def table(summary: dict) -> list[str]:
 @exit_on_user_error
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", nargs="+", default=["pointmass", "reacher2", "reacher3"])
+    parser.add_argument("--envs", nargs="+", default=["pointmass", "reacher2", "reacher3", "double_reacher"])
     parser.add_argument("--demos", type=int, default=50)
     parser.add_argument("--seed", type=int, default=1, help="demonstration seed (default: 1, as demos.measure)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "goal_demonstrator")
