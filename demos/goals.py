@@ -43,6 +43,7 @@ from demos.experts import ViaPointExpert
 from demos.segmentation import SwitchingFit, fit_switching_p
 from eval.common import (
     base_parser,
+    non_negative_float,
     non_negative_int,
     positive_float,
     positive_int,
@@ -56,6 +57,7 @@ from nvae.errors import UserError, exit_on_user_error
 
 THRESHOLD = 0.025  # latent error, in latent widths, at which execution moves to the next goal
 PATIENCE = None  # steps without a new least latent error after which execution moves on; None: never
+NEAR_GOAL = None  # ε of the goals' re-estimate near the law's fixed point (demos.segmentation); None: off
 HORIZON_PER_GOAL = 30
 TOLERANCE = 0.05  # visiting radius, fraction of the state box's largest side
 SHOWN_DEMOS = 1
@@ -140,8 +142,8 @@ def demonstration_goals(truth: dict) -> np.ndarray:
     return np.asarray(truth["goals"], dtype=np.float32)
 
 
-def identify(model: nn.Module, pixels: np.ndarray, actions: np.ndarray, goals: int, u_max: float = 1.0
-             ) -> tuple[SwitchingFit, np.ndarray]:
+def identify(model: nn.Module, pixels: np.ndarray, actions: np.ndarray, goals: int, u_max: float = 1.0,
+             near_goal: float | None = NEAR_GOAL) -> tuple[SwitchingFit, np.ndarray]:
     """Encode a demonstration's frames ``(T+1, H, W, 3)`` and fit the switching P law to their
     latents and the actions ``(T, A)`` (:func:`demos.segmentation.fit_switching_p`).
 
@@ -149,7 +151,7 @@ def identify(model: nn.Module, pixels: np.ndarray, actions: np.ndarray, goals: i
         ``(fit, latents (T+1, D))``.
     """
     latents = encode_frames(model, np.asarray(pixels)).numpy().astype(np.float64)
-    return fit_switching_p(latents, np.asarray(actions), goals, u_max), latents
+    return fit_switching_p(latents, np.asarray(actions), goals, u_max, near_goal=near_goal), latents
 
 
 def execute(model: nn.Module, env: MujocoEnv, goals: np.ndarray, width: Tensor, start: np.ndarray, horizon: int,
@@ -166,7 +168,8 @@ def execute(model: nn.Module, env: MujocoEnv, goals: np.ndarray, width: Tensor, 
 
 
 def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: Tensor, *, goals: int | None = None,
-              threshold: float = THRESHOLD, patience: int | None = PATIENCE, kp: float = PAPER_GAINS["kp"],
+              threshold: float = THRESHOLD, patience: int | None = PATIENCE, near_goal: float | None = NEAR_GOAL,
+              kp: float = PAPER_GAINS["kp"],
               horizon_per_goal: int = HORIZON_PER_GOAL,
               tolerance: float = TOLERANCE, seed: int = 0, limit: int | None = None, oracle: bool = True) -> dict:
     """Identify the goals of every demonstration, execute them from new starts, score both
@@ -180,6 +183,7 @@ def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: 
         width: ``(D,)`` latent widths w_x.
         goals: K (default: the demonstrations' own number of goals).
         threshold, patience, kp, horizon_per_goal: of the execution (:class:`SwitchingLatentP`).
+        near_goal: of the fit (:func:`demos.segmentation.fit_switching_p`).
         tolerance: visiting radius, fraction of the state box's largest side.
         seed: seed of the new starts.
         limit: only the first ``limit`` demonstrations.
@@ -205,7 +209,8 @@ def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: 
     fits = []
     for i in range(count):  # every fit first: a demonstration the fit refuses stops the run before any execution
         try:
-            fits.append(identify(model, data["pixels"][i].numpy(), data["action"][i].numpy(), goals))
+            fits.append(identify(model, data["pixels"][i].numpy(), data["action"][i].numpy(), goals,
+                                 near_goal=near_goal))
         except UserError as error:
             raise UserError(f"demonstration {i}: {error}") from None
     rows, runs = [], []
@@ -228,7 +233,7 @@ def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: 
                          "goal_latents": goal_latents, "true_goals": true_goals, "states": run["states"],
                          "true_switches": per_demo[i]["switch_steps"]})
     metrics = {"demonstrations": count, "goals": goals, "horizon": horizon, "threshold": threshold,
-               "patience": patience, "kp": kp,
+               "patience": patience, "near_goal": near_goal, "kp": kp,
                "tolerance": tolerance, "tolerance_m": radius, "state_unit": env.state_unit, "seed": seed,
                "latent_width": width,
                "expert": expert, **_summary(rows, goals, width.numpy(), expert, oracle), "per_demo": rows}
@@ -284,6 +289,9 @@ def main(argv: list[str] | None = None) -> dict:
     add("--patience", type=non_negative_int, default=PATIENCE or 0,
         help=f"steps without a new least latent error after which execution moves on; 0: the threshold alone "
              f"(default: {PATIENCE or 0})")
+    add("--near-goal", type=non_negative_float, default=NEAR_GOAL or 0.0,
+        help="ε of the goals' re-estimate near the law's fixed point, in action units; 0: off (default: "
+             f"{NEAR_GOAL or 0:g})")
     add("--kp", type=positive_float, default=PAPER_GAINS["kp"], help="P gain per latent width (default: 8)")
     add("--horizon-per-goal", type=positive_int, default=HORIZON_PER_GOAL,
         help=f"execution steps per goal (default: {HORIZON_PER_GOAL})")
@@ -296,7 +304,7 @@ def main(argv: list[str] | None = None) -> dict:
     opened = open_demonstrations(args, "demos.goals", require_kind("goals", "goal identification needs discrete ones"))
     model, env, data, truth, width = opened.model, opened.env, opened.data, opened.truth, opened.width
     metrics = run_goals(model, env, data, truth, width, goals=args.goals, threshold=args.threshold,
-                        patience=args.patience or None, kp=args.kp,
+                        patience=args.patience or None, near_goal=args.near_goal or None, kp=args.kp,
                         horizon_per_goal=args.horizon_per_goal, tolerance=args.tolerance, seed=args.seed,
                         limit=args.limit, oracle=args.oracle)
     runs = metrics.pop("_runs")

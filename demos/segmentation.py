@@ -30,6 +30,14 @@ segment and axis (the RSS of a straight-line fit of u on x over the unsaturated 
 sums, no saturation term) for a first segmentation, (2) the gain pooled over the segments (the
 within-segment least-squares slope), (3) a DP with that gain, the saturation term included;
 (2)-(3) repeat until the switching times stop changing. Each DP is exact for its gain.
+
+Goals near the fixed point (``near_goal``). The latent is the robot's state seen through a
+nonlinear map, so one gain per axis fits the law only near one point: where the gain is off by a
+factor, the implied goal y_t = x_t + u_t / K_p of a step is off by |u_t| / K_p times that factor's
+error, most on the steps that move fastest. With ``near_goal = ε``, once the segments are found,
+each goal is re-estimated as the mean of y_t over the segment's unsaturated steps weighted by
+1 / (|u_t| + ε)², so that the steps where the law has nearly come to rest, those nearest its fixed
+point, pin it.
 """
 
 from dataclasses import dataclass
@@ -167,8 +175,19 @@ def pooled_gain(x: np.ndarray, u: np.ndarray, valid: np.ndarray, bounds: np.ndar
     return -num / np.maximum(den, 1e-300)
 
 
+def near_goal_estimates(x: np.ndarray, u: np.ndarray, valid: np.ndarray, gain: np.ndarray, bounds: np.ndarray,
+                        epsilon: float) -> np.ndarray:
+    """``(K, D)`` goals: per segment [τ_{k−1}, τ_k) and axis, the mean of y_t = x_t + u_t / K_p over
+    the unsaturated steps weighted by 1 / (|u_t| + ε)² (module doc)."""
+    weights = valid / (np.abs(u) + epsilon) ** 2
+    implied = x + u / gain
+    return np.stack([(weights[i:j] * implied[i:j]).sum(0) / weights[i:j].sum(0)
+                     for i, j in zip(bounds[:-1], bounds[1:])])
+
+
 def fit_switching_p(x: np.ndarray, u: np.ndarray, segments: int, u_max: float = 1.0,
-                    min_support: int = MIN_SUPPORT, max_iterations: int = MAX_ITERATIONS) -> SwitchingFit:
+                    min_support: int = MIN_SUPPORT, max_iterations: int = MAX_ITERATIONS,
+                    near_goal: float | None = None) -> SwitchingFit:
     """Fit the switching P law of the module doc to one demonstration.
 
     Arguments:
@@ -177,6 +196,9 @@ def fit_switching_p(x: np.ndarray, u: np.ndarray, segments: int, u_max: float = 
         segments: K, the number of goals.
         u_max: the actions' bound.
         min_support: unsaturated steps a segment needs per axis.
+        near_goal: ε of the goals' re-estimate near the law's fixed point (module doc), in action
+            units; None: the least-squares goals of the DP (the fit's ``cost`` and ``rmse`` are the
+            DP's either way).
 
     Returns:
         The :class:`SwitchingFit`.
@@ -215,6 +237,7 @@ def fit_switching_p(x: np.ndarray, u: np.ndarray, segments: int, u_max: float = 
         bounds = new_bounds
         if done:
             break
-    goals = np.stack([goals[i, j] for i, j in zip(bounds[:-1], bounds[1:])])
+    goals = (np.stack([goals[i, j] for i, j in zip(bounds[:-1], bounds[1:])]) if near_goal is None
+             else near_goal_estimates(x, u, valid, gain, bounds, near_goal))
     return SwitchingFit(goals=goals, gain=gain, switches=bounds[1:-1], cost=cost,
                         rmse=float(np.sqrt(cost / u.size)), saturated=float((~valid).mean()), iterations=iteration)

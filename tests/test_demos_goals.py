@@ -62,6 +62,17 @@ def test_the_fit_recovers_switching_times_goals_and_gain_of_a_known_law(seed):
     np.testing.assert_allclose(fit.actions(x[:65]), u, atol=0.15)
 
 
+def test_goals_near_the_fixed_point_are_closer_where_one_gain_cannot_fit_a_warped_latent():
+    """The same law seen through a per-axis warp, x = s + s³ (the gain along the path changes by
+    up to 2.5×): re-estimated near the law's fixed point, the goals come closer to the warped ones."""
+    s, u, goals, switches, _ = switching_demonstration(noise=0.0)
+    warp = lambda v: v + v**3  # noqa: E731
+    plain, near = (fit_switching_p(warp(s), u, 3, near_goal=eps) for eps in (None, 0.05))
+    assert plain.switches.tolist() == near.switches.tolist() == switches
+    plain_error, near_error = (np.linalg.norm(fit.goals - warp(goals), axis=-1) for fit in (plain, near))
+    assert near_error.max() < 0.5 * plain_error.max() and near_error.max() < 0.02
+
+
 @pytest.mark.parametrize("env_name", ["reacher2", "reacher3"])
 def test_an_arms_via_point_expert_is_the_switching_p_law_the_fit_inverts(env_name):
     """On the true joint angles (in box widths) of a recorded arm demonstration, the fit finds the
