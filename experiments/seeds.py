@@ -18,8 +18,9 @@ training and evaluation included), and collects the latent-map and control metri
 ``DIR/results.json`` (keyed by variant and seed) and ``DIR/results.md`` as soon as it ends,
 with the machine and date; a run already in ``results.json`` is not run again (unless the
 environment's Δt or the settings of its ``configs/envs`` file changed since), so an
-interrupted experiment continues where it stopped. Each seed's latent map, reconstructions and
-control figures are copied to ``DIR/figures``. Runs are sequential, so each has the whole
+interrupted experiment continues where it stopped. Each seed's latent map is copied to
+``DIR/figures`` and linked from its row (its reconstructions and control figures stay in its run
+directory, ``DIR/runs``). Runs are sequential, so each has the whole
 machine. DIR defaults to ``results/ENV_seeds`` (``results/ENV_seeds_report`` for the report split).
 
 ``--split`` picks the seeds and the control evaluation's seed C of the held-out protocol
@@ -54,10 +55,11 @@ ROOT = Path(__file__).resolve().parents[1]
 VARIANTS_FILE = ROOT / "configs" / "study" / "variants.yaml"  # the variants of the study and of this runner
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
 CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/prediction_gain")
-FIGURES = [  # (file under the run's eval/, name after the run's prefix in DIR/figures)
+FIGURES = [  # (file under the run's eval/, name after the run's prefix in DIR/figures), as the study links them
     ("latent_map/latent_map.png", "latent_map.png"), ("latent_map/reconstructions.png", "reconstructions.png"),
     ("control/trajectories.png", "trajectories.png"),
 ]  # not the error curves (control/errors.png): no table links them
+MAP_FIGURE = FIGURES[:1]  # what this runner's table links of each run (the rest stays in its run directory)
 
 
 def seeds_variants(env: str, path: Path = VARIANTS_FILE) -> dict[str, list[str]]:
@@ -184,9 +186,11 @@ def final_errors(metrics: dict) -> list[float]:
     return [round(e["final_error"], 6) for e in metrics["per_episode"]]
 
 
-def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str], control_seed: int = 0) -> dict:
+def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str], control_seed: int = 0,
+             figures: list[tuple[str, str]] = FIGURES) -> dict:
     """Run ``train.py`` for one seed from an empty dataset cache, its control evaluated on the
-    start/goal pairs of ``control_seed``; return its timing and metrics."""
+    start/goal pairs of ``control_seed``, and copy its ``figures`` to ``out/figures``; return its
+    timing and metrics."""
     out.mkdir(parents=True, exist_ok=True)
     cache = out / f"cache-{name}-{seed}"
     shutil.rmtree(cache, ignore_errors=True)
@@ -212,7 +216,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str], c
         subprocess.run(command, cwd=ROOT, stdout=stream, stderr=subprocess.STDOUT, check=True)
     seconds, cpu_seconds = time.perf_counter() - start, children_cpu_seconds() - cpu_start
     shutil.rmtree(cache, ignore_errors=True)  # hundreds of MB; the seed regenerates it
-    figures = copy_figures(run_dir / "eval", FIGURES, out, figure_prefix(name, seed))
+    figures = copy_figures(run_dir / "eval", figures, out, figure_prefix(name, seed))
     latent_map = json.loads((run_dir / "eval" / "latent_map" / "metrics.json").read_text())
     control = json.loads((run_dir / "eval" / "control" / "metrics.json").read_text())
     curves = {tag: scalar_curve(run_dir, tag) for tag in CURVES}
@@ -289,12 +293,18 @@ def table(runs: list[dict], unit: str, marks: dict[str, str]) -> str:
         return [r["variant"], r["seed"], f"{r['wall_seconds'] / 60:.1f} min{marks[ran_on(r)]}", r["optimizer_steps"],
                 controllable_label(r), *(f"{p:.3f}" for p in r["pearson"]), f"{r['r2']:.3f}",
                 f"{r['local_smoothness']:.3f}", f"{r['reconstruction_gain']:.3f}", prediction,
-                f"{r['success_rate']:.0%} of {r['episodes']}", error]
+                f"{r['success_rate']:.0%} of {r['episodes']}", error, map_link(r)]
 
     header = ["variant", "seed", "wall time", "steps", "P-controllable from (frames)",
               *(f"\\|r\\| {n}" for n in runs[0]["state_names"]), "affine R²", "smoothness", "reconstruction gain",
-              "prediction gain", "P-control success", "median final error"]
+              "prediction gain", "P-control success", "median final error", "latent map"]
     return "\n".join(markdown_table(header, map(row, runs)))
+
+
+def map_link(run: dict) -> str:
+    """The Markdown link to a run's latent map under DIR/figures ('n/a' where none was kept)."""
+    path = run.get("figures", {}).get(MAP_FIGURE[0][0])
+    return "n/a" if path is None else f"[map]({path})"
 
 
 def markdown(summary: dict) -> str:
@@ -398,7 +408,7 @@ def main(argv: list[str] | None = None) -> dict:
             print(f"{key}: done ({done['success_rate']:.0%} P success), skipped", flush=True)
             continue
         print(f"{key} ...", flush=True)
-        summary["runs"][key] = run_seed(args.env, seed, out, args.variant, train_args, chosen.control_seed)
+        summary["runs"][key] = run_seed(args.env, seed, out, args.variant, train_args, chosen.control_seed, MAP_FIGURE)
         write(summary, out)
         result = summary["runs"][key]
         print(f"{key}: {result['wall_seconds'] / 60:.1f} min, |r| {result['pearson']}, "

@@ -37,7 +37,7 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     assert len(run["pearson"]) == 2 and run["curves"]["val/control_success"]
     assert run["env_settings"] == seeds.env_settings("pointmass") and run["env_settings"]["data"]["env"] == "pointmass"
     assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == sorted(
-        f"default-seed0_{name}" for _, name in seeds.FIGURES)
+        f"default-seed0_{name}" for _, name in seeds.MAP_FIGURE)
     assert run["figures"]["latent_map/latent_map.png"] == "figures/default-seed0_latent_map.png"
     assert run["steady_state_error"] >= 0 and len(run["final_bias"]) == 2
     assert not (tmp_path / "cache-default-0").exists()
@@ -49,6 +49,7 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
     assert refit["kept"] in ("refit", "trained") and "val_reconstruction_gain_refit" in refit
     assert "Report split" not in table
     assert "| default | 0 |" in table and f"Measured on {run['machine']}, {run['precision']} precision, runs" in table
+    assert "[map](figures/default-seed0_latent_map.png) |" in table
 
     def no_training(*args):
         raise AssertionError("a finished run was run again")
@@ -67,7 +68,7 @@ def test_a_named_variant_runs_its_arguments_of_the_variants_file_before_the_comm
     class Ran(Exception):
         pass
 
-    def ran(env, seed, out, name, train_args, control_seed):
+    def ran(env, seed, out, name, train_args, control_seed, figures):
         raise Ran(name, train_args)
 
     monkeypatch.setattr(seeds, "run_seed", ran)
