@@ -7,11 +7,11 @@ identified and executed from pixels, and the table of what came out.
 RUN_DIR is a run directory of ``python train.py fit`` (``.../nvae/version_N``); its best
 checkpoint (the one ``train.py`` evaluated, with the refit decoder) is used. Records ``--demos``
 demonstrations of ``--goals`` via-points (``demos.record``, the default expert) into
-``OUT/cache-demos-.../`` (reused when there and recorded by today's expert; not committed), runs :func:`demos.goals.run_goals`
-on every one of them and writes its ``metrics.json`` and ``goals.png`` to ``OUT/ENV-seedS/goals/``.
-``OUT/results.json`` keeps one entry per trained run (a measured one is not redone, unless its
-demonstrations' expert or the execution's patience differs from today's: then it is measured
-again and replaced): the machine,
+``OUT/cache-demos-.../`` (reused when there and recorded by today's expert; not committed), runs
+:func:`demos.goals.run_goals` on every one of them and writes its ``metrics.json`` and
+``goals.png`` to ``OUT/ENV-seedS/goals/``. ``OUT/results.json`` keeps one entry per trained run
+(a measured one is not redone, unless its demonstrations' expert, the fit's near-goal ε or the
+execution's patience differs from today's: then it is measured again and replaced): the machine,
 the training precision, seeds and split of the held-out protocol (from the run's ``config.yaml``),
 the run's wall time (from the times of its files: ``config.yaml``, written when fit starts, to the
 newest file of the run), the time of each step here, and the scores against the issue's target
@@ -31,7 +31,7 @@ import yaml
 
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
-from demos.goals import PATIENCE, run_goals, write_outputs
+from demos.goals import NEAR_GOAL, PATIENCE, run_goals, write_outputs
 from demos.record import expert_settings, read_demonstrations, record_demonstrations
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
@@ -111,7 +111,9 @@ def main(argv: list[str] | None = None) -> dict:
     training = run_record(args.run)
     name = run_name(training)
     expert = expert_settings("goals")
-    if measured(results, name, training, expert) and results["runs"][name]["results"].get("patience") == PATIENCE:
+    settings = {"patience": PATIENCE, "near_goal": NEAR_GOAL}  # of the fit and the execution, as run_goals records them
+    if measured(results, name, training, expert) and all(
+            results["runs"][name]["results"].get(key) == value for key, value in settings.items()):
         print(f"{name}: done, skipped")
         return results
     started = time.perf_counter()
