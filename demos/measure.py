@@ -208,6 +208,7 @@ def table(results: dict) -> list[str]:
                 f"identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all; Kp "
                 f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths"
                 + (f" or after {r['patience']} steps without a new least error" if r.get("patience") else "")
+                + (f", goals re-estimated near the law's fixed point (ε {r['near_goal']:g})" if r.get("near_goal") else "")
                 + f", {r['horizon']} steps, starts seed {r['seed']}, visited within {error_text(r['tolerance_m'], unit(r))}; outputs "
                 f"`{summary.get('files', '')}`.")
 
