@@ -1,12 +1,14 @@
 """Goal identification from one demonstration, then the identified goals executed from pixels.
 
-    python -m demos.goals CKPT --demos DIR --out OUT [--goals K] [--threshold 0.025] [--patience 0] [--kp 8]
+    python -m demos.goals CKPT --demos DIR --out OUT [--goals K] [--threshold 0.025] [--patience 0]
+        [--near-goal 0.05] [--kp 8]
         [--horizon-per-goal 30] [--tolerance 0.05] [--seed 0] [--limit N] [--no-oracle]
 
 For every demonstration of DIR (a dataset of ``demos.record``): its frames are encoded,
 x_t = E[q(x | I_t)], and the switching P law u_t = clip(K_p (x*_k − x_t)) is fitted to x_t and its
 actions u_t (:func:`demos.segmentation.fit_switching_p`: the switching times and latent goals by
-dynamic programming over the segments, K_p diagonal and shared). Then, from a new uniform start,
+dynamic programming over the segments, K_p diagonal and shared, each goal then re-estimated near
+the law's fixed point, ε = ``near_goal``). Then, from a new uniform start,
 the identified sequence runs from pixels (:class:`SwitchingLatentP`): P control towards x*_1 in
 latent workspace widths (Kp = 8 per width, as ``eval.control``), moving on to x*_{k+1} once
 ‖(x*_k − x_t) / w_x‖₂ < ``threshold`` or once that error has stopped falling for ``patience``
@@ -57,7 +59,7 @@ from nvae.errors import UserError, exit_on_user_error
 
 THRESHOLD = 0.025  # latent error, in latent widths, at which execution moves to the next goal
 PATIENCE = None  # steps without a new least latent error after which execution moves on; None: never
-NEAR_GOAL = None  # ε of the goals' re-estimate near the law's fixed point (demos.segmentation); None: off
+NEAR_GOAL = 0.05  # ε of the goals' re-estimate near the law's fixed point (demos.segmentation), action units
 HORIZON_PER_GOAL = 30
 TOLERANCE = 0.05  # visiting radius, fraction of the state box's largest side
 SHOWN_DEMOS = 1
