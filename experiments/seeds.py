@@ -12,16 +12,17 @@ For each seed S this runs, in a fresh process and with an empty dataset cache,
 (so the environment's settings of ``configs/envs/ENV.yaml`` apply, and TRAIN_ARGS override
 them). A variant named in the ``seeds`` block of ``configs/study/variants.yaml`` (the study's
 variants file: :func:`seeds_variants`) puts its arguments before TRAIN_ARGS; any other name labels
-TRAIN_ARGS alone, for a trial not yet worth naming. The runner measures the wall time from start to the final printed summary (dataset generation,
-training and evaluation included), and collects the latent-map and control metrics that
-``train.py`` wrote and the validation curves of its TensorBoard logs. Each run is written to
-``DIR/results.json`` (keyed by variant and seed) and ``DIR/results.md`` as soon as it ends,
-with the machine and date; a run already in ``results.json`` is not run again (unless the
-environment's Δt or the settings of its ``configs/envs`` file changed since), so an
-interrupted experiment continues where it stopped. Each seed's latent map is copied to
-``DIR/figures`` and linked from its row (its reconstructions and control figures stay in its run
-directory, ``DIR/runs``). Runs are sequential, so each has the whole
-machine. DIR defaults to ``results/ENV_seeds`` (``results/ENV_seeds_report`` for the report split).
+TRAIN_ARGS alone, for a trial not yet worth naming. The runner measures the wall time from start
+to the final printed summary (dataset generation, training and evaluation included), and collects
+the latent-map and control metrics that ``train.py`` wrote and the validation curves of its
+TensorBoard logs. Each run is written to ``DIR/results.json`` (keyed by variant and seed) and
+``DIR/results.md`` as soon as it ends, with the machine and date; a run already in
+``results.json`` is not run again (unless the environment's Δt or the settings of its
+``configs/envs`` file changed since), so an interrupted experiment continues where it stopped.
+Each seed's latent map is copied to ``DIR/figures`` and linked from its row (its reconstructions
+and control figures stay in its run directory, ``DIR/runs``). Runs are sequential, so each has
+the whole machine. DIR defaults to ``results/ENV_seeds`` (``results/ENV_seeds_report`` for the
+report split).
 
 ``--split`` picks the seeds and the control evaluation's seed C of the held-out protocol
 (:mod:`eval.protocol`, ``configs/protocol/splits.yaml``): the development seeds (the default),
