@@ -21,7 +21,6 @@ table over all runs.
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from datetime import datetime, timezone
@@ -32,7 +31,7 @@ import yaml
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
 from demos.goals import NEAR_GOAL, PATIENCE, run_goals, write_outputs
-from demos.record import expert_settings, read_demonstrations, record_demonstrations
+from demos.record import cached_demonstrations, expert_settings, read_demonstrations
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
 from eval.tables import markdown_table
@@ -69,10 +68,10 @@ def run_name(training: dict) -> str:
     return f"{training['env']}-seed{training['seed_everything']}"
 
 
-def measured(results: dict, key: str, training: dict, expert: dict | None = None) -> bool:
+def measured(results: dict, key: str, training: dict, settings: dict | None = None) -> bool:
     """Whether ``key`` of ``results`` is measured, from the same run directory as ``training``'s
-    (and, where ``expert`` is given, on demonstrations of that expert: one measured on another's
-    counts as not measured).
+    and with ``settings`` (each as :func:`recorded_settings` reads it; one measured with other
+    settings counts as not measured).
 
     Raises:
         UserError: it was measured from another run of that environment and seed (remove its
@@ -82,17 +81,21 @@ def measured(results: dict, key: str, training: dict, expert: dict | None = None
     if done is not None and done["training"]["run"] != training["run"]:
         raise UserError(f"{key} was measured from {done['training']['run']}, not {training['run']}: remove its "
                         "entry from results.json or give another --out")
-    if done is not None and expert is not None and recorded_expert(done) != expert:
-        print(f"{key}: measured on demonstrations of another expert ({recorded_expert(done)}), measuring again",
-              flush=True)
-        return False
+    if done is not None and settings:
+        recorded = recorded_settings(done)
+        other = {name: recorded.get(name) for name, value in settings.items() if recorded.get(name) != value}
+        if other:
+            print(f"{key}: measured with other settings ({other}), measuring again", flush=True)
+            return False
     return done is not None
 
 
-def recorded_expert(entry: dict) -> dict:
-    """The expert of the demonstrations an entry of ``results.json`` was measured on (goal
-    identification keeps it under ``demonstrations``, the primitives at the top)."""
-    return entry["expert"] if "expert" in entry else entry["demonstrations"]["expert"]
+def recorded_settings(entry: dict) -> dict:
+    """What an entry of ``results.json`` was measured with: the ``expert`` of its demonstrations
+    (goal identification keeps it under ``demonstrations``, the primitives at the top) and the
+    settings its ``results`` record (goal identification's fit and execution)."""
+    expert = entry["expert"] if "expert" in entry else entry["demonstrations"]["expert"]
+    return {**entry.get("results", {}), "expert": expert}
 
 
 @exit_on_user_error
@@ -111,9 +114,7 @@ def main(argv: list[str] | None = None) -> dict:
     training = run_record(args.run)
     name = run_name(training)
     expert = expert_settings("goals")
-    settings = {"patience": PATIENCE, "near_goal": NEAR_GOAL}  # of the fit and the execution, as run_goals records them
-    if measured(results, name, training, expert) and all(
-            results["runs"][name]["results"].get(key) == value for key, value in settings.items()):
+    if measured(results, name, training, {"expert": expert, "patience": PATIENCE, "near_goal": NEAR_GOAL}):
         print(f"{name}: done, skipped")
         return results
     started = time.perf_counter()
@@ -121,12 +122,9 @@ def main(argv: list[str] | None = None) -> dict:
     model, env, data_hparams = load_model_and_env(checkpoint)
     cache = args.out / f"cache-demos-{data_hparams['env']}-e{args.demos}-k{args.goals}-s{args.demo_seed}"
     tick = time.perf_counter()
-    if (cache / "meta.json").exists() and read_demonstrations(cache)[2]["expert"] != expert:
-        shutil.rmtree(cache)  # recorded by another expert
-    if not (cache / "meta.json").exists():
-        steps = args.goals * expert["max_steps"]
-        record_demonstrations(data_hparams["env"], "goals", args.demos, steps, args.demo_seed, cache, goals=args.goals,
-                              image_size=data_hparams["image_size"], camera=data_hparams.get("camera"), expert=expert)
+    cached_demonstrations(data_hparams["env"], "goals", args.demos, args.goals * expert["max_steps"], args.demo_seed,
+                          cache, expert=expert, goals=args.goals, image_size=data_hparams["image_size"],
+                          camera=data_hparams.get("camera"))
     record_seconds = time.perf_counter() - tick
     data, meta, truth = read_demonstrations(cache)
     tick = time.perf_counter()
@@ -208,9 +206,10 @@ def table(results: dict) -> list[str]:
                 f"identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all; Kp "
                 f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths"
                 + (f" or after {r['patience']} steps without a new least error" if r.get("patience") else "")
-                + (f", goals re-estimated near the law's fixed point (ε {r['near_goal']:g})" if r.get("near_goal") else "")
-                + f", {r['horizon']} steps, starts seed {r['seed']}, visited within {error_text(r['tolerance_m'], unit(r))}; outputs "
-                f"`{summary.get('files', '')}`.")
+                + (f", goals re-estimated near the law's fixed point (ε {r['near_goal']:g})"
+                   if r.get("near_goal") else "")
+                + f", {r['horizon']} steps, starts seed {r['seed']}, visited within "
+                f"{error_text(r['tolerance_m'], unit(r))}; outputs `{summary.get('files', '')}`.")
 
     first = next(iter(results["runs"].values()))
     d, r = first["demonstrations"], first["results"]

@@ -22,7 +22,6 @@ issue's targets: discrete joint-space nMSE ≤ ``NMSE_TARGET`` and the changed g
 
 import argparse
 import json
-import shutil
 import sys
 import time
 from datetime import datetime, timezone
@@ -35,7 +34,7 @@ from demos.measure import ROOT, SPLIT_ORDER, measured, run_name, run_record, sho
 from demos.primitives import run_primitives, write_outputs
 from demos.synthesis import run_synthesis
 from demos.synthesis import write_outputs as write_synthesis
-from demos.record import KINDS, default_steps, expert_settings, read_demonstrations, record_demonstrations
+from demos.record import KINDS, cached_demonstrations, default_steps, expert_settings, read_demonstrations
 from eval.common import load_model_and_env, validation_episodes
 from eval.tables import markdown_table
 from models import best_checkpoint
@@ -52,11 +51,8 @@ def recorded(data_hparams: dict, kind: str, demos: int, seed: int, out: Path) ->
     that expert)."""
     cache, expert = out / f"cache-demos-{data_hparams['env']}-{kind}-e{demos}-s{seed}", expert_settings(kind)
     tick = time.perf_counter()
-    if (cache / "meta.json").exists() and read_demonstrations(cache)[2]["expert"] != expert:
-        shutil.rmtree(cache)  # recorded by another expert
-    if not (cache / "meta.json").exists():
-        record_demonstrations(data_hparams["env"], kind, demos, default_steps(kind, expert), seed, cache, goals=3,
-                              image_size=data_hparams["image_size"], camera=data_hparams.get("camera"), expert=expert)
+    cached_demonstrations(data_hparams["env"], kind, demos, default_steps(kind, expert), seed, cache, expert=expert,
+                          image_size=data_hparams["image_size"], camera=data_hparams.get("camera"))
     return (cache, *read_demonstrations(cache), time.perf_counter() - tick)
 
 
@@ -118,7 +114,7 @@ def main(argv: list[str] | None = None) -> dict:
     command = "python -m demos.measure_primitives " + " ".join(sys.argv[1:] if argv is None else argv)
     for kind in [*args.kinds, "harmonics"]:
         key = f"{name}/{kind}"
-        if measured(results, key, training, expert_settings("arc" if kind == "harmonics" else kind)):
+        if measured(results, key, training, {"expert": expert_settings("arc" if kind == "harmonics" else kind)}):
             print(f"{key}: done, skipped")
             continue
         entry = (measure_harmonics(model, env, data_hparams, width, args, args.out / name) if kind == "harmonics"

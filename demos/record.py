@@ -29,14 +29,14 @@ the true state, u_t = clip(K_p (s*_k − s_t) / (high − low)) on every robot, 
 (:data:`GOALS_ORACLE_SPACE`): goal identification (``demos.goals``) inverts that law, so its
 demonstrator must be one. The arms' default oracle, resolved motion rate control along a
 constant-speed joint ramp, is not: its actions follow the ramp, not the distance to the goal, and
-a switching P law fitted even to its true states misses the goals. Rhythmic
-ones (:class:`demos.experts.CurveTracker`, with the environment's own oracle): a circle or a figure-eight in two state axes around
-the middle of the box, radii ``amplitude`` × half the box's sides, ``period`` steps per cycle, a
-uniform random phase, the robot starting at rest on the curve. Shaped reaches (the same tracker
-on :func:`demos.experts.arc_reference`): a uniform start and goal at least ``min_separation``
-apart, joined by a minimum-jerk arc that bulges ``bulge`` × their distance to the left and stays
-in the box, ``move_steps`` steps long, then the goal held. Demonstration i draws everything
-from ``SeedSequence([seed, i])``, as a dataset's episode i does.
+a switching P law fitted even to its true states misses the goals. Rhythmic ones
+(:class:`demos.experts.CurveTracker`, with the environment's own oracle): a circle or a
+figure-eight in two state axes around the middle of the box, radii ``amplitude`` × half the box's
+sides, ``period`` steps per cycle, a uniform random phase, the robot starting at rest on the curve.
+Shaped reaches (the same tracker on :func:`demos.experts.arc_reference`): a uniform start and
+goal at least ``min_separation`` apart, joined by a minimum-jerk arc that bulges ``bulge`` × their
+distance to the left and stays in the box, ``move_steps`` steps long, then the goal held.
+Demonstration i draws everything from ``SeedSequence([seed, i])``, as a dataset's episode i does.
 
 Nothing partial is written: the dataset is assembled in a hidden directory beside DIR and renamed
 to DIR once complete, the sidecar included; bad arguments give a one-line error before anything
@@ -82,8 +82,8 @@ def expert_settings(kind: str, *, kp: float = 8.0, tolerance: float = 0.02, hold
     if min_separation is None:
         min_separation = MIN_SEPARATION.get(kind, 0.0)
     if kind == "goals":
-        return {**common, "oracle_space": GOALS_ORACLE_SPACE, "tolerance": tolerance, "hold": hold, "max_steps": max_steps,
-                "min_separation": min_separation}
+        return {**common, "oracle_space": GOALS_ORACLE_SPACE, "tolerance": tolerance, "hold": hold,
+                "max_steps": max_steps, "min_separation": min_separation}
     if kind == "arc":
         return {**common, "bulge": bulge, "move_steps": move_steps, "min_separation": min_separation,
                 "axes": list(axes)}
@@ -268,6 +268,19 @@ def check_compatible(meta: dict, model, env: MujocoEnv, data_hparams: dict, path
         raise UserError(f"{path} was recorded at dt = {meta['dt']:g} s, the checkpoint's model steps {model.dt:g} s")
     if meta.get("camera") not in (None, env.camera):
         raise UserError(f"{path} was seen from camera {meta['camera']!r}, the checkpoint from {env.camera!r}")
+
+
+def cached_demonstrations(env: str, kind: str, demos: int, steps: int, seed: int, out: Path, *, expert: dict,
+                          goals: int = 3, image_size: int = 64, camera: str | None = None) -> Path:
+    """``out``, the dataset of :func:`record_demonstrations` with these arguments: reused where it
+    is complete and was recorded by ``expert``, recorded (again, in place of one by another expert)
+    otherwise."""
+    out = Path(out)
+    if (out / "meta.json").is_file() and json.loads((out / SIDECAR).read_text())["expert"] == expert:
+        return out
+    shutil.rmtree(out, ignore_errors=True)
+    return record_demonstrations(env, kind, demos, steps, seed, out, goals=goals, image_size=image_size, camera=camera,
+                                 expert=expert)
 
 
 def read_demonstrations(path: Path) -> tuple[dict, dict, dict]:
