@@ -151,8 +151,9 @@ def main(argv: list[str] | None = None) -> dict:
 def table(summary: dict) -> list[str]:
     """The lines of ``gpu.md``, from ``summary`` alone."""
     c, fit = summary["config"], summary["end_to_end"]
-    rows = [[f"plain loop, {c['device']}", precision, f"{rate:.0f}",
-             f"{summary['speedup_over_cpu_fp32'][precision]:.1f}×"] for precision, rate in summary["images_per_s"].items()]
+    speedup = summary["speedup_over_cpu_fp32"]
+    rows = [[f"plain loop, {c['device']}", precision, f"{rate:.0f}", f"{speedup[precision]:.1f}×"]
+            for precision, rate in summary["images_per_s"].items()]
     rows.append(["plain loop, cpu", "32-true", f"{summary['cpu_fp32_images_per_s']:.0f}", "1.0×"])
     rows.append([f"Trainer.fit with {c['num_workers']} loader workers, {c['device']}", summary["pipeline_precision"],
                  f"{summary['pipeline_images_per_s']:.0f}", f"{summary['pipeline_vs_bare']:.2f} of the plain loop's"])

@@ -427,8 +427,9 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
                  f"{name} (at best {value:.3f} of its view's most visible axis)"
                  for name, value in run["unseeable"].items()) + ".", ""] if run.get("unseeable") else []),
              *markdown_table(["view", "W", "W / own camera's", "min V", "min relative V", "ambiguity A", "framed F"],
-                             ([_cell(row["label"]), f"{row['w']:.3g}", f"{row['w'] / own['w']:.2f}", f"{row['min_v']:.3g}",
-                               f"{row['min_relative_v']:.3f}", _ambiguity(row), f"{row['framed']:.0%}"]
+                             ([_cell(row["label"]), f"{row['w']:.3g}", f"{row['w'] / own['w']:.2f}",
+                               f"{row['min_v']:.3g}", f"{row['min_relative_v']:.3f}", _ambiguity(row),
+                               f"{row['framed']:.0%}"]
                               for row in compared))]
     names = [axis["axis"] for axis in own["axes"]]
     visibilities = ([_cell(row["label"]), *(f"{axis['v']:.3g} ({axis['relative_v']:.3f})" for axis in row["axes"])]

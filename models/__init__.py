@@ -12,7 +12,8 @@ from models.vae import VAE
 from models.vrnn import VRNN
 from nvae.errors import UserError
 
-__all__ = ["CheckpointError", "E2C", "LatentModel", "NVAE", "VAE", "VRNN", "best_checkpoint", "load_checkpoint", "model_classes"]
+__all__ = ["CheckpointError", "E2C", "LatentModel", "NVAE", "VAE", "VRNN", "best_checkpoint", "load_checkpoint",
+           "model_classes"]
 
 
 class CheckpointError(UserError, ValueError):
