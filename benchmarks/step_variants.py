@@ -2,7 +2,8 @@
 
     python -m benchmarks.step_variants [--timed-steps 20] [--repeats 3]
 
-Each variant (:data:`VARIANTS`) is the default NVAE in fp32 with one change: a thread setting,
+Each variant (:data:`VARIANTS`: the ``step`` block of ``configs/study/variants.yaml``, and the
+thread counts of :data:`THREADS`) is the default NVAE in fp32 with one change: a thread setting,
 bf16 mixed precision (``torch.autocast``, what ``--trainer.precision bf16-mixed`` runs) or
 narrower networks. Each is timed as :func:`benchmarks.training.bare_rate` times the fp32 default
 (loss, backward, Adam step on in-memory batches of the default B = 32 windows of 11 frames), and
@@ -20,10 +21,12 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 
 import torch
+import yaml
 
 from benchmarks.machine import StealMeter, machine, steal_text, write_results
 from benchmarks.training import bare_rate, images, in_memory_batches, parse_args, prepared_datamodule
 from eval.tables import markdown_table
+from eval.variants import variant_block
 
 
 @dataclass(frozen=True)
@@ -42,24 +45,44 @@ class Variant:
     precision: str = "32-true"
     threads: int | None = None
 
+    @classmethod
+    def from_arguments(cls, name: str, arguments: list[str]) -> "Variant":
+        """The variant that ``train.py fit`` arguments make: ``--trainer.precision P`` and
+        ``--model.KEY VALUE`` pairs (a VALUE in brackets is a list, as YAML reads it).
+
+        Raises:
+            ValueError: another argument, which the bare loop cannot apply.
+        """
+        if len(arguments) % 2:
+            raise ValueError(f"step variant {name!r}: {arguments[-1]} has no value")
+        model, precision = {}, "32-true"
+        for key, value in zip(arguments[::2], arguments[1::2]):
+            if key == "--trainer.precision":
+                precision = value
+            elif key.startswith("--model."):
+                parsed = yaml.safe_load(value)
+                model[key.removeprefix("--model.")] = tuple(parsed) if isinstance(parsed, list) else parsed
+            else:
+                raise ValueError(f"step variant {name!r}: the bare loop takes --trainer.precision and --model.* "
+                                 f"arguments, not {key}")
+        return cls(name, model, precision)
+
     def train_args(self) -> list[str] | None:
-        """The ``python train.py fit`` arguments that train this variant, precision included;
-        None for a thread setting, which ``train.py`` does not take."""
+        """The ``python train.py fit`` arguments that train this variant, its precision given
+        (``train.py``'s default depends on the machine); None for a thread setting, which
+        ``train.py`` does not take."""
         if self.threads is not None:
             return None
-        args = [f"--model.{key}=[{','.join(map(str, value))}]" for key, value in self.model.items()]
+        args = [f"--model.{key}=" + (f"[{','.join(map(str, value))}]" if isinstance(value, tuple) else str(value))
+                for key, value in self.model.items()]
         return [*args, f"--trainer.precision={self.precision}"]
 
 
-HALF_DECODER = {"decoder_channels": (32, 16, 16, 8)}
-HALF_ENCODER = {"encoder_channels": (8, 16, 32, 64)}
-VARIANTS = (
-    Variant("fp32, encoder 16-32-64-128, decoder 64-32-32-16 (the default network)"),
-    Variant("1 torch thread", threads=1),
-    Variant("bf16-mixed", precision="bf16-mixed"),
-    Variant("decoder 32-16-16-8", model=HALF_DECODER),
-    Variant("encoder 8-16-32-64, decoder 32-16-16-8", model={**HALF_ENCODER, **HALF_DECODER}),
-)
+THREADS = (1,)  # torch intra-op thread counts timed beside the variants of train.py arguments
+STEP_VARIANTS = [Variant.from_arguments(name, arguments) for name, arguments in variant_block("step").items()]
+VARIANTS = (STEP_VARIANTS[0],
+            *(Variant(f"{n} torch thread{'s' if n > 1 else ''}", threads=n) for n in THREADS),
+            *STEP_VARIANTS[1:])
 # the variants besides the fp32 default that train.py can run (experiments.pointmass_variants)
 TRAINABLE_VARIANTS = tuple(v for v in VARIANTS[1:] if v.train_args() is not None)
 

@@ -1,7 +1,7 @@
 """Goal identification from one demonstration, then the identified goals executed from pixels.
 
-    python -m demos.goals CKPT --demos DIR --out OUT [--goals K] [--threshold 0.025] [--patience 0]
-        [--near-goal 0.05] [--kp 8]
+    python -m demos.goals CKPT --demos DIR --out OUT [--goals K] [--threshold 0.025] [--hold 0]
+        [--patience 0] [--near-goal 0.05] [--kp 8]
         [--horizon-per-goal 30] [--tolerance 0.05] [--seed 0] [--limit N] [--no-oracle]
 
 For every demonstration of DIR (a dataset of ``demos.record``): its frames are encoded,
@@ -11,8 +11,9 @@ dynamic programming over the segments, K_p diagonal and shared, each goal then r
 the law's fixed point, ε = ``near_goal``). Then, from a new uniform start,
 the identified sequence runs from pixels (:class:`SwitchingLatentP`): P control towards x*_1 in
 latent workspace widths (Kp = 8 per width, as ``eval.control``), moving on to x*_{k+1} once
-‖(x*_k − x_t) / w_x‖₂ < ``threshold`` or once that error has stopped falling for ``patience``
-steps, for K × ``horizon_per_goal`` steps.
+‖(x*_k − x_t) / w_x‖₂ < ``threshold`` on the last ``hold`` + 1 steps (the demonstrator's own rule,
+in latent widths) or once that error has stopped falling for ``patience`` steps, for
+K × ``horizon_per_goal`` steps.
 
 Scores (``metrics.json``): an execution succeeds where its true state visits every demonstrated
 goal in order within ``tolerance`` × the largest side of the state box (:func:`visits_in_order`);
@@ -58,6 +59,7 @@ from nvae.encoding import encode_frames, torch_threads
 from nvae.errors import UserError, exit_on_user_error
 
 THRESHOLD = 0.025  # latent error, in latent widths, at which execution moves to the next goal
+HOLD = 0  # further steps the error stays below THRESHOLD before execution moves on (0: the first step below)
 PATIENCE = None  # steps without a new least latent error after which execution moves on; None: never
 NEAR_GOAL = 0.05  # ε of the goals' re-estimate near the law's fixed point (demos.segmentation), action units
 HORIZON_PER_GOAL = 30
@@ -68,8 +70,12 @@ SHOWN_DEMOS = 1
 class SwitchingLatentP:
     """A :class:`controllers.episode.Policy`: P control from pixels towards the latent goals x*_k in
     turn, e_t = (x*_k − x_t) / w_x, u_t = clip(Kp e_t), moving on to x*_{k+1} once ‖e_t‖₂ <
-    ``threshold``, or once ‖e_t‖₂ has not come below its least value for goal k for ``patience``
-    steps (the last goal is held); ``switches`` records the steps at which it moved on.
+    ``threshold`` on the last ``hold`` + 1 steps, or once ‖e_t‖₂ has not come below its least value
+    for goal k for ``patience`` steps (the last goal is held); ``switches`` records the steps at
+    which it moved on.
+
+    The hold is the demonstrator's rule (``demos.experts.ViaPointExpert``): the first step within
+    the radius can be one the law is still moving fast through, on its way to a state outside it.
 
     The second rule is for a goal that the P law cannot bring within the threshold: an identified
     goal a little outside the latents that the robot's states reach (near a joint limit, say), where
@@ -82,34 +88,40 @@ class SwitchingLatentP:
         width: ``(D,)`` latent widths w_x.
         goals: ``(K, D)`` latent goals.
         threshold: switching radius in latent widths.
+        hold: further steps within the radius before moving on (0: the first step within it).
         patience: steps without a new least error before moving on; None: the threshold alone.
     """
 
-    def __init__(self, pid: PIDController, width: Tensor, goals: Tensor, threshold: float,
+    def __init__(self, pid: PIDController, width: Tensor, goals: Tensor, threshold: float, hold: int = 0,
                  patience: int | None = None):
         self.pid, self.width, self.goals, self.threshold = pid, width, torch.as_tensor(goals).float(), threshold
-        self.patience = patience
+        self.hold, self.patience = hold, patience
         self.reset()
 
     def reset(self, goal: np.ndarray | None = None, x_goal: Tensor | None = None) -> None:
         self.k, self.t, self.switches = 0, 0, []
-        self.least, self.since_least = math.inf, 0
+        self._new_goal()
         self.pid.reset()
 
+    def _new_goal(self) -> None:
+        self.least, self.since_least, self.inside = math.inf, 0, 0
+
     def _settled(self, distance: float) -> bool:
-        """Whether goal k is done: within the threshold, or no closer for ``patience`` steps."""
+        """Whether goal k is done: within the threshold for ``hold`` + 1 steps, or no closer for
+        ``patience`` steps."""
         if distance < self.least:
             self.least, self.since_least = distance, 0
         else:
             self.since_least += 1
-        return distance < self.threshold or (self.patience is not None and self.since_least >= self.patience)
+        self.inside = self.inside + 1 if distance < self.threshold else 0
+        return self.inside > self.hold or (self.patience is not None and self.since_least >= self.patience)
 
     def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
         error = (self.goals[self.k] - x_t) / self.width
         if self.k < len(self.goals) - 1 and self._settled(float(error.norm())):
             self.k += 1
             self.switches.append(self.t)
-            self.least, self.since_least = math.inf, 0
+            self._new_goal()
             self.pid.reset()
             error = (self.goals[self.k] - x_t) / self.width
         self.t += 1
@@ -157,20 +169,22 @@ def identify(model: nn.Module, pixels: np.ndarray, actions: np.ndarray, goals: i
 
 
 def execute(model: nn.Module, env: MujocoEnv, goals: np.ndarray, width: Tensor, start: np.ndarray, horizon: int,
-            kp: float = PAPER_GAINS["kp"], threshold: float = THRESHOLD, patience: int | None = PATIENCE) -> dict:
+            kp: float = PAPER_GAINS["kp"], threshold: float = THRESHOLD, hold: int = HOLD,
+            patience: int | None = PATIENCE) -> dict:
     """Run :class:`SwitchingLatentP` towards the latent ``goals`` ``(K, D)`` from the true state
     ``start`` for ``horizon`` steps (:func:`controllers.episode.run_episode`).
 
     Returns:
         The episode's dict (``states``, ``latents``, ``actions``) and the policy's ``switches``.
     """
-    policy = SwitchingLatentP(PIDController(kp, dt=env.dt), width, torch.as_tensor(goals), threshold, patience)
+    policy = SwitchingLatentP(PIDController(kp, dt=env.dt), width, torch.as_tensor(goals), threshold, hold, patience)
     run = run_episode(model, env, policy, start, start, horizon)
     return {**run, "switches": list(policy.switches)}
 
 
 def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: Tensor, *, goals: int | None = None,
-              threshold: float = THRESHOLD, patience: int | None = PATIENCE, near_goal: float | None = NEAR_GOAL,
+              threshold: float = THRESHOLD, hold: int = HOLD, patience: int | None = PATIENCE,
+              near_goal: float | None = NEAR_GOAL,
               kp: float = PAPER_GAINS["kp"],
               horizon_per_goal: int = HORIZON_PER_GOAL,
               tolerance: float = TOLERANCE, seed: int = 0, limit: int | None = None, oracle: bool = True) -> dict:
@@ -184,7 +198,7 @@ def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: 
         truth: the sidecar (true goals and switching times, for scoring only).
         width: ``(D,)`` latent widths w_x.
         goals: K (default: the demonstrations' own number of goals).
-        threshold, patience, kp, horizon_per_goal: of the execution (:class:`SwitchingLatentP`).
+        threshold, hold, patience, kp, horizon_per_goal: of the execution (:class:`SwitchingLatentP`).
         near_goal: of the fit (:func:`demos.segmentation.fit_switching_p`).
         tolerance: visiting radius, fraction of the state box's largest side.
         seed: seed of the new starts.
@@ -220,7 +234,7 @@ def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: 
         for i, ((fit, latents), start) in enumerate(zip(fits, starts)):
             true_goals = demonstration_goals(per_demo[i])
             goal_latents = encode_frames(model, np.stack([env.render_state(g) for g in true_goals])).numpy()
-            run = execute(model, env, fit.goals, width, start, horizon, kp, threshold, patience)
+            run = execute(model, env, fit.goals, width, start, horizon, kp, threshold, hold, patience)
             visits = visits_in_order(run["states"], true_goals, radius)
             row = _score(fit, per_demo[i], goal_latents, width.numpy(), visits, run["switches"],
                          same_k=len(true_goals) == goals)
@@ -235,7 +249,7 @@ def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: 
                          "goal_latents": goal_latents, "true_goals": true_goals, "states": run["states"],
                          "true_switches": per_demo[i]["switch_steps"]})
     metrics = {"demonstrations": count, "goals": goals, "horizon": horizon, "threshold": threshold,
-               "patience": patience, "near_goal": near_goal, "kp": kp,
+               "hold": hold, "patience": patience, "near_goal": near_goal, "kp": kp,
                "tolerance": tolerance, "tolerance_m": radius, "state_unit": env.state_unit, "seed": seed,
                "latent_width": width,
                "expert": expert, **_summary(rows, goals, width.numpy(), expert, oracle), "per_demo": rows}
@@ -288,6 +302,9 @@ def main(argv: list[str] | None = None) -> dict:
     add("--goals", type=positive_int, default=None, help="goals K to identify (default: the demonstrations' own)")
     add("--threshold", type=positive_float, default=THRESHOLD,
         help=f"latent error, in latent widths, at which execution moves on (default: {THRESHOLD})")
+    add("--hold", type=non_negative_int, default=HOLD,
+        help=f"further steps below the threshold before execution moves on; 0: the first step below "
+             f"(default: {HOLD})")
     add("--patience", type=non_negative_int, default=PATIENCE or 0,
         help=f"steps without a new least latent error after which execution moves on; 0: the threshold alone "
              f"(default: {PATIENCE or 0})")
@@ -305,7 +322,7 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     opened = open_demonstrations(args, "demos.goals", require_kind("goals", "goal identification needs discrete ones"))
     model, env, data, truth, width = opened.model, opened.env, opened.data, opened.truth, opened.width
-    metrics = run_goals(model, env, data, truth, width, goals=args.goals, threshold=args.threshold,
+    metrics = run_goals(model, env, data, truth, width, goals=args.goals, threshold=args.threshold, hold=args.hold,
                         patience=args.patience or None, near_goal=args.near_goal or None, kp=args.kp,
                         horizon_per_goal=args.horizon_per_goal, tolerance=args.tolerance, seed=args.seed,
                         limit=args.limit, oracle=args.oracle)

@@ -11,7 +11,7 @@ demonstrations of ``--goals`` via-points (``demos.record``, the default expert) 
 :func:`demos.goals.run_goals` on every one of them and writes its ``metrics.json`` and
 ``goals.png`` to ``OUT/ENV-seedS/goals/``. ``OUT/results.json`` keeps one entry per trained run
 (a measured one is not redone, unless its demonstrations' expert, the fit's near-goal ε or the
-execution's patience differs from today's: then it is measured again and replaced): the machine,
+execution's hold or patience differs from today's: then it is measured again and replaced): the machine,
 the training precision, seeds and split of the held-out protocol (from the run's ``config.yaml``),
 the run's wall time (from the times of its files: ``config.yaml``, written when fit starts, to the
 newest file of the run), the time of each step here, and the scores against the issue's target
@@ -30,7 +30,7 @@ import yaml
 
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
-from demos.goals import NEAR_GOAL, PATIENCE, run_goals, write_outputs
+from demos.goals import HOLD, NEAR_GOAL, PATIENCE, run_goals, write_outputs
 from demos.record import cached_demonstrations, expert_settings, read_demonstrations
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
@@ -95,7 +95,7 @@ def recorded_settings(entry: dict) -> dict:
     (goal identification keeps it under ``demonstrations``, the primitives at the top) and the
     settings its ``results`` record (goal identification's fit and execution)."""
     expert = entry["expert"] if "expert" in entry else entry["demonstrations"]["expert"]
-    return {**entry.get("results", {}), "expert": expert}
+    return {"hold": 0, **entry.get("results", {}), "expert": expert}  # entries from before the hold: 0
 
 
 @exit_on_user_error
@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> dict:
     training = run_record(args.run)
     name = run_name(training)
     expert = expert_settings("goals")
-    if measured(results, name, training, {"expert": expert, "patience": PATIENCE, "near_goal": NEAR_GOAL}):
+    if measured(results, name, training, {"expert": expert, "hold": HOLD, "patience": PATIENCE, "near_goal": NEAR_GOAL}):
         print(f"{name}: done, skipped")
         return results
     started = time.perf_counter()
@@ -205,6 +205,7 @@ def table(results: dict) -> list[str]:
                 f"{t.get('eval_seed')}), run wall time {t['wall_minutes']} min; here: recording {sec['record']} s, "
                 f"identification and execution {sec['identify_and_execute']} s, {sec['all']} s in all; Kp "
                 f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths"
+                + (f" held {r['hold']} more steps" if r.get("hold") else "")
                 + (f" or after {r['patience']} steps without a new least error" if r.get("patience") else "")
                 + (f", goals re-estimated near the law's fixed point (ε {r['near_goal']:g})"
                    if r.get("near_goal") else "")

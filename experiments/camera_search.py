@@ -3,7 +3,7 @@
     python -m experiments.camera_search [--envs fetch panda_base3 panda] [--states 1500] [--seed 0]
         [--image-size 64] [--azimuths 0 45 ...] [--elevations -90 -60 -30 0] [--distances 0.5 0.7 0.85 1]
         [--lookats robot hand] [--candidates FILE] [--pairs 8] [--max-ambiguity 1e-4] [--min-framed 0.99]
-        [--name searched] [--cameras configs/cameras] [--out results/camera_search]
+        [--criterion w|mirrors] [--name searched] [--cameras configs/cameras] [--out results/camera_search]
 
 **Candidates.** Free-camera poses (``data_gen.cameras``: azimuth, elevation, distance, look-at
 point) on a grid around the robot: every ``--azimuths`` a (degrees) at every ``--elevations`` e
@@ -46,6 +46,18 @@ the largest W is chosen; the environment's own camera competes as one of them. L
 exact: V, W and F are measured for every candidate, A (seconds each) in decreasing order of W
 until a view passes (at least the best ``--shown``, at most ``--max-checks``; where none of
 those passes, the one with the smallest A is chosen and the report says so).
+
+**The mirror criterion** (``--criterion mirrors``). W is local: it sees whether a small move
+shows, not whether two distant states look alike. A turn of a robot's base about the vertical,
+seen from the side, moves the arm along the optical axis, and a state and its mirror image about
+the base's centre then differ only by perspective; panda_base3's latent, trained from such a view,
+folded the base angle onto its magnitude. With this criterion the score of a framed view is R,
+its least mirror distance: per seen axis a, the median over ``REFLECTION_STATES`` states of D
+between a state and its reflection about the centre of a's range
+(``experiments.view_diagnosis.reflections``, states at least a quarter of the range from it), in
+absolute terms as W (a ratio to the view's D_ref would favour views that hardly show a small
+move); R is the least over the axes. Among the views with F ≥ ``--min-framed`` and A ≤ ``--max-ambiguity``, the one with the
+largest R is chosen, A checked in decreasing order of R; W is reported beside it.
 
 **Axes no view shows.** An axis whose relative V stays below ``UNSEEABLE`` (a tenth of the
 view's most visible axis) in every framed candidate is not seen at this image size by any
@@ -101,6 +113,7 @@ from experiments.view_diagnosis import (
     end_effector_site,
     end_effector_view,
     reference_distance,
+    reflections,
 )
 from nvae.errors import UserError
 
@@ -118,6 +131,8 @@ PAIRS = 8  # best single views whose pairs are scored as two views side by side
 SHOWN, MAX_CHECKS = 4, 12
 ROWS_KEPT = 40  # candidates kept in results.json, in the criterion's order (and the own camera)
 OWN = "own camera"  # the label of the environment's own camera among the candidates
+CRITERIA = {"w": "w", "mirrors": "mirror"}  # --criterion: the row key a criterion ranks framed views by
+REFLECTION_STATES = 100  # states whose reflections the mirror criterion renders, per axis and view
 
 
 def moving_geoms(env: MujocoEnv) -> np.ndarray:
@@ -229,6 +244,16 @@ def ambiguity_scores(env: MujocoEnv, states: np.ndarray, rng: np.random.Generato
             "far_pairs": found["far_pairs"], "reference": reference}
 
 
+def mirror_scores(env: MujocoEnv, states: np.ndarray, seen: list[int]) -> dict:
+    """R of ``env``'s camera (the module docstring's mirror criterion) at ``states`` ``(N, S)``:
+    ``{"mirror": R, "mirror_axes": [{"axis", "distance"}, ...]}`` over the ``seen`` axes (None for
+    an axis with no state far enough from its reflection)."""
+    axes, _, _ = reflections(env, states, render_states(env, states), reference=1.0)  # D itself
+    distances = [{"axis": axes[a]["axis"], "distance": axes[a]["median_ratio"]} for a in seen]
+    scored = [axis["distance"] for axis in distances if axis["distance"] is not None]
+    return {"mirror": min(scored) if scored else np.inf, "mirror_axes": distances}
+
+
 def own_image_coordinates(env: MujocoEnv, states: np.ndarray) -> list[dict] | None:
     """Per axis, the image coordinate of the end effector a one-to-one matching assigns it and
     the |r| (:func:`experiments.view_diagnosis.end_effector_view`); None without an end effector
@@ -260,18 +285,22 @@ def single_pose(row: dict, own: str | CameraPose) -> str | CameraPose | None:
 
 def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.random.Generator,
            max_ambiguity: float = MAX_AMBIGUITY, min_framed: float = MIN_FRAMED, shown: int = SHOWN,
-           max_checks: int = MAX_CHECKS, pairs: int = 0, progress: str | None = None) -> dict:
+           max_checks: int = MAX_CHECKS, pairs: int = 0, progress: str | None = None,
+           criterion: str = "w") -> dict:
     """Score ``candidates`` (``{"label", "pose", ...}``; a pose of None is ``env``'s own camera)
-    by the criterion of the module docstring at ``states`` ``(M, S)``, the ambiguity's random moves
-    drawn by copies of ``rng``; with ``pairs``, also every pair of the best ``pairs`` framed single
-    views, as two views side by side; ``env`` is left at its own camera.
+    by the ``criterion`` of the module docstring (W, or ``"mirrors"``: R) at ``states`` ``(M, S)``,
+    the ambiguity's random moves drawn by copies of ``rng``; with ``pairs``, also
+    every pair of the best ``pairs`` framed single views, as two views side by side; ``env`` is
+    left at its own camera.
 
     Returns:
         ``{"rows": [...], "chosen": index, "chosen_passes": bool, "checked": k, "unseeable": {...}}``:
         each candidate's row (label, pose, framed, w, min_v, min_v_all, min_relative_v, axes, and
-        for the checked ones ambiguity), in the criterion's order (decreasing w of the framed views,
-        then the others), and the axes left out of w and min_v (:func:`unseeable_axes`).
+        for the checked ones ambiguity; with the mirror criterion, mirror and mirror_axes for the
+        framed ones), in the criterion's order (decreasing w, or mirror, of the framed views, then
+        the others), and the axes left out of w and min_v (:func:`unseeable_axes`).
     """
+    key = CRITERIA[criterion]
     own = (env.camera, env.camera_pose)
     centres, _ = kinematics(env, states[:REFERENCE_STATES])
     rows = []
@@ -288,6 +317,11 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
         if progress:
             print(f"\r{progress}: directions of {label}" + " " * 10, end="", file=sys.stderr)
         row["w"] = direction_visibility(env, states[:VISIBILITY_STATES], seen)
+        if key == "mirror" and row["framed"] >= min_framed:
+            row.update(mirror_scores(env, states[:REFLECTION_STATES], seen))
+
+    def rank(row: dict) -> tuple[bool, float]:
+        return row["framed"] < min_framed, -row.get(key, -np.inf)
 
     try:
         for k, candidate in enumerate(candidates):
@@ -299,7 +333,7 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
             directions(row, seen, f"candidate {k + 1} of {len(rows)}")
         if pairs:
             singles = sorted([row for row in rows if row["framed"] >= min_framed and single_pose(row, own[0])],
-                             key=lambda row: -row["w"])[:pairs]
+                             key=rank)[:pairs]
             combos = [(a, b) for i, a in enumerate(singles) for b in singles[i + 1:]]
             for k, (a, b) in enumerate(combos):
                 views = CameraViews((single_pose(a, own[1] or own[0]), single_pose(b, own[1] or own[0])))
@@ -307,7 +341,7 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
                        "poses": a.get("poses")}, f"pair {k + 1} of {len(combos)}")
                 directions(rows[-1], seen, f"pair {k + 1} of {len(combos)}")
             score_seen_axes(rows, hidden)
-        rows.sort(key=lambda row: (row["framed"] < min_framed, -row["w"]))
+        rows.sort(key=rank)
         checked = 0
         for row in rows:
             if row["framed"] < min_framed or checked >= max_checks:
@@ -349,7 +383,7 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
         own_camera = env.camera
         own = {"label": OWN, "lookat": "own", "pose": None}
         found = search(env, [own, *candidates], states, rng, args.max_ambiguity, args.min_framed, args.shown,
-                       args.max_checks, args.pairs, progress=env_name)
+                       args.max_checks, args.pairs, progress=env_name, criterion=args.criterion)
         rows, chosen = found["rows"], found["rows"][found["chosen"]]
         own_row = next(row for row in rows if row["pose"] is None)
         if "ambiguity" not in own_row:  # the reference the chosen view is compared with
@@ -367,7 +401,9 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
         if chosen["pose"] is not None and args.name:
             note = (f"python -m experiments.camera_search, {datetime.now(timezone.utc).date()}: W "
                     f"{chosen['w']:.4g} (own camera {own_camera}: {own_row['w']:.4g}), ambiguity "
-                    f"{chosen.get('ambiguity', float('nan')):.2g} ({own_row['ambiguity']:.2g})")
+                    f"{chosen.get('ambiguity', float('nan')):.2g} ({own_row['ambiguity']:.2g})"
+                    + (f", least mirror distance {chosen['mirror']:.3g} ({own_row['mirror']:.3g})"
+                       if "mirror" in chosen and "mirror" in own_row else ""))
             written = _path(save_camera(env_name, args.name, chosen["pose"], note, args.cameras, args.replace))
         kept = rows[:ROWS_KEPT] + ([own_row] if own_row not in rows[:ROWS_KEPT] else [])  # chosen, shown among them
         run = {"env": env_name, "own_camera": own_camera, "image_size": args.image_size, "states": args.states,
@@ -409,9 +445,15 @@ def _cell(label: str) -> str:
     return label.replace("|", "\\|")
 
 
-def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: int) -> list[str]:
+def _mirror(row: dict) -> str:
+    return f"{row['mirror']:.3g}" if "mirror" in row else "—"
+
+
+def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: int,
+              criterion: str = "w") -> list[str]:
     """One environment's section: the chosen view against the own camera, then the candidates."""
     rows, chosen = run["rows"], run["rows"][run["chosen"]]
+    mirrors = criterion == "mirrors"
     own = next(row for row in rows if row["pose"] is None)
     compared = (own, chosen) if chosen is not own else (own,)  # the rows of the first three tables
     verdict = ("the environment's own camera stays: no candidate scores higher" if chosen is own else
@@ -426,15 +468,24 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
              *(["Not seen at this image size, so left out of W and min V: " + ", ".join(
                  f"{name} (at best {value:.3f} of its view's most visible axis)"
                  for name, value in run["unseeable"].items()) + ".", ""] if run.get("unseeable") else []),
-             *markdown_table(["view", "W", "W / own camera's", "min V", "min relative V", "ambiguity A", "framed F"],
+             *markdown_table(["view", "W", "W / own camera's", "min V", "min relative V", "ambiguity A", "framed F",
+                              *(["least mirror distance R"] if mirrors else [])],
                              ([_cell(row["label"]), f"{row['w']:.3g}", f"{row['w'] / own['w']:.2f}",
                                f"{row['min_v']:.3g}", f"{row['min_relative_v']:.3f}", _ambiguity(row),
-                               f"{row['framed']:.0%}"]
+                               f"{row['framed']:.0%}", *([_mirror(row)] if mirrors else [])]
                               for row in compared))]
     names = [axis["axis"] for axis in own["axes"]]
     visibilities = ([_cell(row["label"]), *(f"{axis['v']:.3g} ({axis['relative_v']:.3f})" for axis in row["axes"])]
                     for row in compared)
     lines += ["", *markdown_table(["view", *(f"V {name} (relative)" for name in names)], visibilities)]
+    if mirrors:
+        def ratios(row: dict) -> list[str]:
+            by_axis = {a["axis"]: a["distance"] for a in row.get("mirror_axes", [])}
+            return ["—" if by_axis.get(name) is None else f"{by_axis[name]:.3g}" for name in names]
+
+        lines += ["", "Each axis's mirror distance: the median D between a state and its reflection about the "
+                  "centre of the axis's range (— where the axis is not seen):", "",
+                  *markdown_table(["view", *names], ([_cell(row["label"]), *ratios(row)] for row in compared))]
     if own.get("image_coordinates"):
         def coordinates(row: dict) -> list[str]:
             return ([f"{c['matched'] or '—'} {c['r']:.2f}" for c in row["image_coordinates"]]
@@ -445,21 +496,23 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
                   *markdown_table(["view", *names], ([_cell(row["label"]), *coordinates(row)] for row in compared))]
     scored = run.get("scored", len(rows))
     lines += ["", f"The first {min(rows_shown, len(rows))} of {scored} views in the criterion's order (framed "
-              f"F ≥ {min_framed:.0%} first, then by W; chosen: the first with A ≤ {max_ambiguity:g}; the first "
+              f"F ≥ {min_framed:.0%} first, then by {'R' if mirrors else 'W'}; chosen: the first with A ≤ "
+              f"{max_ambiguity:g}; the first "
               f"{min(ROWS_KEPT, scored)} and the own camera in results.json). Pose: azimuth / elevation / distance / "
               "look-at point.", ""]
     hidden = run.get("unseeable") or {}
 
     def ranked(rank: int, label: str, pose: str, row: dict) -> list[object]:
         weakest = min((a for a in row["axes"] if a["axis"] not in hidden), key=lambda axis: axis["v"])["axis"]
-        return [rank, label, pose, f"{row['w']:.3g}", f"{row['min_v']:.3g}", f"{row['min_relative_v']:.3f}", weakest,
-                _ambiguity(row), f"{row['framed']:.0%}"]
+        return [rank, label, pose, *([_mirror(row)] if mirrors else []), f"{row['w']:.3g}", f"{row['min_v']:.3g}",
+                f"{row['min_relative_v']:.3f}", weakest, _ambiguity(row), f"{row['framed']:.0%}"]
 
     ranks = [ranked(k + 1, _cell(row["label"]) + (" **(chosen)**" if k == run["chosen"] else ""), _pose(row), row)
              for k, row in enumerate(rows[:rows_shown])]
     if own not in rows[:rows_shown]:
         ranks.append(ranked(own.get("rank", rows.index(own) + 1), _cell(own["label"]), "—", own))
-    lines += markdown_table(["rank", "view", "pose", "W", "min V", "min relative V", "weakest axis", "A", "F"], ranks)
+    lines += markdown_table(["rank", "view", "pose", *(["R"] if mirrors else []), "W", "min V", "min relative V",
+                             "weakest axis", "A", "F"], ranks)
     return lines + [""]
 
 
@@ -469,7 +522,11 @@ def markdown(summary: dict) -> str:
              "The criterion (`experiments/camera_search.py`): among the views whose moving geoms stay in the image at "
              f"{args['min_framed']:.0%} or more of {REFERENCE_STATES} states (framed F) and whose ambiguity share A "
              f"(far pairs closer than a 1% move, `experiments.view_diagnosis`) is at most {args['max_ambiguity']:g}, "
-             "the one with the largest W, the visibility of the least visible direction of a small move of the state "
+             + (f"the one with the largest least mirror distance R (per axis, the median over {REFLECTION_STATES} "
+                "states of D between a state and its reflection about the centre of the axis's range; the least "
+                "over the axes; the module docstring says why); W, reported beside it, is "
+                if args.get("criterion") == "mirrors" else "the one with the largest W, ")
+             + "the visibility of the least visible direction of a small move of the state "
              "(least eigenvalue of the Gram matrix of the image changes, squared colour error on a 0-1 scale, of "
              f"moving each axis by a tenth of its range; median over {VISIBILITY_STATES} states, "
              "`experiments.pixel_visibility.direction_visibility`), over the axes that some view shows at "
@@ -478,7 +535,8 @@ def markdown(summary: dict) -> str:
              "quarter to three quarters of its range (reported, not scored); relative V: V over the view's most "
              "visible axis. Figure: `views.png`.", ""]
     for run in summary["runs"]:
-        lines += env_lines(run, args["max_ambiguity"], args["min_framed"], args["rows_shown"])
+        lines += env_lines(run, args["max_ambiguity"], args["min_framed"], args["rows_shown"],
+                           args.get("criterion", "w"))
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -495,7 +553,8 @@ def figure(runs: list[dict], images: list[list[np.ndarray]], path: Path) -> None
             ax.imshow(image)
             mark = "chosen: " if index == run["chosen"] else ""
             label = f"own: {run['own_camera']}" if shown["pose"] is None else shown["label"].replace(" | ", " |\n")
-            ax.set_title(f"{mark}{label}\nW {shown['w']:.3g}, A {shown.get('ambiguity', float('nan')):.1g}",
+            mirror = f", R {shown['mirror']:.3g}" if "mirror" in shown else ""
+            ax.set_title(f"{mark}{label}\nW {shown['w']:.3g}, A {shown.get('ambiguity', float('nan')):.1g}{mirror}",
                          fontsize=5)
         row[0].text(-0.1, 0.5, run["env"], transform=row[0].transAxes, rotation=90, ha="right", va="center",
                     fontsize=7)
@@ -524,6 +583,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--pairs", type=int, default=PAIRS,
                         help="score every pair of the best N single views as two views side by side "
                              f"(default: {PAIRS}; 0: single views only)")
+    parser.add_argument("--criterion", choices=CRITERIA, default="w",
+                        help="rank framed views by W, the least visible direction (default), or by R, the least "
+                             "mirror distance (mirrors)")
     parser.add_argument("--rows-shown", type=int, default=20, help="candidates listed in results.md")
     parser.add_argument("--name", default="searched", help="name of the camera written ('' writes none)")
     parser.add_argument("--replace", action="store_true",

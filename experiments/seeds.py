@@ -48,12 +48,12 @@ from data_gen.registry import env_settings, file_name
 from eval.common import error_text
 from eval.protocol import SPLITS, Split, checked_seeds, split
 from eval.tables import markdown_table
+from eval.variants import VARIANTS_FILE, variant_block
 from models import best_checkpoint
 from models.decoder_refit import RECORD_KEY
 from nvae.errors import exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
-VARIANTS_FILE = ROOT / "configs" / "study" / "variants.yaml"  # the variants of the study and of this runner
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
 CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/prediction_gain")
 FIGURES = [  # (file under the run's eval/, name after the run's prefix in DIR/figures), as the study links them
@@ -70,11 +70,7 @@ def seeds_variants(env: str, path: Path = VARIANTS_FILE) -> dict[str, list[str]]
     Raises:
         ValueError: a variant whose arguments are not a list of strings.
     """
-    named = (yaml.safe_load(path.read_text()).get("seeds") or {}).get(env) or {}
-    for name, arguments in named.items():
-        if not (isinstance(arguments, list) and all(isinstance(a, str) for a in arguments)):
-            raise ValueError(f"{path}: seeds: {env}: {name!r} is {arguments!r}, not a list of strings")
-    return named
+    return variant_block("seeds", env, path=path)
 
 
 def scalar_curve(run_dir: Path, tag: str) -> list[tuple[int, float]]:

@@ -17,6 +17,9 @@ from models.resume import LAST_FILE  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
+if "PYTEST_XDIST_WORKER_COUNT" in os.environ:  # one process per core (pyproject's -n auto): a thread each, not all
+    torch.set_num_threads(max(1, (os.cpu_count() or 1) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"])))
+
 # ----- train.py -----------------------------------------------------------------------------
 
 # The default `train.py` configuration, shrunk: 16 × 16 images, an 8-episode dataset, 4 steps.

@@ -132,6 +132,16 @@ def test_the_switching_controller_moves_on_below_its_threshold():
     assert policy.k == 0 and policy.switches == []
 
 
+def test_the_switching_controller_with_a_hold_waits_for_consecutive_steps_below_its_threshold():
+    """``hold`` = 2: a step below the threshold that the next leaves again does not count; the
+    third step in a row below it moves on."""
+    policy = SwitchingLatentP(goals_cli.PIDController(kp=2.0), torch.ones(2), torch.tensor([[1.0, 0.0], [0.0, 0.0]]),
+                              threshold=0.1, hold=2)
+    for x in (0.0, 0.95, 0.8, 0.95, 0.97, 0.99):
+        policy(None, torch.tensor([x, 0.0]))
+    assert policy.switches == [5]
+
+
 def test_the_switching_controller_moves_on_from_a_goal_its_error_stopped_approaching():
     """A goal the law cannot reach (the robot stuck 0.5 widths short of it): after ``patience``
     steps without a new least error the next goal is taken; without patience it waits for ever."""

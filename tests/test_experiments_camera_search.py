@@ -35,6 +35,27 @@ FAR_ALONG_Y = CameraPose(90.0, 0.0, 1.5, (0.0, 0.0, 0.0))  # level and far: y, a
 FAR_ALONG_X = CameraPose(0.0, 0.0, 1.5, (0.0, 0.0, 0.0))  # the same for x
 
 
+def test_the_mirror_criterion_ranks_views_by_how_unlike_a_state_and_its_mirror_image_look():
+    """Seen level from afar along y, the ball at +y and at −y lie on one line of sight and differ
+    only by perspective: the mirror along y looks more alike than the one along x, and R is small;
+    from the top a mirror is another place in the image. The views are ranked by R."""
+    env = make_env("pointmass", image_size=16)
+    try:
+        rng = np.random.default_rng(0)
+        states = np.stack([env.sample_state(rng) for _ in range(60)])
+        candidates = [{"label": "edge-on", "pose": FAR_ALONG_Y}, {"label": "top", "pose": TOP}]
+        found = camera_search.search(env, candidates, states, rng, max_ambiguity=1.0, min_framed=0.0, shown=2,
+                                     criterion="mirrors")
+    finally:
+        env.close()
+    rows = {row["label"]: row for row in found["rows"]}
+    assert [row["mirror"] for row in found["rows"]] == sorted((row["mirror"] for row in found["rows"]), reverse=True)
+    edge_on = {axis["axis"]: axis["distance"] for axis in rows["edge-on"]["mirror_axes"]}
+    assert rows["edge-on"]["mirror"] == edge_on["y"] < 0.6 * edge_on["x"]
+    assert rows["top"]["mirror"] > 4 * rows["edge-on"]["mirror"]
+    assert found["rows"][found["chosen"]]["label"] == "top"
+
+
 def test_two_views_side_by_side_show_each_axis_about_as_well_as_their_better_view():
     env = make_env("pointmass", image_size=16)
     try:
@@ -77,8 +98,20 @@ def test_the_cli_writes_the_report_the_figure_and_the_chosen_camera(tmp_path):
     assert run["rows"][run["chosen"]]["label"] == "closer" and run["candidates"] == 2
     assert load_cameras("pointmass", cameras) == {"searched": closer}
     report = (out / "results.md").read_text()
-    assert "**Chosen: closer**" in report and "| own camera |" in report
+    assert "**Chosen: closer**" in report and "| own camera |" in report and "mirror" not in report
     assert 0 < (out / "views.png").stat().st_size < 300_000 and (out / "results.json").is_file()
+
+
+def test_the_cli_with_the_mirror_criterion_reports_each_axis_s_mirror_distance(tmp_path):
+    save_camera("pointmass", "far_along_y", FAR_ALONG_Y, directory=tmp_path / "candidates")
+    out = tmp_path / "out"
+    summary = camera_search.main(["--env", "pointmass", "--states", "40", "--image-size", "16", "--candidates",
+                                  str(tmp_path / "candidates" / "pointmass.yaml"), "--min-framed", "0",
+                                  "--criterion", "mirrors", "--name", "", "--out", str(out)])
+    run = summary["runs"][0]
+    assert run["rows"][run["chosen"]]["label"] == camera_search.OWN and run["written"] is None  # the top camera
+    report = (out / "results.md").read_text()
+    assert "least mirror distance R" in report and "Each axis's mirror distance" in report
 
 
 def test_an_unknown_environment_is_a_usage_error(tmp_path):

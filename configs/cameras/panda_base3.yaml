@@ -14,3 +14,10 @@ chosen:
   lookat: [0.02, -0.0, 0.436]
   note: 'python -m experiments.camera_search, 2026-12-23: W 68.16 (own camera side: 44.46), ambiguity
     3.7e-05 (4.6e-05)'
+mirrors_apart:
+  azimuth: 135.0
+  elevation: -30.0
+  distance: 2.107
+  lookat: [0.036, -0.006, 0.437]
+  note: 'python -m experiments.camera_search, 2026-12-24: W 52.72 (own camera side: 44.46), ambiguity
+    0 (4.6e-05), least mirror distance 242 (67.6)'

@@ -1,8 +1,9 @@
-# The variants of experiments.study (and, in the last block, of experiments.seeds): named blocks of
-# `train.py fit` arguments, each applied after configs/envs/ENV.yaml and before the command's
-# TRAIN_ARGS. In a block, a variant is a list of arguments, or the name of the claim variant of the
-# environment whose runs it shares (then it is not run twice). Values that YAML would read as
-# numbers or booleans are quoted: arguments are strings.
+# The variants of experiments.study (and, in the last two blocks, of experiments.seeds and of
+# benchmarks.step_variants; eval/variants.py reads them): named blocks of `train.py fit` arguments,
+# each applied after configs/envs/ENV.yaml and before the command's TRAIN_ARGS. In a block, a
+# variant is a list of arguments, or the name of the claim variant of the environment whose runs
+# it shares (then it is not run twice). Values that YAML would read as numbers or booleans are
+# quoted: arguments are strings.
 
 # The claim variants of each environment, in the study's order: extra arguments where a claim
 # compares settings. Every environment of the study is a key here.
@@ -65,6 +66,9 @@ named:
     uniform_actions: [--data.actions, uniform]
     searched_camera: [--data.camera, searched]
     chosen_camera: [--data.camera, chosen]
+    # against uniform_actions, its camera: the search's mirror criterion, since every side view puts the base's turn
+    # along the optical axis (results/camera_search_mirrors)
+    uniform_actions_mirrors_apart: [--data.actions, uniform, --data.camera, mirrors_apart]
   # The same on fetch, and fetch with its gripper held closed (data_gen.fetch.FetchReachEnv: the opening is the
   # axis no camera tried shows at 64 px), its reaching task alone, from the study's camera and from the chosen
   # pair of views (both causes removed at once: the pair was chosen on x, y, z, as the opening is unseeable).
@@ -104,3 +108,14 @@ seeds:
     linear-stem-refit: [--decoder_refit_steps, "10000", --decoder_refit_lr, "1e-2", --decoder_refit_stem_hidden, "0",
                         --decoder_refit_frames, "10000"]
     mlp-stem-10k-frames: [--decoder_refit_frames, "10000"]
+
+# The training steps of benchmarks.step_variants, each timed against the first (the fp32 default) in its bare
+# training loop, which applies --trainer.precision and --model.* arguments; experiments.pointmass_variants trains
+# the others on seeds. A torch thread count is a setting of the process and not a train.py argument: the benchmark
+# times it beside these (benchmarks.step_variants.THREADS).
+step:
+  fp32, encoder 16-32-64-128, decoder 64-32-32-16 (the default network): []
+  bf16-mixed: [--trainer.precision, bf16-mixed]
+  decoder 32-16-16-8: [--model.decoder_channels, "[32, 16, 16, 8]"]
+  encoder 8-16-32-64, decoder 32-16-16-8: [--model.encoder_channels, "[8, 16, 32, 64]",
+                                           --model.decoder_channels, "[32, 16, 16, 8]"]

@@ -4,13 +4,8 @@ that fills the tables row by row, and where a run's study evaluations and figure
 
 from pathlib import Path
 
-import yaml
-
-from experiments.seeds import ROOT
+from eval.variants import VARIANTS_FILE, Variant, checked_block, read_variants_file
 from nvae.errors import UserError
-
-Variant = list[str] | str  # `train.py fit` arguments, or the claim variant whose runs a named variant shares
-VARIANTS_FILE = ROOT / "configs" / "study" / "variants.yaml"
 
 
 def read_variants(path: Path) -> tuple[dict[str, dict[str, list[str]]], dict[str, dict[str, dict[str, Variant]]]]:
@@ -25,19 +20,10 @@ def read_variants(path: Path) -> tuple[dict[str, dict[str, list[str]]], dict[str
         ValueError: an argument that is not a string (an unquoted number or boolean), a claim
             variant that shares another's runs, or a comparison that names no block of ``named``.
     """
-    config = yaml.safe_load(path.read_text())
-
-    def checked(block: dict[str, Variant], where: str, shared: bool) -> dict[str, Variant]:
-        for name, arguments in block.items():
-            valid = (shared and isinstance(arguments, str)) or (
-                isinstance(arguments, list) and all(isinstance(a, str) for a in arguments))
-            if not valid:
-                raise ValueError(f"{path}: {where} {name!r} is {arguments!r}, not a list of strings"
-                                 + (" or a claim variant's name" if shared else ""))
-        return block
-
-    claims = {env: checked(block, f"claims: {env}:", shared=False) for env, block in config["claims"].items()}
-    named = {name: checked(block, f"named: {name}:", shared=True) for name, block in config["named"].items()}
+    config = read_variants_file(path)
+    claims = {env: checked_block(block, f"claims: {env}:", path) for env, block in config["claims"].items()}
+    named = {name: checked_block(block, f"named: {name}:", path, shared=True)
+             for name, block in config["named"].items()}
     unknown = [block for envs in config["comparisons"].values() for block in envs.values() if block not in named]
     if unknown:
         raise ValueError(f"{path}: comparisons name the unknown block {unknown[0]!r}; known: {', '.join(named)}")

@@ -441,7 +441,12 @@ COMPARISONS = (
         "single views and pairs of views side by side (`--data.camera chosen`); the poses are in "
         "`configs/cameras/ENV.yaml`, their scores in `results/camera_search/results.md`; and, on the Panda, a "
         "red ball on an arm beside its flange, large enough to show joint 7 (`results/flange_marker/results.md`), "
-        "and on fetch its gripper held closed, which leaves the reaching task on the axes a camera shows. "
+        "and on fetch its gripper held closed, which leaves the reaching task on the axes a camera shows; on "
+        "panda_base3, against its uniform-action row, the camera that the search's mirror criterion chooses "
+        "(`--criterion mirrors`: the largest least distance between the image of a state and that of its mirror "
+        "image along an axis; `--data.camera mirrors_apart`, `results/camera_search_mirrors/results.md`), since "
+        "the side views put the base's turn along the optical axis, where a turn and its mirror image differ by "
+        "perspective alone. "
         "The diagnosis behind them, measured before any training: `results/view_diagnosis/results.md`.",
         COMPARISON_VARIANTS["remedies"],
         {"random_walk": "the study's camera, random-walk actions (the claim's run)",
@@ -450,7 +455,8 @@ COMPARISONS = (
          "chosen_camera": "the chosen camera (least visible direction), random-walk actions",
          "flange_marker": "a red ball beside the flange (it changes the robot's look), the study's camera",
          "reach_only": "the gripper held closed: x, y, z only, the study's camera",
-         "reach_only_chosen_camera": "the gripper held closed: x, y, z only, the chosen pair of views"},
+         "reach_only_chosen_camera": "the gripper held closed: x, y, z only, the chosen pair of views",
+         "uniform_actions_mirrors_apart": "the camera of the mirror criterion, uniform random actions"},
         COMPARED),
 )
 if [c.variants for c in COMPARISONS] != list(COMPARISON_VARIANTS.values()):
