@@ -1,6 +1,6 @@
 """Goal identification from one demonstration, then the identified goals executed from pixels.
 
-    python -m demos.goals CKPT --demos DIR --out OUT [--goals K] [--threshold 0.025] [--hold 0]
+    python -m demos.goals CKPT --demos DIR --out OUT [--goals K] [--threshold 0.025] [--hold 3]
         [--patience 0] [--near-goal 0.05] [--kp 8]
         [--horizon-per-goal 30] [--tolerance 0.05] [--seed 0] [--limit N] [--no-oracle]
 
@@ -43,6 +43,7 @@ from controllers.oracle import make_oracle
 from data_gen.mujoco_env import MujocoEnv
 from demos.cli import open_demonstrations, require_kind
 from demos.experts import ViaPointExpert
+from demos.record import VIA_POINT_HOLD
 from demos.segmentation import SwitchingFit, fit_switching_p
 from eval.common import (
     base_parser,
@@ -59,8 +60,8 @@ from nvae.encoding import encode_frames, torch_threads
 from nvae.errors import UserError, exit_on_user_error
 
 THRESHOLD = 0.025  # latent error, in latent widths, at which execution moves to the next goal
-HOLD = 0  # further steps the error stays below THRESHOLD before execution moves on (0: the first step below)
-PATIENCE = None  # steps without a new least latent error after which execution moves on; None: never
+HOLD = VIA_POINT_HOLD  # further steps below THRESHOLD before execution moves on: the demonstrator's rule
+PATIENCE = 5  # steps without a new least latent error after which execution moves on (None: never)
 NEAR_GOAL = 0.05  # ε of the goals' re-estimate near the law's fixed point (demos.segmentation), action units
 HORIZON_PER_GOAL = 30
 TOLERANCE = 0.05  # visiting radius, fraction of the state box's largest side
@@ -79,7 +80,8 @@ class SwitchingLatentP:
 
     The second rule is for a goal that the P law cannot bring within the threshold: an identified
     goal a little outside the latents that the robot's states reach (near a joint limit, say), where
-    the law settles at the nearest reachable latent and waits there for ever. Converging at Kp = 8
+    the law settles at the nearest reachable latent and waits there for ever; and, with the hold,
+    for an error that settles at the threshold itself, in and out of it from frame to frame. Converging at Kp = 8
     per width, the law closes most of any error within a few steps, so an error that stopped
     falling for ``patience`` steps has settled.
 

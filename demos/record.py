@@ -69,11 +69,13 @@ MIN_SEPARATION = {"goals": 0.2, "arc": 0.4}  # default, fraction of the state bo
 SIDECAR = "demonstrations.json"
 GOALS_ORACLE_SPACE = "joint"  # via-points: P on the true state error on every robot (module doc)
 ACTIONS = "demonstration"  # meta.json's action scheme
+VIA_POINT_HOLD = 3  # further frames the via-point expert stays within its radius before switching
 
 
-def expert_settings(kind: str, *, kp: float = 8.0, tolerance: float = 0.02, hold: int = 3, max_steps: int = 25,
-                    min_separation: float | None = None, amplitude: float = 0.5, period: float = 60.0,
-                    axes: tuple[int, int] = (0, 1), bulge: float = 0.3, move_steps: int = 40) -> dict:
+def expert_settings(kind: str, *, kp: float = 8.0, tolerance: float = 0.02, hold: int = VIA_POINT_HOLD,
+                    max_steps: int = 25, min_separation: float | None = None, amplitude: float = 0.5,
+                    period: float = 60.0, axes: tuple[int, int] = (0, 1), bulge: float = 0.3,
+                    move_steps: int = 40) -> dict:
     """The expert's settings as recorded in the sidecar (fractions are of the state box's largest
     side for distances, of half its sides for ``amplitude``, of the start-goal distance for
     ``bulge``); only those of ``kind``. ``min_separation`` defaults to the kind's
@@ -327,7 +329,8 @@ def main(argv: list[str] | None = None) -> Path:
     add("--kp", type=float, default=8.0, help="the oracle's P gain per state-box width (default: 8)")
     add("--tolerance", type=float, default=0.02,
         help="switching radius, fraction of the box's largest side (default: 0.02)")
-    add("--hold", type=int, default=3, help="frames within the radius before switching (default: 3)")
+    add("--hold", type=int, default=VIA_POINT_HOLD,
+        help=f"further frames within the radius before switching (default: {VIA_POINT_HOLD})")
     add("--max-steps", type=int, default=25, help="actions towards one goal before switching regardless (default: 25)")
     add("--min-separation", type=float, default=None,
         help="least distance between consecutive goals (an arc's start and goal), fraction of the box's largest side "
