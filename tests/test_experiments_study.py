@@ -63,6 +63,12 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
     assert json.loads((tmp_path / "results.json").read_text())["runs"].keys() == summary["runs"].keys()
 
 
+def test_only_the_first_seed_of_each_split_keeps_every_figure():
+    from experiments.study.plan import keeps_every_figure
+
+    assert [keeps_every_figure(seed) for seed in (0, 1, 2, 10, 11, 12)] == [True, False, False, True, False, False]
+
+
 def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_path, monkeypatch):
     """The VAE baseline trains and is P- and PI-controlled on the axes matched to the actions (PI
     on validation episodes recorded again, the dataset being gone, with the same matching), and

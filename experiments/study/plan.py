@@ -4,6 +4,7 @@ that fills the tables row by row, and where a run's study evaluations and figure
 
 from pathlib import Path
 
+from eval.protocol import SPLITS, split
 from eval.variants import VARIANTS_FILE, Variant, checked_block, read_variants_file
 from nvae.errors import UserError
 
@@ -45,6 +46,14 @@ OBSERVED_SEED = 0  # the seed whose checkpoint eval.observability evaluates, whe
 PI_EVAL = "control_pi"  # the PI evaluation's folder under the run's eval/
 P_ACTIONS_EVAL = "control_p_actions"  # that of P on the axes matched to the actions (evaluate_p_on_action_axes)
 PI_FIGURES = [(f"{PI_EVAL}/trajectories.png", "pi_trajectories.png")]
+
+
+def keeps_every_figure(seed: int) -> bool:
+    """Whether a run of ``seed`` keeps every figure in ``OUT/figures`` (its reconstructions and its
+    P and PI trajectories beside its latent map): the first seed of each split of the held-out
+    protocol does, and shows what the other seeds' numbers mean; the others keep their latent map
+    (results/README.md: what is committed)."""
+    return seed in {split(name).seeds[0] for name in SPLITS}
 OBSERVABILITY_FIGURE = ("observability/observability.png", "observability.png")
 
 

@@ -18,8 +18,16 @@ from data_gen.registry import env_class
 from eval.common import load_model_and_env, validation_episodes
 from eval.control import run_control
 from eval.observability import run_observability
-from experiments.seeds import copy_figures, figure_prefix, final_errors, run_seed
-from experiments.study.plan import BASE_AXIS, BASE_BIN_COUNT, OBSERVABILITY_FIGURE, P_ACTIONS_EVAL, PI_EVAL, PI_FIGURES
+from experiments.seeds import FIGURES, MAP_FIGURE, copy_figures, figure_prefix, final_errors, run_seed
+from experiments.study.plan import (
+    BASE_AXIS,
+    BASE_BIN_COUNT,
+    OBSERVABILITY_FIGURE,
+    P_ACTIONS_EVAL,
+    PI_EVAL,
+    PI_FIGURES,
+    keeps_every_figure,
+)
 from models import best_checkpoint
 from nvae.metrics import binned_scores, correlation_matrix, off_diagonal_share
 
@@ -168,13 +176,15 @@ def add_base_angle_fold(run: dict, out: Path) -> dict:
 
 def run_study_seed(env: str, variant: str, seed: int, out: Path, train_args: list[str], control_seed: int = 0) -> dict:
     """Train and evaluate one (env, variant, seed) as :mod:`experiments.study` says, its control on the
-    start/goal pairs of ``control_seed``; returns its results."""
-    name = f"{env}-{variant}"
-    result = run_seed(env, seed, out, name, train_args, control_seed)
+    start/goal pairs of ``control_seed``, its figures copied to ``OUT/figures`` as
+    :func:`~experiments.study.plan.keeps_every_figure` says; returns its results."""
+    name, every = f"{env}-{variant}", keeps_every_figure(seed)
+    result = run_seed(env, seed, out, name, train_args, control_seed, figures=FIGURES if every else MAP_FIGURE)
     run_dir = out / result["run_dir"]
     start = time.perf_counter()
     pi, oracle = evaluate_pi(run_dir, env)
-    result["figures"].update(copy_figures(run_dir / "eval", PI_FIGURES, out, figure_prefix(name, seed)))
+    if every:
+        result["figures"].update(copy_figures(run_dir / "eval", PI_FIGURES, out, figure_prefix(name, seed)))
     extra = ({"base_bins": base_angle_bins(run_dir, env), "base_fold": base_angle_fold(run_dir, env)}
              if env in BASE_AXIS else {})
     return {**result, "env": env, "variant": variant, "state_unit": env_class(env).state_unit,
