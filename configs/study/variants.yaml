@@ -69,6 +69,9 @@ named:
     # against uniform_actions, its camera: the search's mirror criterion, since every side view puts the base's turn
     # along the optical axis (results/camera_search_mirrors)
     uniform_actions_mirrors_apart: [--data.actions, uniform, --data.camera, mirrors_apart]
+    # against it, twice the steps (A, B, C still held for the whole run), since its base's |r| still rose at the end
+    uniform_actions_mirrors_apart_2000_steps: [--data.actions, uniform, --data.camera, mirrors_apart,
+                                               --trainer.max_steps, "2000", --model.transition_warmup_steps, "2000"]
   # The same on fetch, and fetch with its gripper held closed (data_gen.fetch.FetchReachEnv: the opening is the
   # axis no camera tried shows at 64 px), its reaching task alone, from the study's camera and from the chosen
   # pair of views (both causes removed at once: the pair was chosen on x, y, z, as the opening is unseeable).
