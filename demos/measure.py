@@ -114,7 +114,8 @@ def main(argv: list[str] | None = None) -> dict:
     training = run_record(args.run)
     name = run_name(training)
     expert = expert_settings("goals")
-    if measured(results, name, training, {"expert": expert, "hold": HOLD, "patience": PATIENCE, "near_goal": NEAR_GOAL}):
+    settings = {"expert": expert, "hold": HOLD, "patience": PATIENCE, "near_goal": NEAR_GOAL}
+    if measured(results, name, training, settings):
         print(f"{name}: done, skipped")
         return results
     started = time.perf_counter()

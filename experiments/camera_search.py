@@ -56,8 +56,9 @@ its least mirror distance: per seen axis a, the median over ``REFLECTION_STATES`
 between a state and its reflection about the centre of a's range
 (``experiments.view_diagnosis.reflections``, states at least a quarter of the range from it), in
 absolute terms as W (a ratio to the view's D_ref would favour views that hardly show a small
-move); R is the least over the axes. Among the views with F ≥ ``--min-framed`` and A ≤ ``--max-ambiguity``, the one with the
-largest R is chosen, A checked in decreasing order of R; W is reported beside it.
+move); R is the least over the axes. Among the views with F ≥ ``--min-framed`` and
+A ≤ ``--max-ambiguity``, the one with the largest R is chosen, A checked in decreasing order of
+R; W is reported beside it.
 
 **Axes no view shows.** An axis whose relative V stays below ``UNSEEABLE`` (a tenth of the
 view's most visible axis) in every framed candidate is not seen at this image size by any
@@ -289,9 +290,9 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
            criterion: str = "w") -> dict:
     """Score ``candidates`` (``{"label", "pose", ...}``; a pose of None is ``env``'s own camera)
     by the ``criterion`` of the module docstring (W, or ``"mirrors"``: R) at ``states`` ``(M, S)``,
-    the ambiguity's random moves drawn by copies of ``rng``; with ``pairs``, also
-    every pair of the best ``pairs`` framed single views, as two views side by side; ``env`` is
-    left at its own camera.
+    the ambiguity's random moves drawn by copies of ``rng``; with ``pairs``, also every pair of the
+    best ``pairs`` framed single views, as two views side by side; ``env`` is left at its own
+    camera.
 
     Returns:
         ``{"rows": [...], "chosen": index, "chosen_passes": bool, "checked": k, "unseeable": {...}}``:
