@@ -28,8 +28,8 @@ MEASURED = re.compile(  # what a measurement looks like in prose
 SETTINGS = {  # phrases of the checked files whose numbers are settings or versions, not results
     "Python ≥ 3.10": "the Python version the project requires",
     "torch==2.13.0": "the pinned torch version",
-    "about 3 minutes on 2 CPU cores": "a planning time in the Quick start block, which stays verbatim "
-                                      "(.ci/run runs its command 2); not a result of the study",
+    "3-5 minutes on 2 CPU cores": "a planning time in the Quick start block (3 with bf16, 5 in fp32: "
+                                  "docs/performance.md), which stays verbatim (.ci/run runs its command 2)",
     "about 5 minutes on 2 CPU cores": "the same, for the test command",
     "0.6 m square": "the point mass's workspace (data_gen/pointmass.py)",
     "Δt = 0.5 s": "the point mass's step (configs/envs/pointmass.yaml)",
