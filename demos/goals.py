@@ -1,7 +1,7 @@
 """Goal identification from one demonstration, then the identified goals executed from pixels.
 
     python -m demos.goals CKPT --demos DIR --out OUT [--goals K] [--threshold 0.025] [--hold 3]
-        [--patience 0] [--near-goal 0.05] [--kp 8]
+        [--patience 5] [--near-goal 0.05] [--kp 8]
         [--horizon-per-goal 30] [--tolerance 0.05] [--seed 0] [--limit N] [--no-oracle]
 
 For every demonstration of DIR (a dataset of ``demos.record``): its frames are encoded,
@@ -75,15 +75,16 @@ class SwitchingLatentP:
     for goal k for ``patience`` steps (the last goal is held); ``switches`` records the steps at
     which it moved on.
 
-    The hold is the demonstrator's rule (``demos.experts.ViaPointExpert``): the first step within
-    the radius can be one the law is still moving fast through, on its way to a state outside it.
+    The hold is the demonstrator's rule (``demos.experts.ViaPointExpert``): on the first step within
+    the radius in latent widths the robot can still be outside it in its own state (where the latent
+    compresses the joints), and holding lets the law close the rest.
 
     The second rule is for a goal that the P law cannot bring within the threshold: an identified
     goal a little outside the latents that the robot's states reach (near a joint limit, say), where
     the law settles at the nearest reachable latent and waits there for ever; and, with the hold,
-    for an error that settles at the threshold itself, in and out of it from frame to frame. Converging at Kp = 8
-    per width, the law closes most of any error within a few steps, so an error that stopped
-    falling for ``patience`` steps has settled.
+    for an error that settles at the threshold itself, in and out of it from frame to frame.
+    Converging at Kp = 8 per width, the law closes most of any error within a few steps, so an
+    error that stopped falling for ``patience`` steps has settled.
 
     Arguments:
         pid: the law on the error (P: ``PIDController(kp, dt=...)``); reset at every switch.
@@ -186,10 +187,9 @@ def execute(model: nn.Module, env: MujocoEnv, goals: np.ndarray, width: Tensor, 
 
 def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: Tensor, *, goals: int | None = None,
               threshold: float = THRESHOLD, hold: int = HOLD, patience: int | None = PATIENCE,
-              near_goal: float | None = NEAR_GOAL,
-              kp: float = PAPER_GAINS["kp"],
-              horizon_per_goal: int = HORIZON_PER_GOAL,
-              tolerance: float = TOLERANCE, seed: int = 0, limit: int | None = None, oracle: bool = True) -> dict:
+              near_goal: float | None = NEAR_GOAL, kp: float = PAPER_GAINS["kp"],
+              horizon_per_goal: int = HORIZON_PER_GOAL, tolerance: float = TOLERANCE, seed: int = 0,
+              limit: int | None = None, oracle: bool = True) -> dict:
     """Identify the goals of every demonstration, execute them from new starts, score both
     (module doc). Writes nothing.
 
@@ -308,7 +308,7 @@ def main(argv: list[str] | None = None) -> dict:
         help=f"further steps below the threshold before execution moves on; 0: the first step below "
              f"(default: {HOLD})")
     add("--patience", type=non_negative_int, default=PATIENCE or 0,
-        help=f"steps without a new least latent error after which execution moves on; 0: the threshold alone "
+        help=f"steps without a new least latent error after which execution moves on; 0: never "
              f"(default: {PATIENCE or 0})")
     add("--near-goal", type=non_negative_float, default=NEAR_GOAL or 0.0,
         help="ε of the goals' re-estimate near the law's fixed point, in action units; 0: off (default: "
