@@ -106,7 +106,7 @@ from matplotlib.figure import Figure
 from benchmarks.machine import machine, write_results
 from eval.common import save_figure
 from eval.tables import markdown_table
-from experiments.pixel_visibility import axis_visibility, direction_visibility
+from experiments.pixel_visibility import UNSEEABLE, axis_visibility, direction_visibility
 from experiments.view_diagnosis import (
     REFERENCE_STATES,
     VISIBILITY_STATES,
@@ -127,7 +127,6 @@ LOOKATS = ("robot", "hand")
 TOP_DOWN_AZIMUTH = 90  # at elevation -90: image right +x, image up +y
 MAX_AMBIGUITY = 1e-4
 MIN_FRAMED = 0.99
-UNSEEABLE = 0.1  # an axis below this relative V in every candidate is not seen at this image size
 PAIRS = 8  # best single views whose pairs are scored as two views side by side
 SHOWN, MAX_CHECKS = 4, 12
 ROWS_KEPT = 40  # candidates kept in results.json, in the criterion's order (and the own camera)

@@ -9,7 +9,7 @@ Each marker is a red ball of radius r on an arm of length l beside the flange
 marker and with each one, at each image size, the visibility V of every joint and its share of
 the most visible joint's (:func:`experiments.pixel_visibility.axis_visibility`, ``--states``
 uniform states from the study's "side" camera). The camera search leaves out an axis below
-``experiments.camera_search.UNSEEABLE`` of its view's most visible axis: the table says whether
+``experiments.pixel_visibility.UNSEEABLE`` of its view's most visible axis: the table says whether
 joint 7 clears it. Writes ``OUT/results.json`` and ``OUT/results.md`` with the machine and the
 time taken.
 """
@@ -24,8 +24,7 @@ import numpy as np
 from benchmarks.machine import machine, write_results
 from data_gen.panda import PandaEnv, PandaMarkerEnv
 from eval.tables import markdown_table
-from experiments.camera_search import UNSEEABLE
-from experiments.pixel_visibility import axis_visibility
+from experiments.pixel_visibility import UNSEEABLE, axis_visibility
 
 ROOT = Path(__file__).resolve().parents[1]
 MARKERS = ("0.04,0.12", "0.06,0.2", "0.08,0.25", "0.1,0.3")

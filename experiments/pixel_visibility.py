@@ -17,7 +17,8 @@ the likelihood), and the number of pixels whose colour changes. Each axis report
 both over the states and its visibility relative to the environment's most visible axis.
 :func:`direction_visibility` gives the same for the least visible combination of small moves of
 several axes (where two axes move the image alike, it falls while each V stays high); the camera
-search (``experiments.camera_search``) scores views by it.
+search (``experiments.camera_search``) scores views by it. :func:`small_move_visibility` gives
+each axis's share of a small move and its weight in that least visible direction.
 Writes ``OUT/results.json``, ``OUT/results.md`` (with the machine and the time taken) and
 ``OUT/visibility.png`` (the relative visibilities, log scale).
 """
@@ -39,7 +40,8 @@ from eval.tables import markdown_table
 
 ROOT = Path(__file__).resolve().parents[1]
 QUARTERS = (0.25, 0.75)  # the two values of the moved axis, as fractions of its range
-STEP = 0.1  # the small move of direction_visibility, as a fraction of each axis's range
+STEP = 0.1  # the small move of move_gram, as a fraction of each axis's range
+UNSEEABLE = 0.1  # relative V below which a view does not show an axis at its image size
 
 
 def axis_visibility(env: MujocoEnv, states: np.ndarray, progress: str | None = None) -> list[dict]:
@@ -63,24 +65,15 @@ def axis_visibility(env: MujocoEnv, states: np.ndarray, progress: str | None = N
     return axes
 
 
-def direction_visibility(env: MujocoEnv, states: np.ndarray, axes: list[int], step: float = STEP) -> float:
-    """How well the image tells every direction of a small move of the state ``axes`` apart: the
-    median over ``states`` ``(N, S)`` of the least eigenvalue of the Gram matrix of the image
-    changes of the axes,
+def move_gram(env: MujocoEnv, states: np.ndarray, axes: list[int], step: float = STEP) -> np.ndarray:
+    """The Gram matrix of the image changes of small moves of the state ``axes`` at each of
+    ``states`` ``(N, S)``,
 
-        W(s) = λ_min(Dᵀ D),   D_{:,a} = (I(s + h e_a) − I(s − h e_a)) / 255,   h = ``step`` / 2 × range_a,
+        G(s) = Dᵀ D,   D_{:,a} = (I(s + h e_a) − I(s − h e_a)) / 255,   h = ``step`` / 2 × range_a,
 
     (the central difference of each axis over ``step`` of its range, the other axes kept, the
-    moved one kept in its box). W is the squared pixel change of the least visible unit
-    combination of the axes' moves: V measures each axis alone, W also falls where two axes move
-    the image the same way (a move along the camera's view in one axis and across it in another
-    can look alike), which a single V never shows.
-
-    Returns:
-        The median of W(s); 0 for no axes.
-    """
-    if not axes:
-        return 0.0
+    moved one kept in its box), float64 ``(N, A, A)``: G_aa is the squared pixel change of a small
+    move of axis a alone, G_ab / √(G_aa G_bb) the cosine between the image changes of a and b."""
     low, high = env.state_low, env.state_high
     half = step / 2 * (high - low)
     changes = []
@@ -92,8 +85,46 @@ def direction_visibility(env: MujocoEnv, states: np.ndarray, axes: list[int], st
             ends.append(render_states(env, moved).astype(np.float64) / 255)
         changes.append((ends[0] - ends[1]).reshape(len(states), -1))
     d = np.stack(changes, axis=-1)  # (N, pixels·3, A)
-    gram = np.einsum("npa,npb->nab", d, d)
-    return float(np.median(np.linalg.eigvalsh(gram)[:, 0]))
+    return np.einsum("npa,npb->nab", d, d)
+
+
+def direction_visibility(env: MujocoEnv, states: np.ndarray, axes: list[int], step: float = STEP) -> float:
+    """How well the image tells every direction of a small move of the state ``axes`` apart: the
+    median over ``states`` of the least eigenvalue of :func:`move_gram`,
+
+        W(s) = λ_min(G(s)).
+
+    W is the squared pixel change of the least visible unit combination of the axes' moves: V
+    measures each axis alone, W also falls where two axes move the image the same way (a move
+    along the camera's view in one axis and across it in another can look alike), which a single
+    V never shows.
+
+    Returns:
+        The median of W(s); 0 for no axes.
+    """
+    if not axes:
+        return 0.0
+    return float(np.median(np.linalg.eigvalsh(move_gram(env, states, axes, step))[:, 0]))
+
+
+def small_move_visibility(env: MujocoEnv, states: np.ndarray, seen: list[int] | None = None,
+                          step: float = STEP) -> list[dict]:
+    """Per state axis a, from :func:`move_gram` of every axis at ``states``: the median over the
+    states of G_aa, the squared pixel change of a move of ``step`` of a's range alone (a local V:
+    V_a moves the axis by half its range, where a move along the optical axis also changes the
+    robot's apparent size), relative to the largest of these medians; and, for the axes ``seen``
+    (default: all), a's weight in their least visible direction, the median |v_a| of the unit
+    eigenvector v of λ_min of G(s) restricted to them: the axis that a small W comes from (None
+    for an axis not in ``seen``)."""
+    names = list(env.state_names)
+    seen = list(range(len(names))) if seen is None else list(seen)
+    gram = move_gram(env, states, list(range(len(names))), step)
+    local = np.median(np.einsum("naa->na", gram), axis=0)
+    weights = dict(zip(seen, np.median(np.abs(np.linalg.eigh(gram[:, seen][:, :, seen])[1][:, :, 0]), axis=0)))
+    most = local.max()
+    return [{"axis": name, "squared_error": float(v), "relative": float(v / most) if most > 0 else 0.0,
+             "least_direction_weight": float(weights[a]) if a in weights else None}
+            for a, (name, v) in enumerate(zip(names, local))]
 
 
 def measure(env_name: str, states: int, seed: int, image_size: int) -> dict:

@@ -1,7 +1,7 @@
 """Before training: can the camera tell the states apart? Coverage, visibility and ambiguity per axis.
 
     python -m experiments.view_diagnosis [--envs fetch panda_base3 ...] [--states 1500] [--seed 0]
-        [--image-size 64] [--episodes 200] [--explain fetch] [--out results/view_diagnosis]
+        [--image-size 64] [--episodes 200] [--explain fetch] [--camera NAME] [--out results/view_diagnosis]
 
 Three reasons that a model can lose a state axis, measured on each environment before any training:
 
@@ -10,7 +10,12 @@ Three reasons that a model can lose a state axis, measured on each environment b
   with the environment's action scheme (``data.actions`` of ``configs/envs/NAME.yaml``);
 * **visibility** (:func:`experiments.pixel_visibility.axis_visibility`): the squared pixel error
   V_a of moving axis a from a quarter to three quarters of its range, relative to the most
-  visible axis, at the first 20 of the states below;
+  visible axis, at the first 20 of the states below; and, at the same states, that of a small
+  move of a tenth of the range (:func:`experiments.pixel_visibility.small_move_visibility`),
+  relative to the most visible axis's, with each axis's weight in the least visible direction of
+  a small move: an axis moving along the optical axis can change many pixels over half its range
+  (the robot's apparent size) and few over a small move, where its change also resembles that of
+  other axes;
 * **ambiguity**: states far apart whose images are nearly the same. States are compared in box
   units, ŝ = (s − low) / (high − low), with the max-norm
 
@@ -81,8 +86,10 @@ from data_gen.registry import NAME_FORMS, UnknownEnvError, env_class, env_settin
 from data_gen.rendering import render_states
 from eval.common import save_figure
 from eval.tables import markdown_table
-from experiments.pixel_visibility import axis_visibility
+from experiments.pixel_visibility import STEP as SMALL_MOVE
+from experiments.pixel_visibility import UNSEEABLE, axis_visibility, small_move_visibility
 from experiments.state_coverage import EDGE, coverage, scaled_states
+from nvae.errors import UserError
 from nvae.metrics import correlation_matrix, match_axes
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -254,10 +261,10 @@ def end_effector_view(env: MujocoEnv, states: np.ndarray) -> dict | None:
     """The end effector's camera coordinates over ``states`` ``(N, S)`` (module docstring): per
     axis the pixels it crosses and the change of its apparent size (%) for a move of
     :data:`VIEW_MOVE` of the box, and the |r| with the matched camera coordinate; None where the
-    environment has no such site."""
+    environment has no such site or its camera is a pair of views (no single image position)."""
     model = env._model
     site = end_effector_site(env)
-    if site is None:
+    if site is None or env.camera_views:
         return None
     site_id = model.site(site).id
     data = mujoco.MjData(model)
@@ -300,12 +307,13 @@ def dataset_scheme(env_name: str) -> tuple[str, int]:
 
 
 def measure(env_name: str, states: int, seed: int, image_size: int, episodes: int,
-            explain: bool) -> tuple[dict, np.ndarray]:
-    """Everything of the module docstring for the environment ``env_name``; the run and the
-    images of its worst pairs and its most alike reflection ``(k, 2, H, W, 3)``."""
+            explain: bool, camera: str | None = None) -> tuple[dict, np.ndarray]:
+    """Everything of the module docstring for the environment ``env_name`` seen by ``camera``
+    (:func:`data_gen.registry.make_env`; None: its own); the run and the images of its worst pairs
+    and its most alike reflection ``(k, 2, H, W, 3)``."""
     scheme, steps = dataset_scheme(env_name)
     scaled, names = scaled_states(env_name, scheme, episodes, steps, seed)
-    env = make_env(env_name, image_size=image_size)
+    env = make_env(env_name, camera=camera, image_size=image_size)
     try:
         rng = np.random.default_rng(seed)
         sampled = np.stack([env.sample_state(rng) for _ in range(states)])
@@ -314,12 +322,16 @@ def measure(env_name: str, states: int, seed: int, image_size: int, episodes: in
         reference = reference_distance(env, sampled[:reference_count], images[:reference_count], rng)
         found = ambiguity(env, sampled, images, reference)
         visibility = axis_visibility(env, sampled[:VISIBILITY_STATES])
-        run = {"env": env_name, "image_size": image_size, "states": states, "reference": reference,
+        small_moves = small_move_visibility(env, sampled[:VISIBILITY_STATES],
+                                            [a for a, seen in enumerate(visibility) if seen["relative"] >= UNSEEABLE])
+        run = {"env": env_name, "camera": camera, "image_size": image_size, "states": states, "reference": reference,
                "actions": scheme, "episodes": episodes, "steps": steps, **found}
         mirrored, run["reflection"], mirror_images = reflections(env, sampled[:REFLECTED_STATES],
                                                                  images[:REFLECTED_STATES], reference)
-        for axis, seen, covered, mirror in zip(run["axes"], visibility, coverage(scaled, names), mirrored):
+        for axis, seen, small, covered, mirror in zip(run["axes"], visibility, small_moves, coverage(scaled, names),
+                                                      mirrored):
             axis.update(relative_visibility=seen["relative"], pixels_changed=seen["pixels_changed"],
+                        small_move_visibility=small["relative"], least_direction_weight=small["least_direction_weight"],
                         at_low=covered["at_low"], at_high=covered["at_high"], reflected_states=mirror["states"],
                         reflection_ratio=mirror["median_ratio"], reflection_below=mirror["below_reference"])
         if explain:
@@ -342,13 +354,20 @@ def _share(count: int, total: int) -> str:
     return f"{share:.1%}" if share >= 0.0005 or count == 0 else f"{count:,} of {total:,}"
 
 
+def _weight(axis: dict) -> str:
+    """An axis's weight in the least visible direction, "—" for an axis its view does not show."""
+    weight = axis["least_direction_weight"]
+    return "—" if weight is None else f"{weight:.2f}"
+
+
 def _pair(pair: dict) -> str:
     return f"D {pair['D']:.3g} ({pair['ratio']:.3g} × D_ref) at d {pair['d']:.2f} along {pair['axis']}"
 
 
 def env_lines(run: dict) -> list[str]:
     """One environment's section of the report: its ambiguity and its table of axes."""
-    lines = [f"### {run['env']}", "",
+    seen_by = f" seen by camera `{run['camera']}`" if run.get("camera") else ""
+    lines = [f"### {run['env']}{seen_by}", "",
              f"{run['states']} uniform states at {run['image_size']} × {run['image_size']}, {run['pairs']:,} pairs, "
              f"{run['far_pairs']:,} far (d ≥ {FAR}); D_ref = {run['reference']:.3g}. **Far pairs with D < D_ref: "
              f"{_share(run['below_reference'], run['far_pairs'])}.** Worst far pairs: "
@@ -360,10 +379,12 @@ def env_lines(run: dict) -> list[str]:
         mirror = ["—", "—"] if axis["reflection_ratio"] is None else [
             f"{axis['reflection_ratio']:.3g}", _share(axis["reflection_below"], axis["reflected_states"])]
         return [axis["axis"], f"{axis['relative_visibility']:.3f}", f"{axis['pixels_changed']:.0f}",
+                f"{axis['small_move_visibility']:.3f}", _weight(axis),
                 f"{axis['at_low']:.1%} / {axis['at_high']:.1%}", _share(axis["below_reference"], axis["far_pairs"]),
                 *alike, *mirror]
 
-    lines += markdown_table(["axis", "relative V", "pixels changed",
+    lines += markdown_table(["axis", "relative V", "pixels changed", "relative V of a small move",
+                             "weight in the least visible direction",
                              f"dataset frames at low / high face ({run['actions']})",
                              "pairs far along it with D < D_ref", "look-alike ratio: median", "min",
                              "reflected: median D / D_ref", "reflections below D_ref"], map(row, run["axes"]))
@@ -412,10 +433,12 @@ def explain_lines(run: dict) -> list[str]:
             alike = "—" if axis["look_alike_median"] is None else f"{axis['look_alike_median']:.3g}"
             return [seen["axis"], f"{seen['pixels_across']:.2f}", f"{seen['size_change']:.2f}%",
                     " / ".join(f"{seen['r'][c]:.2f}" for c in CAMERA_COORDINATES),
-                    f"{seen['matched'] or '—'} {seen['matched_r']:.2f}", f"{axis['relative_visibility']:.3f}", alike]
+                    f"{seen['matched'] or '—'} {seen['matched_r']:.2f}", f"{axis['relative_visibility']:.3f}",
+                    f"{axis['small_move_visibility']:.3f}", _weight(axis), alike]
 
         lines += markdown_table(["axis", "pixels across the image", "apparent size change", "\\|r\\| u / v / depth",
-                                 "matched", "relative V", "look-alike ratio"],
+                                 "matched", "relative V", "relative V of a small move",
+                                 "weight in the least visible direction", "look-alike ratio"],
                                 map(seen_row, view["axes"], run["axes"]))
         matched = ", ".join(f"{seen['axis']} {seen['matched_r']:.2f} ({seen['matched']})"
                             for seen in view["axes"] if seen["matched"])
@@ -431,7 +454,10 @@ def markdown(summary: dict) -> str:
              f"the two images; D_ref: the median D of a move of {STEP:.0%} of the box in a random direction "
              f"({REFERENCE_STATES} states). Look-alike ratio of an axis: per state, the smallest D / D_ref to a state "
              f"{FAR} of the axis's range away along it; median and minimum over the states. Relative V and pixels "
-             f"changed: `experiments.pixel_visibility` ({VISIBILITY_STATES} of the states). Frames at a face: "
+             f"changed: `experiments.pixel_visibility` ({VISIBILITY_STATES} of the states); of a small move: the same for a "
+             f"move of {SMALL_MOVE:.0%} of the axis's range, and the median |weight| of the axis in the least visible "
+             f"unit combination of such moves of the axes the view shows (relative V ≥ {UNSEEABLE}; "
+             "`experiments.pixel_visibility.small_move_visibility`). Frames at a face: "
              f"`experiments.state_coverage` (within {EDGE:.0%} of it; uniform coverage {EDGE:.0%}), the episodes "
              "recorded with the environment's own action scheme. Figure: `worst_pairs.png`.", ""]
     for run in summary["runs"]:
@@ -477,6 +503,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--explain", nargs="*", default=None, metavar="NAME",
                         help="environments of --envs to explain: servo at the faces, the dataset's pushes, the view "
                              "(default: fetch where it is in --envs)")
+    parser.add_argument("--camera", default=None, metavar="NAME",
+                        help="the camera of every environment: one of its MJCF model or of its camera file "
+                             "(configs/cameras/ENV.yaml; default: its own)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "view_diagnosis")
     args = parser.parse_args(argv)
     if args.states < 2 or args.episodes < 1:
@@ -489,10 +518,12 @@ def main(argv: list[str] | None = None) -> dict:
     try:
         for env in args.envs:
             env_class(env)  # every name checked before minutes of work
-    except UnknownEnvError as error:
+            if args.camera is not None:
+                make_env(env, camera=args.camera, image_size=args.image_size).close()
+    except (UnknownEnvError, UserError) as error:
         parser.error(str(error))
     started = time.perf_counter()
-    measured = [measure(env, args.states, args.seed, args.image_size, args.episodes, env in args.explain)
+    measured = [measure(env, args.states, args.seed, args.image_size, args.episodes, env in args.explain, args.camera)
                 for env in args.envs]
     runs = [run for run, _ in measured]
     command = "python -m experiments.view_diagnosis " + " ".join(sys.argv[1:] if argv is None else argv)

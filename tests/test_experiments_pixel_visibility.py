@@ -42,9 +42,9 @@ def test_an_unknown_environment_is_a_usage_error(tmp_path):
 def test_direction_visibility_falls_where_an_axis_moves_along_the_view():
     """The point mass seen from above moves the image differently for x and y; seen level along
     y, a small move in y hardly changes it, so the least visible direction is nearly invisible,
-    while x alone still shows."""
+    while x alone still shows; that direction is y's, and y's small move is the less visible."""
     from data_gen.cameras import CameraPose
-    from experiments.pixel_visibility import direction_visibility
+    from experiments.pixel_visibility import direction_visibility, small_move_visibility
 
     env = make_env("pointmass", image_size=16)
     try:
@@ -54,7 +54,10 @@ def test_direction_visibility_falls_where_an_axis_moves_along_the_view():
         env.set_camera(CameraPose(90.0, 0.0, 1.5, (0.0, 0.0, 0.0)))
         along_y = direction_visibility(env, states, [0, 1])
         x_alone = direction_visibility(env, states, [0])
+        x, y = small_move_visibility(env, states)
     finally:
         env.close()
     assert above > 5 * along_y and x_alone > 5 * along_y
+    assert (x["axis"], y["axis"]) == ("x", "y") and x["relative"] == 1.0 and y["relative"] < 0.2
+    assert y["least_direction_weight"] > 0.9 > 0.5 > x["least_direction_weight"]
     assert direction_visibility(env, states, []) == 0.0

@@ -31,37 +31,51 @@ def test_wall_times_are_marked_with_their_machine_only_where_runs_used_more_than
 
 
 def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
-    summary = seeds.main(["--env", "pointmass", "--seeds", "0", "--out", str(tmp_path), *TINY_TRAIN_ARGS])
-    run = summary["runs"]["default/seed0"]
+    """On a report seed (the study's runner trains development seeds through the same run_seed):
+    its control is evaluated on the pairs of the report split's control seed, its table says under
+    which protocol it was measured, and a report seed is refused outside the report split."""
+    from eval.protocol import split
+
+    report = split("report")
+    seed = report.seeds[0]
+    key = f"default/seed{seed}"
+    summary = seeds.main(["--env", "pointmass", "--split", "report", "--seeds", str(seed), "--out", str(tmp_path),
+                          *TINY_TRAIN_ARGS])
+    run = summary["runs"][key]
     assert run["optimizer_steps"] == 4 and run["frames_per_step"] == 4 * 5 and run["episodes"] == 2
     assert len(run["pearson"]) == 2 and run["curves"]["val/control_success"]
     assert run["env_settings"] == seeds.env_settings("pointmass") and run["env_settings"]["data"]["env"] == "pointmass"
     assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == sorted(
-        f"default-seed0_{name}" for _, name in seeds.MAP_FIGURE)
-    assert run["figures"]["latent_map/latent_map.png"] == "figures/default-seed0_latent_map.png"
+        f"default-seed{seed}_{name}" for _, name in seeds.MAP_FIGURE)
+    assert run["figures"]["latent_map/latent_map.png"] == f"figures/default-seed{seed}_latent_map.png"
     assert run["steady_state_error"] >= 0 and len(run["final_bias"]) == 2
-    assert not (tmp_path / "cache-default-0").exists()
+    assert not (tmp_path / f"cache-default-{seed}").exists()
     table = (tmp_path / "results.md").read_text()
     assert run["precision"] == default_precision()
-    assert run["control_seed"] == 0 and len(run["final_errors"]) == run["episodes"]
+    assert run["control_seed"] == report.control_seed and summary["protocol"]["split"] == "report"
+    assert len(run["final_errors"]) == run["episodes"]
     assert set(run["success_by_tolerance"]) == {"0.025", "0.05", "0.1"}
     refit = run["decoder_refit"]
     assert refit["kept"] in ("refit", "trained") and "val_reconstruction_gain_refit" in refit
-    assert "Report split" not in table
-    assert "| default | 0 |" in table and f"Measured on {run['machine']}, {run['precision']} precision, runs" in table
-    assert "[map](figures/default-seed0_latent_map.png) |" in table
+    assert f"pairs drawn from seed {report.control_seed}" in table
+    assert f"| default | {seed} |" in table and f"Measured on {run['machine']}, {run['precision']} precision, runs" in table
+    assert f"[map](figures/default-seed{seed}_latent_map.png) |" in table
 
     def no_training(*args):
         raise AssertionError("a finished run was run again")
 
     monkeypatch.setattr(seeds, "run_seed", no_training)
-    seeds.main(["--env", "pointmass", "--seeds", "0", "--out", str(tmp_path), *TINY_TRAIN_ARGS])
+    seeds.main(["--env", "pointmass", "--split", "report", "--seeds", str(seed), "--out", str(tmp_path),
+                *TINY_TRAIN_ARGS])
     with pytest.raises(SystemExit, match="another --variant"):
-        seeds.main(["--env", "pointmass", "--seeds", "0", "--out", str(tmp_path), "--trainer.max_steps", "2"])
+        seeds.main(["--env", "pointmass", "--split", "report", "--seeds", str(seed), "--out", str(tmp_path),
+                    "--trainer.max_steps", "2"])
+    with pytest.raises(SystemExit):
+        seeds.main(["--env", "pointmass", "--seeds", str(seed), "--out", str(tmp_path), *TINY_TRAIN_ARGS])
     (tmp_path / "results.md").unlink()
-    seeds.main(["--env", "pointmass", "--out", str(tmp_path), "--report"])
+    seeds.main(["--env", "pointmass", "--split", "report", "--out", str(tmp_path), "--report"])
     assert (tmp_path / "results.md").read_text() == table
-    assert json.loads((tmp_path / "results.json").read_text())["runs"].keys() == {"default/seed0"}
+    assert json.loads((tmp_path / "results.json").read_text())["runs"].keys() == {key}
 
 
 def test_a_named_variant_runs_its_arguments_of_the_variants_file_before_the_command_lines(tmp_path, monkeypatch):
@@ -106,18 +120,3 @@ def test_a_run_made_with_other_environment_settings_is_not_finished(tmp_path):
     assert seeds.finished_run(runs, "changed/seed0", [], path, settings=now) is None
     assert seeds.finished_run(runs, "old/seed0", [], path, settings=now) is runs["old/seed0"]  # recorded before settings were
     assert seeds.env_settings("my_robots.arm:ArmEnv") is None  # no configs/envs file
-
-
-def test_the_report_split_runs_report_seeds_on_the_report_control_pairs(tmp_path):
-    """A report seed's control is evaluated on the pairs of the report split's control seed, and
-    its table says under which protocol it was measured."""
-    from eval.protocol import split
-
-    report = split("report")
-    summary = seeds.main(["--env", "pointmass", "--split", "report", "--seeds", str(report.seeds[0]),
-                          "--out", str(tmp_path), *TINY_TRAIN_ARGS])
-    run = summary["runs"][f"default/seed{report.seeds[0]}"]
-    assert run["control_seed"] == report.control_seed and summary["protocol"]["split"] == "report"
-    assert f"pairs drawn from seed {report.control_seed}" in (tmp_path / "results.md").read_text()
-    with pytest.raises(SystemExit):
-        seeds.main(["--env", "pointmass", "--seeds", str(report.seeds[0]), "--out", str(tmp_path), *TINY_TRAIN_ARGS])

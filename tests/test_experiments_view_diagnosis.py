@@ -68,6 +68,26 @@ def test_fetch_servo_holds_the_hand_at_a_face_and_its_x_has_no_camera_coordinate
     assert view["site"] == "grip" and view["axes"][3]["pixels_across"] < 0.01  # the opening moves no site
 
 
+def test_fetch_x_seen_along_the_view_moves_the_image_least_for_a_small_move_and_makes_its_least_visible_direction():
+    """The first searched camera looks along −x: a small move of x changes the image far less than
+    one of y, and the least visible direction of the axes it shows is x's; no such direction runs
+    over an axis not shown (the opening), and a pair of views has no single image position."""
+    from experiments.pixel_visibility import small_move_visibility
+
+    env = make_env("fetch", camera="searched", image_size=16)
+    pair = make_env("fetch", camera="chosen", image_size=16)
+    try:
+        rng = np.random.default_rng(0)
+        states = np.stack([env.sample_state(rng) for _ in range(8)])
+        x, y, z, grip = small_move_visibility(env, states, [0, 1, 2])
+        assert pair.camera_views and view_diagnosis.end_effector_view(pair, states) is None
+    finally:
+        env.close()
+        pair.close()
+    assert y["relative"] == 1.0 and x["relative"] < 0.2 and grip["least_direction_weight"] is None
+    assert x["least_direction_weight"] > 0.8 > max(y["least_direction_weight"], z["least_direction_weight"])
+
+
 def test_the_report_is_written_and_an_unknown_environment_is_a_one_line_usage_error(tmp_path, capsys):
     summary = view_diagnosis.main(["--envs", "pointmass", "--states", "24", "--episodes", "2", "--image-size",
                                    "16", "--explain", "pointmass", "--out", str(tmp_path)])
@@ -80,7 +100,8 @@ def test_the_report_is_written_and_an_unknown_environment_is_a_one_line_usage_er
     assert 0 < (tmp_path / "worst_pairs.png").stat().st_size < 300_000
     capsys.readouterr()
     for argv, message in ((["--envs", "nosuchrobot"], "error: unknown env 'nosuchrobot'; valid names:"),
-                          (["--envs", "pointmass", "--explain", "fetch"], "error: --explain names environments not in")):
+                          (["--envs", "pointmass", "--explain", "fetch"], "error: --explain names environments not in"),
+                          (["--envs", "pointmass", "--camera", "nosuch"], "error: camera 'nosuch' is no camera of")):
         with pytest.raises(SystemExit) as exit_info:
             view_diagnosis.main([*argv, "--out", str(tmp_path / "bad")])
         assert exit_info.value.code == 2
