@@ -72,10 +72,11 @@ named:
     # against it, twice the steps (A, B, C still held for the whole run), since its base's |r| still rose at the end
     uniform_actions_mirrors_apart_2000_steps: [--data.actions, uniform, --data.camera, mirrors_apart,
                                                --trainer.max_steps, "2000", --model.transition_warmup_steps, "2000"]
-    # against it, twice the steps again, since on every seed its control success and least |r| still rose over its
-    # last 400 steps (the learning rate is constant and the KL weight's ramp ends at step 400)
-    uniform_actions_mirrors_apart_4000_steps: [--data.actions, uniform, --data.camera, mirrors_apart,
-                                               --trainer.max_steps, "4000", --model.transition_warmup_steps, "4000"]
+    # against it, half as many steps again, since on every seed its control success and least |r| still rose over
+    # its last 400 steps (the learning rate is constant and the KL weight's ramp ends at step 400); 3000 steps are
+    # about as many as a run fits in the issue's 30 minutes on 2 CPU cores
+    uniform_actions_mirrors_apart_3000_steps: [--data.actions, uniform, --data.camera, mirrors_apart,
+                                               --trainer.max_steps, "3000", --model.transition_warmup_steps, "3000"]
   # The same on fetch, and fetch with its gripper held closed (data_gen.fetch.FetchReachEnv: the opening is the
   # axis no camera tried shows at 64 px), its reaching task alone, from the study's camera and from the chosen
   # pair of views (both causes removed at once: the pair was chosen on x, y, z, as the opening is unseeable).

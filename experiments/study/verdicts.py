@@ -458,7 +458,7 @@ COMPARISONS = (
          "reach_only_chosen_camera": "the gripper held closed: x, y, z only, the chosen pair of views",
          "uniform_actions_mirrors_apart": "the camera of the mirror criterion, uniform random actions",
          "uniform_actions_mirrors_apart_2000_steps": "the same, 2000 steps (A, B, C held throughout)",
-         "uniform_actions_mirrors_apart_4000_steps": "the same, 4000 steps (A, B, C held throughout)"},
+         "uniform_actions_mirrors_apart_3000_steps": "the same, 3000 steps (A, B, C held throughout)"},
         COMPARED),
 )
 if [c.variants for c in COMPARISONS] != list(COMPARISON_VARIANTS.values()):
