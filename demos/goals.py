@@ -8,7 +8,9 @@ For every demonstration of DIR (a dataset of ``demos.record``): its frames are e
 x_t = E[q(x | I_t)], and the switching P law u_t = clip(K_p (x*_k − x_t)) is fitted to x_t and its
 actions u_t (:func:`demos.segmentation.fit_switching_p`: the switching times and latent goals by
 dynamic programming over the segments, K_p diagonal and shared, each goal then re-estimated near
-the law's fixed point, ε = ``near_goal``). Then, from a new uniform start,
+the law's fixed point, ε = ``near_goal``: the latent of the segment's last frame where its action
+is at rest there, ‖u‖_∞ < ε, as a demonstrator that holds a goal before moving on leaves it). Then,
+from a new uniform start,
 the identified sequence runs from pixels (:class:`SwitchingLatentP`): P control towards x*_1 in
 latent workspace widths (Kp = 8 per width, as ``eval.control``), moving on to x*_{k+1} once
 ‖(x*_k − x_t) / w_x‖₂ < ``threshold`` on the last ``hold`` + 1 steps (the demonstrator's own rule,
@@ -63,6 +65,9 @@ THRESHOLD = 0.025  # latent error, in latent widths, at which execution moves to
 HOLD = VIA_POINT_HOLD  # further steps below THRESHOLD before execution moves on: the demonstrator's rule
 PATIENCE = 5  # steps without a new least latent error after which execution moves on (None: never)
 NEAR_GOAL = 0.05  # ε of the goals' re-estimate near the law's fixed point (demos.segmentation), action units
+# how demos.segmentation estimates a goal with near_goal set, recorded with the scores (demos.measure
+# measures again what an older rule scored)
+GOAL_ESTIMATE = "the segment's last frame where its action is at rest, else near the law's fixed point"
 HORIZON_PER_GOAL = 30
 TOLERANCE = 0.05  # visiting radius, fraction of the state box's largest side
 SHOWN_DEMOS = 1
@@ -251,7 +256,8 @@ def run_goals(model: nn.Module, env: MujocoEnv, data: dict, truth: dict, width: 
                          "goal_latents": goal_latents, "true_goals": true_goals, "states": run["states"],
                          "true_switches": per_demo[i]["switch_steps"]})
     metrics = {"demonstrations": count, "goals": goals, "horizon": horizon, "threshold": threshold,
-               "hold": hold, "patience": patience, "near_goal": near_goal, "kp": kp,
+               "hold": hold, "patience": patience, "near_goal": near_goal,
+               "goal_estimate": GOAL_ESTIMATE if near_goal else "the segments' least-squares goals", "kp": kp,
                "tolerance": tolerance, "tolerance_m": radius, "state_unit": env.state_unit, "seed": seed,
                "latent_width": width,
                "expert": expert, **_summary(rows, goals, width.numpy(), expert, oracle), "per_demo": rows}

@@ -10,8 +10,9 @@ demonstrations of ``--goals`` via-points (``demos.record``, the default expert) 
 ``OUT/cache-demos-.../`` (reused when there and recorded by today's expert; not committed), runs
 :func:`demos.goals.run_goals` on every one of them and writes its ``metrics.json`` and
 ``goals.png`` to ``OUT/ENV-seedS/goals/``. ``OUT/results.json`` keeps one entry per trained run
-(a measured one is not redone, unless its demonstrations' expert, the fit's near-goal ε or the
-execution's hold or patience differs from today's: then it is measured again and replaced): the
+(a measured one is not redone, unless its demonstrations' expert, the fit's near-goal ε or goal
+estimate or the execution's hold or patience differs from today's: then it is measured again and
+replaced): the
 machine, the training precision, seeds and split of the held-out protocol (from the run's
 ``config.yaml``), the run's wall time (from the times of its files: ``config.yaml``, written when
 fit starts, to the newest file of the run), the time of each step here, and the scores against the
@@ -30,7 +31,7 @@ import yaml
 
 from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
-from demos.goals import HOLD, NEAR_GOAL, PATIENCE, run_goals, write_outputs
+from demos.goals import GOAL_ESTIMATE, HOLD, NEAR_GOAL, PATIENCE, run_goals, write_outputs
 from demos.record import cached_demonstrations, expert_settings, read_demonstrations
 from eval.common import error_text, load_model_and_env, validation_episodes
 from eval.protocol import split_of_run
@@ -95,7 +96,8 @@ def recorded_settings(entry: dict) -> dict:
     (goal identification keeps it under ``demonstrations``, the primitives at the top) and the
     settings its ``results`` record (goal identification's fit and execution)."""
     expert = entry["expert"] if "expert" in entry else entry["demonstrations"]["expert"]
-    return {"hold": 0, **entry.get("results", {}), "expert": expert}  # entries from before the hold: 0
+    before = {"hold": 0, "goal_estimate": "near the law's fixed point"}  # of entries from before each was recorded
+    return {**before, **entry.get("results", {}), "expert": expert}
 
 
 @exit_on_user_error
@@ -114,7 +116,8 @@ def main(argv: list[str] | None = None) -> dict:
     training = run_record(args.run)
     name = run_name(training)
     expert = expert_settings("goals")
-    settings = {"expert": expert, "hold": HOLD, "patience": PATIENCE, "near_goal": NEAR_GOAL}
+    settings = {"expert": expert, "hold": HOLD, "patience": PATIENCE, "near_goal": NEAR_GOAL,
+                "goal_estimate": GOAL_ESTIMATE}
     if measured(results, name, training, settings):
         print(f"{name}: done, skipped")
         return results
@@ -208,8 +211,8 @@ def table(results: dict) -> list[str]:
                 f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths"
                 + (f" held {r['hold']} more steps" if r.get("hold") else "")
                 + (f" or after {r['patience']} steps without a new least error" if r.get("patience") else "")
-                + (f", goals re-estimated near the law's fixed point (ε {r['near_goal']:g})"
-                   if r.get("near_goal") else "")
+                + (f", goals re-estimated near the law's fixed point (ε {r['near_goal']:g}"
+                   + (f"; {r['goal_estimate']})" if "goal_estimate" in r else ")") if r.get("near_goal") else "")
                 + f", {r['horizon']} steps, starts seed {r['seed']}, visited within "
                 f"{error_text(r['tolerance_m'], unit(r))}; outputs `{summary.get('files', '')}`.")
 

@@ -37,7 +37,11 @@ factor, the implied goal y_t = x_t + u_t / K_p of a step is off by |u_t| / K_p t
 error, most on the steps that move fastest. With ``near_goal = ε``, once the segments are found,
 each goal is re-estimated as the mean of y_t over the segment's unsaturated steps weighted by
 1 / (|u_t| + ε)², so that the steps where the law has nearly come to rest, those nearest its fixed
-point, pin it.
+point, pin it. Where the segment's last action is itself at rest, ‖u_{τ_k − 1}‖_∞ < ε (a
+demonstrator that held the goal before moving on), the goal is that frame's latent,
+x*_k = x_{τ_k − 1}: the fixed point as the demonstration shows it, with no gain in between, whose
+error of a factor on an axis that moves little in the demonstration would move the goal by
+|u_t| / K_p times that factor.
 """
 
 from dataclasses import dataclass
@@ -177,11 +181,13 @@ def pooled_gain(x: np.ndarray, u: np.ndarray, valid: np.ndarray, bounds: np.ndar
 
 def near_goal_estimates(x: np.ndarray, u: np.ndarray, valid: np.ndarray, gain: np.ndarray, bounds: np.ndarray,
                         epsilon: float) -> np.ndarray:
-    """``(K, D)`` goals: per segment [τ_{k−1}, τ_k) and axis, the mean of y_t = x_t + u_t / K_p over
-    the unsaturated steps weighted by 1 / (|u_t| + ε)² (module doc)."""
+    """``(K, D)`` goals: per segment [τ_{k−1}, τ_k), the latent x_{τ_k − 1} of its last step where
+    that step's action is at rest, ‖u‖_∞ < ε; otherwise, per axis, the mean of y_t = x_t + u_t / K_p
+    over the unsaturated steps weighted by 1 / (|u_t| + ε)² (module doc)."""
     weights = valid / (np.abs(u) + epsilon) ** 2
     implied = x + u / gain
-    return np.stack([(weights[i:j] * implied[i:j]).sum(0) / weights[i:j].sum(0)
+    return np.stack([x[j - 1] if np.abs(u[j - 1]).max() < epsilon
+                     else (weights[i:j] * implied[i:j]).sum(0) / weights[i:j].sum(0)
                      for i, j in zip(bounds[:-1], bounds[1:])])
 
 

@@ -20,7 +20,14 @@ from data_gen.registry import make_env
 from demos import goals as goals_cli
 from demos.goals import SwitchingLatentP, run_goals, visits_in_order
 from demos.record import SIDECAR, expert_settings, record_demonstration, record_demonstrations
-from demos.segmentation import SATURATED, fit_switching_p, free_gain_costs, optimal_segments, shared_gain_costs
+from demos.segmentation import (
+    SATURATED,
+    fit_switching_p,
+    free_gain_costs,
+    near_goal_estimates,
+    optimal_segments,
+    shared_gain_costs,
+)
 from models import NVAE
 from nvae.errors import UserError
 
@@ -71,6 +78,19 @@ def test_goals_near_the_fixed_point_are_closer_where_one_gain_cannot_fit_a_warpe
     assert plain.switches.tolist() == near.switches.tolist() == switches
     plain_error, near_error = (np.linalg.norm(fit.goals - warp(goals), axis=-1) for fit in (plain, near))
     assert near_error.max() < 0.5 * plain_error.max() and near_error.max() < 0.02
+
+
+def test_a_segment_that_ends_at_rest_has_its_last_latent_as_its_goal():
+    """A segment whose last action is within ε of rest: its goal is that frame's latent, whatever
+    the gain (here off by half, which would move every implied goal); one that ends moving keeps
+    the weighted mean of the implied goals x_t + u_t / K_p."""
+    x = np.array([[0.0], [0.5], [0.8], [0.9], [0.2], [0.4]])
+    u = np.array([[0.9], [0.6], [0.3], [0.01], [0.5], [0.3]])
+    valid, gain = np.ones_like(u, dtype=bool), np.array([2.0])
+    goals = near_goal_estimates(x, u, valid, gain, np.array([0, 4, 6]), epsilon=0.05)
+    assert goals[0, 0] == 0.9  # at rest on its last step
+    weights = 1 / (u[4:] + 0.05) ** 2
+    assert goals[1, 0] == pytest.approx(float((weights * (x[4:] + u[4:] / gain)).sum() / weights.sum()))
 
 
 @pytest.mark.parametrize("env_name", ["reacher2", "reacher3"])
