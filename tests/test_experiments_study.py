@@ -1,5 +1,5 @@
-"""experiments.study: the runner on the shrunk default configuration of two environments (it
-trains, evaluates PI control and the oracle, bins panda_base3's map by base angle, writes results
+"""experiments.study: the runner on the shrunk default configuration of panda_base3 (it trains,
+evaluates PI control and the oracle, bins the map by base angle, writes results
 as each run ends, skips finished runs and rebuilds RESULTS.md from the JSON alone), a named
 variant of the baselines (run only when named, controlled on matched axes, drawn beside the
 others), the observability of the posterior rows, the order of its runs, its one-line errors,
@@ -23,24 +23,24 @@ TINY_STUDY_ARGS = ["--seeds", "0", *TINY_TRAIN_ARGS, "--eval_horizon", "5"]
 
 
 def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
-    summary = study.main(["--envs", "panda_base3", "pointmass", "--out", str(tmp_path), *TINY_STUDY_ARGS])
-    assert list(summary["runs"]) == ["pointmass/default/seed0", "panda_base3/default/seed0"]  # the study's order
-    printed = capsys.readouterr().out
-    assert printed.index("[1/2] pointmass/default/seed0 ...") < printed.index("[2/2] panda_base3/default/seed0 ...")
-    for key, run in summary["runs"].items():
-        assert run["optimizer_steps"] == 4 and run["episodes"] == 2 and run["evaluation_seconds"] > 0
-        assert 0 <= run["pi"]["success_rate"] <= 1 and 0 <= run["oracle"]["success_rate"] <= 1
-        assert (tmp_path / run["run_dir"] / "eval" / "control_pi" / "metrics.json").is_file()
-        assert all((tmp_path / path).is_file() for path in run["figures"].values()), key
-        assert len(run["figures"]) == 4  # latent map, reconstructions, P and PI trajectories
-    assert summary["runs"]["pointmass/default/seed0"]["oracle"]["kind"] == "state_pi"
-    bins = summary["runs"]["panda_base3/default/seed0"]["base_bins"]
+    """On panda_base3 (the point mass's claim row: the named variant's test below)."""
+    summary = study.main(["--envs", "panda_base3", "--out", str(tmp_path), *TINY_STUDY_ARGS])
+    key = "panda_base3/default/seed0"
+    assert list(summary["runs"]) == [key]
+    assert "[1/1] panda_base3/default/seed0 ..." in capsys.readouterr().out
+    run = summary["runs"][key]
+    assert run["optimizer_steps"] == 4 and run["episodes"] == 2 and run["evaluation_seconds"] > 0
+    assert 0 <= run["pi"]["success_rate"] <= 1 and 0 <= run["oracle"]["success_rate"] <= 1
+    assert (tmp_path / run["run_dir"] / "eval" / "control_pi" / "metrics.json").is_file()
+    assert all((tmp_path / path).is_file() for path in run["figures"].values())
+    assert len(run["figures"]) == 4  # latent map, reconstructions, P and PI trajectories
+    assert run["oracle"]["kind"] == "resolved_motion_rate"
+    bins = run["base_bins"]
     assert bins["axis"] == "joint1" and len(bins["counts"]) == study.BASE_BINS.value and sum(bins["counts"]) == 4096
-    assert "base_bins" not in summary["runs"]["pointmass/default/seed0"]
-    fold = summary["runs"]["panda_base3/default/seed0"]["base_fold"]
+    fold = run["base_fold"]
     assert fold["axis"] == "joint1" and 0 <= fold["abs_r"] <= 1 and 0 <= fold["abs_r_magnitude"] <= 1
     report = (tmp_path / "RESULTS.md").read_text()
-    assert "| pointmass | smooth latent" in report and "| panda_base3 | default | 0 |" in report
+    assert "| panda_base3 | default | 0 |" in report
     assert "figures/panda_base3-default-seed0_latent_map.png" in report
 
     def no_training(*args):
@@ -48,15 +48,15 @@ def test_study_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(study_cli, "run_study_seed", no_training)
     recorded = json.loads((tmp_path / "results.json").read_text())
-    del recorded["runs"]["panda_base3/default/seed0"]["base_fold"]  # as a run made before the fold was measured
-    precision = recorded["runs"]["pointmass/default/seed0"].pop("precision")  # or the precision recorded
+    del recorded["runs"][key]["base_fold"]  # as a run made before the fold was measured
+    precision = recorded["runs"][key].pop("precision")  # or the precision recorded
     (tmp_path / "results.json").write_text(json.dumps(recorded))
-    again = study.main(["--envs", "pointmass", "panda_base3", "--out", str(tmp_path), *TINY_STUDY_ARGS])
-    assert "[1/2] pointmass/default/seed0: done, skipped" in capsys.readouterr().out
-    assert again["runs"]["panda_base3/default/seed0"]["base_fold"] == fold  # measured again from its run directory
-    assert again["runs"]["pointmass/default/seed0"]["precision"] == precision
+    again = study.main(["--envs", "panda_base3", "--out", str(tmp_path), *TINY_STUDY_ARGS])
+    assert "[1/1] panda_base3/default/seed0: done, skipped" in capsys.readouterr().out
+    assert again["runs"][key]["base_fold"] == fold  # measured again from its run directory
+    assert again["runs"][key]["precision"] == precision
     with pytest.raises(SystemExit, match="another --out"):
-        study.main(["--envs", "pointmass", "--out", str(tmp_path), "--seeds", "0", "--trainer.max_steps", "2"])
+        study.main(["--envs", "panda_base3", "--out", str(tmp_path), "--seeds", "0", "--trainer.max_steps", "2"])
     (tmp_path / "RESULTS.md").unlink()
     study.main(["--out", str(tmp_path), "--report"])
     assert (tmp_path / "RESULTS.md").read_text() == report
@@ -86,7 +86,8 @@ def test_named_variant_runs_on_matched_axes_and_a_plain_run_leaves_it_out(tmp_pa
     assert pi_axes["source"].endswith("recorded again")
     assert [(a["latent_axis"], a["sign"]) for a in pi_axes["per_action"]] == [
         (a["latent_axis"], a["sign"]) for a in axes["per_action"]]
-    assert run["posterior_correlation"] == 0.0
+    assert run["posterior_correlation"] == 0.0 and run["oracle"]["kind"] == "state_pi"
+    assert "base_bins" not in run  # panda_base3's alone
     assert run["p_actions"]["axes"]["mode"] == "actions" and not run["p_actions"]["axes"]["uses_true_state"]
     assert 0 <= run["p_actions"]["success_rate"] <= 1
     assert (tmp_path / run["run_dir"] / "eval" / study.P_ACTIONS_EVAL / "metrics.json").is_file()
