@@ -8,10 +8,10 @@ For every demonstration of DIR (a dataset of ``demos.record``): its frames are e
 x_t = E[q(x | I_t)], and the switching P law u_t = clip(K_p (x*_k − x_t)) is fitted to x_t and its
 actions u_t (:func:`demos.segmentation.fit_switching_p`: the switching times and latent goals by
 dynamic programming over the segments, K_p diagonal and shared, each goal then re-estimated near
-the law's fixed point, ε = ``near_goal``: the latent of the segment's last frame where its action
-is at rest there, ‖u‖_∞ < ε, as a demonstrator that holds a goal before moving on leaves it). Then,
-from a new uniform start,
-the identified sequence runs from pixels (:class:`SwitchingLatentP`): P control towards x*_1 in
+the law's fixed point, ε = ``near_goal``, or taken as the latent of the segment's last frame where
+its action is at rest there, ‖u‖_∞ < ε, as when the demonstrator held the goal before moving on).
+Then, from a new uniform start, the identified sequence runs from pixels
+(:class:`SwitchingLatentP`): P control towards x*_1 in
 latent workspace widths (Kp = 8 per width, as ``eval.control``), moving on to x*_{k+1} once
 ‖(x*_k − x_t) / w_x‖₂ < ``threshold`` on the last ``hold`` + 1 steps (the demonstrator's own rule,
 in latent widths) or once that error has stopped falling for ``patience`` steps, for

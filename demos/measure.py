@@ -12,11 +12,11 @@ demonstrations of ``--goals`` via-points (``demos.record``, the default expert) 
 ``goals.png`` to ``OUT/ENV-seedS/goals/``. ``OUT/results.json`` keeps one entry per trained run
 (a measured one is not redone, unless its demonstrations' expert, the fit's near-goal ε or goal
 estimate or the execution's hold or patience differs from today's: then it is measured again and
-replaced): the
-machine, the training precision, seeds and split of the held-out protocol (from the run's
-``config.yaml``), the run's wall time (from the times of its files: ``config.yaml``, written when
-fit starts, to the newest file of the run), the time of each step here, and the scores against the
-issue's target (every goal visited in order on at least 90% of the demonstrations).
+replaced): the machine, the training precision, seeds and split of the held-out protocol (from
+the run's ``config.yaml``), the run's wall time (from the times of its files: ``config.yaml``,
+written when fit starts, to the newest file of the run), the time of each step here, and the
+scores against the issue's target (every goal visited in order on at least 90% of the
+demonstrations).
 ``OUT/results.md`` is the table over all runs.
 """
 
