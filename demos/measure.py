@@ -203,6 +203,8 @@ def table(results: dict) -> list[str]:
 
     def run_line(name: str, summary: dict) -> str:
         t, sec, r = summary["training"], summary["seconds"], summary["results"]
+        estimate = f"; {r['goal_estimate']}" if "goal_estimate" in r else ""
+        near_goal = f", goals re-estimated near the law's fixed point (ε {r['near_goal']:g}{estimate})"
         return (f"- {name}: `{summary['command'].strip()}`, {summary['machine']}, {summary['date']}; checkpoint "
                 f"`{summary['checkpoint']}` of `{t['run']}`, trained in {t['precision']} precision, {t['max_steps']} "
                 f"steps, seed {t['seed_everything']} (data seed {t['data_seed']}, evaluation pairs seed "
@@ -211,8 +213,7 @@ def table(results: dict) -> list[str]:
                 f"{r['kp']:g} per latent width, switching below {r['threshold']:g} latent widths"
                 + (f" held {r['hold']} more steps" if r.get("hold") else "")
                 + (f" or after {r['patience']} steps without a new least error" if r.get("patience") else "")
-                + (f", goals re-estimated near the law's fixed point (ε {r['near_goal']:g}"
-                   + (f"; {r['goal_estimate']})" if "goal_estimate" in r else ")") if r.get("near_goal") else "")
+                + (near_goal if r.get("near_goal") else "")
                 + f", {r['horizon']} steps, starts seed {r['seed']}, visited within "
                 f"{error_text(r['tolerance_m'], unit(r))}; outputs `{summary.get('files', '')}`.")
 
