@@ -88,6 +88,11 @@ named:
     reach_only: [--config, configs/envs/fetch.yaml, --data.env, "data_gen.fetch:FetchReachEnv"]
     reach_only_chosen_camera: [--config, configs/envs/fetch.yaml, --data.env, "data_gen.fetch:FetchReachEnv",
                                --data.camera, chosen]
+    # against it, uniform random actions (the study's own scheme), the change that made reacher3 and
+    # panda_base3 learnable and that raised fetch's P success from the study's camera (its uniform_actions row)
+    reach_only_chosen_camera_uniform_actions: [--config, configs/envs/fetch.yaml, --data.env,
+                                               "data_gen.fetch:FetchReachEnv", --data.camera, chosen,
+                                               --data.actions, uniform]
   # The same on the 7-joint Panda, and its flange with a marker that shows joint 7 (its size:
   # experiments.flange_marker), trained with every Panda's settings (configs/envs/base/panda.yaml, its class's base).
   remedies_panda:

@@ -456,6 +456,7 @@ COMPARISONS = (
          "flange_marker": "a red ball beside the flange (it changes the robot's look), the study's camera",
          "reach_only": "the gripper held closed: x, y, z only, the study's camera",
          "reach_only_chosen_camera": "the gripper held closed: x, y, z only, the chosen pair of views",
+         "reach_only_chosen_camera_uniform_actions": "the same, uniform random actions",
          "uniform_actions_mirrors_apart": "the camera of the mirror criterion, uniform random actions",
          "uniform_actions_mirrors_apart_2000_steps": "the same, 2000 steps (A, B, C held throughout)",
          "uniform_actions_mirrors_apart_3000_steps": "the same, 3000 steps (A, B, C held throughout)"},
