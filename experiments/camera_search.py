@@ -2,8 +2,9 @@
 
     python -m experiments.camera_search [--envs fetch panda_base3 panda] [--states 1500] [--seed 0]
         [--image-size 64] [--azimuths 0 45 ...] [--elevations -90 -60 -30 0] [--distances 0.5 0.7 0.85 1]
-        [--lookats robot hand] [--candidates FILE] [--pairs 8] [--max-ambiguity 1e-4] [--min-framed 0.99]
-        [--criterion w|mirrors] [--name searched] [--cameras configs/cameras] [--out results/camera_search]
+        [--lookats robot hand] [--candidates FILE] [--pairs 8] [--pair-every-azimuth] [--max-ambiguity 1e-4]
+        [--min-framed 0.99] [--criterion w|mirrors|worst] [--name searched] [--cameras configs/cameras]
+        [--out results/camera_search]
 
 **Candidates.** Free-camera poses (``data_gen.cameras``: azimuth, elevation, distance, look-at
 point) on a grid around the robot: every ``--azimuths`` a (degrees) at every ``--elevations`` e
@@ -60,6 +61,15 @@ move); R is the least over the axes. Among the views with F ≥ ``--min-framed``
 A ≤ ``--max-ambiguity``, the one with the largest R is chosen, A checked in decreasing order of
 R; W is reported beside it.
 
+**The worst-state criterion** (``--criterion worst``). W is a median: half the states may be shown
+worse. P control from a goal image needs every goal's small moves to show, and a single side view
+of a robot whose base turns has a base angle at which the arm points along the optical axis
+(panda_base3's P control missed goals in the half of the base's range where its view showed the
+elbow's small moves half as strongly: ``experiments.goal_visibility``). With this criterion the
+score of a framed view is W₁₀, the ``WORST_QUANTILE`` quantile of W(s) over ``WORST_STATES``
+states; a pair of views can keep it high where each view alone has an end-on pose. Chosen as
+with W; W and R are reported beside it.
+
 **Axes no view shows.** An axis whose relative V stays below ``UNSEEABLE`` (a tenth of the
 view's most visible axis) in every framed candidate is not seen at this image size by any
 camera tried; W and min_a V_a then run over the other axes, and the report gives that axis's
@@ -68,7 +78,8 @@ visibility of an axis that stays invisible anyway (fetch's gripper opening) at t
 others.
 
 **Two views.** With ``--pairs N`` (default 8), every pair of the N best framed single views (the
-own camera among them where it ranks) is scored too, as the image of both side by side
+own camera among them where it ranks), and with ``--pair-every-azimuth`` of the best framed view
+of each other azimuth (:func:`pair_members`), is scored too, as the image of both side by side
 (:class:`data_gen.cameras.CameraViews`: each view at half the horizontal resolution), and
 competes under the same criterion; a pair is framed where both of its views frame the robot.
 A pair gives an axis that is depth in one view an image coordinate in the other.
@@ -127,12 +138,13 @@ LOOKATS = ("robot", "hand")
 TOP_DOWN_AZIMUTH = 90  # at elevation -90: image right +x, image up +y
 MAX_AMBIGUITY = 1e-4
 MIN_FRAMED = 0.99
-PAIRS = 8  # best single views whose pairs are scored as two views side by side
+PAIRS = 8  # best single views whose pairs (with the best view of each other azimuth) are scored side by side
 SHOWN, MAX_CHECKS = 4, 12
 ROWS_KEPT = 40  # candidates kept in results.json, in the criterion's order (and the own camera)
 OWN = "own camera"  # the label of the environment's own camera among the candidates
-CRITERIA = {"w": "w", "mirrors": "mirror"}  # --criterion: the row key a criterion ranks framed views by
+CRITERIA = {"w": "w", "mirrors": "mirror", "worst": "w_worst"}  # --criterion: the row key it ranks framed views by
 REFLECTION_STATES = 100  # states whose reflections the mirror criterion renders, per axis and view
+WORST_STATES, WORST_QUANTILE = 100, 0.1  # the worst-state criterion's W₁₀: the 10% quantile of W(s) over 100 states
 
 
 def moving_geoms(env: MujocoEnv) -> np.ndarray:
@@ -283,22 +295,39 @@ def single_pose(row: dict, own: str | CameraPose) -> str | CameraPose | None:
     return own if row["pose"] is None else row["pose"] if isinstance(row["pose"], CameraPose) else None
 
 
+def pair_members(ranked: list[dict], best: int, every_azimuth: bool = False) -> list[dict]:
+    """The single views whose pairs are scored: the ``best`` first of ``ranked`` (framed single
+    views in the criterion's order) and, with ``every_azimuth``, the first of each other azimuth
+    among them, in that order. The best views are often one view at neighbouring distances and
+    elevations; a second view helps where it sees side-on what the first sees end-on, so each
+    direction around the robot brings its best view."""
+    members = ranked[:best]
+    for row in ranked if every_azimuth else []:
+        pose = row["pose"]
+        azimuths = {m["pose"].azimuth for m in members if isinstance(m["pose"], CameraPose)}
+        if isinstance(pose, CameraPose) and pose.azimuth not in azimuths:
+            members.append(row)
+    return members
+
+
 def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.random.Generator,
            max_ambiguity: float = MAX_AMBIGUITY, min_framed: float = MIN_FRAMED, shown: int = SHOWN,
            max_checks: int = MAX_CHECKS, pairs: int = 0, progress: str | None = None,
-           criterion: str = "w") -> dict:
+           criterion: str = "w", pair_every_azimuth: bool = False) -> dict:
     """Score ``candidates`` (``{"label", "pose", ...}``; a pose of None is ``env``'s own camera)
-    by the ``criterion`` of the module docstring (W, or ``"mirrors"``: R) at ``states`` ``(M, S)``,
+    by the ``criterion`` of the module docstring (W; ``"mirrors"``: R; ``"worst"``: W₁₀) at ``states`` ``(M, S)``,
     the ambiguity's random moves drawn by copies of ``rng``; with ``pairs``, also every pair of the
-    best ``pairs`` framed single views, as two views side by side; ``env`` is left at its own
+    best ``pairs`` framed single views (and, with ``pair_every_azimuth``, of the best view of each
+    other azimuth: :func:`pair_members`), as two views side by side; ``env`` is left at its own
     camera.
 
     Returns:
         ``{"rows": [...], "chosen": index, "chosen_passes": bool, "checked": k, "unseeable": {...}}``:
         each candidate's row (label, pose, framed, w, min_v, min_v_all, min_relative_v, axes, and
-        for the checked ones ambiguity; with the mirror criterion, mirror and mirror_axes for the
-        framed ones), in the criterion's order (decreasing w, or mirror, of the framed views, then
-        the others), and the axes left out of w and min_v (:func:`unseeable_axes`).
+        for the checked ones ambiguity; with the mirror and worst-state criteria, mirror and
+        mirror_axes for the framed ones, with the worst-state criterion w_worst), in the
+        criterion's order (decreasing w, mirror or w_worst of the framed views, then the others),
+        and the axes left out of w and min_v (:func:`unseeable_axes`).
     """
     key = CRITERIA[criterion]
     own = (env.camera, env.camera_pose)
@@ -317,8 +346,10 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
         if progress:
             print(f"\r{progress}: directions of {label}" + " " * 10, end="", file=sys.stderr)
         row["w"] = direction_visibility(env, states[:VISIBILITY_STATES], seen)
-        if key == "mirror" and row["framed"] >= min_framed:
+        if key in ("mirror", "w_worst") and row["framed"] >= min_framed:
             row.update(mirror_scores(env, states[:REFLECTION_STATES], seen))
+        if key == "w_worst" and row["framed"] >= min_framed:
+            row["w_worst"] = direction_visibility(env, states[:WORST_STATES], seen, quantile=WORST_QUANTILE)
 
     def rank(row: dict) -> tuple[bool, float]:
         return row["framed"] < min_framed, -row.get(key, -np.inf)
@@ -332,8 +363,9 @@ def search(env: MujocoEnv, candidates: list[dict], states: np.ndarray, rng: np.r
         for k, row in enumerate(rows):
             directions(row, seen, f"candidate {k + 1} of {len(rows)}")
         if pairs:
-            singles = sorted([row for row in rows if row["framed"] >= min_framed and single_pose(row, own[0])],
-                             key=rank)[:pairs]
+            framed = sorted([row for row in rows if row["framed"] >= min_framed and single_pose(row, own[0])],
+                            key=rank)
+            singles = pair_members(framed, pairs, pair_every_azimuth)
             combos = [(a, b) for i, a in enumerate(singles) for b in singles[i + 1:]]
             for k, (a, b) in enumerate(combos):
                 views = CameraViews((single_pose(a, own[1] or own[0]), single_pose(b, own[1] or own[0])))
@@ -383,7 +415,8 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
         own_camera = env.camera
         own = {"label": OWN, "lookat": "own", "pose": None}
         found = search(env, [own, *candidates], states, rng, args.max_ambiguity, args.min_framed, args.shown,
-                       args.max_checks, args.pairs, progress=env_name, criterion=args.criterion)
+                       args.max_checks, args.pairs, progress=env_name, criterion=args.criterion,
+                       pair_every_azimuth=args.pair_every_azimuth)
         rows, chosen = found["rows"], found["rows"][found["chosen"]]
         own_row = next(row for row in rows if row["pose"] is None)
         if "ambiguity" not in own_row:  # the reference the chosen view is compared with
@@ -403,7 +436,9 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
                     f"{chosen['w']:.4g} (own camera {own_camera}: {own_row['w']:.4g}), ambiguity "
                     f"{chosen.get('ambiguity', float('nan')):.2g} ({own_row['ambiguity']:.2g})"
                     + (f", least mirror distance {chosen['mirror']:.3g} ({own_row['mirror']:.3g})"
-                       if "mirror" in chosen and "mirror" in own_row else ""))
+                       if "mirror" in chosen and "mirror" in own_row else "")
+                    + (f", W10 {chosen['w_worst']:.4g} ({own_row['w_worst']:.4g})"
+                       if "w_worst" in chosen and "w_worst" in own_row else ""))
             written = _path(save_camera(env_name, args.name, chosen["pose"], note, args.cameras, args.replace))
         kept = rows[:ROWS_KEPT] + ([own_row] if own_row not in rows[:ROWS_KEPT] else [])  # chosen, shown among them
         run = {"env": env_name, "own_camera": own_camera, "image_size": args.image_size, "states": args.states,
@@ -449,11 +484,15 @@ def _mirror(row: dict) -> str:
     return f"{row['mirror']:.3g}" if "mirror" in row else "—"
 
 
+def _worst(row: dict) -> str:
+    return f"{row['w_worst']:.3g}" if "w_worst" in row else "—"
+
+
 def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: int,
               criterion: str = "w") -> list[str]:
     """One environment's section: the chosen view against the own camera, then the candidates."""
     rows, chosen = run["rows"], run["rows"][run["chosen"]]
-    mirrors = criterion == "mirrors"
+    mirrors, worst = criterion in ("mirrors", "worst"), criterion == "worst"  # R is shown by both
     own = next(row for row in rows if row["pose"] is None)
     compared = (own, chosen) if chosen is not own else (own,)  # the rows of the first three tables
     verdict = ("the environment's own camera stays: no candidate scores higher" if chosen is own else
@@ -468,11 +507,12 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
              *(["Not seen at this image size, so left out of W and min V: " + ", ".join(
                  f"{name} (at best {value:.3f} of its view's most visible axis)"
                  for name, value in run["unseeable"].items()) + ".", ""] if run.get("unseeable") else []),
-             *markdown_table(["view", "W", "W / own camera's", "min V", "min relative V", "ambiguity A", "framed F",
+             *markdown_table(["view", *(["W₁₀"] if worst else []), "W", "W / own camera's", "min V",
+                              "min relative V", "ambiguity A", "framed F",
                               *(["least mirror distance R"] if mirrors else [])],
-                             ([_cell(row["label"]), f"{row['w']:.3g}", f"{row['w'] / own['w']:.2f}",
-                               f"{row['min_v']:.3g}", f"{row['min_relative_v']:.3f}", _ambiguity(row),
-                               f"{row['framed']:.0%}", *([_mirror(row)] if mirrors else [])]
+                             ([_cell(row["label"]), *([_worst(row)] if worst else []), f"{row['w']:.3g}",
+                               f"{row['w'] / own['w']:.2f}", f"{row['min_v']:.3g}", f"{row['min_relative_v']:.3f}",
+                               _ambiguity(row), f"{row['framed']:.0%}", *([_mirror(row)] if mirrors else [])]
                               for row in compared))]
     names = [axis["axis"] for axis in own["axes"]]
     visibilities = ([_cell(row["label"]), *(f"{axis['v']:.3g} ({axis['relative_v']:.3f})" for axis in row["axes"])]
@@ -496,7 +536,8 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
                   *markdown_table(["view", *names], ([_cell(row["label"]), *coordinates(row)] for row in compared))]
     scored = run.get("scored", len(rows))
     lines += ["", f"The first {min(rows_shown, len(rows))} of {scored} views in the criterion's order (framed "
-              f"F ≥ {min_framed:.0%} first, then by {'R' if mirrors else 'W'}; chosen: the first with A ≤ "
+              f"F ≥ {min_framed:.0%} first, then by {'W₁₀' if worst else 'R' if mirrors else 'W'}; chosen: the first "
+              f"with A ≤ "
               f"{max_ambiguity:g}; the first "
               f"{min(ROWS_KEPT, scored)} and the own camera in results.json). Pose: azimuth / elevation / distance / "
               "look-at point.", ""]
@@ -504,14 +545,16 @@ def env_lines(run: dict, max_ambiguity: float, min_framed: float, rows_shown: in
 
     def ranked(rank: int, label: str, pose: str, row: dict) -> list[object]:
         weakest = min((a for a in row["axes"] if a["axis"] not in hidden), key=lambda axis: axis["v"])["axis"]
-        return [rank, label, pose, *([_mirror(row)] if mirrors else []), f"{row['w']:.3g}", f"{row['min_v']:.3g}",
+        return [rank, label, pose, *([_worst(row)] if worst else []), *([_mirror(row)] if mirrors else []),
+                f"{row['w']:.3g}", f"{row['min_v']:.3g}",
                 f"{row['min_relative_v']:.3f}", weakest, _ambiguity(row), f"{row['framed']:.0%}"]
 
     ranks = [ranked(k + 1, _cell(row["label"]) + (" **(chosen)**" if k == run["chosen"] else ""), _pose(row), row)
              for k, row in enumerate(rows[:rows_shown])]
     if own not in rows[:rows_shown]:
         ranks.append(ranked(own.get("rank", rows.index(own) + 1), _cell(own["label"]), "—", own))
-    lines += markdown_table(["rank", "view", "pose", *(["R"] if mirrors else []), "W", "min V", "min relative V",
+    lines += markdown_table(["rank", "view", "pose", *(["W₁₀"] if worst else []), *(["R"] if mirrors else []), "W",
+                             "min V", "min relative V",
                              "weakest axis", "A", "F"], ranks)
     return lines + [""]
 
@@ -525,13 +568,19 @@ def markdown(summary: dict) -> str:
              + (f"the one with the largest least mirror distance R (per axis, the median over {REFLECTION_STATES} "
                 "states of D between a state and its reflection about the centre of the axis's range; the least "
                 "over the axes; the module docstring says why); W, reported beside it, is "
-                if args.get("criterion") == "mirrors" else "the one with the largest W, ")
+                if args.get("criterion") == "mirrors" else
+                f"the one with the largest W₁₀, the {WORST_QUANTILE:.0%} quantile over {WORST_STATES} states of the "
+                "least visibility of a small move W(s) (the states a view shows worst; the module docstring says "
+                "why), with R, the least mirror distance, reported beside it; W, the median, is "
+                if args.get("criterion") == "worst" else "the one with the largest W, ")
              + "the visibility of the least visible direction of a small move of the state "
              "(least eigenvalue of the Gram matrix of the image changes, squared colour error on a 0-1 scale, of "
              f"moving each axis by a tenth of its range; median over {VISIBILITY_STATES} states, "
              "`experiments.pixel_visibility.direction_visibility`), over the axes that some view shows at "
              f"{UNSEEABLE:g} or more of its most visible axis; the environment's own camera competes, and so do the "
-             f"pairs of the {args.get('pairs', 0)} best single views side by side. V: each axis alone, moved from a "
+             f"pairs of the {args.get('pairs', 0)} best single views"
+             + (" and of the best of each other azimuth" if args.get("pair_every_azimuth") else "")
+             + " side by side. V: each axis alone, moved from a "
              "quarter to three quarters of its range (reported, not scored); relative V: V over the view's most "
              "visible axis. Figure: `views.png`.", ""]
     for run in summary["runs"]:
@@ -583,9 +632,11 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--pairs", type=int, default=PAIRS,
                         help="score every pair of the best N single views as two views side by side "
                              f"(default: {PAIRS}; 0: single views only)")
+    parser.add_argument("--pair-every-azimuth", action="store_true",
+                        help="pair the best view of each azimuth too, not only the best N")
     parser.add_argument("--criterion", choices=CRITERIA, default="w",
-                        help="rank framed views by W, the least visible direction (default), or by R, the least "
-                             "mirror distance (mirrors)")
+                        help="rank framed views by W, the least visible direction (default), by R, the least "
+                             "mirror distance (mirrors), or by W10, W at the states a view shows worst (worst)")
     parser.add_argument("--rows-shown", type=int, default=20, help="candidates listed in results.md")
     parser.add_argument("--name", default="searched", help="name of the camera written ('' writes none)")
     parser.add_argument("--replace", action="store_true",

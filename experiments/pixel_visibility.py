@@ -88,23 +88,25 @@ def move_gram(env: MujocoEnv, states: np.ndarray, axes: list[int], step: float =
     return np.einsum("npa,npb->nab", d, d)
 
 
-def direction_visibility(env: MujocoEnv, states: np.ndarray, axes: list[int], step: float = STEP) -> float:
+def direction_visibility(env: MujocoEnv, states: np.ndarray, axes: list[int], step: float = STEP,
+                         quantile: float = 0.5) -> float:
     """How well the image tells every direction of a small move of the state ``axes`` apart: the
-    median over ``states`` of the least eigenvalue of :func:`move_gram`,
+    ``quantile`` (default the median) over ``states`` of the least eigenvalue of :func:`move_gram`,
 
         W(s) = λ_min(G(s)).
 
     W is the squared pixel change of the least visible unit combination of the axes' moves: V
     measures each axis alone, W also falls where two axes move the image the same way (a move
     along the camera's view in one axis and across it in another can look alike), which a single
-    V never shows.
+    V never shows. A low quantile is W at the states the view shows worst (an arm pointing along
+    the optical axis), which the median passes over.
 
     Returns:
-        The median of W(s); 0 for no axes.
+        The quantile of W(s); 0 for no axes.
     """
     if not axes:
         return 0.0
-    return float(np.median(np.linalg.eigvalsh(move_gram(env, states, axes, step))[:, 0]))
+    return float(np.quantile(np.linalg.eigvalsh(move_gram(env, states, axes, step))[:, 0], quantile))
 
 
 def small_move_visibility(env: MujocoEnv, states: np.ndarray, seen: list[int] | None = None,

@@ -118,3 +118,42 @@ def test_an_unknown_environment_is_a_usage_error(tmp_path):
     with pytest.raises(SystemExit) as exit_info:
         camera_search.main(["--envs", "nosuchrobot", "--out", str(tmp_path)])
     assert exit_info.value.code == 2
+
+
+def test_pairs_are_formed_from_the_best_views_and_with_every_azimuth_from_each_direction_s_best():
+    ranked = [{"label": f"{a}-{k}", "pose": CameraPose(float(a), -30.0, 1.0, (0.0, 0.0, 0.0))}
+              for k, a in enumerate([135, 135, 135, 45, 90, 45])]
+    assert [row["label"] for row in camera_search.pair_members(ranked, 2)] == ["135-0", "135-1"]
+    assert ([row["label"] for row in camera_search.pair_members(ranked, 2, every_azimuth=True)]
+            == ["135-0", "135-1", "45-3", "90-4"])
+
+
+def test_the_worst_state_criterion_ranks_views_by_the_low_quantile_of_w():
+    env = make_env("pointmass", image_size=16)
+    try:
+        rng = np.random.default_rng(0)
+        states = np.stack([env.sample_state(rng) for _ in range(camera_search.WORST_STATES)])
+        candidates = [{"label": "edge-on", "pose": EDGE_ON}, {"label": "top", "pose": TOP}]
+        found = camera_search.search(env, candidates, states, rng, max_ambiguity=1.0, min_framed=0.0, shown=2,
+                                     criterion="worst")
+        chosen = found["rows"][found["chosen"]]
+        env.set_camera(chosen["pose"] or "top")
+        recomputed = camera_search.direction_visibility(env, states, [0, 1], quantile=camera_search.WORST_QUANTILE)
+    finally:
+        env.close()
+    scores = [row["w_worst"] for row in found["rows"]]
+    assert scores == sorted(scores, reverse=True) and chosen["label"] == "top"
+    assert chosen["w_worst"] == pytest.approx(recomputed) and "mirror" in chosen
+
+
+def test_the_cli_with_the_worst_state_criterion_reports_w10_and_pairs_views_of_every_azimuth(tmp_path):
+    save_camera("pointmass", "far_along_y", FAR_ALONG_Y, directory=tmp_path / "candidates")
+    save_camera("pointmass", "far_along_x", FAR_ALONG_X, directory=tmp_path / "candidates")
+    out = tmp_path / "out"
+    summary = camera_search.main(["--env", "pointmass", "--states", "40", "--image-size", "16", "--candidates",
+                                  str(tmp_path / "candidates" / "pointmass.yaml"), "--min-framed", "0", "--pairs", "1",
+                                  "--pair-every-azimuth", "--criterion", "worst", "--name", "", "--out", str(out)])
+    labels = [row["label"] for row in summary["runs"][0]["rows"]]
+    assert any(" | " in label for label in labels)  # the best view paired with the best of the other azimuth
+    report = (out / "results.md").read_text()
+    assert "| W₁₀ |" in report and "least mirror distance R" in report and "each other azimuth" in report

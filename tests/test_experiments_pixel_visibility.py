@@ -51,6 +51,7 @@ def test_direction_visibility_falls_where_an_axis_moves_along_the_view():
         rng = np.random.default_rng(0)
         states = np.stack([env.sample_state(rng) for _ in range(10)])
         above = direction_visibility(env, states, [0, 1])
+        worst, low, median = (direction_visibility(env, states, [0, 1], quantile=q) for q in (0.0, 0.1, 0.5))
         env.set_camera(CameraPose(90.0, 0.0, 1.5, (0.0, 0.0, 0.0)))
         along_y = direction_visibility(env, states, [0, 1])
         x_alone = direction_visibility(env, states, [0])
@@ -58,6 +59,7 @@ def test_direction_visibility_falls_where_an_axis_moves_along_the_view():
     finally:
         env.close()
     assert above > 5 * along_y and x_alone > 5 * along_y
+    assert 0 < worst <= low <= median == above  # the default is the median
     assert (x["axis"], y["axis"]) == ("x", "y") and x["relative"] == 1.0 and y["relative"] < 0.2
     assert y["least_direction_weight"] > 0.9 > 0.5 > x["least_direction_weight"]
     assert direction_visibility(env, states, []) == 0.0

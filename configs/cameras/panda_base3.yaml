@@ -21,3 +21,15 @@ mirrors_apart:
   lookat: [0.036, -0.006, 0.437]
   note: 'python -m experiments.camera_search, 2026-12-24: W 52.72 (own camera side: 44.46), ambiguity
     0 (4.6e-05), least mirror distance 242 (67.6)'
+worst_states:
+  views:
+  - azimuth: 135.0
+    elevation: 0.0
+    distance: 2.107
+    lookat: [0.036, -0.006, 0.437]
+  - azimuth: 45.0
+    elevation: -30.0
+    distance: 2.107
+    lookat: [0.036, -0.006, 0.437]
+  note: 'python -m experiments.camera_search, 2026-12-24: W 51.83 (own camera side: 44.46), ambiguity
+    0 (4.6e-05), least mirror distance 181 (67.6), W10 27.69 (10.54)'

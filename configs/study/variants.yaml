@@ -77,6 +77,11 @@ named:
     # about as many as a run fits in the issue's 30 minutes on 2 CPU cores
     uniform_actions_mirrors_apart_3000_steps: [--data.actions, uniform, --data.camera, mirrors_apart,
                                                --trainer.max_steps, "3000", --model.transition_warmup_steps, "3000"]
+    # against it, the camera of the worst-state criterion (results/camera_search_worst), a pair of views 90° apart:
+    # its P control missed the goals of the half of the base's range where the arm points at the camera, at
+    # which its view showed the elbow's small moves half as strongly (results/goal_visibility/panda_base3)
+    uniform_actions_worst_states_3000_steps: [--data.actions, uniform, --data.camera, worst_states,
+                                              --trainer.max_steps, "3000", --model.transition_warmup_steps, "3000"]
   # The same on fetch, and fetch with its gripper held closed (data_gen.fetch.FetchReachEnv: the opening is the
   # axis no camera tried shows at 64 px), its reaching task alone, from the study's camera and from the chosen
   # pair of views (both causes removed at once: the pair was chosen on x, y, z, as the opening is unseeable).

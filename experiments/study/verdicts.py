@@ -459,7 +459,8 @@ COMPARISONS = (
          "reach_only_chosen_camera_uniform_actions": "the same, uniform random actions",
          "uniform_actions_mirrors_apart": "the camera of the mirror criterion, uniform random actions",
          "uniform_actions_mirrors_apart_2000_steps": "the same, 2000 steps (A, B, C held throughout)",
-         "uniform_actions_mirrors_apart_3000_steps": "the same, 3000 steps (A, B, C held throughout)"},
+         "uniform_actions_mirrors_apart_3000_steps": "the same, 3000 steps (A, B, C held throughout)",
+         "uniform_actions_worst_states_3000_steps": "the same, the pair of views of the worst-state criterion"},
         COMPARED),
 )
 if [c.variants for c in COMPARISONS] != list(COMPARISON_VARIANTS.values()):
