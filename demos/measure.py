@@ -93,11 +93,13 @@ def measured(results: dict, key: str, training: dict, settings: dict | None = No
 
 def recorded_settings(entry: dict) -> dict:
     """What an entry of ``results.json`` was measured with: the ``expert`` of its demonstrations
-    (goal identification keeps it under ``demonstrations``, the primitives at the top) and the
-    settings its ``results`` record (goal identification's fit and execution)."""
+    (goal identification keeps it under ``demonstrations``, the primitives at the top), the
+    settings its ``results`` record (goal identification's fit and execution) and a primitive's
+    ``settle``."""
     expert = entry["expert"] if "expert" in entry else entry["demonstrations"]["expert"]
     before = {"hold": 0, "goal_estimate": "near the law's fixed point"}  # of entries from before each was recorded
-    return {**before, **entry.get("results", {}), "expert": expert}
+    settle = {"settle": entry["settle"]} if "settle" in entry else {}
+    return {**before, **entry.get("results", {}), **settle, "expert": expert}
 
 
 @exit_on_user_error

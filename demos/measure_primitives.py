@@ -31,7 +31,7 @@ from benchmarks.machine import machine, write_results
 from controllers.latent import latent_width_of_frames
 from demos.experts import CURVES
 from demos.measure import ROOT, SPLIT_ORDER, measured, run_name, run_record, shown, split_of
-from demos.primitives import run_primitives, write_outputs
+from demos.primitives import SETTLE, run_primitives, write_outputs
 from demos.synthesis import run_synthesis
 from demos.synthesis import write_outputs as write_synthesis
 from demos.record import KINDS, cached_demonstrations, default_steps, expert_settings, read_demonstrations
@@ -42,6 +42,7 @@ from nvae.errors import exit_on_user_error
 
 NMSE_TARGET = 0.05  # discrete primitives: joint-space nMSE of the reproduction
 GOAL_TARGET = 0.9  # discrete primitives: changed goals reached
+DISCRETE_KINDS = tuple(kind for kind in KINDS if kind not in CURVES)  # the kinds with a changed goal
 DEFAULT_OUT = ROOT / "results" / "demos" / "primitives"
 
 
@@ -69,7 +70,8 @@ def measure_kind(model, env, data_hparams: dict, width, kind: str, args: argpars
             "expert": truth["expert"],
             "steps": meta["steps"], "demo_seed": args.demo_seed, "seed": args.seed, "kp": metrics["kp"],
             "kd": metrics["kd"], "amplitude": metrics["amplitude"], "tempo": metrics["tempo"],
-            "tolerance": metrics["tolerance"], "summary": metrics["summary"],
+            "tolerance": metrics["tolerance"], **({"settle": metrics["settle"]} if "settle" in metrics else {}),
+            "summary": metrics["summary"],
             "within_nmse_target": sum(r["reproduction"]["joint"] <= NMSE_TARGET for r in metrics["per_demo"]),
             "files": shown(out / kind),
             "seconds": {"record": round(record_seconds, 1), "primitives": round(time.perf_counter() - tick, 1)}}
@@ -114,7 +116,9 @@ def main(argv: list[str] | None = None) -> dict:
     command = "python -m demos.measure_primitives " + " ".join(sys.argv[1:] if argv is None else argv)
     for kind in [*args.kinds, "harmonics"]:
         key = f"{name}/{kind}"
-        if measured(results, key, training, {"expert": expert_settings("arc" if kind == "harmonics" else kind)}):
+        settings = {"expert": expert_settings("arc" if kind == "harmonics" else kind),
+                    **({"settle": SETTLE} if kind in DISCRETE_KINDS else {})}
+        if measured(results, key, training, settings):
             print(f"{key}: done, skipped")
             continue
         entry = (measure_harmonics(model, env, data_hparams, width, args, args.out / name) if kind == "harmonics"

@@ -1,7 +1,7 @@
 """Latent movement primitives from demonstrations, executed from pixels (seed 000).
 
     python -m demos.primitives CKPT --demos DIR --out OUT [--limit 10] [--kp 8] [--kd 0.5]
-        [--tolerance 0.05] [--settle 10] [--amplitude 0.5] [--tempo 0.667] [--seed 0]
+        [--tolerance 0.05] [--settle 30] [--amplitude 0.5] [--tempo 0.667] [--seed 0]
 
 For every demonstration of DIR (``demos.record``): its frames are encoded, x_t = E[q(x | I_t)],
 and a DMP is fitted to x_t (:mod:`demos.dmp`): a discrete one to a via-point demonstration
@@ -46,6 +46,7 @@ from data_gen.mujoco_env import MujocoEnv
 from demos.cli import open_demonstrations
 from demos.dmp import DiscreteDMP, RhythmicDMP, fit_discrete_dmp, fit_rhythmic_dmp, normalised_mse
 from demos.experts import CURVES
+from demos.goals import HORIZON_PER_GOAL
 from eval.common import (
     base_parser,
     non_negative_float,
@@ -62,7 +63,9 @@ from nvae.errors import UserError, exit_on_user_error
 from nvae.figures import image_rows_figure
 
 TOLERANCE = 0.05  # goal radius, fraction of the state box's largest side
-SETTLE = 10  # steps after a changed-goal primitive's duration before its end state is scored
+# steps after a changed-goal primitive's duration before its end state is scored: as many as goal identification
+# gives each goal, since the tracker then holds the goal as P control does (10 left arms still converging)
+SETTLE = HORIZON_PER_GOAL
 AMPLITUDE = 0.5
 TEMPO = 2 / 3  # 1.5 times the demonstration's duration or period
 GAINS = {"kp": PAPER_GAINS["kp"], "kd": PAPER_GAINS["kd"]}

@@ -122,7 +122,8 @@ def measure_goals(env, goals: np.ndarray, successes: np.ndarray, runs: int) -> d
 def markdown(summary: dict) -> list[str]:
     runs, goals = summary["runs"], summary["goals"]
     lines = [f"Measured on {summary['machine']} in {summary['seconds']:.0f} s: `{summary['command']}`.", "",
-             f"{summary['env']}, camera `{summary['camera'] or 'own'}`, {len(goals)} goals, {len(runs)} runs "
+             f"{summary['env']}, camera `{summary['camera'] or 'own'}`, {len(goals)} goals, {len(runs)} "
+             f"run{'s' if len(runs) > 1 else ''} "
              f"(P control `{summary['controller']}`, success overall {summary['success']:.0%}). G a: the squared "
              f"pixel change (0-1 colour scale, summed over the image) of a move of {STEP:.0%} of axis a's range at "
              "the goal; W: that of the least visible direction of such a move. Success: of the episodes towards the "
@@ -143,7 +144,7 @@ def markdown(summary: dict) -> list[str]:
     names, per_goal = summary["state_names"], summary["per_goal"]
     missed = [k for k in np.argsort(summary["misses"], kind="stable")[::-1] if summary["misses"][k] > 0][:MISSED_SHOWN]
     if missed:
-        lines += ["", f"The goals missed most often (of {len(runs)} runs):", ""]
+        lines += ["", f"The goals missed most often (of {len(runs)} run{'s' if len(runs) > 1 else ''}):", ""]
         lines += markdown_table(["pair", "missed", *names, *per_goal],
                                 ([k, summary["misses"][k], *(f"{v:.2f}" for v in goals[k]),
                                   *(f"{per_goal[name][k]:.3g}" for name in per_goal)] for k in missed))

@@ -39,10 +39,21 @@ def test_goal_identification_is_measured_once_per_run_and_labelled_with_its_spli
     assert f"{name} was measured from " in line and "give another --out" in line
 
 
-def test_the_primitives_table_names_each_runs_split(tiny_run, tmp_path):
+def test_the_primitives_table_names_each_runs_split_and_a_primitive_settled_otherwise_is_measured_again(
+        tiny_run, tmp_path, capsys):
     out = tmp_path / "primitives"
-    results = measure_primitives.main(["--run", str(tiny_run), "--kinds", "goals", "--demos", "2",
-                                       "--arc-demos", "3", "--pairs", "2", "--out", str(out)])
+    argv = ["--run", str(tiny_run), "--kinds", "goals", "--demos", "2", "--arc-demos", "3", "--pairs", "2",
+            "--out", str(out)]
+    results = measure_primitives.main(argv)
     assert {run["kind"] for run in results["runs"].values()} == {"goals", "harmonics"}
     table = (out / "results.md").read_text()
     assert "| development | goals | 2 |" in table and "- development runs (1 trained, discrete kinds):" in table
+    (key,) = [key for key, run in results["runs"].items() if run["kind"] == "goals"]
+    assert results["runs"][key]["settle"] == measure_primitives.SETTLE
+    stale = json.loads((out / "results.json").read_text())  # as if measured with fewer settling steps
+    stale["runs"][key]["settle"] = measure_primitives.SETTLE - 1
+    (out / "results.json").write_text(json.dumps(stale))
+    results = measure_primitives.main(argv)
+    printed = capsys.readouterr().out
+    assert f"{key}: measured with other settings" in printed and "harmonics: done, skipped" in printed
+    assert results["runs"][key]["settle"] == measure_primitives.SETTLE
