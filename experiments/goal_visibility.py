@@ -15,11 +15,11 @@ the local visibility a decoder, and so the encoder, has to resolve that goal wit
 count is the number of runs whose episode towards it ended outside the tolerance. The report
 gives, per measure, P success over the goals in each quartile of the measure (from the least
 visible quarter to the most visible) and Spearman's rank correlation of the measure with the
-miss count: a success rate that rises with the quartile says the misses come from what the view
+miss count (— where every goal is missed as often): a success rate that rises with the quartile says the misses come from what the view
 shows at the goal, not from the controller. Where in the state box the misses lie: P success
 over the goals in the lower and in the upper half of each axis's range. Then the goals missed on
-most runs, with their states and measures. Writes ``OUT/results.json``, ``OUT/results.md`` (machine, time) and
-``OUT/goal_visibility.png`` (success against each measure).
+most runs, with their states and measures. Writes ``OUT/results.json``, ``OUT/results.md``
+(machine, time) and ``OUT/goal_visibility.png`` (success against each measure).
 """
 
 import argparse
@@ -128,7 +128,8 @@ def markdown(summary: dict) -> list[str]:
              f"pixel change (0-1 colour scale, summed over the image) of a move of {STEP:.0%} of axis a's range at "
              "the goal; W: that of the least visible direction of such a move. Success: of the episodes towards the "
              "goals in each quartile of the measure, least visible first; ρ: Spearman's rank correlation of the "
-             "measure with a goal's miss count (negative: the less visible, the more missed).", ""]
+             "measure with a goal's miss count (negative: the less visible, the more missed; — where every goal is "
+             "missed as often).", ""]
     def share(value: float | None) -> str:
         return "—" if value is None else f"{value:.0%}"
 
@@ -136,7 +137,8 @@ def markdown(summary: dict) -> list[str]:
                              "ρ with misses"],
                             ([row["measure"], f"{row['median']:.3g}",
                               *(share(value) for value in row["quartile_success"]),
-                              f"{row['spearman_with_misses']:.2f}"] for row in summary["measures"]))
+                              "—" if np.isnan(row["spearman_with_misses"]) else f"{row['spearman_with_misses']:.2f}"]
+                             for row in summary["measures"]))
     lines += ["", "Where the goals lie: P success over the goals in each half of an axis's range (goals in it):", ""]
     lines += markdown_table(["axis", "lower half", "upper half"],
                             ([row["axis"], *(f"{share(v)} ({n})" for v, n in zip(row["success"], row["goals"]))]
