@@ -15,10 +15,10 @@ the local visibility a decoder, and so the encoder, has to resolve that goal wit
 count is the number of runs whose episode towards it ended outside the tolerance. The report
 gives, per measure, P success over the goals in each quartile of the measure (from the least
 visible quarter to the most visible) and Spearman's rank correlation of the measure with the
-miss count (— where every goal is missed as often): a success rate that rises with the quartile says the misses come from what the view
-shows at the goal, not from the controller. Where in the state box the misses lie: P success
-over the goals in the lower and in the upper half of each axis's range. Then the goals missed on
-most runs, with their states and measures. Writes ``OUT/results.json``, ``OUT/results.md``
+miss count (— where every goal is missed as often): a success rate that rises with the quartile
+says the misses come from what the view shows at the goal, not from the controller. Where in the
+state box the misses lie: P success over the goals in the lower and in the upper half of each
+axis's range. Then the goals missed on most runs, with their states and measures. Writes ``OUT/results.json``, ``OUT/results.md``
 (machine, time) and ``OUT/goal_visibility.png`` (success against each measure).
 """
 
@@ -133,8 +133,8 @@ def markdown(summary: dict) -> list[str]:
     def share(value: float | None) -> str:
         return "—" if value is None else f"{value:.0%}"
 
-    lines += markdown_table(["measure", "median at the goals", *(f"success, quartile {q + 1}" for q in range(QUARTILES)),
-                             "ρ with misses"],
+    quartiles = [f"success, quartile {q + 1}" for q in range(QUARTILES)]
+    lines += markdown_table(["measure", "median at the goals", *quartiles, "ρ with misses"],
                             ([row["measure"], f"{row['median']:.3g}",
                               *(share(value) for value in row["quartile_success"]),
                               "—" if np.isnan(row["spearman_with_misses"]) else f"{row['spearman_with_misses']:.2f}"]
