@@ -18,8 +18,9 @@ visible quarter to the most visible) and Spearman's rank correlation of the meas
 miss count (— where every goal is missed as often): a success rate that rises with the quartile
 says the misses come from what the view shows at the goal, not from the controller. Where in the
 state box the misses lie: P success over the goals in the lower and in the upper half of each
-axis's range. Then the goals missed on most runs, with their states and measures. Writes ``OUT/results.json``, ``OUT/results.md``
-(machine, time) and ``OUT/goal_visibility.png`` (success against each measure).
+axis's range. Then the goals missed on most runs, with their states and measures. Writes
+``OUT/results.json``, ``OUT/results.md`` (machine, time) and ``OUT/goal_visibility.png`` (success
+against each measure).
 """
 
 import argparse
