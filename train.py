@@ -15,8 +15,10 @@ with ``--config``). ``--data.path DIR`` trains on an existing dataset directory 
 
 LightningCLI conventions: ``--model`` picks a class from ``models`` (NVAE, VAE, VRNN, E2C; each takes
 ``--model.posterior diagonal|full|flow``), ``--data.*`` configures the
-dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint's decoder is
-refit on its frozen latents (``--decoder_refit_steps``, see :mod:`models.decoder_refit`), the
+dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint keeps the
+better of its decoder and the drawing decoder trained alongside it (``--model.drawing_frames``),
+its decoder is refit on its frozen latents (``--decoder_refit_steps``, see
+:mod:`models.decoder_refit`), the
 checkpoint is evaluated (latent map and closed-loop P control from pixels; ``--eval_axes matched``
 drives each action from the latent axis matched to it, for models without a Newtonian latent, see
 ``eval.control``) and the paths of everything are printed.
@@ -242,6 +244,12 @@ class TrainCLI(LightningCLI):
 
         config = self.config_init[self.subcommand]
         best = self.trainer.checkpoint_callback.best_model_path
+        drawing = decoder_refit.keep_drawing_decoder(best, decoder_refit.validation_frames(self.trainer.datamodule)) \
+            if best else None
+        if drawing is not None:
+            print(f"drawing decoder   validation reconstruction gain {drawing['val_reconstruction_gain_trained']:.3f} "
+                  f"(trained) vs {drawing['val_reconstruction_gain_drawing']:.3f} (drawing): kept the {drawing['kept']} "
+                  "decoder")
         if config.decoder_refit_steps > 0 and best:
             seed = config.seed_everything if isinstance(config.seed_everything, int) else 0
             record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,

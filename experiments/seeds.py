@@ -50,12 +50,13 @@ from eval.protocol import SPLITS, Split, checked_seeds, split
 from eval.tables import markdown_table
 from eval.variants import VARIANTS_FILE, variant_block
 from models import best_checkpoint
-from models.decoder_refit import RECORD_KEY
+from models.decoder_refit import DRAWING_RECORD_KEY, RECORD_KEY
 from nvae.errors import exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
-CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/prediction_gain")
+CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/drawing_reconstruction_gain",
+          "val/prediction_gain")
 FIGURES = [  # (file under the run's eval/, name after the run's prefix in DIR/figures), as the study links them
     ("latent_map/latent_map.png", "latent_map.png"), ("latent_map/reconstructions.png", "reconstructions.png"),
     ("control/trajectories.png", "trajectories.png"),
@@ -169,12 +170,14 @@ def children_cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def decoder_refit_record(run_dir: Path) -> dict | None:
-    """The decoder refit's record in a run's best checkpoint (:mod:`models.decoder_refit`: which
-    decoder was kept and the validation gains of both), None where the decoder was not refit."""
+def decoder_records(run_dir: Path) -> dict[str, dict | None]:
+    """The records of the decoder stages in a run's best checkpoint (:mod:`models.decoder_refit`:
+    which decoder was kept and the validation gains of both), by stage: ``decoder_refit`` and
+    ``drawing_decoder``, each None where the stage did not run."""
     import torch
 
-    return torch.load(best_checkpoint(run_dir), map_location="cpu", weights_only=True).get(RECORD_KEY)
+    checkpoint = torch.load(best_checkpoint(run_dir), map_location="cpu", weights_only=True)
+    return {key: checkpoint.get(key) for key in (RECORD_KEY, DRAWING_RECORD_KEY)}
 
 
 def final_errors(metrics: dict) -> list[float]:
@@ -242,7 +245,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str], c
         "success_by_tolerance": control["success_by_tolerance"],
         "success_per_axis_by_tolerance": control["success_per_axis_by_tolerance"],
         "final_errors": final_errors(control),
-        "decoder_refit": decoder_refit_record(run_dir),
+        **decoder_records(run_dir),
         "final_error_median": control["final_error_median"],
         "steady_state_error": control["steady_state_error"],
         "final_bias": control["final_bias"],

@@ -1,5 +1,6 @@
 """The base LightningModule: one shared step, loss-term bookkeeping, optimiser, encode/decode."""
 
+import math
 from abc import abstractmethod
 
 import lightning as L
@@ -9,10 +10,14 @@ from torch.distributions import Distribution
 
 from models.guards import check_finite_loss
 from nvae.annealing import LinearSchedule
-from nvae.distributions import PosteriorKind, posterior_head
+from nvae.distributions import PosteriorKind, latent_mean, posterior_head
+from nvae.elbo import gaussian_image_log_likelihood
 from nvae.errors import UserError
 from nvae.images import pixels_to_tensor
-from nvae.networks import ConvDecoder, ConvEncoder
+from nvae.networks import FOURIER_BANDS, ConvDecoder, ConvEncoder
+
+# Per-step weight of the newest batch in the drawing decoder's running standardisation of its input.
+DRAWING_STANDARDISATION_MOMENTUM = 0.05
 
 
 class LatentModel(L.LightningModule):
@@ -53,6 +58,12 @@ class LatentModel(L.LightningModule):
         bn_frames: training frames on which the encoder's batch-norm statistics are re-estimated
             before each validation (:meth:`on_validation_epoch_start`); 0 keeps the running
             averages of training.
+        drawing_frames: frames of each training batch that the drawing decoder fits (see
+            :meth:`drawing_loss`); 0 (the default) trains none.
+        drawing_lr: the drawing decoder's initial Adam learning rate, annealed to 0 along a half
+            cosine over the trainer's ``max_steps``.
+        drawing_stem_hidden: width of the hidden layers of the drawing decoder's stem; 0 for a
+            linear stem.
     """
 
     def __init__(
@@ -76,6 +87,9 @@ class LatentModel(L.LightningModule):
         decoder_fourier_bands: int = 0,
         decoder_stem_hidden: int = 0,
         bn_frames: int = 2048,
+        drawing_frames: int = 0,
+        drawing_lr: float = 3e-3,
+        drawing_stem_hidden: int = 256,
     ):
         super().__init__()
         self.save_hyperparameters()
@@ -89,6 +103,11 @@ class LatentModel(L.LightningModule):
         self.decoder = ConvDecoder(self.latent_dim, image_size, decoder_channels, decoder_fourier_bands,
                                    decoder_stem_hidden)
         self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
+        if drawing_frames < 0 or drawing_frames == 1:
+            raise ValueError(f"drawing_frames must be 0 (none) or >= 2 (its standardisation takes a std), "
+                             f"got {drawing_frames}")
+        self.drawing_decoder = (ConvDecoder(self.latent_dim, image_size, decoder_channels, FOURIER_BANDS,
+                                            drawing_stem_hidden) if drawing_frames else None)
 
     def posterior_context_dim(self) -> int:
         """Features besides the image's that the posterior head reads (the VRNN's recurrent
@@ -145,8 +164,43 @@ class LatentModel(L.LightningModule):
         self.log(f"{stage}_loss", loss.detach(), batch_size=batch_size, prog_bar=True, logger=False)
         return loss
 
+    def drawing_loss(self, pixels: Tensor) -> Tensor:
+        """The drawing decoder's loss on ``drawing_frames`` random frames of a batch's uint8
+        ``pixels`` ``(B, T+1, H, W, 3)``: a decoder that learns to draw from the model's latent
+        alongside training, as :mod:`models.decoder_refit` does afterwards,
+
+            −log p(I | x̄(I)) = ‖dec_ψ(x̄(I)) − I‖² / (2σ²) + const,   x̄(I) = E[q(x | I)],
+
+        with x̄ encoded without gradient by the encoder in evaluation mode (its batch-norm running
+        statistics, as every evaluation encodes), so the term trains the drawing decoder alone and
+        leaves the latent to the model's own loss. The decoder reads the
+        :class:`nvae.networks.FourierFeatures` of x̄ standardised by a running mean and std of
+        the batches' x̄ (momentum :data:`DRAWING_STANDARDISATION_MOMENTUM`, the first batch's
+        own), which follow the latent as it moves and shrinks."""
+        frames = pixels.flatten(0, 1)
+        frames = frames[torch.randint(len(frames), (self.hparams.drawing_frames,), device=frames.device)]
+        modules = (self.encoder, self.posterior)
+        modes = [module.training for module in modules]
+        with torch.no_grad():
+            for module in modules:
+                module.eval()
+            x = latent_mean(self.encode(frames)).float()
+            for module, mode in zip(modules, modes):
+                module.train(mode)
+            encoding = self.drawing_decoder.encoding
+            momentum = 1.0 if self.global_step == 0 else DRAWING_STANDARDISATION_MOMENTUM
+            encoding.loc.lerp_(x.mean(0), momentum)
+            encoding.scale.lerp_(x.std(0).clamp_min(torch.finfo(x.dtype).eps), momentum)
+        images = pixels_to_tensor(frames)
+        return -gaussian_image_log_likelihood(images, self.drawing_decoder(x), self.hparams.likelihood_std).mean()
+
     def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
         loss = self._shared_step(batch, "train")
+        if self.drawing_decoder is not None:
+            drawing = self.drawing_loss(batch["pixels"])
+            check_finite_loss(drawing, {"drawing_reconstruction": drawing}, self.global_step)
+            self.log("train/drawing_reconstruction", drawing.detach(), batch_size=self.hparams.drawing_frames)
+            loss = loss + drawing
         self.log_dict({f"weight/{k}": float(v) for k, v in self.loss_weights().items()})
         if self.global_step % 50 == 0:
             with torch.no_grad():
@@ -194,19 +248,34 @@ class LatentModel(L.LightningModule):
 
     def module_learning_rates(self) -> dict[str, float | None]:
         """Learning rates of named submodules that do not train at ``lr`` (None: at ``lr``): the
-        decoder at ``decoder_lr``."""
-        return {"decoder": self.hparams.decoder_lr}
+        decoder at ``decoder_lr``, and the drawing decoder, if any, at ``drawing_lr``."""
+        rates = {"decoder": self.hparams.decoder_lr}
+        if self.drawing_decoder is not None:
+            rates["drawing_decoder"] = self.hparams.drawing_lr
+        return rates
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
-        """Adam, each submodule of :meth:`module_learning_rates` at its own rate, the rest at
-        ``lr``."""
+        """Adam, each submodule of :meth:`module_learning_rates` at its own rate (its parameter
+        group named after it), the rest at ``lr``."""
         groups, claimed = [], set()
         for name, lr in self.module_learning_rates().items():
             params = list(self.get_submodule(name).parameters())
             claimed |= {id(p) for p in params}
-            groups.append({"params": params, "lr": self.hparams.lr if lr is None else lr})
+            groups.append({"params": params, "lr": self.hparams.lr if lr is None else lr, "name": name})
         rest = [p for p in self.parameters() if id(p) not in claimed]
         return torch.optim.Adam([{"params": rest}, *groups], lr=self.hparams.lr)
+
+    def on_train_batch_start(self, batch, batch_idx: int) -> None:
+        """Anneal the drawing decoder's learning rate along a half cosine, from ``drawing_lr`` at
+        step 0 to 0 at the trainer's ``max_steps``: lr_k = drawing_lr · (1 + cos(π k / K)) / 2."""
+        steps = self.trainer.max_steps
+        if self.drawing_decoder is None or steps is None or steps <= 0:
+            return
+        fraction = min(self.global_step / steps, 1.0)
+        for optimizer in self.trainer.optimizers:
+            for group in optimizer.param_groups:
+                if group.get("name") == "drawing_decoder":
+                    group["lr"] = self.hparams.drawing_lr * 0.5 * (1.0 + math.cos(math.pi * fraction))
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["model_class"] = f"{type(self).__module__}:{type(self).__qualname__}"

@@ -38,7 +38,8 @@ class LatentMapLogger(L.Callback):
     log ``val/pearson_min`` (the worst true axis's |r| with its matched latent axis),
     ``val/affine_r2``, ``val/local_smoothness`` (:func:`nvae.metrics.local_smoothness`, k = 10)
     and ``val/reconstruction_gain`` (:func:`nvae.metrics.reconstruction_gain` of the frames
-    decoded from E[q(x | I)], over ``decoded_frames`` evenly spaced frames).
+    decoded from E[q(x | I)], over ``decoded_frames`` evenly spaced frames), and the same gain of
+    the drawing decoder, where the model trains one, as ``val/drawing_reconstruction_gain``.
 
     Arguments:
         max_frames: frames of the validation episodes to encode.
@@ -62,6 +63,9 @@ class LatentMapLogger(L.Callback):
         match = match_axes(correlation_matrix(latents, states))
         logged = {"val/pearson_min": match.abs_r.min(), "val/affine_r2": affine_r2(latents, states),
                   "val/reconstruction_gain": reconstruction_gain(decoded, pixels_to_tensor(pixels[columns]).to(decoded))}
+        if getattr(pl_module, "drawing_decoder", None) is not None:
+            drawn = pl_module.drawing_decoder(latents[columns].to(pl_module.device))
+            logged["val/drawing_reconstruction_gain"] = reconstruction_gain(drawn, pixels_to_tensor(pixels[columns]).to(drawn))
         if len(states) > 10:
             logged["val/local_smoothness"] = local_smoothness(latents, states, k=10)
         pl_module.log_dict(logged)

@@ -23,6 +23,11 @@ keeps the trained decoder, and the record says which was kept (:func:`refit_chec
 validation frames are thereby the selection set, so the kept decoder's validation gain is biased
 upwards; the evaluation's latent map scores other held-out frames (states rendered at rest), or,
 for a dataset without a simulator, frames of the same validation episodes.
+
+The same choice settles the drawing decoder, which learns the same map alongside training
+(``--model.drawing_frames``, :meth:`models.base.LatentModel.drawing_loss`) at no separate stage:
+:func:`keep_drawing_decoder` makes it the checkpoint's decoder where it scores higher, and a
+refit after it then has to beat it.
 """
 
 import os
@@ -37,10 +42,10 @@ from nvae.elbo import gaussian_image_log_likelihood
 from nvae.encoding import encode_frames
 from nvae.images import pixels_to_tensor
 from nvae.metrics import reconstruction_gain
-from nvae.networks import ConvDecoder
+from nvae.networks import FOURIER_BANDS, ConvDecoder
 
 RECORD_KEY = "decoder_refit"
-FOURIER_BANDS = 6
+DRAWING_RECORD_KEY = "drawing_decoder"
 STEPS, LR, BATCH_SIZE = 3000, 1e-2, 36
 STEM_HIDDEN = 0  # a linear stem
 FRAMES = 10_000  # random training frames fitted (0: all of them)
@@ -95,13 +100,19 @@ def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = FR
               device: str | torch.device = "cpu", precision: str = "32-true", *, lr: float = LR,
               stem_hidden: int = STEM_HIDDEN) -> dict:
     """:func:`refit_checkpoint` on ``frames`` random frames of the training episodes of a set-up
-    :class:`data_gen.datamodule.SequenceDataModule` (0: all of them), scored on the first 1000
-    frames of its validation episodes."""
+    :class:`data_gen.datamodule.SequenceDataModule` (0: all of them), scored on
+    :func:`validation_frames`."""
     train = datamodule.train_episodes()["pixels"].flatten(0, 1)
     chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames or None]
-    val = datamodule.val_episodes()["pixels"].flatten(0, 1)[:1000]
-    return refit_checkpoint(path, train[chosen], val, steps, lr=lr, stem_hidden=stem_hidden, seed=seed, device=device,
-                            precision=precision)
+    return refit_checkpoint(path, train[chosen], validation_frames(datamodule), steps, lr=lr, stem_hidden=stem_hidden,
+                            seed=seed, device=device, precision=precision)
+
+
+def validation_frames(datamodule, count: int = 1000) -> Tensor:
+    """The first ``count`` frames of the validation episodes of a set-up
+    :class:`data_gen.datamodule.SequenceDataModule`, uint8 ``(count, H, W, 3)``: the frames on
+    which a decoder stage chooses between two decoders."""
+    return datamodule.val_episodes()["pixels"].flatten(0, 1)[:count]
 
 
 def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor, steps: int = STEPS, *, lr: float = LR,
@@ -141,7 +152,54 @@ def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor,
         for name in ("decoder_fourier_bands", "decoder_stem_hidden"):
             checkpoint["hyper_parameters"][name] = model.hparams[name]
     checkpoint[RECORD_KEY] = record
+    write_checkpoint(checkpoint, path)
+    return record
+
+
+def keep_drawing_decoder(path: str | Path, val_pixels: Tensor) -> dict | None:
+    """Make the drawing decoder of the checkpoint at ``path`` (the one trained alongside the model,
+    :meth:`models.base.LatentModel.drawing_loss`) its decoder if its reconstruction gain on
+    ``val_pixels`` is higher than the trained decoder's, and drop it from the checkpoint either
+    way (``drawing_frames`` becomes 0), written back atomically with a record under
+    ``"drawing_decoder"``: ``kept`` (``"drawing"`` or ``"trained"``) and the validation gains
+    ``val_reconstruction_gain_trained``, ``val_reconstruction_gain_drawing`` and
+    ``val_reconstruction_gain_after`` (the kept decoder's). None, and the file untouched, for a
+    checkpoint without a drawing decoder; a checkpoint that holds the record returns it."""
+    path = Path(path)
+    checkpoint = torch.load(path, map_location="cpu", weights_only=True)
+    if DRAWING_RECORD_KEY in checkpoint:
+        return checkpoint[DRAWING_RECORD_KEY]
+    if not checkpoint.get("hyper_parameters", {}).get("drawing_frames"):
+        return None
+    model, _ = load_checkpoint(path)
+    latents = encode_frames(model, val_pixels)
+    trained = decoded_gain(model, val_pixels, latents)
+    drawing_decoder = model.drawing_decoder
+    model.decoder = drawing_decoder
+    drawing = decoded_gain(model, val_pixels, latents)
+    kept = "drawing" if drawing > trained else "trained"  # a NaN gain keeps the trained decoder
+    state = checkpoint["state_dict"]
+    prefix = "drawing_decoder."
+    drawn = {name[len(prefix):]: value for name, value in state.items() if name.startswith(prefix)}
+    state = {name: value for name, value in state.items() if not name.startswith(prefix)}
+    hparams = checkpoint["hyper_parameters"]
+    if kept == "drawing":
+        state = {name: value for name, value in state.items() if not name.startswith("decoder.")}
+        state.update({f"decoder.{name}": value for name, value in drawn.items()})
+        hparams["decoder_fourier_bands"] = FOURIER_BANDS
+        hparams["decoder_stem_hidden"] = hparams["drawing_stem_hidden"]
+    hparams["drawing_frames"] = 0
+    checkpoint["state_dict"] = state
+    checkpoint.pop("optimizer_states", None)  # its groups held the dropped decoder's parameters
+    record = {"kept": kept, "val_reconstruction_gain_trained": trained, "val_reconstruction_gain_drawing": drawing,
+              "val_reconstruction_gain_after": drawing if kept == "drawing" else trained}
+    checkpoint[DRAWING_RECORD_KEY] = record
+    write_checkpoint(checkpoint, path)
+    return record
+
+
+def write_checkpoint(checkpoint: dict, path: Path) -> None:
+    """Write ``checkpoint`` to ``path`` atomically (a partial file, then a rename)."""
     partial = path.with_name(f".{path.stem}.{os.getpid()}.partial")
     torch.save(checkpoint, partial)
     os.replace(partial, path)
-    return record

@@ -11,6 +11,10 @@ import math
 import torch
 from torch import Tensor, nn
 
+# Octaves of the positional encoding of the decoders fitted to draw the robot (the post-hoc refit's,
+# models.decoder_refit, and the drawing decoder trained alongside the model, models.base.LatentModel).
+FOURIER_BANDS = 6
+
 
 def _stages(image_size: int) -> int:
     stages = int(math.log2(image_size)) - 2

@@ -5,9 +5,9 @@ reproducibility and a checkpoint round trip through models.load_checkpoint."""
 import lightning as L
 import pytest
 import torch
-from conftest import B, D, MODELS, POSTERIORS, SIZE, T, seeded_loss, tiny_batch, tiny_model
+from conftest import B, D, MODELS, POSTERIORS, SIZE, T, TINY_MODEL, seeded_loss, tiny_batch, tiny_model
 
-from models import load_checkpoint
+from models import NVAE, load_checkpoint
 from nvae.distributions import latent_mean
 
 
@@ -109,3 +109,38 @@ def test_validation_re_estimates_the_batch_norm_statistics_on_training_frames(tm
         features = model.encoder.head[:2](model.encoder.convs(images))
     torch.testing.assert_close(norm.running_mean, features.mean(0), atol=1e-5, rtol=1e-4)
     torch.testing.assert_close(norm.running_var, features.var(0), atol=1e-5, rtol=1e-4)
+
+
+def test_the_drawing_decoder_learns_alone_from_standardised_latent_means():
+    """The drawing term reaches the drawing decoder's parameters and no other; its input is
+    standardised by the first batch's latent means and std; its Adam group is named and starts at
+    drawing_lr; the encoder's batch-norm statistics are not moved by it."""
+    batch = tiny_batch()
+    torch.manual_seed(0)
+    model = NVAE(**TINY_MODEL, drawing_frames=6, drawing_lr=2e-3, drawing_stem_hidden=8)
+    model.train()
+    norm = model.encoder.head[2]
+    running = norm.running_mean.clone()
+    torch.manual_seed(5)
+    loss = model.drawing_loss(batch["pixels"])
+    torch.testing.assert_close(norm.running_mean, running, rtol=0, atol=0)
+    assert model.encoder.training and model.posterior.training
+    loss.backward()
+    for name, param in model.named_parameters():
+        assert (param.grad is not None) == name.startswith("drawing_decoder."), name
+    model.eval()
+    frames = batch["pixels"].flatten(0, 1)
+    torch.manual_seed(5)
+    with torch.no_grad():
+        x = latent_mean(model.encode(frames[torch.randint(len(frames), (6,))]))
+    encoding = model.drawing_decoder.encoding
+    torch.testing.assert_close(encoding.loc, x.mean(0))
+    torch.testing.assert_close(encoding.scale, x.std(0))
+    (group,) = [g for g in model.configure_optimizers().param_groups if g.get("name") == "drawing_decoder"]
+    assert group["lr"] == 2e-3 and len(group["params"]) == len(list(model.drawing_decoder.parameters()))
+
+
+@pytest.mark.parametrize("frames", [-1, 1])
+def test_a_drawing_decoder_needs_at_least_two_frames(frames):
+    with pytest.raises(ValueError, match="drawing_frames"):
+        NVAE(**TINY_MODEL, drawing_frames=frames)

@@ -1,6 +1,7 @@
 """The decoder refit on frozen latents (models/decoder_refit.py), on the tiny run's checkpoint."""
 
 import shutil
+from pathlib import Path
 
 import pytest
 import torch
@@ -85,3 +86,50 @@ def test_a_refit_that_draws_worse_leaves_the_trained_decoder(tiny_checkpoint, tm
     mtime = path.stat().st_mtime_ns
     assert refit_checkpoint(path, frames, frames, steps=60) == record
     assert path.stat().st_mtime_ns == mtime
+
+
+def _spoiled(checkpoint: dict, prefix: str) -> dict:
+    """``checkpoint`` with the last layer's weights of the decoder under ``prefix`` scaled by 1000."""
+    state = dict(checkpoint["state_dict"])
+    name = max(n for n in state if n.startswith(prefix) and n.endswith(".weight") and ".deconvs." in n)
+    state[name] = state[name] * 1000
+    return {**checkpoint, "state_dict": state}
+
+
+def test_the_better_of_the_trained_and_the_drawing_decoder_is_kept_and_the_other_dropped(tmp_path, no_evaluation):
+    """After fit the evaluated checkpoint holds one decoder, the better-scoring of the two on the
+    validation frames, with both gains recorded; the resumable checkpoint keeps training both. A
+    drawing decoder that draws worse is dropped, a trained one that draws worse is replaced, and
+    either checkpoint loads and decodes with the gain recorded."""
+    from conftest import tiny_train_args
+
+    from models.decoder_refit import DRAWING_RECORD_KEY, keep_drawing_decoder
+    from models.resume import LAST_FILE
+    from train import main
+
+    cli = main([*tiny_train_args(tmp_path), "--model.drawing_frames", "8", "--decoder_refit_steps", "0"])
+    folder = Path(cli.trainer.log_dir) / "checkpoints"
+    best = torch.load(next(folder.glob("best-*.ckpt")), weights_only=True)
+    record = best[DRAWING_RECORD_KEY]
+    assert record["val_reconstruction_gain_after"] == max(record["val_reconstruction_gain_trained"],
+                                                          record["val_reconstruction_gain_drawing"])
+    assert best["hyper_parameters"]["drawing_frames"] == 0
+    assert not any(name.startswith("drawing_decoder.") for name in best["state_dict"])
+    last = torch.load(folder / LAST_FILE, weights_only=True)
+    assert last["hyper_parameters"]["drawing_frames"] == 8 and DRAWING_RECORD_KEY not in last
+
+    frames = _frames(folder / LAST_FILE)[:64]
+    for spoiled, kept in (("drawing_decoder.", "trained"), ("decoder.", "drawing")):
+        path = tmp_path / f"{kept}.ckpt"
+        torch.save(_spoiled(last, spoiled), path)
+        original, _ = load_checkpoint(path)
+        record = keep_drawing_decoder(path, frames)
+        assert record["kept"] == kept
+        model, _ = load_checkpoint(path)
+        assert model.drawing_decoder is None
+        assert decoded_gain(model, frames) == record["val_reconstruction_gain_after"]
+        source = original.decoder if kept == "trained" else original.drawing_decoder
+        for name, value in source.state_dict().items():
+            torch.testing.assert_close(model.decoder.state_dict()[name], value, rtol=0, atol=0)
+        assert keep_drawing_decoder(path, frames) == record  # done once
+    assert keep_drawing_decoder(folder / next(folder.glob("best-*.ckpt")).name, frames) == best[DRAWING_RECORD_KEY]

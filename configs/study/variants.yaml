@@ -119,6 +119,9 @@ comparisons:
 seeds:
   pointmass:
     600-steps: [--trainer.max_steps, "600", --model.kl_end_step, "500", --decoder_refit_steps, "5000"]
+    # a decoder that learns to draw alongside training, on 128 frames of each batch, in place of the refit
+    # after it (models.base.LatentModel.drawing_loss)
+    drawing-decoder: [--model.drawing_frames, "128", --decoder_refit_steps, "0"]
   reacher2:
     # the random walk in place of uniform actions, with the linear-stem refit it was measured with
     random-walk: [--data.actions, random_walk, --decoder_refit_steps, "10000", --decoder_refit_lr, "1e-2",
