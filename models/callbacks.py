@@ -12,6 +12,7 @@ from torch import Tensor
 from controllers.axes import AXES, Axes, Episodes, control_axes
 from controllers.episode import quick_control
 from data_gen import make_env
+from nvae.distributions import latent_mean
 from nvae.encoding import encode_frames
 from nvae.figures import latent_map_figure
 from nvae.images import pixels_to_tensor
@@ -149,7 +150,9 @@ class PredictionLogger(L.Callback):
     (:func:`nvae.metrics.reconstruction_gain` of the one-step predictions of the first
     ``windows`` held-out windows) and an image grid of the first of those windows, from the same
     pass of the model: rows are the target frames I_{t+1}, the one-step predictions decoded from
-    the transition prior, and the posterior reconstructions.
+    the transition prior, and the posterior reconstructions, then, where the model trains a
+    drawing decoder (:meth:`models.base.LatentModel.drawing_loss`), its drawing of the targets
+    from their latent means.
 
     Arguments:
         max_steps: columns (time steps) in the grid.
@@ -174,7 +177,10 @@ class PredictionLogger(L.Callback):
                                                                  rows["target"].flatten(0, 1)))
         experiment = _experiment(trainer)
         if experiment is not None:
-            grid = image_grid([rows[name][0, : self.max_steps] for name in ("target", "prediction", "reconstruction")])
+            shown = [rows[name][0, : self.max_steps] for name in ("target", "prediction", "reconstruction")]
+            if getattr(pl_module, "drawing_decoder", None) is not None:
+                shown.append(pl_module.drawing_decoder(latent_mean(pl_module.encode(shown[0]))))
+            grid = image_grid(shown)
             experiment.add_image("one_step_predictions", grid, global_step=trainer.global_step)
 
 

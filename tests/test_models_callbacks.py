@@ -14,13 +14,15 @@ from controllers.axes import Episodes, control_axes
 from controllers.episode import quick_control
 from models import NVAE, load_checkpoint
 from models.callbacks import ControlLogger, PredictionLogger, image_grid
+from nvae.images import pixels_to_tensor
 from nvae.metrics import reconstruction_gain
 
 
 def validate(checkpoint, callback, **trainer_options) -> tuple[L.Trainer, L.LightningModule]:
-    """One validation batch of the checkpoint's model on its own dataset, with ``callback``."""
+    """One validation batch of the checkpoint's model on its own dataset, with ``callback`` (one or
+    a list)."""
     model, data_hparams = load_checkpoint(checkpoint)
-    trainer = L.Trainer(callbacks=[callback], limit_val_batches=1, enable_progress_bar=False,
+    trainer = L.Trainer(callbacks=callback if isinstance(callback, list) else [callback], limit_val_batches=1, enable_progress_bar=False,
                         enable_model_summary=False, accelerator="cpu", **{"logger": False, **trainer_options})
     hparams = {k: v for k, v in data_hparams.items() if not k.startswith("_")}
     trainer.validate(model, datamodule=SequenceDataModule(**hparams), verbose=False)
@@ -76,3 +78,36 @@ def test_prediction_logger_scores_and_draws_one_pass_of_the_model(tiny_checkpoin
     drawn = np.asarray(Image.open(io.BytesIO(image.encoded_image_string)).convert("RGB"), dtype=float)
     expected = image_grid([rows[name][0, :8] for name in ("target", "prediction", "reconstruction")])
     np.testing.assert_allclose(drawn, expected.transpose(1, 2, 0) * 255, atol=1.0)
+
+
+def test_a_drawing_decoder_is_scored_and_drawn_beside_the_trained_one(tiny_checkpoint, tmp_path):
+    """With a drawing decoder the latent-map callback logs its reconstruction gain on the frames it
+    scores the trained decoder's on, and the prediction grid gains a fourth row: its drawing of the
+    targets from their latent means."""
+    import torch
+
+    from models.callbacks import LatentMapLogger
+    from nvae.distributions import latent_mean
+
+    checkpoint = torch.load(tiny_checkpoint, weights_only=True)
+    hparams = {**checkpoint["hyper_parameters"], "drawing_frames": 8}
+    state = {**NVAE(**{k: v for k, v in hparams.items() if not k.startswith("_")}).state_dict(),
+             **checkpoint["state_dict"]}
+    path = tmp_path / "drawing.ckpt"
+    torch.save({**checkpoint, "hyper_parameters": hparams, "state_dict": state}, path)
+    logger = TensorBoardLogger(tmp_path, name="validation")
+    trainer, model = validate(path, [LatentMapLogger(), PredictionLogger(max_steps=3)], logger=logger)
+    assert model.drawing_decoder is not None
+    episodes = trainer.datamodule.val_episodes()
+    pixels = episodes["pixels"].flatten(0, 1)
+    columns = torch.linspace(0, len(pixels) - 1, min(len(pixels), 500)).long()
+    with torch.no_grad():
+        latents = latent_mean(model.encode(pixels[columns]))
+        gain = reconstruction_gain(model.drawing_decoder(latents), pixels_to_tensor(pixels[columns]))
+    assert float(trainer.callback_metrics["val/drawing_reconstruction_gain"]) == pytest.approx(float(gain), abs=1e-5)
+    logger.experiment.flush()
+    events = EventAccumulator(logger.log_dir, size_guidance={"images": 0})
+    events.Reload()
+    (image,) = events.Images("one_step_predictions")
+    size = model.image_size
+    assert (image.height, image.width) == (4 * (size + 1), 3 * (size + 1))
