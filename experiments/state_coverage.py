@@ -73,27 +73,38 @@ def markdown(summary: dict) -> str:
 
 
 def figure(summary: dict, path: Path) -> None:
-    """One panel per (environment, axis): the share of frames per bin, a line per scheme."""
-    panels = list(dict.fromkeys((run["env"], axis["axis"]) for run in summary["runs"] for axis in run["axes"]))
-    fig = Figure(figsize=(2.6 * len(panels), 2.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    """One row per environment, one panel per axis: the share of frames per bin, a line per scheme."""
+    envs = list(dict.fromkeys(run["env"] for run in summary["runs"]))
+    names = {env: list(dict.fromkeys(a["axis"] for r in summary["runs"] if r["env"] == env for a in r["axes"]))
+             for env in envs}
+    columns = max(len(axes) for axes in names.values())
+    fig = Figure(figsize=(2.2 * columns, 1.9 * len(envs)), layout="constrained")
+    grid = np.atleast_2d(fig.subplots(len(envs), columns, squeeze=False))
     centres = (np.arange(BINS) + 0.5) / BINS
-    for ax, (env, name) in zip(axes, panels):
-        for run in (r for r in summary["runs"] if r["env"] == env):
-            axis = next(a for a in run["axes"] if a["axis"] == name)
-            ax.step(centres, axis["histogram"], where="mid", label=run["actions"])
-        ax.axhline(1 / BINS, color="grey", lw=0.8, ls=":")
-        ax.set_title(f"{env}: {name}", fontsize=9)
-        ax.set_xlabel("position in the state box")
-        ax.set_ylim(0, None)
-    axes[0].set_ylabel("share of frames")
-    axes[0].legend(fontsize=7)
+    for row, env in zip(grid, envs):
+        for column, ax in enumerate(row):
+            if column >= len(names[env]):
+                ax.set_axis_off()
+                continue
+            name = names[env][column]
+            for run in (r for r in summary["runs"] if r["env"] == env):
+                axis = next(a for a in run["axes"] if a["axis"] == name)
+                ax.step(centres, axis["histogram"], where="mid", label=run["actions"])
+            ax.axhline(1 / BINS, color="grey", lw=0.8, ls=":")
+            ax.set_title(f"{env}: {name}", fontsize=8)
+            ax.set_ylim(0, None)
+            ax.tick_params(labelsize=7)
+        row[0].set_ylabel("share of frames", fontsize=8)
+    for ax in grid[-1]:
+        if ax.axison:
+            ax.set_xlabel("position in the state box", fontsize=8)
+    grid[0, 0].legend(fontsize=7)
     save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", nargs="+", default=["pointmass", "reacher2", "reacher3"], metavar="NAME",
+    parser.add_argument("--envs", nargs="+", default=["pointmass", "reacher2", "reacher3", "fetch", "panda_base3", "panda"], metavar="NAME",
                         help=f"environments: {NAME_FORMS}")
     parser.add_argument("--actions", nargs="+", default=list(ACTION_SCHEMES), choices=ACTION_SCHEMES)
     parser.add_argument("--episodes", type=int, default=200)
