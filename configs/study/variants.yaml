@@ -106,6 +106,10 @@ named:
     searched_camera: [--data.camera, searched]
     chosen_camera: [--data.camera, chosen]
     flange_marker: [--data.env, "data_gen.panda:PandaMarkerEnv"]
+    # against uniform_actions, A, B, C learned after the point-mass recipe's 200-step warm-up: held at their initial
+    # values, the prior pushes each axis by Δt² u per action while its latent moves a fraction of that on every axis
+    # (results/transition_fit/panda)
+    uniform_actions_transition_learned: [--data.actions, uniform, --model.transition_warmup_steps, "200"]
 
 # The named block of each environment of each comparison, in the comparisons' and the tables' order.
 comparisons:

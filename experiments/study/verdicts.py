@@ -454,6 +454,7 @@ COMPARISONS = (
          "searched_camera": "the first searched camera, random-walk actions",
          "chosen_camera": "the chosen camera (least visible direction), random-walk actions",
          "flange_marker": "a red ball beside the flange (it changes the robot's look), the study's camera",
+         "uniform_actions_transition_learned": "uniform random actions, A, B, C learned after a 200-step warm-up",
          "reach_only": "the gripper held closed: x, y, z only, the study's camera",
          "reach_only_chosen_camera": "the gripper held closed: x, y, z only, the chosen pair of views",
          "reach_only_chosen_camera_uniform_actions": "the same, uniform random actions",
