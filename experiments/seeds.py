@@ -282,6 +282,20 @@ def machine_marks(runs: list[dict]) -> tuple[str, dict[str, str]]:
     return f"{words} (each wall time marked with its machine)", {name: f" [{i}]" for i, name in enumerate(used, 1)}
 
 
+def decoder_stages(run: dict) -> str:
+    """Each decoder stage of a run (:func:`decoder_records`), in order, with the held-out gains it
+    chose between and the decoder it kept: "drawing −0.168 vs trained −0.027: trained kept"."""
+    stages = []
+    for key, name, own, other in ((DRAWING_RECORD_KEY, "drawing", "val_reconstruction_gain_drawing",
+                                   "val_reconstruction_gain_trained"),
+                                  (RECORD_KEY, "refit", "val_reconstruction_gain_refit", "val_reconstruction_gain_before")):
+        record = run.get(key)
+        if record:  # a refit recorded before "kept" existed always kept the refit decoder, its gain as "after"
+            gain = record.get(own, record.get("val_reconstruction_gain_after"))
+            stages.append(f"{name} {gain:.3f} vs trained {record[other]:.3f}: {record.get('kept', name)} kept")
+    return "; ".join(stages) or "none recorded"
+
+
 def table(runs: list[dict], unit: str, marks: dict[str, str]) -> str:
     """The Markdown table of runs: one row per (variant, seed), each wall time followed by its
     machine's mark in ``marks`` (:func:`machine_marks`)."""
@@ -292,12 +306,12 @@ def table(runs: list[dict], unit: str, marks: dict[str, str]) -> str:
         prediction = "n/a" if r["prediction_gain"] is None else f"{r['prediction_gain']:.3f}"
         return [r["variant"], r["seed"], f"{r['wall_seconds'] / 60:.1f} min{marks[ran_on(r)]}", r["optimizer_steps"],
                 controllable_label(r), *(f"{p:.3f}" for p in r["pearson"]), f"{r['r2']:.3f}",
-                f"{r['local_smoothness']:.3f}", f"{r['reconstruction_gain']:.3f}", prediction,
+                f"{r['local_smoothness']:.3f}", f"{r['reconstruction_gain']:.3f}", decoder_stages(r), prediction,
                 f"{r['success_rate']:.0%} of {r['episodes']}", error, map_link(r)]
 
     header = ["variant", "seed", "wall time", "steps", "P-controllable from (frames)",
               *(f"\\|r\\| {n}" for n in runs[0]["state_names"]), "affine R²", "smoothness", "reconstruction gain",
-              "prediction gain", "P-control success", "median final error", "latent map"]
+              "decoder stages (validation gains)", "prediction gain", "P-control success", "median final error", "latent map"]
     return "\n".join(markdown_table(header, map(row, runs)))
 
 

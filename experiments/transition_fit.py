@@ -46,6 +46,13 @@ from nvae.errors import UserError, exit_on_user_error
 HELD_OUT_SEED_OFFSET = 10_000  # data seed of the fresh episodes: the run's plus this
 EPISODES = 32
 MEASURES = ("spread", "step", "push", "residual", "kl")
+PANELS_PER_ROW = 4
+
+
+def run_label(run: str) -> str:
+    """A run directory's short name: ``panda-uniform_actions/seed0`` for ``.../panda-uniform_actions/seed0/version_0``."""
+    parts = Path(run).parts
+    return "/".join(parts[-3:-1]) if parts[-1].startswith("version") and len(parts) >= 3 else Path(run).name
 
 
 def run_data(run: Path) -> dict:
@@ -140,15 +147,19 @@ def markdown(summary: dict) -> list[str]:
 def figure(summary: dict, path: Path) -> None:
     """A panel per run: the latent's step and the prior's push per axis."""
     runs = summary["runs"]
-    fig = Figure(figsize=(3.2 * len(runs), 2.6), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(1, len(runs)))
+    columns = min(len(runs), PANELS_PER_ROW)
+    rows = -(-len(runs) // columns)
+    fig = Figure(figsize=(3.2 * columns, 2.4 * rows), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(rows, columns, squeeze=False)).ravel()
+    for ax in axes[len(runs):]:
+        ax.set_axis_off()
     for ax, run in zip(axes, runs):
         index = np.arange(len(run["axes"]))
         ax.bar(index - 0.2, run["step"], 0.4, label="latent step")
         ax.bar(index + 0.2, run["push"], 0.4, label="prior's push")
         ax.set_xticks(index, run["axes"], fontsize=7)
-        ax.set_title(Path(run["run"]).parent.name if Path(run["run"]).name.startswith("version") else
-                     Path(run["run"]).name, fontsize=8)
+        label = run_label(run["run"])
+        ax.set_title(label if label.startswith(run["env"]) else f"{run['env']}: {label}", fontsize=8)
     axes[0].set_ylabel("per action (latent units)", fontsize=8)
     axes[0].legend(fontsize=7)
     save_figure(fig, path)

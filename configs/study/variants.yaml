@@ -133,6 +133,9 @@ seeds:
     linear-stem-refit: [--decoder_refit_steps, "10000", --decoder_refit_lr, "1e-2", --decoder_refit_stem_hidden, "0",
                         --decoder_refit_frames, "10000"]
     mlp-stem-10k-frames: [--decoder_refit_frames, "10000"]
+    # a decoder that learns to draw alongside training (with the refit's MLP stem and learning rate), in place of
+    # the refit after it
+    drawing-decoder: [--model.drawing_frames, "128", --decoder_refit_steps, "0"]
 
 # The training steps of benchmarks.step_variants, each timed against the first (the fp32 default) in its bare
 # training loop, which applies --trainer.precision and --model.* arguments; experiments.pointmass_variants trains
