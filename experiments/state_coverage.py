@@ -79,7 +79,7 @@ def figure(summary: dict, path: Path) -> None:
              for env in envs}
     columns = max(len(axes) for axes in names.values())
     fig = Figure(figsize=(2.2 * columns, 1.9 * len(envs)), layout="constrained")
-    grid = np.atleast_2d(fig.subplots(len(envs), columns, squeeze=False))
+    grid = fig.subplots(len(envs), columns, squeeze=False)
     centres = (np.arange(BINS) + 0.5) / BINS
     for row, env in zip(grid, envs):
         for column, ax in enumerate(row):
@@ -104,8 +104,8 @@ def figure(summary: dict, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", nargs="+", default=["pointmass", "reacher2", "reacher3", "fetch", "panda_base3", "panda"], metavar="NAME",
-                        help=f"environments: {NAME_FORMS}")
+    parser.add_argument("--envs", nargs="+", default=["pointmass", "reacher2", "reacher3", "fetch", "panda_base3", "panda"],
+                        metavar="NAME", help=f"environments: {NAME_FORMS}")
     parser.add_argument("--actions", nargs="+", default=list(ACTION_SCHEMES), choices=ACTION_SCHEMES)
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--steps", type=int, default=30, help="actions per episode (the datamodule's default)")

@@ -93,7 +93,7 @@ def transition_fit(model: NVAE, pixels: torch.Tensor, action: torch.Tensor) -> d
     u_t = action[:, 1:]
     p_next, _ = transition(x[:, 1:-1], v_t, u_t)
     C = transition.coefficients(x[:, 1:-1], v_t, u_t).C
-    push = dt**2 * ((C @ u_t.unsqueeze(-1)).squeeze(-1) if C.dim() == u_t.dim() + 1 else C * u_t)
+    push = dt**2 * ((C @ u_t.unsqueeze(-1)).squeeze(-1) if transition.mode == "full" else C * u_t)
     residual = x[:, 2:] - p_next.mean
     kl = None
     if isinstance(q.base_dist, torch.distributions.Normal):
@@ -150,7 +150,7 @@ def figure(summary: dict, path: Path) -> None:
     columns = min(len(runs), PANELS_PER_ROW)
     rows = -(-len(runs) // columns)
     fig = Figure(figsize=(3.2 * columns, 2.4 * rows), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(rows, columns, squeeze=False)).ravel()
+    axes = fig.subplots(rows, columns, squeeze=False).ravel()
     for ax in axes[len(runs):]:
         ax.set_axis_off()
     for ax, run in zip(axes, runs):

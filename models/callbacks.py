@@ -60,13 +60,14 @@ class LatentMapLogger(L.Callback):
         states = episodes["state"].flatten(0, 1)[: self.max_frames].float()
         latents = encode_frames(pl_module, pixels, batch_size=256)
         columns = torch.linspace(0, len(pixels) - 1, min(len(pixels), self.decoded_frames)).long()
-        decoded = pl_module.decode(latents[columns].to(pl_module.device))
+        scored = latents[columns].to(pl_module.device)
+        decoded = pl_module.decode(scored)
+        targets = pixels_to_tensor(pixels[columns]).to(decoded)
         match = match_axes(correlation_matrix(latents, states))
         logged = {"val/pearson_min": match.abs_r.min(), "val/affine_r2": affine_r2(latents, states),
-                  "val/reconstruction_gain": reconstruction_gain(decoded, pixels_to_tensor(pixels[columns]).to(decoded))}
+                  "val/reconstruction_gain": reconstruction_gain(decoded, targets)}
         if getattr(pl_module, "drawing_decoder", None) is not None:
-            drawn = pl_module.drawing_decoder(latents[columns].to(pl_module.device))
-            logged["val/drawing_reconstruction_gain"] = reconstruction_gain(drawn, pixels_to_tensor(pixels[columns]).to(drawn))
+            logged["val/drawing_reconstruction_gain"] = reconstruction_gain(pl_module.drawing_decoder(scored), targets)
         if len(states) > 10:
             logged["val/local_smoothness"] = local_smoothness(latents, states, k=10)
         pl_module.log_dict(logged)

@@ -174,8 +174,7 @@ def keep_drawing_decoder(path: str | Path, val_pixels: Tensor) -> dict | None:
     model, _ = load_checkpoint(path)
     latents = encode_frames(model, val_pixels)
     trained = decoded_gain(model, val_pixels, latents)
-    drawing_decoder = model.drawing_decoder
-    model.decoder = drawing_decoder
+    model.decoder = model.drawing_decoder
     drawing = decoded_gain(model, val_pixels, latents)
     kept = "drawing" if drawing > trained else "trained"  # a NaN gain keeps the trained decoder
     state = checkpoint["state_dict"]
