@@ -439,7 +439,9 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
                        if "mirror" in chosen and "mirror" in own_row else "")
                     + (f", W10 {chosen['w_worst']:.4g} ({own_row['w_worst']:.4g})"
                        if "w_worst" in chosen and "w_worst" in own_row else ""))
-            written = _path(save_camera(env_name, args.name, chosen["pose"], note, args.cameras, args.replace))
+            # where make_env reads it: the camera file of the environment its class shares cameras with
+            written = _path(save_camera(env.cameras_of or env_name, args.name, chosen["pose"], note,
+                                        args.cameras, args.replace))
         kept = rows[:ROWS_KEPT] + ([own_row] if own_row not in rows[:ROWS_KEPT] else [])  # chosen, shown among them
         run = {"env": env_name, "own_camera": own_camera, "image_size": args.image_size, "states": args.states,
                "candidates": len(candidates), "checked": found["checked"], "chosen_passes": found["chosen_passes"],

@@ -157,3 +157,16 @@ def test_the_cli_with_the_worst_state_criterion_reports_w10_and_pairs_views_of_e
     assert any(" | " in label for label in labels)  # the best view paired with the best of the other azimuth
     report = (out / "results.md").read_text()
     assert "| W₁₀ |" in report and "least mirror distance R" in report and "each other azimuth" in report
+
+
+def test_the_cli_writes_the_camera_where_the_environment_reads_its_named_cameras(tmp_path):
+    """A class that shares another environment's cameras (``cameras_of``: the reaching fetch, fetch's)
+    has the chosen pose written to that environment's camera file, where make_env looks it up."""
+    pose = CameraPose(180.0, -60.0, 0.9, (0.4, 0.0, 0.3))  # near the hand: a larger W than fetch's own
+    save_camera("fetch", "side", pose, directory=tmp_path / "candidates")
+    cameras = tmp_path / "cameras"
+    camera_search.main(["--env", "data_gen.fetch:FetchReachEnv", "--states", "20", "--image-size", "16",
+                        "--candidates", str(tmp_path / "candidates" / "fetch.yaml"), "--min-framed", "0",
+                        "--name", "reach_view", "--cameras", str(cameras), "--out", str(tmp_path / "out")])
+    assert load_cameras("fetch", cameras) == {"reach_view": pose}
+    assert sorted(path.name for path in cameras.iterdir()) == ["fetch.yaml"]

@@ -98,6 +98,13 @@ named:
     reach_only_chosen_camera_uniform_actions: [--config, configs/envs/fetch.yaml, --data.env,
                                                "data_gen.fetch:FetchReachEnv", --data.camera, chosen,
                                                --data.actions, uniform]
+    # against it, three times the steps (A, B, C held for the whole run), the lever that raised panda_base3's least
+    # |r| on every seed with its data and camera unchanged (its 2000- and 3000-step rows); fetch's control success and least |r| were still
+    # rising at step 1000
+    reach_only_chosen_camera_uniform_actions_3000_steps: [--config, configs/envs/fetch.yaml, --data.env,
+                                                          "data_gen.fetch:FetchReachEnv", --data.camera, chosen,
+                                                          --data.actions, uniform, --trainer.max_steps, "3000",
+                                                          --model.transition_warmup_steps, "3000"]
   # The same on the 7-joint Panda, and its flange with a marker that shows joint 7 (its size:
   # experiments.flange_marker), trained with every Panda's settings (configs/envs/base/panda.yaml, its class's base).
   remedies_panda:
@@ -110,6 +117,12 @@ named:
     # values, the prior pushes each axis by Δt² u per action while its latent moves a fraction of that on every axis
     # (results/transition_fit/panda)
     uniform_actions_transition_learned: [--data.actions, uniform, --model.transition_warmup_steps, "200"]
+    # every remedy at once, as panda_base3 became controllable only with several stacked: uniform actions, the
+    # flange marker, the pair of views of the worst-state criterion searched on the marker arm
+    # (results/camera_search_marker_worst) and 3000 steps with A, B, C held throughout
+    all_remedies_3000_steps: [--data.env, "data_gen.panda:PandaMarkerEnv", --data.actions, uniform, --data.camera,
+                              marker_worst_states, --trainer.max_steps, "3000", --model.transition_warmup_steps,
+                              "3000"]
 
 # The named block of each environment of each comparison, in the comparisons' and the tables' order.
 comparisons:

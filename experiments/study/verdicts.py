@@ -446,7 +446,10 @@ COMPARISONS = (
         "(`--criterion mirrors`: the largest least distance between the image of a state and that of its mirror "
         "image along an axis; `--data.camera mirrors_apart`, `results/camera_search_mirrors/results.md`), since "
         "the side views put the base's turn along the optical axis, where a turn and its mirror image differ by "
-        "perspective alone. "
+        "perspective alone; against a row's best, three times the steps (A, B, C held throughout), which raised "
+        "panda_base3's least |r| on every seed (its 2000- and 3000-step rows); and on the Panda, where no single factor moved it, every remedy "
+        "at once, with the pair of views that the search's worst-state criterion chooses on the marker arm "
+        "(`--criterion worst`, `results/camera_search_marker_worst/results.md`). "
         "The diagnosis behind them, measured before any training: `results/view_diagnosis/results.md`.",
         COMPARISON_VARIANTS["remedies"],
         {"random_walk": "the study's camera, random-walk actions (the claim's run)",
@@ -458,6 +461,9 @@ COMPARISONS = (
          "reach_only": "the gripper held closed: x, y, z only, the study's camera",
          "reach_only_chosen_camera": "the gripper held closed: x, y, z only, the chosen pair of views",
          "reach_only_chosen_camera_uniform_actions": "the same, uniform random actions",
+         "reach_only_chosen_camera_uniform_actions_3000_steps": "the same, 3000 steps (A, B, C held throughout)",
+         "all_remedies_3000_steps": "every remedy at once: uniform actions, the flange marker, the pair of views of "
+                                    "the worst-state criterion, 3000 steps (A, B, C held throughout)",
          "uniform_actions_mirrors_apart": "the camera of the mirror criterion, uniform random actions",
          "uniform_actions_mirrors_apart_2000_steps": "the same, 2000 steps (A, B, C held throughout)",
          "uniform_actions_mirrors_apart_3000_steps": "the same, 3000 steps (A, B, C held throughout)",
