@@ -18,7 +18,8 @@ LightningCLI conventions: ``--model`` picks a class from ``models`` (NVAE, VAE, 
 dataset, ``--trainer.*`` the Lightning Trainer. After ``fit`` the best checkpoint keeps the
 better of its decoder and the drawing decoder trained alongside it (``--model.drawing_frames``),
 its decoder is refit on its frozen latents (``--decoder_refit_steps``, see
-:mod:`models.decoder_refit`), the
+:mod:`models.decoder_refit`), then its transition (``--transition_refit_steps``, see
+:mod:`models.transition_refit`), each kept only where it scores better on validation frames, the
 checkpoint is evaluated (latent map and closed-loop P control from pixels; ``--eval_axes matched``
 drives each action from the latent axis matched to it, for models without a Newtonian latent, see
 ``eval.control``) and the paths of everything are printed.
@@ -52,7 +53,7 @@ from data_gen import SequenceDataModule
 from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_dt, data_image_size
 from data_gen.dataset import read_meta
 from data_gen.registry import env_configs
-from models import LatentModel, decoder_refit, model_classes
+from models import LatentModel, decoder_refit, model_classes, transition_refit
 from models.guards import CollapseMonitor, NumericalGuard
 from models.precision import default_precision
 from models.resume import LastCheckpoint, RNGState, prepare_fit
@@ -207,6 +208,11 @@ class TrainCLI(LightningCLI):
                             help="hidden width of the refit decoder's stem (0: a linear stem)")
         parser.add_argument("--decoder_refit_frames", type=int, default=decoder_refit.FRAMES,
                             help="random training frames the decoder refit fits (0: every training frame)")
+        parser.add_argument("--transition_refit_steps", type=int, default=transition_refit.STEPS,
+                            help="steps of the transition refit on the frozen latents of the best checkpoint after "
+                                 "the decoder refit, kept only if it predicts the validation frames better (0: none)")
+        parser.add_argument("--transition_refit_lr", type=float, default=transition_refit.LR,
+                            help="initial Adam learning rate of the transition refit (annealed to 0 along a half cosine)")
         parser.add_argument("--env_config", type=Optional[str], default=None,
                             help="the environment's settings file that train.py read first (set by train.py from "
                                  "--data.env; recorded in the run's config.yaml)")
@@ -250,8 +256,8 @@ class TrainCLI(LightningCLI):
             print(f"drawing decoder   validation reconstruction gain {drawing['val_reconstruction_gain_trained']:.3f} "
                   f"(trained) vs {drawing['val_reconstruction_gain_drawing']:.3f} (drawing): kept the {drawing['kept']} "
                   "decoder")
+        seed = config.seed_everything if isinstance(config.seed_everything, int) else 0
         if config.decoder_refit_steps > 0 and best:
-            seed = config.seed_everything if isinstance(config.seed_everything, int) else 0
             record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,
                                              device=self.trainer.strategy.root_device, precision=self.trainer.precision,
                                              lr=config.decoder_refit_lr, stem_hidden=config.decoder_refit_stem_hidden,
@@ -261,18 +267,27 @@ class TrainCLI(LightningCLI):
             print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
                   f"{record['val_reconstruction_gain_before']:.3f} (trained) vs {refit_gain:.3f} (refit): "
                   f"kept the {record.get('kept', 'refit')} decoder")
+        if config.transition_refit_steps > 0 and best:
+            record = transition_refit.refit_run(best, self.trainer.datamodule, config.transition_refit_steps, seed=seed,
+                                                device=self.trainer.strategy.root_device, lr=config.transition_refit_lr)
+            if record is not None:
+                print(f"transition refit  {record['steps']} steps, validation prediction gain "
+                      f"{record['val_prediction_gain_before']:.3f} (trained) vs {record['val_prediction_gain_refit']:.3f} "
+                      f"(refit): kept the {record['kept']} transition")
         report_run(self.trainer, config.eval_episodes, config.eval_horizon, config.eval_axes, config.eval_seed)
 
 
 def check_refit_arguments(config) -> None:
-    """Reject a decoder refit that would fail only after training: a learning rate that is not
-    positive, a negative stem width or a negative number of frames."""
+    """Reject a decoder or transition refit that would fail only after training: a learning rate
+    that is not positive, a negative stem width or a negative number of frames."""
     if config.decoder_refit_lr <= 0:
         raise UserError(f"--decoder_refit_lr must be positive, got {config.decoder_refit_lr}")
     if config.decoder_refit_stem_hidden < 0:
         raise UserError(f"--decoder_refit_stem_hidden must be >= 0, got {config.decoder_refit_stem_hidden}")
     if config.decoder_refit_frames < 0:
         raise UserError(f"--decoder_refit_frames must be >= 0 (0: every training frame), got {config.decoder_refit_frames}")
+    if config.transition_refit_lr <= 0:
+        raise UserError(f"--transition_refit_lr must be positive, got {config.transition_refit_lr}")
 
 
 def control_logger_axes(config) -> None:

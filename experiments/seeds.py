@@ -51,6 +51,7 @@ from eval.tables import markdown_table
 from eval.variants import VARIANTS_FILE, variant_block
 from models import best_checkpoint
 from models.decoder_refit import DRAWING_RECORD_KEY, RECORD_KEY
+from models.transition_refit import RECORD_KEY as TRANSITION_RECORD_KEY
 from nvae.errors import exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -170,14 +171,15 @@ def children_cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def decoder_records(run_dir: Path) -> dict[str, dict | None]:
-    """The records of the decoder stages in a run's best checkpoint (:mod:`models.decoder_refit`:
-    which decoder was kept and the validation gains of both), by stage: ``decoder_refit`` and
-    ``drawing_decoder``, each None where the stage did not run."""
+def stage_records(run_dir: Path) -> dict[str, dict | None]:
+    """The records of the stages after fit in a run's best checkpoint (:mod:`models.decoder_refit`,
+    :mod:`models.transition_refit`: what was kept and the validation gains of both), by stage:
+    ``decoder_refit``, ``drawing_decoder`` and ``transition_refit``, each None where the stage
+    did not run."""
     import torch
 
     checkpoint = torch.load(best_checkpoint(run_dir), map_location="cpu", weights_only=True)
-    return {key: checkpoint.get(key) for key in (RECORD_KEY, DRAWING_RECORD_KEY)}
+    return {key: checkpoint.get(key) for key in (RECORD_KEY, DRAWING_RECORD_KEY, TRANSITION_RECORD_KEY)}
 
 
 def final_errors(metrics: dict) -> list[float]:
@@ -245,7 +247,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str], c
         "success_by_tolerance": control["success_by_tolerance"],
         "success_per_axis_by_tolerance": control["success_per_axis_by_tolerance"],
         "final_errors": final_errors(control),
-        **decoder_records(run_dir),
+        **stage_records(run_dir),
         "final_error_median": control["final_error_median"],
         "steady_state_error": control["steady_state_error"],
         "final_bias": control["final_bias"],
@@ -282,13 +284,16 @@ def machine_marks(runs: list[dict]) -> tuple[str, dict[str, str]]:
     return f"{words} (each wall time marked with its machine)", {name: f" [{i}]" for i, name in enumerate(used, 1)}
 
 
-def decoder_stages(run: dict) -> str:
-    """Each decoder stage of a run (:func:`decoder_records`), in order, with the held-out gains it
-    chose between and the decoder it kept: "drawing −0.168 vs trained −0.027: trained kept"."""
+def refit_stages(run: dict) -> str:
+    """Each stage after fit of a run (:func:`stage_records`), in order, with the validation gains
+    it chose between (reconstruction for the decoders, one-step prediction for the transition)
+    and what it kept: "drawing −0.168 vs trained −0.027: trained kept"."""
     stages = []
     for key, name, own, other in ((DRAWING_RECORD_KEY, "drawing", "val_reconstruction_gain_drawing",
                                    "val_reconstruction_gain_trained"),
-                                  (RECORD_KEY, "refit", "val_reconstruction_gain_refit", "val_reconstruction_gain_before")):
+                                  (RECORD_KEY, "refit", "val_reconstruction_gain_refit", "val_reconstruction_gain_before"),
+                                  (TRANSITION_RECORD_KEY, "transition refit", "val_prediction_gain_refit",
+                                   "val_prediction_gain_before")):
         record = run.get(key)
         if record:  # a refit recorded before "kept" existed always kept the refit decoder, its gain as "after"
             gain = record.get(own, record.get("val_reconstruction_gain_after"))
@@ -306,12 +311,12 @@ def table(runs: list[dict], unit: str, marks: dict[str, str]) -> str:
         prediction = "n/a" if r["prediction_gain"] is None else f"{r['prediction_gain']:.3f}"
         return [r["variant"], r["seed"], f"{r['wall_seconds'] / 60:.1f} min{marks[ran_on(r)]}", r["optimizer_steps"],
                 controllable_label(r), *(f"{p:.3f}" for p in r["pearson"]), f"{r['r2']:.3f}",
-                f"{r['local_smoothness']:.3f}", f"{r['reconstruction_gain']:.3f}", decoder_stages(r), prediction,
+                f"{r['local_smoothness']:.3f}", f"{r['reconstruction_gain']:.3f}", refit_stages(r), prediction,
                 f"{r['success_rate']:.0%} of {r['episodes']}", error, map_link(r)]
 
     header = ["variant", "seed", "wall time", "steps", "P-controllable from (frames)",
               *(f"\\|r\\| {n}" for n in runs[0]["state_names"]), "affine R²", "smoothness", "reconstruction gain",
-              "decoder stages (validation gains)", "prediction gain", "P-control success", "median final error", "latent map"]
+              "stages after fit (validation gains)", "prediction gain", "P-control success", "median final error", "latent map"]
     return "\n".join(markdown_table(header, map(row, runs)))
 
 

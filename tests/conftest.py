@@ -43,6 +43,7 @@ TINY_TRAIN_ARGS = [
     "--trainer.enable_progress_bar", "false",
     "--eval_episodes", "2",
     "--decoder_refit_steps", "20",
+    "--transition_refit_steps", "20",
 ]
 
 

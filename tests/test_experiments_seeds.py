@@ -122,15 +122,17 @@ def test_a_run_made_with_other_environment_settings_is_not_finished(tmp_path):
     assert seeds.env_settings("my_robots.arm:ArmEnv") is None  # no configs/envs file
 
 
-def test_decoder_stages_name_each_stage_its_gains_and_the_decoder_kept():
-    from experiments.seeds import decoder_stages
+def test_refit_stages_name_each_stage_its_gains_and_what_it_kept():
+    from experiments.seeds import refit_stages
 
     drawing = {"kept": "trained", "val_reconstruction_gain_trained": -0.027, "val_reconstruction_gain_drawing": -0.168,
                "val_reconstruction_gain_after": -0.027}
     refit = {"kept": "refit", "val_reconstruction_gain_before": -0.027, "val_reconstruction_gain_refit": 0.849,
              "val_reconstruction_gain_after": 0.849}
-    assert decoder_stages({"drawing_decoder": drawing, "decoder_refit": refit}) == (
-        "drawing -0.168 vs trained -0.027: trained kept; refit 0.849 vs trained -0.027: refit kept")
+    transition = {"kept": "refit", "val_prediction_gain_before": -0.15, "val_prediction_gain_refit": 0.62}
+    assert refit_stages({"drawing_decoder": drawing, "decoder_refit": refit, "transition_refit": transition}) == (
+        "drawing -0.168 vs trained -0.027: trained kept; refit 0.849 vs trained -0.027: refit kept; "
+        "transition refit 0.620 vs trained -0.150: refit kept")
     before_kept = {"val_reconstruction_gain_before": 0.01, "val_reconstruction_gain_after": 0.8}  # kept the refit
-    assert decoder_stages({"decoder_refit": before_kept}) == "refit 0.800 vs trained 0.010: refit kept"
-    assert decoder_stages({"decoder_refit": None}) == "none recorded"
+    assert refit_stages({"decoder_refit": before_kept}) == "refit 0.800 vs trained 0.010: refit kept"
+    assert refit_stages({"decoder_refit": None}) == "none recorded"

@@ -19,7 +19,7 @@ from conftest import (
 from benchmarks.step_variants import TRAINABLE_VARIANTS
 from eval.common import load_model_and_env
 from eval.control import run_control
-from models import decoder_refit, load_checkpoint
+from models import decoder_refit, load_checkpoint, transition_refit
 from models.precision import default_precision
 from models.resume import LAST_FILE
 from nvae.errors import UserError
@@ -54,11 +54,15 @@ def test_the_run_records_the_environment_settings_it_read_first(tiny_run):
 
 def test_the_evaluated_checkpoint_has_the_refit_decoder_and_the_resumable_one_does_not(tiny_run):
     best = next((tiny_run / "checkpoints").glob("best-*.ckpt"))
-    record = torch.load(best, weights_only=True)[decoder_refit.RECORD_KEY]
+    written = torch.load(best, weights_only=True)
+    record = written[decoder_refit.RECORD_KEY]
     assert record["steps"] == 20 and record["kept"] == "refit"  # a tiny run's refit draws better than its decoder
     assert load_checkpoint(best)[0].hparams.decoder_fourier_bands == decoder_refit.FOURIER_BANDS
+    transition = written[transition_refit.RECORD_KEY]  # after the decoder's: scored through the refit decoder
+    assert transition["steps"] == 20 and transition["kept"] in ("refit", "trained")
     last = torch.load(tiny_run / "checkpoints" / LAST_FILE, weights_only=True)
     assert decoder_refit.RECORD_KEY not in last and last["hyper_parameters"]["decoder_fourier_bands"] == 0
+    assert transition_refit.RECORD_KEY not in last
 
 
 def test_tensorboard_has_every_loss_term_and_figures(tiny_run):
@@ -126,6 +130,7 @@ def test_train_fast_dev_run_every_config(config, data_root):
         (["--decoder_refit_lr", "0"], ["--decoder_refit_lr must be positive", "0"]),
         (["--decoder_refit_stem_hidden", "-1"], ["--decoder_refit_stem_hidden must be >= 0", "-1"]),
         (["--decoder_refit_frames", "-5"], ["--decoder_refit_frames must be >= 0", "-5"]),
+        (["--transition_refit_lr", "-1"], ["--transition_refit_lr must be positive", "-1"]),
     ],
 )
 def test_bad_names_are_one_line_errors(tmp_path, capsys, extra, expected):
