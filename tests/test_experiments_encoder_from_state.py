@@ -1,0 +1,33 @@
+"""experiments.encoder_from_state: the scores of a reading, and the CLI on a tiny real point-mass
+dataset."""
+
+import json
+
+import pytest
+import torch
+
+from experiments import encoder_from_state
+
+
+def test_axis_scores_are_abs_r_and_r2_per_axis():
+    true = torch.linspace(-1, 1, 50)[:, None].repeat(1, 2)
+    read = torch.stack([true[:, 0], -true[:, 1]], dim=1)  # the first exact, the second mirrored
+    r, r2 = encoder_from_state.axis_scores(read, true)
+    assert r == [1.0, 1.0]
+    assert r2[0] == 1.0 and r2[1] < -2  # a mirrored reading follows the axis but does not read it
+
+
+def test_the_cli_trains_a_reader_and_writes_each_axis_curve(tmp_path):
+    summary = encoder_from_state.main(["--envs", "pointmass", "--episodes", "8", "--image-size", "16", "--steps", "6",
+                                       "--every", "3", "--batch", "8", "--data-root", str(tmp_path / "data"),
+                                       "--out", str(tmp_path / "out")])
+    run = summary["runs"][0]
+    assert run["state_names"] == ["x", "y"] and [point["step"] for point in run["curve"]] == [3, 6]
+    assert all(0 <= r <= 1 for point in run["curve"] for r in point["abs_r"])
+    assert json.loads((tmp_path / "out" / "results.json").read_text())["runs"][0]["curve"] == run["curve"]
+    assert "| step | \\|r\\| x (R²) | \\|r\\| y (R²) |" in (tmp_path / "out" / "results.md").read_text()
+
+
+def test_a_batch_of_one_is_refused(tmp_path):
+    with pytest.raises(SystemExit):
+        encoder_from_state.main(["--envs", "pointmass", "--batch", "1", "--out", str(tmp_path)])
