@@ -35,6 +35,7 @@ from models.decoder_refit import write_checkpoint
 from nvae.encoding import encode_frames
 from nvae.images import pixels_to_tensor, tensor_to_pixels
 from nvae.metrics import reconstruction_gain
+from nvae.transition import NewtonianTransition
 
 RECORD_KEY = "transition_refit"
 STEPS, LR, BATCH_SIZE = 2000, 3e-3, 256
@@ -43,10 +44,10 @@ VAL_EPISODES = 64  # validation episodes scored (the first ones)
 
 
 def refittable(model: LatentModel) -> bool:
-    """Whether the model has a transition with parameters to refit (an NVAE whose A, B, C are not
-    the fixed double integrator)."""
+    """Whether the model has a Newtonian transition with parameters to refit: an NVAE whose A, B, C
+    are not the fixed double integrator (the E2C's locally linear transition is another model)."""
     transition = getattr(model, "transition", None)
-    return transition is not None and any(True for _ in transition.parameters())
+    return isinstance(transition, NewtonianTransition) and any(True for _ in transition.parameters())
 
 
 @torch.no_grad()

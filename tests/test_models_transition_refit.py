@@ -83,3 +83,14 @@ def test_a_model_without_a_transition_to_refit_is_left_alone(tiny_checkpoint, tm
     written = path.stat().st_mtime_ns
     assert refit_checkpoint(path, _episodes(tiny_checkpoint), _episodes(tiny_checkpoint), steps=5) is None
     assert path.stat().st_mtime_ns == written
+
+
+def test_only_a_newtonian_transition_is_refittable():
+    """The NVAE's transition is refit; the fixed double integrator has nothing to fit, and the E2C's
+    locally linear transition and the VAE have no Newtonian one."""
+    from models import E2C, NVAE, VAE
+    from models.transition_refit import refittable
+
+    sizes = dict(latent_dim=2, action_dim=2, image_size=16, dt=0.5)
+    assert refittable(NVAE(**sizes)) and not refittable(NVAE(**sizes, transition="fixed"))
+    assert not refittable(E2C(**sizes)) and not refittable(VAE(**sizes))
