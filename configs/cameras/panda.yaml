@@ -14,3 +14,10 @@ chosen:
   lookat: [0.014, 0.018, 0.535]
   note: 'python -m experiments.camera_search, 2026-12-23: W 6.973 (own camera side: 3.831), ambiguity
     1.4e-05 (8.9e-06)'
+marker_worst_states:
+  azimuth: 45.0
+  elevation: -30.0
+  distance: 2.299
+  lookat: [0.089, 0.088, 0.527]
+  note: 'python -m experiments.camera_search, 2026-12-24: W 11.1 (own camera side: 8.531), ambiguity 1.8e-06
+    (0), least mirror distance 49.1 (35.4), W10 4.718 (2.838)'
