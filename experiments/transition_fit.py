@@ -42,6 +42,7 @@ from eval.tables import markdown_table
 from models import NVAE, best_checkpoint, load_checkpoint
 from nvae.distributions import latent_mean
 from nvae.errors import UserError, exit_on_user_error
+from nvae.transition import transition_inputs
 
 HELD_OUT_SEED_OFFSET = 10_000  # data seed of the fresh episodes: the run's plus this
 EPISODES = 32
@@ -89,10 +90,9 @@ def transition_fit(model: NVAE, pixels: torch.Tensor, action: torch.Tensor) -> d
     q = model.encode(pixels)
     x = latent_mean(q)  # (N, T+1, D)
     dt, transition = model.dt, model.transition
-    v_t = (x[:, 1:-1] - x[:, :-2]) / dt  # v_t, t = 1 … T−1
-    u_t = action[:, 1:]
-    p_next, _ = transition(x[:, 1:-1], v_t, u_t)
-    C = transition.coefficients(x[:, 1:-1], v_t, u_t).C
+    x_t, v_t, u_t = transition_inputs(x, action, dt)  # t = 1 … T−1
+    p_next, _ = transition(x_t, v_t, u_t)
+    C = transition.coefficients(x_t, v_t, u_t).C
     push = dt**2 * ((C @ u_t.unsqueeze(-1)).squeeze(-1) if transition.mode == "full" else C * u_t)
     residual = x[:, 2:] - p_next.mean
     kl = None

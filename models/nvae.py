@@ -8,7 +8,7 @@ from models.base import LatentModel
 from nvae.distributions import kl_term, latent_mean
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.images import pixels_to_tensor
-from nvae.transition import NewtonianTransition, TransitionMode
+from nvae.transition import NewtonianTransition, TransitionMode, transition_inputs
 
 
 class NVAE(LatentModel):
@@ -86,8 +86,7 @@ class NVAE(LatentModel):
         images = pixels_to_tensor(batch["pixels"])  # (B, T+1, 3, H, W)
         features = self.encoder(images)
         x = self.posterior(features).rsample()  # (B, T+1, D)
-        v_t = (x[:, 1:-1] - x[:, :-2]) / self.dt  # v_t, t = 1 … T−1
-        p_next, _ = self.transition(x[:, 1:-1], v_t, batch["action"][:, 1:])  # over x_{t+1}
+        p_next, _ = self.transition(*transition_inputs(x, batch["action"], self.dt))  # over x_{t+1}, t = 1 … T−1
         q_next = self.posterior(features[:, 2:])
         return images, x, q_next, p_next
 

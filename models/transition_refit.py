@@ -35,7 +35,7 @@ from models.decoder_refit import write_checkpoint
 from nvae.encoding import encode_frames
 from nvae.images import pixels_to_tensor, tensor_to_pixels
 from nvae.metrics import reconstruction_gain
-from nvae.transition import NewtonianTransition
+from nvae.transition import NewtonianTransition, transition_inputs
 
 RECORD_KEY = "transition_refit"
 STEPS, LR, BATCH_SIZE = 2000, 3e-3, 256
@@ -58,10 +58,14 @@ def latent_transitions(model: LatentModel, episodes) -> tuple[Tensor, Tensor, Te
     pixels, actions = episodes["pixels"], episodes["action"]
     n, frames = pixels.shape[:2]
     x = encode_frames(model, pixels.flatten(0, 1)).reshape(n, frames, -1)
-    dt = model.transition.dt
-    x_t, v_t, x_next = x[:, 1:-1], (x[:, 1:-1] - x[:, :-2]) / dt, x[:, 2:]
-    u_t = actions[:, 1:].to(x.dtype)
-    return tuple(part.flatten(0, 1) for part in (x_t, v_t, u_t, x_next))
+    x_t, v_t, u_t = transition_inputs(x, actions.to(x.dtype), model.transition.dt)
+    return tuple(part.flatten(0, 1) for part in (x_t, v_t, u_t, x[:, 2:]))
+
+
+def mean_squared_step(x_t: Tensor, x_next: Tensor) -> Tensor:
+    """‖x̄_{t+1} − x̄_t‖² averaged over the transitions, the loss's constant denominator (at least
+    the smallest positive float, so that a latent that never moves divides by no zero)."""
+    return (x_next - x_t).pow(2).sum(-1).mean().clamp_min(torch.finfo(x_t.dtype).tiny)
 
 
 def relative_step_error(model: LatentModel, transitions: tuple[Tensor, Tensor, Tensor, Tensor]) -> float:
@@ -72,7 +76,7 @@ def relative_step_error(model: LatentModel, transitions: tuple[Tensor, Tensor, T
     with torch.no_grad():
         prior, _ = model.transition(x_t.to(device), v_t.to(device), u_t.to(device))
         error = (prior.mean.cpu() - x_next).pow(2).sum(-1).mean()
-    return float(error / (x_next - x_t).pow(2).sum(-1).mean().clamp_min(torch.finfo(x_t.dtype).tiny))
+    return float(error / mean_squared_step(x_t, x_next))
 
 
 def refit_transition(model: LatentModel, transitions: tuple[Tensor, Tensor, Tensor, Tensor], steps: int = STEPS, *,
@@ -83,7 +87,7 @@ def refit_transition(model: LatentModel, transitions: tuple[Tensor, Tensor, Tens
     model.eval()
     device = model.device
     x_t, v_t, u_t, x_next = (part.to(device) for part in transitions)
-    step_scale = (x_next - x_t).pow(2).sum(-1).mean().clamp_min(torch.finfo(x_t.dtype).tiny)
+    step_scale = mean_squared_step(x_t, x_next)
     transition = model.transition.train()
     optimiser = torch.optim.Adam(transition.parameters(), lr=lr)
     schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, T_max=max(steps, 1))

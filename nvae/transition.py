@@ -13,6 +13,13 @@ TransitionMode = Literal["diagonal", "fixed", "full"]
 DAMPING_PER_STEP = 0.5  # Δt·d of the default prior: its velocity halves per step without an action
 
 
+def transition_inputs(x: Tensor, action: Tensor, dt: float) -> tuple[Tensor, Tensor, Tensor]:
+    """The transition's inputs at t = 1 … T−1 of latents ``x`` ``(..., T+1, D)`` and their actions
+    ``(..., T, A)``: x_t, v_t = (x_t − x_{t−1}) / Δt and u_t, each ``(..., T−1, ·)``, which
+    predict x_{t+1} = ``x[..., 2:, :]`` (v_t needs x_{t−1}, so t starts at 1)."""
+    return x[..., 1:-1, :], (x[..., 1:-1, :] - x[..., :-2, :]) / dt, action[..., 1:, :]
+
+
 class Coefficients(NamedTuple):
     """A, B, C: their diagonals, each ``(..., D)``, in modes ``diagonal`` and ``fixed``; the full
     matrices ``(..., D, D)``, ``(..., D, D)``, ``(..., D, A)`` in mode ``full``."""
