@@ -33,6 +33,7 @@ from data_gen.policies import ACTION_SCHEMES
 from eval.tables import markdown_table
 from models.precision import default_precision
 from nvae.images import pixels_to_tensor
+from nvae.metrics import correlation_matrix
 from nvae.networks import ConvEncoder
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -60,10 +61,9 @@ def load(env: str, episodes: int, image_size: int, root: Path, actions: str, cam
 
 def axis_scores(read: Tensor, true: Tensor) -> tuple[list[float], list[float]]:
     """Per axis, |r| between the read and the true values and the R² of the read ones."""
+    r = correlation_matrix(read, true).diagonal()
     read, true = read.double(), true.double()
-    centred_read, centred_true = read - read.mean(0), true - true.mean(0)
-    r = (centred_read * centred_true).sum(0) / (centred_read.norm(dim=0) * centred_true.norm(dim=0)).clamp_min(1e-12)
-    r2 = 1 - (read - true).pow(2).sum(0) / centred_true.pow(2).sum(0).clamp_min(1e-12)
+    r2 = 1 - (read - true).pow(2).sum(0) / (true - true.mean(0)).pow(2).sum(0).clamp_min(1e-12)
     return [round(float(v), 3) for v in r.abs()], [round(float(v), 3) for v in r2]
 
 
