@@ -52,6 +52,7 @@ from nvae.metrics import reconstruction_gain
 from nvae.networks import ConvDecoder
 
 ROOT = Path(__file__).resolve().parents[1]
+HELD_OUT_FRAMES = 1000  # frames of the held-out episodes each decoder (or reader) is scored on
 
 
 class BroadcastDecoder(nn.Module):
@@ -177,10 +178,13 @@ def standardised_latents(checkpoint: Path, train_pixels: Tensor, val_pixels: Ten
 
 
 def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | None = None,
-         actions: str = "random_walk") -> dict:
-    """Frames and decoder inputs of a dataset of the environment (recorded into ``root`` if
-    missing): true states scaled to [−1, 1], or the standardised latents of a checkpoint."""
-    datamodule = SequenceDataModule(env=env, episodes=episodes, image_size=image_size, root=str(root), actions=actions)
+         actions: str = "random_walk", camera: str | None = None) -> dict:
+    """Frames and decoder inputs of a dataset of the environment seen by ``camera`` (None: its
+    own; recorded into ``root`` if missing): true states scaled to [−1, 1], or the standardised
+    latents of a checkpoint; the first ``HELD_OUT_FRAMES`` held-out frames as uint8 ``val_pixels`` and as images
+    ``val_images``, and the state's axis names."""
+    datamodule = SequenceDataModule(env=env, episodes=episodes, image_size=image_size, root=str(root), actions=actions,
+                                    camera=camera)
     datamodule.prepare_data()
     datamodule.setup()
     low, high = (torch.tensor(datamodule.meta[k]) for k in ("state_low", "state_high"))
@@ -191,9 +195,12 @@ def load(env: str, episodes: int, image_size: int, root: Path, latents: Path | N
     train_pixels, train_state = frames(datamodule.train_episodes())
     val_pixels, val_state = frames(datamodule.val_episodes())
     if latents is not None:
-        train_state, val_state = standardised_latents(latents, train_pixels, val_pixels[:1000])
-    return {"train_pixels": train_pixels, "train_state": train_state.float(), "val_state": val_state[:1000].float(),
-            "val_images": pixels_to_tensor(val_pixels[:1000])}
+        train_state, val_state = standardised_latents(latents, train_pixels, val_pixels[:HELD_OUT_FRAMES])
+    val_pixels = val_pixels[:HELD_OUT_FRAMES]
+    return {"train_pixels": train_pixels, "train_state": train_state.float(),
+            "val_state": val_state[:HELD_OUT_FRAMES].float(), "val_pixels": val_pixels,
+            "val_images": pixels_to_tensor(val_pixels),
+            "state_names": list(datamodule.meta["state_names"])}
 
 
 def markdown(summary: dict) -> str:

@@ -8,7 +8,7 @@ The best case for an encoder of the robot's frames: the models' own
 Adam on the squared error to the true state, scaled to [−1, 1] per axis, of random frames of the
 first 95% of episodes of the environment's dataset of the training size (``--actions`` and
 ``--camera`` as ``train.py``'s ``--data.*``; recorded into ``data/`` if missing). Every
-``--every`` steps, on 1000 frames of the held-out episodes (the encoder in eval mode, as every
+``--every`` steps, on the first 1000 frames of the held-out episodes (the encoder in eval mode, as every
 evaluation encodes), it reports each axis's |r| between the read and the true value and its R².
 
 A self-supervised latent can hold at most what the pixels show, and this is what a supervised
@@ -28,9 +28,9 @@ import torch
 from torch import Tensor, nn
 
 from benchmarks.machine import machine, write_results
-from data_gen.datamodule import SequenceDataModule
 from data_gen.policies import ACTION_SCHEMES
 from eval.tables import markdown_table
+from experiments.decoder_from_state import HELD_OUT_FRAMES, load
 from models.precision import default_precision
 from nvae.images import pixels_to_tensor
 from nvae.metrics import correlation_matrix
@@ -38,25 +38,6 @@ from nvae.networks import ConvEncoder
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_ENVS = ("panda", "fetch", "panda_base3", "reacher2")  # the three that fail, and an arm that works
-VAL_FRAMES = 1000
-
-
-def load(env: str, episodes: int, image_size: int, root: Path, actions: str, camera: str | None) -> dict:
-    """Frames and true states, scaled to [−1, 1] per axis, of the training and held-out episodes
-    of a dataset of the environment (recorded into ``root`` if missing)."""
-    datamodule = SequenceDataModule(env=env, episodes=episodes, image_size=image_size, root=str(root), actions=actions,
-                                    camera=camera)
-    datamodule.prepare_data()
-    datamodule.setup()
-    low, high = (torch.tensor(datamodule.meta[k]) for k in ("state_low", "state_high"))
-
-    def frames(episodes):
-        return episodes["pixels"].flatten(0, 1), (2 * (episodes["state"].flatten(0, 1) - low) / (high - low) - 1).float()
-
-    train_pixels, train_state = frames(datamodule.train_episodes())
-    val_pixels, val_state = frames(datamodule.val_episodes())
-    return {"train_pixels": train_pixels, "train_state": train_state, "val_pixels": val_pixels[:VAL_FRAMES],
-            "val_state": val_state[:VAL_FRAMES], "state_names": list(datamodule.meta["state_names"])}
 
 
 def axis_scores(read: Tensor, true: Tensor) -> tuple[list[float], list[float]]:
@@ -101,7 +82,7 @@ def markdown(summary: dict) -> str:
     lines = [f"Measured on {summary['machine']}, {summary['precision']} precision, in {summary['minutes']:.1f} min: "
              f"`{summary['command']}`.", "",
              "Each axis's |r| (and R²) between the state that the models' encoder, trained on the true state, reads "
-             f"from {VAL_FRAMES} held-out frames and the true state, by training step (the module docstring says "
+             f"from {HELD_OUT_FRAMES} held-out frames and the true state, by training step (the module docstring says "
              "what it bounds).", ""]
     for run in summary["runs"]:
         names = run["state_names"]
@@ -135,7 +116,7 @@ def main(argv: list[str] | None = None) -> dict:
     started, precision = time.perf_counter(), default_precision()
     runs = []
     for env in args.envs:
-        data = load(env, args.episodes, args.image_size, args.data_root, args.actions, args.camera)
+        data = load(env, args.episodes, args.image_size, args.data_root, actions=args.actions, camera=args.camera)
         result = train_reader(data, args.steps, args.every, args.batch, args.lr, precision)
         runs.append({"env": env, "actions": args.actions, "camera": args.camera, "state_names": data["state_names"],
                      "train_frames": len(data["train_state"]), **result})
