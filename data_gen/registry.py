@@ -113,6 +113,13 @@ def env_class(name: str) -> type[MujocoEnv]:
     return cls
 
 
+def camera_source(env: MujocoEnv, name: str) -> str:
+    """The environment whose camera file (``data_gen.cameras.camera_file``) holds the named
+    cameras of ``env``, built from ``name``: the one its class's ``cameras_of`` names (the same
+    arm seen by another robot's cameras), else ``name`` itself."""
+    return env.cameras_of or name
+
+
 def make_env(name: str, camera: str | None = None, **kwargs) -> MujocoEnv:
     """Construct the environment that ``name`` names.
 
@@ -134,7 +141,7 @@ def make_env(name: str, camera: str | None = None, **kwargs) -> MujocoEnv:
     if camera is not None:
         from data_gen.cameras import camera_file, load_cameras
 
-        cameras = env.cameras_of or name
+        cameras = camera_source(env, name)
         try:
             env.set_camera(camera, load_cameras(cameras), str(camera_file(cameras)))
         except Exception:

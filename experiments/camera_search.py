@@ -107,7 +107,7 @@ from pathlib import Path
 # data_gen first: it sets MUJOCO_GL, which MuJoCo reads on import
 from data_gen.cameras import CAMERA_DIR, CameraPose, CameraViews, image_coordinates, read_cameras, save_camera
 from data_gen.mujoco_env import MujocoEnv
-from data_gen.registry import NAME_FORMS, UnknownEnvError, env_class, make_env
+from data_gen.registry import NAME_FORMS, UnknownEnvError, camera_source, env_class, make_env
 from data_gen.rendering import render_states
 
 import mujoco  # noqa: E402  (after data_gen)
@@ -439,9 +439,8 @@ def measure(env_name: str, args: argparse.Namespace) -> tuple[dict, list[np.ndar
                        if "mirror" in chosen and "mirror" in own_row else "")
                     + (f", W10 {chosen['w_worst']:.4g} ({own_row['w_worst']:.4g})"
                        if "w_worst" in chosen and "w_worst" in own_row else ""))
-            # where make_env reads it: the camera file of the environment its class shares cameras with
-            written = _path(save_camera(env.cameras_of or env_name, args.name, chosen["pose"], note,
-                                        args.cameras, args.replace))
+            written = _path(save_camera(camera_source(env, env_name), args.name, chosen["pose"], note, args.cameras,
+                                        args.replace))  # where make_env reads it
         kept = rows[:ROWS_KEPT] + ([own_row] if own_row not in rows[:ROWS_KEPT] else [])  # chosen, shown among them
         run = {"env": env_name, "own_camera": own_camera, "image_size": args.image_size, "states": args.states,
                "candidates": len(candidates), "checked": found["checked"], "chosen_passes": found["chosen_passes"],
