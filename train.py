@@ -201,13 +201,20 @@ class TrainCLI(LightningCLI):
                                  "(matched) or on the actions alone (actions) of the validation episodes (VAE, VRNN, "
                                  "E2C; see eval.control)")
         parser.add_argument("--decoder_refit_steps", type=int, default=decoder_refit.STEPS,
-                            help="steps of the decoder refit on the frozen latents of the best checkpoint after fit (0: none)")
+                            help="steps of the decoder refit on the frozen latents of the best checkpoint after fit "
+                                 "(0: no refit, by either method)")
         parser.add_argument("--decoder_refit_lr", type=float, default=decoder_refit.LR,
                             help="initial Adam learning rate of the decoder refit (annealed to 0 along a half cosine)")
         parser.add_argument("--decoder_refit_stem_hidden", type=int, default=decoder_refit.STEM_HIDDEN,
                             help="hidden width of the refit decoder's stem (0: a linear stem)")
         parser.add_argument("--decoder_refit_frames", type=int, default=decoder_refit.FRAMES,
                             help="random training frames the decoder refit fits (0: every training frame)")
+        parser.add_argument("--decoder_refit_method", choices=decoder_refit.METHODS, default="descend",
+                            help="descend: a convolutional decoder by Adam steps (--decoder_refit_steps, _lr, "
+                                 "_stem_hidden); solve: a random-feature decoder by ridge regression in closed form "
+                                 "(--decoder_refit_features)")
+        parser.add_argument("--decoder_refit_features", type=int, default=decoder_refit.FEATURES,
+                            help="random features of the decoder a solved refit fits (method solve)")
         parser.add_argument("--transition_refit_steps", type=int, default=transition_refit.STEPS,
                             help="steps of the transition refit on the frozen latents of the best checkpoint after "
                                  "the decoder refit, kept only if it predicts the validation frames better (0: none)")
@@ -261,31 +268,42 @@ class TrainCLI(LightningCLI):
             record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,
                                              device=self.trainer.strategy.root_device, precision=self.trainer.precision,
                                              lr=config.decoder_refit_lr, stem_hidden=config.decoder_refit_stem_hidden,
-                                             frames=config.decoder_refit_frames)
+                                             frames=config.decoder_refit_frames, method=config.decoder_refit_method,
+                                             features=config.decoder_refit_features)
             # a record written before "kept" existed always kept the refit decoder
             refit_gain = record.get("val_reconstruction_gain_refit", record["val_reconstruction_gain_after"])
-            print(f"decoder refit     {record['steps']} steps, validation reconstruction gain "
+            fitted = (f"solved ({record['features']} features of width {record['bandwidth']:.3g})"
+                      if record.get("method") == "solve" else f"{record['steps']} steps")
+            print(f"decoder refit     {fitted}, validation reconstruction gain "
                   f"{record['val_reconstruction_gain_before']:.3f} (trained) vs {refit_gain:.3f} (refit): "
-                  f"kept the {record.get('kept', 'refit')} decoder")
+                  f"kept the {record.get('kept', 'refit')} decoder{took(record)}")
         if config.transition_refit_steps > 0 and best:
             record = transition_refit.refit_run(best, self.trainer.datamodule, config.transition_refit_steps, seed=seed,
                                                 device=self.trainer.strategy.root_device, lr=config.transition_refit_lr)
             if record is not None:
                 print(f"transition refit  {record['steps']} steps, validation prediction gain "
                       f"{record['val_prediction_gain_before']:.3f} (trained) vs {record['val_prediction_gain_refit']:.3f} "
-                      f"(refit): kept the {record['kept']} transition")
+                      f"(refit): kept the {record['kept']} transition{took(record)}")
         report_run(self.trainer, config.eval_episodes, config.eval_horizon, config.eval_axes, config.eval_seed)
+
+
+def took(record: dict) -> str:
+    """", in 42 s": the wall time of a stage after fit from its record (empty for a record
+    written before stages were timed)."""
+    return f", in {record['seconds']:.0f} s" if "seconds" in record else ""
 
 
 def check_refit_arguments(config) -> None:
     """Reject a decoder or transition refit that would fail only after training: a learning rate
-    that is not positive, a negative stem width or a negative number of frames."""
+    that is not positive, a negative stem width, a negative number of frames or no features."""
     if config.decoder_refit_lr <= 0:
         raise UserError(f"--decoder_refit_lr must be positive, got {config.decoder_refit_lr}")
     if config.decoder_refit_stem_hidden < 0:
         raise UserError(f"--decoder_refit_stem_hidden must be >= 0, got {config.decoder_refit_stem_hidden}")
     if config.decoder_refit_frames < 0:
         raise UserError(f"--decoder_refit_frames must be >= 0 (0: every training frame), got {config.decoder_refit_frames}")
+    if config.decoder_refit_features < 1:
+        raise UserError(f"--decoder_refit_features must be >= 1, got {config.decoder_refit_features}")
     if config.transition_refit_lr <= 0:
         raise UserError(f"--transition_refit_lr must be positive, got {config.transition_refit_lr}")
 

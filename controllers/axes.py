@@ -151,20 +151,35 @@ def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validati
     return match.perm, signs.float(), record
 
 
-def action_matched_axes(model: nn.Module, names: list[str], validation: Episodes) -> tuple[Tensor, Tensor, dict]:
-    """:func:`control_axes` for ``"actions"``: latent axes matched to the actions on the steps of
-    the latent means that the actions of whole validation episodes are taken in."""
+def action_step_correlation(model: nn.Module, validation: Episodes) -> tuple[Tensor, int]:
+    """Pearson r between each latent axis's step Δμ_t = μ(I_{t+1}) − μ(I_t) and each action a_t
+    taken in it, over whole validation episodes (at most :data:`MATCHING_FRAMES` frames).
+
+    Returns:
+        ``(r (D, A), frames encoded)``.
+    """
     count, length = validation.pixels.shape[:2]
     chosen = sample_columns(count, max(1, MATCHING_FRAMES // length))  # whole episodes: the steps need both frames
     pixels = validation.pixels[chosen].flatten(0, 1).numpy()
     latents = encode_frames(model, pixels, progress="encoding validation episodes").reshape(len(chosen), length, -1)
     steps = (latents[:, 1:] - latents[:, :-1]).flatten(0, 1)  # Δμ_t, (N T, D)
-    corr = correlation_matrix(steps, validation.action[chosen].flatten(0, 1).to(steps))  # (D, A)
+    return correlation_matrix(steps, validation.action[chosen].flatten(0, 1).to(steps)), len(chosen) * length
+
+
+def action_matched_axes(model: nn.Module, names: list[str], validation: Episodes) -> tuple[Tensor, Tensor, dict]:
+    """:func:`control_axes` for ``"actions"``: latent axes matched to the actions on the steps of
+    the latent means that the actions of whole validation episodes are taken in
+    (:func:`action_step_correlation`)."""
+    return actions_matching(*action_step_correlation(model, validation), names, validation.source)
+
+
+def actions_matching(corr: Tensor, frames: int, names: list[str], source: str) -> tuple[Tensor, Tensor, dict]:
+    """:func:`action_matched_axes` from the correlation ``corr`` ``(D, A)`` of
+    :func:`action_step_correlation` on ``frames`` frames of ``source``."""
     match = match_axes(corr)
     per_action = [{"action": name, "latent_axis": int(l), "r": float(corr[l, a]), "sign": float(sign)}
                   for a, (name, l, sign) in enumerate(zip(names, match.perm, match.signs))]
-    record = {"mode": "actions", "uses_true_state": False, "source": validation.source,
-              "frames": len(chosen) * length,
+    record = {"mode": "actions", "uses_true_state": False, "source": source, "frames": frames,
               "method": "Hungarian matching of |Pearson r| between each action and the step of the latent means it "
                         "is taken in, mu(I_t+1) - mu(I_t), on whole validation episodes (nvae.metrics.match_axes); "
                         "each action's sign is the matched r's",
@@ -172,3 +187,20 @@ def action_matched_axes(model: nn.Module, names: list[str], validation: Episodes
     return match.perm, match.signs.float(), record
 
 
+def action_agreement(model: nn.Module, names: list[str], validation: Episodes) -> dict:
+    """Whether each action a moves the latent axis that the model ties to it (axis a, ``"model"``)
+    forward, measured without the true state: the axes matched to the actions
+    (:func:`action_matched_axes`) are the model's own, with positive signs. Where they are not,
+    P control on the model's axes pushes some axis away from its goal, and ``--axes actions``
+    controls on the matched ones.
+
+    Returns:
+        The matched axes' record of :func:`action_matched_axes`, with ``agrees`` and, per action,
+        ``own_r``, the r of the action with the step of its own axis a.
+    """
+    corr, frames = action_step_correlation(model, validation)
+    _, _, record = actions_matching(corr, frames, names, validation.source)
+    for a, entry in enumerate(record["per_action"]):
+        entry["own_r"] = float(corr[a, a])
+    record["agrees"] = all(e["latent_axis"] == a and e["sign"] > 0 for a, e in enumerate(record["per_action"]))
+    return record

@@ -41,7 +41,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from controllers.axes import AXES, Episodes, control_axes
+from controllers.axes import AXES, Episodes, action_agreement, control_axes
 from controllers.episode import control_task, run_episode, summarise
 from controllers.latent import PAPER_GAINS, LatentPID
 from controllers.laws import PIDController
@@ -142,7 +142,9 @@ def run_control(
         axes: which latent axis drives each action, ``"model"``, ``"matched"`` or ``"actions"``
             (see :func:`controllers.axes.control_axes`; unused by the oracle).
         validation: the episodes ``"matched"`` and ``"actions"`` match on, the checkpoint's
-            validation episodes (:func:`eval.common.validation_episodes`).
+            validation episodes (:func:`eval.common.validation_episodes`); on the model's own axes
+            they give the record ``action_agreement``, whether each action moves its own latent
+            axis forward (:func:`controllers.axes.action_agreement`).
         width_from: what sets the latent width w: ``"states"``, 256 states the simulator samples
             uniformly in the state box and renders (:func:`controllers.latent.latent_width`), or
             ``"frames"``, the frames of ``validation`` (the training data's distribution, no state
@@ -162,6 +164,8 @@ def run_control(
         latent_axes, signs, axes_record = torch.arange(model.latent_dim), torch.ones(model.latent_dim), None
     else:
         latent_axes, signs, axes_record = control_axes(model, env, axes, validation)
+    agreement = action_agreement(model, list(env.action_names), validation) \
+        if controller != "oracle" and axes == "model" and validation is not None else None
     if width_from not in WIDTH_SOURCES or (width_from == "frames" and validation is None):
         raise UserError(f"width_from must be one of {', '.join(WIDTH_SOURCES)} ('frames' with validation episodes); "
                         f"got {width_from!r}")
@@ -196,6 +200,8 @@ def run_control(
         pid = PIDController(**gains, dt=env.dt, u_max=u_max)
         metrics, figures = evaluate(LatentPID(model, pid, width, latent_axes, signs), controller.upper(), "", gif)
         metrics = {"controller": controller, "axes": axes_record, **metrics}
+        if agreement is not None:
+            metrics["action_agreement"] = agreement
         if oracle:
             policy, kind = make_oracle(env, oracle_space, oracle_terms, kp, ki, kd, u_max)
             oracle_metrics, _ = evaluate(policy, "oracle", "oracle_", False)

@@ -287,7 +287,8 @@ def machine_marks(runs: list[dict]) -> tuple[str, dict[str, str]]:
 def refit_stages(run: dict) -> str:
     """Each stage after fit of a run (:func:`stage_records`), in order, with the validation gains
     it chose between (reconstruction for the decoders, one-step prediction for the transition)
-    and what it kept: "drawing −0.168 vs trained −0.027: trained kept"."""
+    and what it kept, and its wall time where recorded: "refit 0.849 vs trained −0.023: refit kept
+    (41 s)"."""
     stages = []
     for key, name, own, other in ((DRAWING_RECORD_KEY, "drawing", "val_reconstruction_gain_drawing",
                                    "val_reconstruction_gain_trained"),
@@ -295,9 +296,12 @@ def refit_stages(run: dict) -> str:
                                   (TRANSITION_RECORD_KEY, "transition refit", "val_prediction_gain_refit",
                                    "val_prediction_gain_before")):
         record = run.get(key)
+        if record and record.get("method") == "solve":
+            name = "solved refit"
         if record:  # a refit recorded before "kept" existed always kept the refit decoder, its gain as "after"
             gain = record.get(own, record.get("val_reconstruction_gain_after"))
-            stages.append(f"{name} {gain:.3f} vs trained {record[other]:.3f}: {record.get('kept', name)} kept")
+            took = f" ({record['seconds']:.0f} s)" if "seconds" in record else ""  # none in a record from before stages were timed
+            stages.append(f"{name} {gain:.3f} vs trained {record[other]:.3f}: {record.get('kept', name)} kept{took}")
     return "; ".join(stages) or "none recorded"
 
 

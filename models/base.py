@@ -14,7 +14,7 @@ from nvae.distributions import PosteriorKind, latent_mean, posterior_head
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.errors import UserError
 from nvae.images import pixels_to_tensor
-from nvae.networks import FOURIER_BANDS, ConvDecoder, ConvEncoder
+from nvae.networks import FOURIER_BANDS, ConvDecoder, ConvEncoder, RandomFeatureDecoder
 
 # Per-step weight of the newest batch in the drawing decoder's running standardisation of its input.
 DRAWING_STANDARDISATION_MOMENTUM = 0.05
@@ -55,6 +55,10 @@ class LatentModel(L.LightningModule):
             (:class:`nvae.networks.FourierFeatures`); 0 for none.
         decoder_stem_hidden: width of the hidden layers of the decoder's stem
             (:class:`nvae.networks.ConvDecoder`); 0 for a linear stem.
+        decoder_features, decoder_bandwidth: with ``decoder_features`` M > 0 the decoder is a
+            :class:`nvae.networks.RandomFeatureDecoder` of M features of width
+            ``decoder_bandwidth`` (what a decoder refit solved in closed form writes) in place of
+            the convolutional one; 0 (the default) for the convolutional decoder.
         bn_frames: training frames on which the encoder's batch-norm statistics are re-estimated
             before each validation (:meth:`on_validation_epoch_start`); 0 keeps the running
             averages of training.
@@ -86,6 +90,8 @@ class LatentModel(L.LightningModule):
         feature_dim: int = 256,
         decoder_fourier_bands: int = 0,
         decoder_stem_hidden: int = 0,
+        decoder_features: int = 0,
+        decoder_bandwidth: float = 0.1,
         bn_frames: int = 2048,
         drawing_frames: int = 0,
         drawing_lr: float = 3e-3,
@@ -100,8 +106,9 @@ class LatentModel(L.LightningModule):
         self.encoder = ConvEncoder(image_size, encoder_channels, feature_dim)
         self.posterior = posterior_head(posterior, feature_dim + self.posterior_context_dim(), self.latent_dim,
                                         posterior_init_std)
-        self.decoder = ConvDecoder(self.latent_dim, image_size, decoder_channels, decoder_fourier_bands,
-                                   decoder_stem_hidden)
+        self.decoder = (RandomFeatureDecoder(self.latent_dim, image_size, decoder_features, decoder_bandwidth)
+                        if decoder_features else ConvDecoder(self.latent_dim, image_size, decoder_channels,
+                                                             decoder_fourier_bands, decoder_stem_hidden))
         self.kl_schedule = LinearSchedule(kl_start, kl_end, kl_begin_step, kl_end_step)
         if drawing_frames < 0 or drawing_frames == 1:
             raise ValueError(f"drawing_frames must be 0 (none) or >= 2 (its standardisation takes a std), "

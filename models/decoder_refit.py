@@ -30,7 +30,9 @@ The same choice settles the drawing decoder, which learns the same map alongside
 refit after it then has to beat it.
 """
 
+import math
 import os
+import time
 from pathlib import Path
 
 import torch
@@ -42,13 +44,20 @@ from nvae.elbo import gaussian_image_log_likelihood
 from nvae.encoding import encode_frames
 from nvae.images import pixels_to_tensor
 from nvae.metrics import reconstruction_gain
-from nvae.networks import FOURIER_BANDS, ConvDecoder
+from nvae.networks import FOURIER_BANDS, ConvDecoder, RandomFeatureDecoder
 
 RECORD_KEY = "decoder_refit"
 DRAWING_RECORD_KEY = "drawing_decoder"
 STEPS, LR, BATCH_SIZE = 3000, 1e-2, 36
 STEM_HIDDEN = 0  # a linear stem
 FRAMES = 10_000  # random training frames fitted (0: all of them)
+# How the refit decoder is fitted: "descend", a convolutional decoder by Adam steps
+# (refit_decoder); "solve", a random-feature decoder by ridge regression in closed form
+# (solve_decoder).
+METHODS = ("descend", "solve")
+FEATURES, RIDGE = 1024, 1e-3  # solve_decoder's
+SELECTION = 0.1  # the share of the fitted frames on which solve_decoder chooses the kernel's width
+WIDTHS = tuple(2 ** (k / 2) for k in range(4))  # its candidate widths, in even spacings (1 ... 2.83)
 
 
 @torch.no_grad()
@@ -66,7 +75,7 @@ def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, 
     """Replace ``model.decoder`` by a new decoder fitted to the frozen latent means of
     ``train_pixels`` (uint8 ``(N, H, W, 3)``) in ``steps`` Adam steps of ``batch_size`` random
     frames (see the module docstring), and record its ``decoder_fourier_bands`` and
-    ``decoder_stem_hidden`` in ``model.hparams``. With ``precision="bf16-mixed"`` the decoder's forward pass runs under
+    ``decoder_stem_hidden`` (and ``decoder_features`` 0) in ``model.hparams``. With ``precision="bf16-mixed"`` the decoder's forward pass runs under
     ``torch.autocast`` in bf16 (its weights stay fp32), as training does. The model is left in
     eval mode."""
     model.eval()
@@ -94,18 +103,101 @@ def refit_decoder(model: LatentModel, train_pixels: Tensor, steps: int = STEPS, 
     model.decoder = decoder.eval()
     model.hparams.decoder_fourier_bands = fourier_bands
     model.hparams.decoder_stem_hidden = stem_hidden
+    model.hparams.decoder_features = 0
+
+
+def even_spacing(count: int, dim: int) -> float:
+    """The spacing of ``count`` points spread evenly over a box of ``dim`` sides 2√3 long (the
+    side of a uniform distribution of unit std): 2√3 · count^(−1/dim). A kernel that blends the
+    fitted frames needs a width of about this to reach a neighbour in every direction."""
+    return 2 * math.sqrt(3) * count ** (-1 / dim)
+
+
+@torch.no_grad()
+def fit_ridge(decoder: RandomFeatureDecoder, latents: Tensor, pixels: Tensor, ridge: float = RIDGE,
+              batch_size: int = 1024) -> None:
+    """Set the weights of ``decoder`` (its ``loc`` and ``scale`` already set) to the solution of
+    ridge regression of the frames ``pixels`` (uint8 ``(N, H, W, 3)``) on the features of their
+    ``latents`` ``(N, D)``, in closed form:
+
+        min_{W, b} Σ_n ‖b + φ(z_n) W − I_n‖² + λ ‖W‖²
+        ⇒ W = (Φ̃ᵀ Φ̃ + λ 1)⁻¹ Φ̃ᵀ Ĩ,   b = Ī − φ̄ W,   λ = ridge · tr(Φ̃ᵀ Φ̃) / M,
+
+    where Φ̃ and Ĩ are the features and frames minus their means φ̄ and Ī; the sums are
+    accumulated over chunks of ``batch_size`` frames and the system is solved in float64."""
+    features, device = decoder.weight.shape[0], decoder.weight.device
+    gram = torch.zeros(features, features, device=device)
+    cross = torch.zeros_like(decoder.weight)
+    feature_sum, frame_sum = torch.zeros(features, device=device), torch.zeros_like(decoder.bias)
+    for start in range(0, len(latents), batch_size):
+        phi = decoder.features(latents[start:start + batch_size].to(device))
+        images = pixels_to_tensor(pixels[start:start + batch_size]).to(device).flatten(1)
+        gram += phi.T @ phi
+        cross += phi.T @ images
+        feature_sum += phi.sum(0)
+        frame_sum += images.sum(0)
+    count = len(latents)
+    feature_mean, frame_mean = feature_sum.double() / count, frame_sum.double() / count
+    gram = gram.double() - count * torch.outer(feature_mean, feature_mean)
+    cross = cross.double() - count * torch.outer(feature_mean, frame_mean)
+    penalty = ridge * gram.diagonal().sum() / features
+    weight = torch.linalg.solve(gram + penalty * torch.eye(features, dtype=gram.dtype, device=device), cross)
+    decoder.weight.copy_(weight.float())
+    decoder.bias.copy_((frame_mean - feature_mean @ weight).float())
+
+
+@torch.no_grad()
+def solve_decoder(model: LatentModel, train_pixels: Tensor, features: int = FEATURES, ridge: float = RIDGE,
+                  seed: int = 0) -> dict:
+    """Replace ``model.decoder`` by a :class:`nvae.networks.RandomFeatureDecoder` of ``features``
+    features on the frozen latent means of ``train_pixels`` (uint8 ``(N, H, W, 3)``, N ≥ 2),
+    standardised by their mean and std, fitted in closed form (:func:`fit_ridge`).
+
+    The kernel's width ℓ is chosen on held-out frames: a random :data:`SELECTION` of the frames
+    is held out, the rest fitted once for each width of :data:`WIDTHS` (in units of
+    :func:`even_spacing` of the fitted frames in the latent's dimensions), and the decoder whose
+    reconstruction gain on the held-out frames is highest is kept. Records ``decoder_features``
+    and ``decoder_bandwidth`` in ``model.hparams``; the model is left in eval mode.
+
+    Returns:
+        ``{"bandwidth": ℓ, "even_spacing": its unit, "selection_frames": how many were held out,
+        "selection_gains": the held-out gain of each width of WIDTHS}``.
+    """
+    model.eval()
+    x = encode_frames(model, train_pixels).float()
+    order = torch.randperm(len(x), generator=torch.Generator().manual_seed(seed))
+    held = max(1, round(SELECTION * len(x)))
+    chosen, fitted = order[:held], order[held:]
+    held_images = pixels_to_tensor(train_pixels[chosen])
+    unit = even_spacing(len(fitted), model.latent_dim)
+    loc, scale = x[fitted].mean(0), x[fitted].std(0).clamp_min(torch.finfo(x.dtype).eps)
+    best, best_gain, gains = None, -math.inf, []
+    for width in tqdm(WIDTHS, desc="decoder solve", unit="width", leave=False, disable=None):
+        decoder = RandomFeatureDecoder(model.latent_dim, model.image_size, features, unit * width, seed)
+        decoder.loc.copy_(loc)
+        decoder.scale.copy_(scale)
+        decoder.to(model.device).eval()
+        fit_ridge(decoder, x[fitted], train_pixels[fitted], ridge)
+        gains.append(reconstruction_gain(decoder(x[chosen].to(model.device)).cpu(), held_images))
+        if best is None or math.isnan(best_gain) or gains[-1] > best_gain:  # a NaN gain never beats a number
+            best, best_gain = decoder, gains[-1]
+    model.decoder = best
+    model.hparams.decoder_features = features
+    model.hparams.decoder_bandwidth = best.bandwidth
+    return {"bandwidth": best.bandwidth, "even_spacing": unit, "selection_frames": held,
+            "selection_gains": dict(zip([f"{w:.3g}" for w in WIDTHS], gains))}
 
 
 def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = FRAMES, seed: int = 0,
               device: str | torch.device = "cpu", precision: str = "32-true", *, lr: float = LR,
-              stem_hidden: int = STEM_HIDDEN) -> dict:
+              stem_hidden: int = STEM_HIDDEN, method: str = "descend", features: int = FEATURES) -> dict:
     """:func:`refit_checkpoint` on ``frames`` random frames of the training episodes of a set-up
     :class:`data_gen.datamodule.SequenceDataModule` (0: all of them), scored on
     :func:`validation_frames`."""
     train = datamodule.train_episodes()["pixels"].flatten(0, 1)
     chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames or None]
     return refit_checkpoint(path, train[chosen], validation_frames(datamodule), steps, lr=lr, stem_hidden=stem_hidden,
-                            seed=seed, device=device, precision=precision)
+                            seed=seed, device=device, precision=precision, method=method, features=features)
 
 
 def validation_frames(datamodule, count: int = 1000) -> Tensor:
@@ -117,40 +209,57 @@ def validation_frames(datamodule, count: int = 1000) -> Tensor:
 
 def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor, steps: int = STEPS, *, lr: float = LR,
                      batch_size: int = BATCH_SIZE, stem_hidden: int = STEM_HIDDEN, seed: int = 0,
-                     device: str | torch.device = "cpu", precision: str = "32-true") -> dict:
-    """Refit the decoder of the checkpoint at ``path`` (see :func:`refit_decoder`), keep the
-    refit decoder only if its reconstruction gain on ``val_pixels`` is higher than the trained
-    decoder's (else the state dict and hyper-parameters are left as they are), and write the
-    checkpoint back in place, atomically, with a record of the fit under ``"decoder_refit"``:
-    the steps, the learning rate, the batch size, the stem's hidden width, ``kept`` (``"refit"``
+                     device: str | torch.device = "cpu", precision: str = "32-true", method: str = "descend",
+                     features: int = FEATURES) -> dict:
+    """Refit the decoder of the checkpoint at ``path`` on ``train_pixels``, by Adam steps
+    (``method="descend"``, :func:`refit_decoder`) or in closed form (``"solve"``,
+    :func:`solve_decoder` with ``features`` features), keep the refit decoder only if its
+    reconstruction gain on ``val_pixels`` is higher than the trained decoder's (else the state
+    dict and hyper-parameters are left as they are), and write the checkpoint back in place,
+    atomically, with a record of the fit under ``"decoder_refit"``: the ``method``; descend: the
+    steps, the learning rate, the batch size and the stem's hidden width; solve: the features,
+    the ridge and what :func:`solve_decoder` returns (the width chosen and the held-out gain of
+    each); then the ``frames`` fitted, ``kept`` (``"refit"``
     or ``"trained"``) and the reconstruction gains of ``val_pixels``:
     ``val_reconstruction_gain_before`` (the trained decoder's), ``val_reconstruction_gain_refit``
-    (the refit decoder's) and ``val_reconstruction_gain_after`` (the kept decoder's). A
+    (the refit decoder's) and ``val_reconstruction_gain_after`` (the kept decoder's), and the
+    stage's wall ``seconds`` (loading, encoding, fitting and scoring; not the writing). A
     checkpoint that already holds the record is left as it is (the stage is not redone when a
     finished run is resumed).
 
     Returns:
         The record.
+
+    Raises:
+        ValueError: an unknown ``method``.
     """
+    if method not in METHODS:
+        raise ValueError(f"unknown decoder refit method {method!r}; choose one of {', '.join(METHODS)}")
     path = Path(path)
     checkpoint = torch.load(path, map_location="cpu", weights_only=True)
     if RECORD_KEY in checkpoint:
         return checkpoint[RECORD_KEY]
+    start = time.perf_counter()
     model, _ = load_checkpoint(path, device)
     val_latents = encode_frames(model, val_pixels)  # the encoder is frozen: one encoding serves both scores
     before = decoded_gain(model, val_pixels, val_latents)
-    refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, stem_hidden=stem_hidden, seed=seed,
-                  precision=precision)
+    if method == "descend":
+        refit_decoder(model, train_pixels, steps, lr=lr, batch_size=batch_size, stem_hidden=stem_hidden, seed=seed,
+                      precision=precision)
+        fit = {"steps": steps, "lr": lr, "batch_size": batch_size, "stem_hidden": stem_hidden, "precision": precision}
+    else:
+        fit = {"features": features, "ridge": RIDGE, **solve_decoder(model, train_pixels, features, seed=seed)}
     refit = decoded_gain(model, val_pixels, val_latents)
     kept = "refit" if refit > before else "trained"  # a diverged refit's NaN gain keeps the trained decoder
-    record = {"steps": steps, "lr": lr, "batch_size": batch_size, "stem_hidden": stem_hidden,
-              "frames": len(train_pixels), "precision": precision, "kept": kept,
+    record = {"method": method, **fit, "frames": len(train_pixels), "kept": kept,
               "val_reconstruction_gain_before": before, "val_reconstruction_gain_refit": refit,
-              "val_reconstruction_gain_after": refit if kept == "refit" else before}
+              "val_reconstruction_gain_after": refit if kept == "refit" else before,
+              "seconds": round(time.perf_counter() - start, 1)}
     if kept == "refit":
         checkpoint["state_dict"] = {k: v.cpu() for k, v in model.state_dict().items()}
-        for name in ("decoder_fourier_bands", "decoder_stem_hidden"):
-            checkpoint["hyper_parameters"][name] = model.hparams[name]
+        for name in ("decoder_fourier_bands", "decoder_stem_hidden", "decoder_features", "decoder_bandwidth"):
+            if name in model.hparams:
+                checkpoint["hyper_parameters"][name] = model.hparams[name]
     checkpoint[RECORD_KEY] = record
     write_checkpoint(checkpoint, path)
     return record

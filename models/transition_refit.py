@@ -24,6 +24,7 @@ validation episodes are thereby the selection set; the evaluation's latent map s
 prediction gain on other held-out sequences.
 """
 
+import time
 from pathlib import Path
 
 import torch
@@ -129,7 +130,8 @@ def refit_checkpoint(path: str | Path, train_episodes, val_episodes, steps: int 
     the steps, the learning rate, the batch size, the transitions fitted, ``kept`` (``"refit"`` or
     ``"trained"``), the validation prediction gains ``val_prediction_gain_before`` (the trained
     transition's), ``_refit`` and ``_after`` (the kept one's), and the same for
-    ``val_relative_step_error`` (:func:`relative_step_error`). A checkpoint that already holds the
+    ``val_relative_step_error`` (:func:`relative_step_error`), and the stage's wall ``seconds``
+    (loading, encoding, fitting and scoring; not the writing). A checkpoint that already holds the
     record is left as it is; None, and the file untouched, for a model without a transition to
     refit (:func:`refittable`).
 
@@ -140,6 +142,7 @@ def refit_checkpoint(path: str | Path, train_episodes, val_episodes, steps: int 
     checkpoint = torch.load(path, map_location="cpu", weights_only=True)
     if RECORD_KEY in checkpoint:
         return checkpoint[RECORD_KEY]
+    start = time.perf_counter()
     model, _ = load_checkpoint(path, device)
     if not refittable(model):
         return None
@@ -153,7 +156,8 @@ def refit_checkpoint(path: str | Path, train_episodes, val_episodes, steps: int 
               "val_prediction_gain_before": gain_before, "val_prediction_gain_refit": gain_refit,
               "val_prediction_gain_after": gain_refit if kept == "refit" else gain_before,
               "val_relative_step_error_before": error_before, "val_relative_step_error_refit": error_refit,
-              "val_relative_step_error_after": error_refit if kept == "refit" else error_before}
+              "val_relative_step_error_after": error_refit if kept == "refit" else error_before,
+              "seconds": round(time.perf_counter() - start, 1)}
     if kept == "refit":
         checkpoint["state_dict"] = {k: v.cpu() for k, v in model.state_dict().items()}
     checkpoint[RECORD_KEY] = record

@@ -1,4 +1,5 @@
-"""Convolutional encoder and decoder shared by every model.
+"""Convolutional encoder and decoder shared by every model, and the random-feature decoder that a
+decoder refit can fit in closed form.
 
 Both work at any square image size that is a power of two and at least 8: the number of
 stride-2 stages is ``log2(image_size) - 2``, so the feature map is always 4 × 4 at the bottleneck
@@ -140,6 +141,53 @@ class ConvDecoder(nn.Module):
         x = x.reshape(-1, self.latent_dim)
         h = self.stem(x if self.encoding is None else self.encoding(x)).reshape(-1, self._base_channels, 4, 4)
         images = self.deconvs(h.contiguous(memory_format=torch.channels_last))
+        return images.reshape(*lead, 3, self.image_size, self.image_size)
+
+
+class RandomFeatureDecoder(nn.Module):
+    """Latents ``(..., latent_dim)`` → mean images ``(..., 3, H, W)``, linear in random Fourier
+    features of the standardised latent (Rahimi & Recht 2007):
+
+        Î(x) = b + φ(z) W,   φ(z) = √(2/M) cos(z Ω + φ₀),   z = (x − m) / s,
+
+    with Ω ~ N(0, I / ℓ²) ``(D, M)`` and phases φ₀ ~ U[0, 2π) drawn once from ``seed``. Then
+    φ(z)·φ(z') approximates the Gaussian kernel exp(−‖z − z'‖² / 2ℓ²), so the W and b that ridge
+    regression fits to frames and their latents (:func:`models.decoder_refit.solve_decoder`) make
+    Î kernel ridge regression of the frames on the latent: it draws a latent as a blend of the
+    fitted frames whose latents lie within about ℓ of it. It has no spatial prior; it needs fitted
+    frames whose latents are dense at the scale ℓ. m, s, Ω and φ₀ are buffers, W and b parameters,
+    all in the state dict (W holds M × 3 H W numbers).
+
+    Arguments:
+        latent_dim: size of the latent, D.
+        image_size: H = W.
+        features: number of random features, M.
+        bandwidth: the kernel's width ℓ, in standard deviations of the latent.
+        seed: the seed Ω and φ₀ are drawn from.
+    """
+
+    def __init__(self, latent_dim: int, image_size: int = 64, features: int = 1024, bandwidth: float = 0.1,
+                 seed: int = 0):
+        super().__init__()
+        if features < 1 or not bandwidth > 0:
+            raise ValueError(f"need features >= 1 and bandwidth > 0, got {features=}, {bandwidth=}")
+        generator = torch.Generator().manual_seed(seed)
+        self.register_buffer("loc", torch.zeros(latent_dim))
+        self.register_buffer("scale", torch.ones(latent_dim))
+        self.register_buffer("frequencies", torch.randn(latent_dim, features, generator=generator) / bandwidth)
+        self.register_buffer("phases", 2 * math.pi * torch.rand(features, generator=generator))
+        self.weight = nn.Parameter(torch.zeros(features, 3 * image_size ** 2))
+        self.bias = nn.Parameter(torch.zeros(3 * image_size ** 2))
+        self.latent_dim, self.image_size, self.bandwidth = latent_dim, image_size, bandwidth
+
+    def features(self, x: Tensor) -> Tensor:
+        """φ(z) ``(N, M)`` of latents ``(N, D)``."""
+        z = (x - self.loc) / self.scale
+        return math.sqrt(2 / self.phases.numel()) * torch.cos(z @ self.frequencies + self.phases)
+
+    def forward(self, x: Tensor) -> Tensor:
+        lead = x.shape[:-1]
+        images = torch.addmm(self.bias, self.features(x.reshape(-1, self.latent_dim).float()), self.weight)
         return images.reshape(*lead, 3, self.image_size, self.image_size)
 
 

@@ -105,6 +105,34 @@ def test_axes_matched_to_the_actions_pair_each_action_with_the_latent_step_it_is
     assert "axes matched to the actions (14 frames of the validation episodes 6..7 of " in capsys.readouterr().out
 
 
+def test_the_action_agreement_says_whether_each_action_moves_its_own_latent_axis_forward(trained, tmp_path):
+    """On the model's own axes, with validation episodes, the control record says whether each
+    action moves its own latent axis forward: yes where action a is the step of latent a, no
+    where the actions are the steps of the other axis, the second one reversed, which the
+    summary line names."""
+    from eval.report import agreement_text
+
+    model, env, data_hparams = trained
+    validation = validation_episodes(env, data_hparams)
+    latents = encode_frames(model, validation.pixels.flatten(0, 1).numpy()).reshape(*validation.pixels.shape[:2], -1)
+    steps = latents[:, 1:] - latents[:, :-1]
+
+    def agreement(action: torch.Tensor) -> dict:
+        return run_control(model, env, tmp_path, validation=validation._replace(action=action), episodes=1, horizon=1,
+                           gif=False, oracle=False)["action_agreement"]
+
+    own = agreement(steps)
+    assert own["agrees"] is True and own["uses_true_state"] is False
+    assert [e["own_r"] for e in own["per_action"]] == pytest.approx([1.0, 1.0])
+    assert agreement_text(own).startswith("each action moves its own latent axis forward")
+    swapped = agreement(torch.stack([steps[..., 1], -steps[..., 0]], -1))
+    assert swapped["agrees"] is False
+    assert [(e["latent_axis"], e["sign"]) for e in swapped["per_action"]] == [(1, 1.0), (0, -1.0)]
+    text = agreement_text(swapped)
+    assert text.startswith("NOT the model's") and "moves latent 0 most (r -1.00)" in text
+    assert "action_agreement" not in run_control(model, env, tmp_path, episodes=1, horizon=1, gif=False, oracle=False)
+
+
 def test_control_cli_end_to_end(tiny_checkpoint, tmp_path):
     """The PID command uses the paper's gains (8, 2, 0.5 per latent width), clips every action to
     --u-max, writes its figures with the oracle's, and logs to TensorBoard."""

@@ -129,10 +129,11 @@ def test_refit_stages_name_each_stage_its_gains_and_what_it_kept():
                "val_reconstruction_gain_after": -0.027}
     refit = {"kept": "refit", "val_reconstruction_gain_before": -0.027, "val_reconstruction_gain_refit": 0.849,
              "val_reconstruction_gain_after": 0.849}
-    transition = {"kept": "refit", "val_prediction_gain_before": -0.15, "val_prediction_gain_refit": 0.62}
+    transition = {"kept": "refit", "val_prediction_gain_before": -0.15, "val_prediction_gain_refit": 0.62,
+                  "seconds": 41.4}
     assert refit_stages({"drawing_decoder": drawing, "decoder_refit": refit, "transition_refit": transition}) == (
         "drawing -0.168 vs trained -0.027: trained kept; refit 0.849 vs trained -0.027: refit kept; "
-        "transition refit 0.620 vs trained -0.150: refit kept")
+        "transition refit 0.620 vs trained -0.150: refit kept (41 s)")
     before_kept = {"val_reconstruction_gain_before": 0.01, "val_reconstruction_gain_after": 0.8}  # kept the refit
     assert refit_stages({"decoder_refit": before_kept}) == "refit 0.800 vs trained 0.010: refit kept"
     assert refit_stages({"decoder_refit": None}) == "none recorded"

@@ -8,7 +8,20 @@ import torch
 
 from data_gen.datamodule import SequenceDataModule
 from models import load_checkpoint
-from models.decoder_refit import FOURIER_BANDS, RECORD_KEY, decoded_gain, refit_checkpoint
+from models.decoder_refit import (
+    FOURIER_BANDS,
+    RECORD_KEY,
+    SELECTION,
+    WIDTHS,
+    decoded_gain,
+    even_spacing,
+    fit_ridge,
+    refit_checkpoint,
+    solve_decoder,
+)
+from nvae.encoding import encode_frames
+from nvae.images import pixels_to_tensor
+from nvae.networks import RandomFeatureDecoder
 
 
 def _frames(checkpoint) -> torch.Tensor:
@@ -31,6 +44,7 @@ def test_refit_draws_better_leaves_the_rest_alone_and_is_done_once(tiny_checkpoi
     assert record["precision"] == precision and record["kept"] == "refit"
     assert record["val_reconstruction_gain_refit"] > record["val_reconstruction_gain_before"] + 0.1
     assert record["val_reconstruction_gain_after"] == record["val_reconstruction_gain_refit"]
+    assert record["seconds"] > 0
 
     refit, _ = load_checkpoint(path)  # rebuilt from the rewritten hyper-parameters
     assert refit.hparams.decoder_fourier_bands == FOURIER_BANDS
@@ -60,6 +74,68 @@ def test_a_refit_decoder_with_an_mlp_stem_is_rebuilt_from_the_checkpoint(tiny_ch
     hidden = [layer.out_features for layer in refit.decoder.stem if isinstance(layer, torch.nn.Linear)]
     assert hidden[:2] == [24, 24] and len(hidden) == 3
     assert decoded_gain(refit, frames) == record["val_reconstruction_gain_after"]
+
+
+def test_a_solved_refit_draws_better_is_rebuilt_from_the_checkpoint_and_leaves_the_rest_alone(tiny_checkpoint,
+                                                                                              tmp_path):
+    """The closed-form refit's random-feature decoder draws better than the trained one and is
+    kept; loading rebuilds it from the recorded features and width with the same output, and
+    every other weight is the trained one."""
+    path = tmp_path / "model.ckpt"
+    shutil.copy(tiny_checkpoint, path)
+    frames = _frames(tiny_checkpoint)
+    trained, _ = load_checkpoint(path)
+    record = refit_checkpoint(path, frames, frames, method="solve", features=64)
+    assert record["method"] == "solve" and record["features"] == 64 and record["kept"] == "refit"
+    assert record["val_reconstruction_gain_refit"] > record["val_reconstruction_gain_before"] + 0.1
+    assert record["frames"] == len(frames) and record["seconds"] > 0 and "steps" not in record
+    solved, _ = load_checkpoint(path)
+    assert isinstance(solved.decoder, RandomFeatureDecoder) and solved.decoder.weight.shape[0] == 64
+    assert solved.hparams.decoder_bandwidth == record["bandwidth"]
+    assert decoded_gain(solved, frames) == record["val_reconstruction_gain_after"]
+    for name, value in solved.state_dict().items():
+        if not name.startswith("decoder."):
+            torch.testing.assert_close(value, trained.state_dict()[name], rtol=0, atol=0)
+    with pytest.raises(ValueError, match="unknown decoder refit method 'guess'"):
+        refit_checkpoint(path, frames, frames, method="guess")
+
+
+def test_the_ridge_fit_satisfies_its_normal_equations(tiny_checkpoint):
+    """Accumulated over chunks of 7 frames, the fitted W and b zero the gradient of
+    Σ ‖b + φ(z) W − I‖² + λ ‖W‖²: the residuals sum to 0 and Φᵀ R + λ W = 0, with
+    λ = ridge · tr(Φ̃ᵀ Φ̃) / M."""
+    model, _ = load_checkpoint(tiny_checkpoint)
+    frames = _frames(tiny_checkpoint)[:60]
+    x = encode_frames(model, frames)
+    decoder = RandomFeatureDecoder(model.latent_dim, model.image_size, features=16, bandwidth=0.5)
+    decoder.loc.copy_(x.mean(0))
+    decoder.scale.copy_(x.std(0))
+    fit_ridge(decoder, x, frames, ridge=1e-2, batch_size=7)
+    with torch.no_grad():
+        phi, decoded = decoder.features(x).double(), decoder(x).flatten(1).double()
+    residual = decoded - pixels_to_tensor(frames).flatten(1).double()
+    centred = phi - phi.mean(0)
+    shrinkage = 1e-2 * (centred.T @ centred).diagonal().sum() / 16 * decoder.weight.double()
+    assert residual.abs().max() > 1e-3 and shrinkage.abs().max() > 1e-3  # neither term is 0 by itself
+    float_error = 1e-6 * len(frames)  # the decoder computes in float32
+    assert (residual.sum(0).abs() <= 1e-4 * residual.abs().sum(0) + float_error).all()
+    assert (phi.T @ residual + shrinkage).abs().max() < 1e-3 * shrinkage.abs().max()
+
+
+def test_the_solved_decoder_has_the_width_that_draws_the_held_out_frames_best(tiny_checkpoint):
+    """solve_decoder fits one decoder per candidate width and keeps the one whose held-out gain
+    is highest; its width is that candidate times the even spacing of the fitted frames."""
+    model, _ = load_checkpoint(tiny_checkpoint)
+    frames = _frames(tiny_checkpoint)
+    record = solve_decoder(model, frames, features=32)
+    held = round(SELECTION * len(frames))
+    assert record["selection_frames"] == held
+    assert record["even_spacing"] == pytest.approx(even_spacing(len(frames) - held, model.latent_dim))
+    gains = record["selection_gains"]
+    assert list(gains) == [f"{w:.3g}" for w in WIDTHS]
+    best = max(range(len(WIDTHS)), key=lambda k: list(gains.values())[k])
+    assert record["bandwidth"] == pytest.approx(WIDTHS[best] * record["even_spacing"])
+    assert model.decoder.bandwidth == record["bandwidth"] == model.hparams.decoder_bandwidth
 
 
 def test_a_refit_that_draws_worse_leaves_the_trained_decoder(tiny_checkpoint, tmp_path):

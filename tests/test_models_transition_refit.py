@@ -41,6 +41,7 @@ def test_the_refit_transition_predicts_the_latent_step_and_the_rest_is_untouched
     record = refit_checkpoint(path, episodes, episodes, steps=300, lr=1e-2)
     assert record["val_relative_step_error_refit"] < 0.5 * record["val_relative_step_error_before"]
     assert record["transitions"] == len(episodes) * (episodes["pixels"].shape[1] - 2)
+    assert record["seconds"] > 0
     assert record["kept"] == ("refit" if record["val_prediction_gain_refit"] > record["val_prediction_gain_before"]
                               else "trained")
     refit, _ = load_checkpoint(path)

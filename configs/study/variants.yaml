@@ -139,6 +139,9 @@ seeds:
     # a decoder that learns to draw alongside training, on 128 frames of each batch, in place of the refit
     # after it (models.base.LatentModel.drawing_loss)
     drawing-decoder: [--model.drawing_frames, "128", --decoder_refit_steps, "0"]
+    # the decoder refit solved in closed form (a random-feature decoder by ridge regression,
+    # models.decoder_refit.solve_decoder) in place of Adam steps
+    solved-refit: [--decoder_refit_method, solve]
   reacher2:
     # the random walk in place of uniform actions, with the linear-stem refit it was measured with
     random-walk: [--data.actions, random_walk, --decoder_refit_steps, "10000", --decoder_refit_lr, "1e-2",
@@ -149,6 +152,8 @@ seeds:
     # a decoder that learns to draw alongside training (with the refit's MLP stem and learning rate), in place of
     # the refit after it
     drawing-decoder: [--model.drawing_frames, "128", --decoder_refit_steps, "0"]
+    # the decoder refit solved in closed form on every training frame, in place of 30000 Adam steps
+    solved-refit: [--decoder_refit_method, solve]
 
 # The training steps of benchmarks.step_variants, each timed against the first (the fp32 default) in its bare
 # training loop, which applies --trainer.precision and --model.* arguments; experiments.pointmass_variants trains
