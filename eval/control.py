@@ -311,6 +311,11 @@ def main(argv: list[str] | None = None) -> dict:
             raise UserError(f"--axes {args.axes} and --width-from frames use the validation episodes of the "
                             f"checkpoint's environment, {data_hparams['env']}, not --data.env {args.env}")
         validation = validation_episodes(env, data_hparams)
+    elif args.controller != "oracle" and args.env in (None, data_hparams["env"]):
+        try:  # the model's own axes: the validation episodes, where there are any, check the action agreement
+            validation = validation_episodes(env, data_hparams)
+        except UserError:
+            pass
     metrics = run_control(model, env, args.out, controller=args.controller, episodes=args.episodes,
                           horizon=args.horizon, kp=args.kp, ki=ki, kd=kd, tolerance=args.tolerance, seed=args.seed,
                           gif=args.gif, env_name=args.env or data_hparams["env"], u_max=args.u_max, oracle=args.oracle,
@@ -328,12 +333,26 @@ def main(argv: list[str] | None = None) -> dict:
         line += "\naxes matched to the actions ({frames} frames of the {source}): ".format(**metrics["axes"])
         line += ", ".join(f"{a['action']} <- {'+' if a['sign'] > 0 else '-'}x{a['latent_axis']} (|r| {abs(a['r']):.3f} "
                           "with its steps)" for a in metrics["axes"]["per_action"])
+    if "action_agreement" in metrics:
+        line += f"\naction axes: {agreement_text(metrics['action_agreement'])}"
     if "oracle" in metrics:
         line += (f"\noracle ({metrics['oracle']['oracle_kind']}): success {metrics['oracle']['success_rate']:.0%}, "
                  f"final error median {metrics['oracle']['final_error_median']:.4f}")
     print(line)
     print(f"wrote {args.out / 'metrics.json'} and figures in {args.out}")
     return metrics
+
+
+def agreement_text(record: dict) -> str:
+    """A line on :func:`controllers.axes.action_agreement`: each action's own latent axis and its
+    r, or, where some action moves another axis most or its own backwards, which."""
+    own = ", ".join(f"{e['action']} {e['own_r']:.2f}" for e in record["per_action"])
+    if record["agrees"]:
+        return f"each action moves its own latent axis forward (r with its step: {own})"
+    moved = ", ".join(f"{e['action']} moves latent {e['latent_axis']} most (r {e['r']:.2f})"
+                      for a, e in enumerate(record["per_action"]) if e["latent_axis"] != a or e["sign"] < 0)
+    return (f"NOT the model's: {moved} (r with its own: {own}); P on the model's axes pushes those away, "
+            "python -m eval.control CHECKPOINT --axes actions controls on the matched ones")
 
 
 def _term_gain(parser, controller: str, term: str, given: float | None) -> float:

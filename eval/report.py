@@ -6,9 +6,10 @@ from pathlib import Path
 import lightning as L
 
 from eval.common import load_model_and_env, validation_episodes
-from eval.control import run_control
+from eval.control import agreement_text, run_control
 from eval.latent_map import dataset_held_out, run_latent_map
 from models.resume import LAST_FILE
+from nvae.errors import UserError
 
 
 def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: int = 100,
@@ -38,7 +39,12 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
     results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", held_out=held_out,
                                             env_name=data_hparams["env"])}
     if control_episodes > 0 and env is not None:
-        validation = validation_episodes(env, data_hparams)  # the model's axes: for the action agreement
+        try:  # on the model's own axes they check the action agreement, where there are any
+            validation = validation_episodes(env, data_hparams)
+        except UserError:
+            if control_axes != "model":
+                raise
+            validation = None
         results["control"] = run_control(
             model, env, out_dir / "control", episodes=control_episodes, horizon=control_horizon,
             env_name=data_hparams["env"], oracle=False, axes=control_axes, validation=validation, seed=control_seed,
@@ -72,14 +78,3 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
     print("\n".join(lines), flush=True)
     return results
 
-
-def agreement_text(record: dict) -> str:
-    """A line on :func:`controllers.axes.action_agreement`: each action's own latent axis and its
-    r, or, where some action moves another axis most or its own backwards, which."""
-    own = ", ".join(f"{e['action']} {e['own_r']:.2f}" for e in record["per_action"])
-    if record["agrees"]:
-        return f"each action moves its own latent axis forward (r with its step: {own})"
-    moved = ", ".join(f"{e['action']} moves latent {e['latent_axis']} most (r {e['r']:.2f})"
-                      for a, e in enumerate(record["per_action"]) if e["latent_axis"] != a or e["sign"] < 0)
-    return (f"NOT the model's: {moved} (r with its own: {own}); P on the model's axes pushes those away, "
-            "python -m eval.control CHECKPOINT --axes actions controls on the matched ones")

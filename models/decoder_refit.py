@@ -17,6 +17,13 @@ object several times more slowly. Its stem is linear by default; ``stem_hidden``
 hidden layers, which draw a thin arm, whose place in the image is a nonlinear function of its
 joint angles, in fewer steps (at a lower learning rate: it is less stable).
 
+The same map can be solved for instead of descended (``method="solve"``, :func:`solve_decoder`):
+a :class:`nvae.networks.RandomFeatureDecoder`, linear in random Fourier features of the
+standardised latent, is fitted by ridge regression in closed form, which is kernel ridge
+regression of the frames on their latents. It costs a few passes over the fitted frames instead
+of many thousands of Adam steps, but it has no spatial prior: it draws well where the fitted
+frames are dense in the latent (few latent axes), and its weights hold features × 3 H W numbers.
+
 A refit can only help: the refit decoder replaces the trained one only if its reconstruction
 gain on the validation frames is higher than the trained decoder's; otherwise the checkpoint
 keeps the trained decoder, and the record says which was kept (:func:`refit_checkpoint`). The

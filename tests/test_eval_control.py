@@ -110,7 +110,7 @@ def test_the_action_agreement_says_whether_each_action_moves_its_own_latent_axis
     action moves its own latent axis forward: yes where action a is the step of latent a, no
     where the actions are the steps of the other axis, the second one reversed, which the
     summary line names."""
-    from eval.report import agreement_text
+    from eval.control import agreement_text
 
     model, env, data_hparams = trained
     validation = validation_episodes(env, data_hparams)
