@@ -253,6 +253,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str], c
         "final_bias": control["final_bias"],
         "ee_final_error_median_m": control.get("ee_final_error_median"),
         "control_axes": control.get("axes"),
+        "action_agreement": control.get("action_agreement"),  # on the model's own axes (controllers.axes)
         "episodes": control["episodes"],
         "tolerance": control["tolerance_m"],
         "dt": control["dt"],
