@@ -64,7 +64,9 @@ FRAMES = 10_000  # random training frames fitted (0: all of them)
 METHODS = ("descend", "solve")
 FEATURES, RIDGE = 1024, 1e-3  # solve_decoder's
 SELECTION = 0.1  # the share of the fitted frames on which solve_decoder chooses the kernel's width
-WIDTHS = tuple(2 ** (k / 2) for k in range(4))  # its candidate widths, in even spacings (1 ... 2.83)
+# Its candidate widths, in even spacings: 1, √2 and 2. On the frozen latents of development seed 0
+# of the point mass (2 axes) and of fetch (3 axes), √2 scored best of 1/√2 ... 4 on both.
+WIDTHS = (1.0, math.sqrt(2), 2.0)
 
 
 @torch.no_grad()
@@ -131,7 +133,8 @@ def fit_ridge(decoder: RandomFeatureDecoder, latents: Tensor, pixels: Tensor, ri
         ⇒ W = (Φ̃ᵀ Φ̃ + λ 1)⁻¹ Φ̃ᵀ Ĩ,   b = Ī − φ̄ W,   λ = ridge · tr(Φ̃ᵀ Φ̃) / M,
 
     where Φ̃ and Ĩ are the features and frames minus their means φ̄ and Ī; the sums are
-    accumulated over chunks of ``batch_size`` frames and the system is solved in float64."""
+    accumulated over chunks of ``batch_size`` frames and the system (symmetric positive definite)
+    is solved by its Cholesky factor in float64."""
     features, device = decoder.weight.shape[0], decoder.weight.device
     gram = torch.zeros(features, features, device=device)
     cross = torch.zeros_like(decoder.weight)
@@ -148,7 +151,8 @@ def fit_ridge(decoder: RandomFeatureDecoder, latents: Tensor, pixels: Tensor, ri
     gram = gram.double() - count * torch.outer(feature_mean, feature_mean)
     cross = cross.double() - count * torch.outer(feature_mean, frame_mean)
     penalty = ridge * gram.diagonal().sum() / features
-    weight = torch.linalg.solve(gram + penalty * torch.eye(features, dtype=gram.dtype, device=device), cross)
+    factor = torch.linalg.cholesky(gram + penalty * torch.eye(features, dtype=gram.dtype, device=device))
+    weight = torch.cholesky_solve(cross, factor)
     decoder.weight.copy_(weight.float())
     decoder.bias.copy_((frame_mean - feature_mean @ weight).float())
 
