@@ -212,7 +212,8 @@ def test_coupling_of_a_full_nvae_held_at_its_initial_a_b_c_is_none(tmp_path, no_
 
     assert study.full_transition(study.variant_args("pointmass", "nvae_full"))
     assert not study.full_transition(study.variant_args("pointmass", "nvae_fixed"))
-    cli = train.main([*tiny_train_args(tmp_path), "--model.transition", "full"])
+    # without the transition refit, which may replace the held A, B, C after fit
+    cli = train.main([*tiny_train_args(tmp_path), "--model.transition", "full", "--transition_refit_steps", "0"])
     run_dir = Path(cli.trainer.log_dir)
     (run_dir / "eval" / "latent_map").mkdir(parents=True)
     np.savez(run_dir / "eval" / "latent_map" / "latents.npz", latents=np.random.default_rng(0).normal(size=(64, 2)))

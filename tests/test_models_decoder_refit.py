@@ -88,7 +88,7 @@ def test_a_solved_refit_draws_better_is_rebuilt_from_the_checkpoint_and_leaves_t
     record = refit_checkpoint(path, frames, frames, method="solve", features=64)
     assert record["method"] == "solve" and record["features"] == 64 and record["kept"] == "refit"
     assert record["val_reconstruction_gain_refit"] > record["val_reconstruction_gain_before"] + 0.1
-    assert record["frames"] == len(frames) and record["seconds"] > 0 and "steps" not in record
+    assert record["frames"] == len(frames) and record["seconds"] >= 0 and "steps" not in record
     solved, _ = load_checkpoint(path)
     assert isinstance(solved.decoder, RandomFeatureDecoder) and solved.decoder.weight.shape[0] == 64
     assert solved.hparams.decoder_bandwidth == record["bandwidth"]

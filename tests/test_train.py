@@ -23,6 +23,7 @@ from models import decoder_refit, load_checkpoint, transition_refit
 from models.precision import default_precision
 from models.resume import LAST_FILE
 from nvae.errors import UserError
+from nvae.networks import RandomFeatureDecoder
 from train import main
 
 
@@ -56,12 +57,13 @@ def test_the_evaluated_checkpoint_has_the_refit_decoder_and_the_resumable_one_do
     best = next((tiny_run / "checkpoints").glob("best-*.ckpt"))
     written = torch.load(best, weights_only=True)
     record = written[decoder_refit.RECORD_KEY]
-    assert record["steps"] == 20 and record["kept"] == "refit"  # a tiny run's refit draws better than its decoder
-    assert load_checkpoint(best)[0].hparams.decoder_fourier_bands == decoder_refit.FOURIER_BANDS
+    # the point mass's recipe solves the refit; a tiny run's refit draws better than its decoder
+    assert record["method"] == "solve" and record["kept"] == "refit"
+    assert isinstance(load_checkpoint(best)[0].decoder, RandomFeatureDecoder)
     transition = written[transition_refit.RECORD_KEY]  # after the decoder's: scored through the refit decoder
     assert transition["steps"] == 20 and transition["kept"] in ("refit", "trained")
     last = torch.load(tiny_run / "checkpoints" / LAST_FILE, weights_only=True)
-    assert decoder_refit.RECORD_KEY not in last and last["hyper_parameters"]["decoder_fourier_bands"] == 0
+    assert decoder_refit.RECORD_KEY not in last and last["hyper_parameters"]["decoder_features"] == 0
     assert transition_refit.RECORD_KEY not in last
 
 
