@@ -16,8 +16,9 @@ CHECKED = (README, ROOT / "docs" / "results.md", ROOT / "docs" / "limitations.md
 
 SAMPLE_BEGIN, SAMPLE_END = "<!-- sample-output:begin -->", "<!-- sample-output:end -->"
 SAMPLE_LOG = ROOT / "results" / "pointmass_seeds" / "default-seed2.log"  # the run the sample output is of
-SUMMARY_LABELS = ("decoder refit ", "run directory", "TensorBoard", "checkpoints", "last ", "figures, metrics",
-                  "training images", "latent map ", "P control")  # the lines of train.py's printed summary
+SUMMARY_LABELS = ("decoder refit ", "transition refit ", "run directory", "TensorBoard", "checkpoints", "last ",
+                  "figures, metrics", "training images", "latent map ", "P control",
+                  "action axes ")  # the lines of train.py's printed summary
 NUMBER = re.compile(r"(?<![\w.])-?\d[\d,]*(?:\.\d+)?%?")  # 176,000 or -0.029 or 100%, not the 2 of R2
 
 MEASURED = re.compile(  # what a measurement looks like in prose
