@@ -77,4 +77,3 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
             lines.append(f"action axes       {agreement_text(control['action_agreement'])}")
     print("\n".join(lines), flush=True)
     return results
-
