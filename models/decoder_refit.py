@@ -307,6 +307,7 @@ def keep_drawing_decoder(path: str | Path, val_pixels: Tensor) -> dict | None:
         state.update({f"decoder.{name}": value for name, value in drawn.items()})
         hparams["decoder_fourier_bands"] = FOURIER_BANDS
         hparams["decoder_stem_hidden"] = hparams["drawing_stem_hidden"]
+        hparams["decoder_features"] = 0  # the drawing decoder is convolutional
     hparams["drawing_frames"] = 0
     checkpoint["state_dict"] = state
     checkpoint.pop("optimizer_states", None)  # its groups held the dropped decoder's parameters
