@@ -9,7 +9,10 @@ Adam on the squared error to the true state, scaled to [−1, 1] per axis, of ra
 first 95% of episodes of the environment's dataset of the training size (``--actions`` and
 ``--camera`` as ``train.py``'s ``--data.*``; recorded into ``data/`` if missing). Every
 ``--every`` steps, on the first 1000 frames of the held-out episodes (the encoder in eval mode, as every
-evaluation encodes), it reports each axis's |r| between the read and the true value and its R².
+evaluation encodes), it reports each axis's |r| between the read and the true value and its R²,
+and the R² on 1000 fixed random training frames: a reader that scores well on those and badly on
+the held-out ones has fitted its frames, not the angles (too few frames for the state's
+dimension), while one that scores badly on both has not found the axis in the pixels.
 
 A self-supervised latent can hold at most what the pixels show, and this is what a supervised
 reader of the same capacity and a comparable number of frames finds there: an axis that it
@@ -48,6 +51,11 @@ def axis_scores(read: Tensor, true: Tensor) -> tuple[list[float], list[float]]:
     return [round(float(v), 3) for v in r.abs()], [round(float(v), 3) for v in r2]
 
 
+def read_frames(reader: nn.Module, pixels: Tensor) -> Tensor:
+    """The reader's state of each uint8 frame, 250 frames at a time."""
+    return torch.cat([reader(pixels_to_tensor(chunk)).float() for chunk in pixels.split(250)])
+
+
 def train_reader(data: dict, steps: int, every: int, batch: int, lr: float, precision: str, seed: int = 0) -> dict:
     """Train the encoder and its linear head on the true state; each axis's |r| and R² on the
     held-out frames every ``every`` steps, and the time per step."""
@@ -57,6 +65,7 @@ def train_reader(data: dict, steps: int, every: int, batch: int, lr: float, prec
     optimiser = torch.optim.Adam(reader.parameters(), lr=lr)
     generator = torch.Generator().manual_seed(seed)
     autocast = dict(device_type="cpu", dtype=torch.bfloat16, enabled=precision == "bf16-mixed")
+    seen = torch.randperm(len(data["train_state"]), generator=torch.Generator().manual_seed(seed))[:HELD_OUT_FRAMES]
     curve, seconds = [], 0.0
     for step in range(1, steps + 1):
         start = time.perf_counter()
@@ -72,9 +81,9 @@ def train_reader(data: dict, steps: int, every: int, batch: int, lr: float, prec
         if step % every == 0 or step == steps:
             reader.eval()
             with torch.no_grad(), torch.autocast(**autocast):
-                read = torch.cat([reader(pixels_to_tensor(chunk)).float() for chunk in data["val_pixels"].split(250)])
-            r, r2 = axis_scores(read, data["val_state"])
-            curve.append({"step": step, "abs_r": r, "r2": r2})
+                r, r2 = axis_scores(read_frames(reader, data["val_pixels"]), data["val_state"])
+                _, train_r2 = axis_scores(read_frames(reader, data["train_pixels"][seen]), data["train_state"][seen])
+            curve.append({"step": step, "abs_r": r, "r2": r2, "train_r2": train_r2})
     return {"step_ms": round(1000 * seconds / steps, 1), "curve": curve}
 
 
@@ -82,15 +91,16 @@ def markdown(summary: dict) -> str:
     lines = [f"Measured on {summary['machine']}, {summary['precision']} precision, in {summary['minutes']:.1f} min: "
              f"`{summary['command']}`.", "",
              "Each axis's |r| (and R²) between the state that the models' encoder, trained on the true state, reads "
-             f"from {HELD_OUT_FRAMES} held-out frames and the true state, by training step (the module docstring says "
-             "what it bounds).", ""]
+             f"from {HELD_OUT_FRAMES} held-out frames and the true state, by training step, and after the slash the R² "
+             f"on {HELD_OUT_FRAMES} of its training frames (the module docstring says what they bound).", ""]
     for run in summary["runs"]:
         names = run["state_names"]
         lines += [f"### {run['env']}", "",
                   f"{run['actions']} actions, camera {run['camera'] or 'the environment’s own'}, "
                   f"{run['train_frames']:,} training frames, {run['step_ms']} ms per step of {summary['batch']}.", "",
-                  *markdown_table(["step", *(f"\\|r\\| {n} (R²)" for n in names)],
-                                  ([point["step"], *(f"{r:.3f} ({r2:.2f})" for r, r2 in zip(point["abs_r"], point["r2"]))]
+                  *markdown_table(["step", *(f"\\|r\\| {n} (R² / training R²)" for n in names)],
+                                  ([point["step"], *(f"{r:.3f} ({r2:.2f} / {fit:.2f})" for r, r2, fit
+                                                     in zip(point["abs_r"], point["r2"], point["train_r2"]))]
                                    for point in run["curve"])), ""]
     return "\n".join(lines)
 

@@ -24,8 +24,9 @@ def test_the_cli_trains_a_reader_and_writes_each_axis_curve(tmp_path):
     run = summary["runs"][0]
     assert run["state_names"] == ["x", "y"] and [point["step"] for point in run["curve"]] == [3, 6]
     assert all(0 <= r <= 1 for point in run["curve"] for r in point["abs_r"])
+    assert all(len(point["train_r2"]) == 2 and all(r2 <= 1 for r2 in point["train_r2"]) for point in run["curve"])
     assert json.loads((tmp_path / "out" / "results.json").read_text())["runs"][0]["curve"] == run["curve"]
-    assert "| step | \\|r\\| x (R²) | \\|r\\| y (R²) |" in (tmp_path / "out" / "results.md").read_text()
+    assert "| step | \\|r\\| x (R² / training R²) | \\|r\\| y (R² / training R²) |" in (tmp_path / "out" / "results.md").read_text()
 
 
 def test_a_batch_of_one_is_refused(tmp_path):
