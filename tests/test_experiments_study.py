@@ -512,3 +512,20 @@ def test_the_readme_headlines_the_report_seeds_above_the_development_seeds():
     assert "report: **not yet run**" in reacher2 and "**report** n/a" in reacher2
     assert "; development seeds **" in block and "report seeds **not yet run**" in block
     assert "no report run has finished yet" in study.readme_headline(development, None)
+
+
+def test_the_readme_gives_each_chosen_remedy_and_on_how_many_seeds_it_meets_the_target():
+    """The chosen remedy row of each failing robot, with its target counted per split: a seed whose
+    worst |r| or P falls short is named; a robot whose row has not run on a split says so."""
+    fetch = study_report.CHOSEN_REMEDIES["fetch"]
+    development = {"runs": {study.run_key("fetch", fetch, s): made_run("fetch", fetch, s, r=r, p=p)
+                            for s, r, p in [(0, (0.95, 0.93), 0.98), (1, (0.95, 0.85), 0.98), (2, (0.99, 0.99), 0.5)]}}
+    report = {"runs": {study.run_key("fetch", fetch, s): made_run("fetch", fetch, s) for s in (10, 11, 12)}}
+    block = study.readme_headline(development, report)
+    row = next(line for line in block.splitlines() if line.startswith("| fetch | `reach_only"))
+    assert row.index("**met on 3 of 3 seeds**") < row.index("**met on 1 of 3 seeds (not on 1, 2)**")
+    assert "worst \\|r\\|: 0.930, 0.850, 0.990" in row and "P success: 98%, 98%, 50%" in row
+    assert "](results/study/figures/remedies-fetch_latent_maps.png)" in row
+    panda = next(line for line in block.splitlines() if line.startswith("| panda | "))
+    assert panda.count("**not yet run**") == 2
+    assert "Target: worst |r| ≥ 0.9 and P success ≥ 90% on every seed." in block

@@ -24,9 +24,12 @@ from experiments.study.plan import (
     shared_variant,
 )
 from experiments.study.verdicts import (
+    CHOSEN_REMEDIES,
     CLAIMS,
     COMPARISONS,
     NUMBERS,
+    REMEDIES,
+    REMEDY_TARGET_TEXT,
     THRESHOLDS,
     Claim,
     Comparison,
@@ -35,6 +38,7 @@ from experiments.study.verdicts import (
     claim_runs,
     overall_verdict,
     protocol_differences,
+    target_text,
 )
 from nvae.errors import UserError
 from nvae.figures import error_cdf_figure, side_by_side_figure
@@ -539,7 +543,28 @@ def readme_headline(development: dict, report: dict | None) -> str:
         lines += ["", f"{comparison.title} ([report]({report_md}#{anchor}), [development]({dev_md}#{anchor})), on the "
                       f"claim that {comparison.claim}: "
                       + "; ".join(f"{name} seeds **{v.verdict}** ({v.reason})" for name, v in overall.items()) + "."]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + ["", *remedies_headline(splits, report_md, dev_md)]) + "\n"
+
+
+def remedies_headline(splits: tuple[tuple[str, dict], ...], report_md: str, dev_md: str) -> list[str]:
+    """The README's table of the remedies: for each robot of :data:`CHOSEN_REMEDIES`, the row
+    chosen on the development seeds, what it changes, on how many seeds of each split it meets the
+    target (:func:`target_text`) with each seed's worst |r| and P, and its side-by-side latent maps."""
+    anchor = REMEDIES.title.lower().replace(" ", "-")
+    figures = README_RESULTS.relative_to(README.parent).as_posix()
+
+    def row(env: str, variant: str) -> list[str]:
+        by_split = {name: {variant: comparison_rows(REMEDIES, env, runs)[variant]} for name, runs in splits}
+        cells = [f"**{target_text(chosen[variant])}**<br>{claim_numbers(chosen, ('worst |r|', 'P'), False)}"
+                 for chosen in by_split.values()]
+        return escaped([env, f"`{variant}`: {REMEDIES.labels[variant]}", *cells,
+                        f"[latent maps]({figures}/{latent_maps_path(REMEDIES, env)})"])
+
+    return [f"{REMEDIES.title} ([report]({report_md}#{anchor}), [development]({dev_md}#{anchor}), one factor per row "
+            f"there): the row of each that was chosen on the development seeds, run unchanged on the report seeds. "
+            f"Target: {REMEDY_TARGET_TEXT} on every seed.", "",
+            *markdown_table(["robot", "remedy", *(f"{name} seeds" for name, _ in splits), "figures"],
+                            (row(env, variant) for env, variant in CHOSEN_REMEDIES.items()))]
 
 
 def readme_block() -> str:

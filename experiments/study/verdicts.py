@@ -460,18 +460,48 @@ COMPARISONS = (
          "uniform_actions_transition_learned": "uniform random actions, A, B, C learned after a 200-step warm-up",
          "reach_only": "the gripper held closed: x, y, z only, the study's camera",
          "reach_only_chosen_camera": "the gripper held closed: x, y, z only, the chosen pair of views",
-         "reach_only_chosen_camera_uniform_actions": "the same, uniform random actions",
-         "reach_only_chosen_camera_uniform_actions_3000_steps": "the same, 3000 steps (A, B, C held throughout)",
+         "reach_only_chosen_camera_uniform_actions": "the gripper held closed, the chosen pair of views, uniform "
+                                                     "random actions",
+         "reach_only_chosen_camera_uniform_actions_3000_steps": "the gripper held closed, the chosen pair of views, "
+                                                                "uniform random actions, 3000 steps (A, B, C held "
+                                                                "throughout)",
          "all_remedies_3000_steps": "every remedy at once: uniform actions, the flange marker, the pair of views of "
                                     "the worst-state criterion, 3000 steps (A, B, C held throughout)",
          "uniform_actions_mirrors_apart": "the camera of the mirror criterion, uniform random actions",
-         "uniform_actions_mirrors_apart_2000_steps": "the same, 2000 steps (A, B, C held throughout)",
-         "uniform_actions_mirrors_apart_3000_steps": "the same, 3000 steps (A, B, C held throughout)",
-         "uniform_actions_worst_states_3000_steps": "the same, the pair of views of the worst-state criterion"},
+         "uniform_actions_mirrors_apart_2000_steps": "the camera of the mirror criterion, uniform random actions, "
+                                                     "2000 steps (A, B, C held throughout)",
+         "uniform_actions_mirrors_apart_3000_steps": "the camera of the mirror criterion, uniform random actions, "
+                                                     "3000 steps (A, B, C held throughout)",
+         "uniform_actions_worst_states_3000_steps": "the pair of views of the worst-state criterion, uniform random "
+                                                    "actions, 3000 steps (A, B, C held throughout)"},
         COMPARED),
 )
 if [c.variants for c in COMPARISONS] != list(COMPARISON_VARIANTS.values()):
     raise ValueError(f"{VARIANTS_FILE}: its comparisons are not those of COMPARISONS, in their order")
+
+REMEDIES = next(c for c in COMPARISONS if c.title == "Remedies for the robots that fail")
+# Each failing robot's remedy row chosen on the development seeds, the one that the report seeds run.
+CHOSEN_REMEDIES = {"fetch": "reach_only_chosen_camera_uniform_actions_3000_steps",
+                   "panda_base3": "uniform_actions_worst_states_3000_steps", "panda": "all_remedies_3000_steps"}
+if any(variant not in REMEDIES.variants.get(env, {}) for env, variant in CHOSEN_REMEDIES.items()):
+    raise ValueError("CHOSEN_REMEDIES names a row that the remedies comparison does not have")
+REMEDY_TARGET_TEXT = f"{R_TEXT} and {P_TEXT}"
+
+
+def remedy_target(run: dict) -> bool:
+    """The target of a remedy: every axis disentangled (worst |r| ≥ DISENTANGLED) and
+    P-controllable (P success ≥ P_CONTROLLABLE)."""
+    return disentangled(run) and p_controllable(run)
+
+
+def target_text(runs: list[dict]) -> str:
+    """``met on 3 of 3 seeds``, ``met on 2 of 3 seeds (not on 1)``, or ``not yet run``: on how many
+    seeds' runs :func:`remedy_target` holds."""
+    if not runs:
+        return NOT_RUN
+    missed = [str(r["seed"]) for r in runs if not remedy_target(r)]
+    text = f"met on {len(runs) - len(missed)} of {seeds_text(len(runs))}"
+    return text + (f" (not on {', '.join(missed)})" if missed and len(missed) < len(runs) else "")
 
 
 def claim_runs(claim: Claim, runs: dict[str, dict]) -> dict[str, list[dict]]:
