@@ -96,12 +96,18 @@ def require_env(env: MujocoEnv | None, program: str, checkpoint: Path, data_hpar
                     f"--data.env NAME (a built-in name, dmc:DOMAIN or package.module:Class){alternative}")
 
 
+def training_actions(data_hparams: dict) -> str:
+    """The random action scheme (``data_gen.policies``) of the dataset a checkpoint was trained
+    on, from its ``data`` hyper-parameters (a checkpoint from before the option: the random walk)."""
+    return data_hparams.get("actions", "random_walk")
+
+
 def training_dataset(data_hparams: dict) -> Path:
     """The dataset directory a checkpoint was trained on: its ``--data.path``, else the cached
     dataset under ``--data.root`` (see :class:`data_gen.datamodule.SequenceDataModule`)."""
     h = data_hparams
     return dataset_directory(h.get("root", "data"), h["env"], h["episodes"], h["steps"], h["seed"], h["image_size"],
-                             h.get("actions", "random_walk"), h.get("path"), h.get("camera"))
+                             training_actions(h), h.get("path"), h.get("camera"))
 
 
 def to_jsonable(value: Any) -> Any:
@@ -214,7 +220,7 @@ def validation_episodes(env: MujocoEnv, data_hparams: dict) -> Episodes:
         return Episodes(episodes["pixels"][first:], episodes["state"][first:], episodes["action"][first:], name)
     if h.get("path") is not None:
         raise UserError(f"the dataset the checkpoint was trained on, {path}, is not there")
-    recorded = [record_episode(env, h["seed"], k, h["steps"], h.get("actions", "random_walk"))
+    recorded = [record_episode(env, h["seed"], k, h["steps"], training_actions(h))
                 for k in range(first, count)]
     return Episodes(*(torch.as_tensor(np.stack([r[key] for r in recorded])) for key in ("pixels", "state", "action")),
                     f"{name}, recorded again")

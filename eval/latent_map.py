@@ -22,7 +22,9 @@ held-out sequences are its first episodes. Writes to DIR:
   axis, Hungarian method on |r|) with ``pearson`` (per-axis |r| under it) and ``pearson_mean``,
   ``r2`` / ``r2_per_axis`` (affine R² of the least-squares map latent → state),
   ``local_smoothness`` (k-nearest-neighbour overlap, see :func:`nvae.metrics.local_smoothness`),
-  ``heldout_terms`` (every loss term, unweighted, on fresh random-action sequences) and
+  ``heldout_terms`` (every loss term, unweighted, on fresh random-action sequences of the action
+  scheme the model was trained on, ``sequence_actions``: a transition fitted to uniform actions
+  is not scored on the random walk's faster motion) and
   ``transition_prior_kl`` (the mean KL(q(x_{t+1}|I_{t+1}) ‖ p(x_{t+1}|x_t,u_t,…)) per step of
   those sequences; null for the VAE, whose prior is N(0, I)), ``latent_std``, counts and files;
   ``reconstruction_gain``: :func:`nvae.metrics.reconstruction_gain` of the held-out frames
@@ -62,6 +64,7 @@ from eval.common import (
     require_env,
     save_figure,
     to_jsonable,
+    training_actions,
     training_dataset,
     writable_dir,
     write_json,
@@ -216,6 +219,8 @@ class HeldOut:
         ee_pos: ``(N, 3 E)`` end-effector positions of the states, or None.
         sequences: a batch of sequences for the held-out loss terms and one-step predictions
             (``pixels (B, T+1, H, W, 3)``, ``state (B, T+1, S)``, ``action (B, T, A)``), or None.
+        sequence_actions: the random action scheme of rendered ``sequences``; None for a
+            dataset's own episodes or no sequences.
         source: where the frames come from, in words (recorded as ``source`` in the metrics).
     """
 
@@ -229,17 +234,20 @@ class HeldOut:
     ee_pos: np.ndarray | None = None
     sequences: dict[str, torch.Tensor] | None = None
     source: str = "rendered states"
+    sequence_actions: str | None = None
 
 
 def rendered_held_out(env: MujocoEnv, grid: int = 20, max_states: int = 4096, kl_sequences: int = 16,
-                      kl_steps: int = 10, seed: int = 0) -> HeldOut:
+                      kl_steps: int = 10, seed: int = 0, actions: str = "random_walk") -> HeldOut:
     """Held-out states of the simulator (:func:`heldout_states`), each rendered at rest, and
-    ``kl_sequences`` fresh random-action sequences of ``kl_steps`` transitions (none for 0)."""
+    ``kl_sequences`` fresh sequences of ``kl_steps`` transitions of the random action scheme
+    ``actions`` (``data_gen.policies``; none for 0)."""
     states, sampling = heldout_states(env, grid, max_states, seed)
     return HeldOut(pixels=render_states(env, states, progress="rendering held-out states"), states=states, state_low=env.state_low,
                    state_high=env.state_high, state_names=list(env.state_names), sampling=sampling,
                    grid=grid if sampling == "grid" else None, ee_pos=end_effector_positions(env, states),
-                   sequences=heldout_episodes(env, kl_sequences, kl_steps) if kl_sequences > 0 else None)
+                   sequences=heldout_episodes(env, kl_sequences, kl_steps, actions) if kl_sequences > 0 else None,
+                   sequence_actions=actions if kl_sequences > 0 else None)
 
 
 def dataset_held_out(episodes: TensorDict, meta: dict, max_states: int = 4096, kl_sequences: int = 16,
@@ -279,6 +287,7 @@ def run_latent_map(
     kl_sequences: int = 16,
     kl_steps: int = 10,
     seed: int = 0,
+    actions: str = "random_walk",
     tensorboard: Path | None = None,
 ) -> dict:
     """Encode held-out frames, write ``latent_map.png`` and ``metrics.json`` (see the module doc).
@@ -296,6 +305,8 @@ def run_latent_map(
         neighbours: k of the local-smoothness score.
         kl_sequences: fresh sequences for the held-out loss terms (0: skip them).
         kl_steps: transitions per sequence (≥ 2: the NVAE needs x_{t-1}, x_t, x_{t+1}).
+        actions: random action scheme of those sequences (``data_gen.policies``): the one the
+            model was trained on, which its checkpoint's ``data`` hyper-parameters hold.
         seed: seed of the uniform states and of the loss terms' samples.
         tensorboard: TensorBoard log directory to add the figure and numbers to, or None.
 
@@ -304,7 +315,7 @@ def run_latent_map(
     """
     writable_dir(out_dir)
     if held_out is None:
-        held_out = rendered_held_out(env, grid, max_states, kl_sequences, kl_steps, seed)
+        held_out = rendered_held_out(env, grid, max_states, kl_sequences, kl_steps, seed, actions)
         env_name = env_name or type(env).__name__
     states, pixels = held_out.states, held_out.pixels
     latents = encode_frames(model, pixels, progress="encoding held-out states")
@@ -332,6 +343,7 @@ def run_latent_map(
         "latent_std": latents.std(0),
         "reconstruction_gain": pixel_gain(decoded, pixels),
         "prediction_gain": None,
+        "sequence_actions": held_out.sequence_actions,
         **posterior_correlation(model, pixels, seed=seed),
     }
     if held_out.ee_pos is not None:
@@ -422,7 +434,8 @@ def main(argv: list[str] | None = None) -> dict:
                     alternative=", or --data.path DATASET to map a dataset's frames")
     metrics = run_latent_map(model, env, args.out, held_out=held_out, grid=args.grid, env_name=args.env or data_hparams["env"],
                              max_states=args.max_states, neighbours=args.neighbours, kl_sequences=args.kl_sequences,
-                             kl_steps=args.kl_steps, seed=args.seed, tensorboard=args.tensorboard)
+                             kl_steps=args.kl_steps, seed=args.seed, actions=training_actions(data_hparams),
+                             tensorboard=args.tensorboard)
     pearson = ", ".join(f"{name}={r:.3f}" for name, r in zip(metrics["state_names"], metrics["pearson"]))
     kl = metrics.get("transition_prior_kl")
     print(f"latent map of {metrics['num_states']} held-out states ({metrics['source']}): |r| {pearson}; affine R² {metrics['r2']:.3f}; "

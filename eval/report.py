@@ -5,7 +5,7 @@ from pathlib import Path
 
 import lightning as L
 
-from eval.common import load_model_and_env, validation_episodes
+from eval.common import load_model_and_env, training_actions, validation_episodes
 from eval.control import agreement_text, run_control
 from eval.latent_map import dataset_held_out, run_latent_map
 from models.resume import LAST_FILE
@@ -37,7 +37,7 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
         held_out = dataset_held_out(val, datamodule.meta,
                                     source=f"{datamodule.path}, validation episodes {first}..{first + len(val) - 1}")
     results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", held_out=held_out,
-                                            env_name=data_hparams["env"])}
+                                            env_name=data_hparams["env"], actions=training_actions(data_hparams))}
     if control_episodes > 0 and env is not None:
         try:  # on the model's own axes they check the action agreement, where there are any
             validation = validation_episodes(env, data_hparams)

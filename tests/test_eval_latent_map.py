@@ -57,6 +57,21 @@ def test_run_latent_map_writes_figure_and_metrics(trained, tmp_path):
         torch.manual_seed(0)
         predictions = heldout_predictions(model, heldout_episodes(env, 16, 10))
     assert saved["prediction_gain"] == pytest.approx(pixel_gain(predictions["prediction"], predictions["target"]))
+    assert saved["sequence_actions"] == "random_walk"
+
+
+def test_the_held_out_sequences_are_of_the_action_scheme_the_model_was_trained_on(trained, tmp_path):
+    """With ``actions="uniform"`` the prediction gain is that of fresh uniform-action sequences,
+    which differ from the random walk's, and the metrics say which scheme they were."""
+    model, env, _ = trained
+    metrics = run_latent_map(model, env, tmp_path, grid=2, actions="uniform")
+    uniform, walk = heldout_episodes(env, 16, 10, "uniform"), heldout_episodes(env, 16, 10)
+    assert not torch.equal(uniform["action"], walk["action"])
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(0)
+        predictions = heldout_predictions(model, uniform)
+    assert metrics["prediction_gain"] == pytest.approx(pixel_gain(predictions["prediction"], predictions["target"]))
+    assert metrics["sequence_actions"] == "uniform"
 
 
 def test_posterior_correlation_exact_for_gaussians_and_sampled_for_a_flow():
