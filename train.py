@@ -80,6 +80,7 @@ CALLBACK_DEFAULTS = [
     },
     {"class_path": "models.callbacks.LatentMapLogger"},
     {"class_path": "models.callbacks.PredictionLogger"},
+    {"class_path": "models.callbacks.ActionAxesLogger"},
     {  # controllability during training: P control from pixels on a few short rollouts
         "class_path": "models.callbacks.ControlLogger",
         "init_args": {"episodes": 10, "horizon_seconds": 15.0, "kp": 8.0, "tolerance": 0.05, "seed": 0},

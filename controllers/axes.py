@@ -151,17 +151,19 @@ def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validati
     return match.perm, signs.float(), record
 
 
-def action_step_correlation(model: nn.Module, validation: Episodes) -> tuple[Tensor, int]:
+def action_step_correlation(model: nn.Module, validation: Episodes, max_frames: int = MATCHING_FRAMES,
+                            progress: str | None = "encoding validation episodes") -> tuple[Tensor, int]:
     """Pearson r between each latent axis's step Δμ_t = μ(I_{t+1}) − μ(I_t) and each action a_t
-    taken in it, over whole validation episodes (at most :data:`MATCHING_FRAMES` frames).
+    taken in it, over whole validation episodes, evenly spaced (at most ``max_frames`` frames;
+    ``progress``: the progress bar's label, None for none).
 
     Returns:
         ``(r (D, A), frames encoded)``.
     """
     count, length = validation.pixels.shape[:2]
-    chosen = sample_columns(count, max(1, MATCHING_FRAMES // length))  # whole episodes: the steps need both frames
+    chosen = sample_columns(count, max(1, max_frames // length))  # whole episodes: the steps need both frames
     pixels = validation.pixels[chosen].flatten(0, 1).numpy()
-    latents = encode_frames(model, pixels, progress="encoding validation episodes").reshape(len(chosen), length, -1)
+    latents = encode_frames(model, pixels, progress=progress).reshape(len(chosen), length, -1)
     steps = (latents[:, 1:] - latents[:, :-1]).flatten(0, 1)  # Δμ_t, (N T, D)
     return correlation_matrix(steps, validation.action[chosen].flatten(0, 1).to(steps)), len(chosen) * length
 
@@ -187,6 +189,13 @@ def actions_matching(corr: Tensor, frames: int, names: list[str], source: str) -
     return match.perm, match.signs.float(), record
 
 
+def model_axes_agree(corr: Tensor) -> bool:
+    """Whether the Hungarian matching of |r| in ``corr`` ``(D, A)`` of
+    :func:`action_step_correlation` pairs each action a with latent axis a, with a positive r."""
+    match = match_axes(corr)
+    return bool((match.perm == torch.arange(len(match.perm))).all() and (match.signs > 0).all())
+
+
 def action_agreement(model: nn.Module, names: list[str], validation: Episodes) -> dict:
     """Whether each action a moves the latent axis that the model ties to it (axis a, ``"model"``)
     forward, measured without the true state: the axes matched to the actions
@@ -202,5 +211,5 @@ def action_agreement(model: nn.Module, names: list[str], validation: Episodes) -
     _, _, record = actions_matching(corr, frames, names, validation.source)
     for a, entry in enumerate(record["per_action"]):
         entry["own_r"] = float(corr[a, a])
-    record["agrees"] = all(e["latent_axis"] == a and e["sign"] > 0 for a, e in enumerate(record["per_action"]))
+    record["agrees"] = model_axes_agree(corr)
     return record

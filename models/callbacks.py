@@ -1,5 +1,5 @@
-"""Training-time pictures and checks for TensorBoard: latent maps, one-step predictions and
-closed-loop control success.
+"""Training-time pictures and checks for TensorBoard: latent maps, one-step predictions,
+closed-loop control success and whether each action moves its own latent axis.
 
 Drawn in callbacks, not inside the models, and only at validation.
 """
@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from controllers.axes import AXES, Axes, Episodes, control_axes
+from controllers.axes import AXES, Axes, Episodes, action_step_correlation, control_axes, model_axes_agree
 from controllers.episode import quick_control
 from data_gen import make_env
 from nvae.distributions import latent_mean
@@ -143,6 +143,36 @@ class ControlLogger(L.Callback):
         if self._env is not None:
             self._env.close()
             self._env = None
+
+
+class ActionAxesLogger(L.Callback):
+    """At each validation, check without the true state that each action moves the latent axis
+    that the model ties to it forward, as the evaluation does
+    (:func:`controllers.axes.action_agreement`): r_a, the Pearson r of action a with the step
+    μ_{t+1,a} − μ_{t,a} of its own latent axis over whole validation episodes, and whether the
+    Hungarian matching of |r| between actions and latent steps is the identity with positive
+    signs. Logs ``val/action_own_r_min`` (min_a r_a) and ``val/action_agreement`` (1 where the
+    matching is the model's own axes, else 0). Skipped for models whose latent size is not the
+    number of actions (no axis is tied to an action).
+
+    Arguments:
+        max_frames: at most this many frames of whole validation episodes, evenly spaced.
+    """
+
+    def __init__(self, max_frames: int = 1024):
+        self.max_frames = max_frames
+
+    @torch.no_grad()
+    def on_validation_epoch_end(self, trainer: L.Trainer, pl_module: L.LightningModule) -> None:
+        if trainer.sanity_checking:
+            return
+        episodes = trainer.datamodule.val_episodes()
+        if pl_module.latent_dim != episodes["action"].shape[-1]:
+            return
+        validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
+        corr, _ = action_step_correlation(pl_module, validation, self.max_frames, progress=None)
+        pl_module.log_dict({"val/action_own_r_min": corr.diagonal().min(),
+                            "val/action_agreement": float(model_axes_agree(corr))})
 
 
 class PredictionLogger(L.Callback):

@@ -1,4 +1,5 @@
-"""models.callbacks: the training-time control check and the one-step predictions, logged at validation."""
+"""models.callbacks: the training-time control check, the action-axes check and the one-step
+predictions, logged at validation."""
 
 import io
 
@@ -10,10 +11,10 @@ from PIL import Image
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from data_gen import SequenceDataModule
-from controllers.axes import Episodes, control_axes
+from controllers.axes import Episodes, action_agreement, control_axes
 from controllers.episode import quick_control
 from models import NVAE, load_checkpoint
-from models.callbacks import ControlLogger, PredictionLogger, image_grid
+from models.callbacks import ActionAxesLogger, ControlLogger, PredictionLogger, image_grid
 from nvae.images import pixels_to_tensor
 from nvae.metrics import reconstruction_gain
 
@@ -51,6 +52,18 @@ def test_control_logger_on_matched_axes_controls_the_axes_matched_on_the_validat
     assert float(trainer.callback_metrics["val/control_final_error"]) == pytest.approx(expected["final_error_median"])
     with pytest.raises(ValueError, match="unknown axes 'state'"):
         ControlLogger(axes="state")
+
+
+def test_action_axes_logger_logs_the_evaluations_check_on_the_validation_episodes(tiny_checkpoint):
+    """The logged agreement and least own-axis r are those of :func:`controllers.axes.action_agreement`
+    of the model on the validation episodes of its dataset."""
+    trainer, model = validate(tiny_checkpoint, ActionAxesLogger())
+    episodes = trainer.datamodule.val_episodes()
+    record = action_agreement(model, ["fx", "fy"], Episodes(episodes["pixels"], episodes["state"], episodes["action"],
+                                                            "validation"))
+    assert float(trainer.callback_metrics["val/action_agreement"]) == float(record["agrees"])
+    assert float(trainer.callback_metrics["val/action_own_r_min"]) == pytest.approx(
+        min(e["own_r"] for e in record["per_action"]), abs=1e-6)
 
 
 def test_prediction_logger_scores_and_draws_one_pass_of_the_model(tiny_checkpoint, tmp_path, monkeypatch):
