@@ -54,6 +54,7 @@ from data_gen.datamodule import DEFAULT_ENV, data_action_dim, data_dt, data_imag
 from data_gen.dataset import read_meta
 from data_gen.registry import env_configs
 from models import LatentModel, decoder_refit, model_classes, transition_refit
+from models.axis_alignment import ActionAxesAlignment
 from models.guards import CollapseMonitor, NumericalGuard
 from models.precision import default_precision
 from models.resume import LastCheckpoint, RNGState, prepare_fit
@@ -191,6 +192,7 @@ class TrainCLI(LightningCLI):
         parser.link_arguments(("data.env", "data.path"), "model.init_args.action_dim", compute_fn=data_action_dim)
         parser.add_lightning_class_args(LastCheckpoint, "checkpoint")
         parser.add_lightning_class_args(CollapseMonitor, "collapse")
+        parser.add_lightning_class_args(ActionAxesAlignment, "align_axes")
         parser.add_argument("--eval_episodes", type=int, default=50, help="control episodes evaluated after fit (0: none)")
         parser.add_argument("--eval_horizon", type=int, default=100, help="control steps per episode evaluated after fit")
         parser.add_argument("--eval_seed", type=int, default=0,
