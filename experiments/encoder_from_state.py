@@ -1,10 +1,13 @@
 """What do the frames show of each state axis? The models' encoder trained to read the true state.
 
     python -m experiments.encoder_from_state [--envs panda fetch panda_base3 reacher2] [--actions uniform]
-        [--camera NAME] [--steps 2000] [--every 500] [--batch 128] [--lr 1e-3] [--out DIR]
+        [--camera NAME] [--steps 2000] [--every 500] [--batch 128] [--lr 1e-3] [--image-size 64]
+        [--encoder-channels 16 32 64 128] [--out DIR]
 
 The best case for an encoder of the robot's frames: the models' own
-:class:`nvae.networks.ConvEncoder` (its widths and feature size) with a linear head, trained by
+:class:`nvae.networks.ConvEncoder` (its widths, ``--encoder-channels`` as the models'
+``--model.encoder_channels``, one per stride-2 stage, so 128 px images take five; and its
+feature size) with a linear head, trained by
 Adam on the squared error to the true state, scaled to [−1, 1] per axis, of random frames of the
 first 95% of episodes of the environment's dataset of the training size (``--actions`` and
 ``--camera`` as ``train.py``'s ``--data.*``; recorded into ``data/`` if missing). Every
@@ -37,7 +40,7 @@ from experiments.decoder_from_state import HELD_OUT_FRAMES, load
 from models.precision import default_precision
 from nvae.images import pixels_to_tensor
 from nvae.metrics import correlation_matrix
-from nvae.networks import ConvEncoder
+from nvae.networks import ENCODER_CHANNELS, ConvEncoder
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_ENVS = ("panda", "fetch", "panda_base3", "reacher2")  # the three that fail, and an arm that works
@@ -56,11 +59,12 @@ def read_frames(reader: nn.Module, pixels: Tensor) -> Tensor:
     return torch.cat([reader(pixels_to_tensor(chunk)).float() for chunk in pixels.split(250)])
 
 
-def train_reader(data: dict, steps: int, every: int, batch: int, lr: float, precision: str, seed: int = 0) -> dict:
-    """Train the encoder and its linear head on the true state; each axis's |r| and R² on the
-    held-out frames every ``every`` steps, and the time per step."""
+def train_reader(data: dict, steps: int, every: int, batch: int, lr: float, precision: str, seed: int = 0,
+                 channels: tuple[int, ...] = ENCODER_CHANNELS) -> dict:
+    """Train the encoder (of widths ``channels``) and its linear head on the true state; each
+    axis's |r| and R² on the held-out frames every ``every`` steps, and the time per step."""
     torch.manual_seed(seed)
-    encoder = ConvEncoder(data["train_pixels"].shape[-2])
+    encoder = ConvEncoder(data["train_pixels"].shape[-2], channels)
     reader = nn.Sequential(encoder, nn.Linear(encoder.feature_dim, data["train_state"].shape[1]))
     optimiser = torch.optim.Adam(reader.parameters(), lr=lr)
     generator = torch.Generator().manual_seed(seed)
@@ -97,7 +101,9 @@ def markdown(summary: dict) -> str:
         names = run["state_names"]
         lines += [f"### {run['env']}", "",
                   f"{run['actions']} actions, camera {run['camera'] or 'the environment’s own'}, "
-                  f"{run['train_frames']:,} training frames, {run['step_ms']} ms per step of {summary['batch']}.", "",
+                  f"{run['train_frames']:,} training frames of {run.get('image_size', 64)} px, encoder widths "
+                  f"{run.get('encoder_channels', list(ENCODER_CHANNELS))}, {run['step_ms']} ms per step of "
+                  f"{summary['batch']}.", "",
                   *markdown_table(["step", *(f"\\|r\\| {n} (R² / training R²)" for n in names)],
                                   ([point["step"], *(f"{r:.3f} ({r2:.2f} / {fit:.2f})" for r, r2, fit
                                                      in zip(point["abs_r"], point["r2"], point["train_r2"]))]
@@ -118,18 +124,27 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--lr", type=float, default=1e-3)
     parser.add_argument("--episodes", type=int, default=1000, help="dataset size (default: the training default)")
     parser.add_argument("--image-size", type=int, default=64)
+    parser.add_argument("--encoder-channels", type=int, nargs="+", default=list(ENCODER_CHANNELS),
+                        help="widths of the encoder's stride-2 stages, shallow to deep: log2(size) - 2 of them "
+                             "(default: the models', for 64 px)")
     parser.add_argument("--data-root", type=Path, default=ROOT / "data")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "encoder_from_state")
     args = parser.parse_args(argv)
     if args.steps < 1 or args.every < 1 or args.batch < 2:
         parser.error("--steps and --every must be >= 1 and --batch >= 2 (batch normalisation)")
+    stages = max(0, args.image_size.bit_length() - 3)
+    if args.image_size < 8 or args.image_size != 2 ** (stages + 2) or len(args.encoder_channels) < stages:
+        parser.error(f"--image-size must be a power of two >= 8 and --encoder-channels give at least log2(size) - 2 "
+                     f"widths ({stages} for {args.image_size} px), got {args.encoder_channels}")
     started, precision = time.perf_counter(), default_precision()
     runs = []
     for env in args.envs:
         data = load(env, args.episodes, args.image_size, args.data_root, actions=args.actions, camera=args.camera)
-        result = train_reader(data, args.steps, args.every, args.batch, args.lr, precision)
+        result = train_reader(data, args.steps, args.every, args.batch, args.lr, precision,
+                              channels=tuple(args.encoder_channels))
         runs.append({"env": env, "actions": args.actions, "camera": args.camera, "state_names": data["state_names"],
-                     "train_frames": len(data["train_state"]), **result})
+                     "train_frames": len(data["train_state"]), "image_size": args.image_size,
+                     "encoder_channels": args.encoder_channels, **result})
         print(f"{env}: |r| {runs[-1]['curve'][-1]['abs_r']}", flush=True)
     command = "python -m experiments.encoder_from_state " + " ".join(sys.argv[1:] if argv is None else argv)
     summary = {"machine": machine(), "precision": precision, "command": command.strip(), "batch": args.batch,

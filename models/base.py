@@ -14,7 +14,7 @@ from nvae.distributions import PosteriorKind, latent_mean, posterior_head
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.errors import UserError
 from nvae.images import pixels_to_tensor
-from nvae.networks import FOURIER_BANDS, ConvDecoder, ConvEncoder, RandomFeatureDecoder
+from nvae.networks import ENCODER_CHANNELS, FOURIER_BANDS, ConvDecoder, ConvEncoder, RandomFeatureDecoder
 
 # Per-step weight of the newest batch in the drawing decoder's running standardisation of its input.
 DRAWING_STANDARDISATION_MOMENTUM = 0.05
@@ -85,7 +85,7 @@ class LatentModel(L.LightningModule):
         decoder_lr: float | None = None,
         likelihood_std: float = 0.1,
         posterior_init_std: float = 0.01,
-        encoder_channels: tuple[int, ...] = (16, 32, 64, 128),
+        encoder_channels: tuple[int, ...] = ENCODER_CHANNELS,
         decoder_channels: tuple[int, ...] = (64, 32, 32, 16),
         feature_dim: int = 256,
         decoder_fourier_bands: int = 0,

@@ -31,6 +31,9 @@ def _fit_channels(channels: tuple[int, ...], stages: int) -> tuple[int, ...]:
     return tuple(channels[len(channels) - stages :])
 
 
+ENCODER_CHANNELS = (16, 32, 64, 128)  # the encoder's default widths: four stride-2 stages, for 64 px images
+
+
 class ConvEncoder(nn.Module):
     """Images ``(..., 3, H, W)`` → features ``(..., feature_dim)``.
 
@@ -45,7 +48,7 @@ class ConvEncoder(nn.Module):
         feature_dim: size of the output features.
     """
 
-    def __init__(self, image_size: int = 64, channels: tuple[int, ...] = (16, 32, 64, 128), feature_dim: int = 256):
+    def __init__(self, image_size: int = 64, channels: tuple[int, ...] = ENCODER_CHANNELS, feature_dim: int = 256):
         super().__init__()
         widths = _fit_channels(tuple(channels), _stages(image_size))
         layers: list[nn.Module] = []

@@ -29,6 +29,18 @@ def test_the_cli_trains_a_reader_and_writes_each_axis_curve(tmp_path):
     assert "| step | \\|r\\| x (R² / training R²) | \\|r\\| y (R² / training R²) |" in (tmp_path / "out" / "results.md").read_text()
 
 
+def test_the_encoder_takes_one_width_per_stage_of_the_image_size(tmp_path):
+    """A 32 px reader with three widths trains; 32 px with two is a one-line error."""
+    summary = encoder_from_state.main(["--envs", "pointmass", "--episodes", "8", "--image-size", "32", "--steps", "2",
+                                       "--every", "2", "--batch", "8", "--encoder-channels", "8", "16", "32",
+                                       "--data-root", str(tmp_path / "data"), "--out", str(tmp_path / "out")])
+    assert summary["runs"][0]["encoder_channels"] == [8, 16, 32] and summary["runs"][0]["image_size"] == 32
+    assert "of 32 px, encoder widths [8, 16, 32]" in (tmp_path / "out" / "results.md").read_text()
+    with pytest.raises(SystemExit):
+        encoder_from_state.main(["--envs", "pointmass", "--image-size", "32", "--encoder-channels", "8", "16",
+                                 "--out", str(tmp_path)])
+
+
 def test_a_batch_of_one_is_refused(tmp_path):
     with pytest.raises(SystemExit):
         encoder_from_state.main(["--envs", "pointmass", "--batch", "1", "--out", str(tmp_path)])
