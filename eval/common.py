@@ -226,6 +226,16 @@ def validation_episodes(env: MujocoEnv, data_hparams: dict) -> Episodes:
                     f"{name}, recorded again")
 
 
+def validation_episodes_if_any(env: MujocoEnv, data_hparams: dict) -> Episodes | None:
+    """:func:`validation_episodes`, or None where the checkpoint has none to give (trained
+    without validation episodes, or on a ``--data.path`` dataset that is gone): for checks that
+    use them where they exist, such as the action agreement on the model's own axes."""
+    try:
+        return validation_episodes(env, data_hparams)
+    except UserError:
+        return None
+
+
 # ----- TensorBoard ----------------------------------------------------------------------
 
 

@@ -59,6 +59,7 @@ from eval.common import (
     save_gif,
     to_jsonable,
     validation_episodes,
+    validation_episodes_if_any,
     writable_dir,
     write_json,
 )
@@ -312,10 +313,7 @@ def main(argv: list[str] | None = None) -> dict:
                             f"checkpoint's environment, {data_hparams['env']}, not --data.env {args.env}")
         validation = validation_episodes(env, data_hparams)
     elif args.controller != "oracle" and args.env in (None, data_hparams["env"]):
-        try:  # the model's own axes: the validation episodes, where there are any, check the action agreement
-            validation = validation_episodes(env, data_hparams)
-        except UserError:
-            pass
+        validation = validation_episodes_if_any(env, data_hparams)  # on the model's axes: the action agreement
     metrics = run_control(model, env, args.out, controller=args.controller, episodes=args.episodes,
                           horizon=args.horizon, kp=args.kp, ki=ki, kd=kd, tolerance=args.tolerance, seed=args.seed,
                           gif=args.gif, env_name=args.env or data_hparams["env"], u_max=args.u_max, oracle=args.oracle,

@@ -5,11 +5,10 @@ from pathlib import Path
 
 import lightning as L
 
-from eval.common import load_model_and_env, training_actions, validation_episodes
+from eval.common import load_model_and_env, training_actions, validation_episodes, validation_episodes_if_any
 from eval.control import agreement_text, run_control
 from eval.latent_map import dataset_held_out, run_latent_map
 from models.resume import LAST_FILE
-from nvae.errors import UserError
 
 
 def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: int = 100,
@@ -39,12 +38,8 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
     results = {"latent_map": run_latent_map(model, env, out_dir / "latent_map", held_out=held_out,
                                             env_name=data_hparams["env"], actions=training_actions(data_hparams))}
     if control_episodes > 0 and env is not None:
-        try:  # on the model's own axes they check the action agreement, where there are any
-            validation = validation_episodes(env, data_hparams)
-        except UserError:
-            if control_axes != "model":
-                raise
-            validation = None
+        validation = (validation_episodes_if_any(env, data_hparams) if control_axes == "model"  # the action agreement
+                      else validation_episodes(env, data_hparams))
         results["control"] = run_control(
             model, env, out_dir / "control", episodes=control_episodes, horizon=control_horizon,
             env_name=data_hparams["env"], oracle=False, axes=control_axes, validation=validation, seed=control_seed,
