@@ -151,9 +151,11 @@ class ActionAxesLogger(L.Callback):
     (:func:`controllers.axes.action_agreement`): r_a, the Pearson r of action a with the step
     μ_{t+1,a} − μ_{t,a} of its own latent axis over whole validation episodes, and whether the
     Hungarian matching of |r| between actions and latent steps is the identity with positive
-    signs. Logs ``val/action_own_r_min`` (min_a r_a) and ``val/action_agreement`` (1 where the
-    matching is the model's own axes, else 0). Skipped for models whose latent size is not the
-    number of actions (no axis is tied to an action).
+    signs. Logs ``val/action_own_r_min`` (min_a r_a), ``val/action_agreement`` (1 where the
+    matching is the model's own axes, else 0) and ``val/action_axes_margin``, how much better the
+    matched axes follow the actions than the model's own: Σ_a |r_π(a),a| − Σ_a r_a ≥ 0 (0 where
+    they agree). Skipped for models whose latent size is not the number of actions (no axis is
+    tied to an action).
 
     Arguments:
         max_frames: at most this many frames of whole validation episodes, evenly spaced.
@@ -171,8 +173,10 @@ class ActionAxesLogger(L.Callback):
             return
         validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
         corr, _ = action_step_correlation(pl_module, validation, self.max_frames, progress=None)
+        match = match_axes(corr)
         pl_module.log_dict({"val/action_own_r_min": corr.diagonal().min(),
-                            "val/action_agreement": float(model_axes_agree(corr))})
+                            "val/action_agreement": float(model_axes_agree(corr)),
+                            "val/action_axes_margin": match.abs_r.sum() - corr.diagonal().sum()})
 
 
 class PredictionLogger(L.Callback):

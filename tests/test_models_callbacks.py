@@ -64,6 +64,9 @@ def test_action_axes_logger_logs_the_evaluations_check_on_the_validation_episode
     assert float(trainer.callback_metrics["val/action_agreement"]) == float(record["agrees"])
     assert float(trainer.callback_metrics["val/action_own_r_min"]) == pytest.approx(
         min(e["own_r"] for e in record["per_action"]), abs=1e-6)
+    margin = sum(abs(e["r"]) for e in record["per_action"]) - sum(e["own_r"] for e in record["per_action"])
+    assert float(trainer.callback_metrics["val/action_axes_margin"]) == pytest.approx(margin, abs=1e-5)
+    assert margin >= 0 and (margin > 0) == (not record["agrees"])
 
 
 def test_prediction_logger_scores_and_draws_one_pass_of_the_model(tiny_checkpoint, tmp_path, monkeypatch):
