@@ -52,12 +52,13 @@ from eval.variants import VARIANTS_FILE, variant_block
 from models import best_checkpoint
 from models.decoder_refit import DRAWING_RECORD_KEY, RECORD_KEY
 from models.transition_refit import RECORD_KEY as TRANSITION_RECORD_KEY
-from nvae.errors import exit_on_user_error
+from nvae.errors import UserError, exit_on_user_error
 
 ROOT = Path(__file__).resolve().parents[1]
 CONTROLLABLE = 0.9  # P-control success of the validation rollouts (models.callbacks.ControlLogger)
 CURVES = ("val/control_success", "val/pearson_min", "val/reconstruction_gain", "val/drawing_reconstruction_gain",
-          "val/prediction_gain")
+          "val/prediction_gain", "val/action_agreement", "val/action_own_r_min", "val/action_axes_margin",
+          "val/axes_realigned")
 FIGURES = [  # (file under the run's eval/, name after the run's prefix in DIR/figures), as the study links them
     ("latent_map/latent_map.png", "latent_map.png"), ("latent_map/reconstructions.png", "reconstructions.png"),
     ("control/trajectories.png", "trajectories.png"),
@@ -418,6 +419,11 @@ def main(argv: list[str] | None = None) -> dict:
         from data_gen.registry import env_class
 
         summary = {"env": args.env, "state_unit": env_class(args.env).state_unit, "runs": {}}
+    others = sorted({run["control_seed"] for run in summary["runs"].values() if "control_seed" in run}
+                    - {chosen.control_seed})
+    if others and not args.report:
+        raise UserError(f"{path} holds runs evaluated on the control pairs of seed {others}, not those of the "
+                        f"{chosen.name} split ({chosen.control_seed}); give this split its own --out")
     if chosen.name == "report":
         summary["protocol"] = protocol_record(chosen)
     for run in summary["runs"].values():  # runs recorded before each run named its machine ran on the file's

@@ -4,7 +4,7 @@ ends, skips finished runs and rebuilds its table from the JSON alone."""
 import json
 
 import pytest
-from conftest import TINY_TRAIN_ARGS
+from conftest import TINY_TRAIN_ARGS, error_line
 
 from experiments import seeds
 from models.precision import default_precision
@@ -30,10 +30,11 @@ def test_wall_times_are_marked_with_their_machine_only_where_runs_used_more_than
                                             "A, bf16-mixed precision": " [3]"}
 
 
-def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
+def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch, capsys):
     """On a report seed (the study's runner trains development seeds through the same run_seed):
     its control is evaluated on the pairs of the report split's control seed, its table says under
-    which protocol it was measured, and a report seed is refused outside the report split."""
+    which protocol it was measured, a report seed is refused outside the report split, and a
+    development run is refused in the report split's results."""
     from eval.protocol import split
 
     report = split("report")
@@ -72,6 +73,9 @@ def test_seed_runner_writes_skips_and_rebuilds(tmp_path, monkeypatch):
                     "--trainer.max_steps", "2"])
     with pytest.raises(SystemExit):
         seeds.main(["--env", "pointmass", "--seeds", str(seed), "--out", str(tmp_path), *TINY_TRAIN_ARGS])
+    capsys.readouterr()
+    assert "give this split its own --out" in error_line(
+        seeds.main, ["--env", "pointmass", "--seeds", "0", "--out", str(tmp_path), *TINY_TRAIN_ARGS], capsys)
     (tmp_path / "results.md").unlink()
     seeds.main(["--env", "pointmass", "--split", "report", "--out", str(tmp_path), "--report"])
     assert (tmp_path / "results.md").read_text() == table
