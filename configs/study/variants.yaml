@@ -105,6 +105,15 @@ named:
                                                           "data_gen.fetch:FetchReachEnv", --data.camera, chosen,
                                                           --data.actions, uniform, --trainer.max_steps, "3000",
                                                           --model.transition_warmup_steps, "3000"]
+    # against it, the latent's axes renamed at step 400 where the actions move other axes or move them backwards
+    # (models.axis_alignment): on two seeds of six its latent was laid out against the actions from the first
+    # validation on, and the four others agreed by step 400 (results/fetch_action_check*)
+    reach_only_chosen_camera_uniform_actions_3000_steps_aligned_axes: [--config, configs/envs/fetch.yaml, --data.env,
+                                                                       "data_gen.fetch:FetchReachEnv", --data.camera,
+                                                                       chosen, --data.actions, uniform,
+                                                                       --trainer.max_steps, "3000",
+                                                                       --model.transition_warmup_steps, "3000",
+                                                                       --align_axes.step, "400"]
   # The same on the 7-joint Panda, and its flange with a marker that shows joint 7 (its size:
   # experiments.flange_marker), trained with every Panda's settings (configs/envs/base/panda.yaml, its class's base).
   remedies_panda:

@@ -465,6 +465,11 @@ COMPARISONS = (
          "reach_only_chosen_camera_uniform_actions_3000_steps": "the gripper held closed, the chosen pair of views, "
                                                                 "uniform random actions, 3000 steps (A, B, C held "
                                                                 "throughout)",
+         "reach_only_chosen_camera_uniform_actions_3000_steps_aligned_axes": "the gripper held closed, the chosen "
+                                                                             "pair of views, uniform random actions, "
+                                                                             "3000 steps (A, B, C held throughout), "
+                                                                             "the latent's axes renamed at step 400 "
+                                                                             "where the actions move other axes",
          "all_remedies_3000_steps": "every remedy at once: uniform actions, the flange marker, the pair of views of "
                                     "the worst-state criterion, 3000 steps (A, B, C held throughout)",
          "uniform_actions_mirrors_apart": "the camera of the mirror criterion, uniform random actions",
