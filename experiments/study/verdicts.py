@@ -485,8 +485,9 @@ if [c.variants for c in COMPARISONS] != list(COMPARISON_VARIANTS.values()):
     raise ValueError(f"{VARIANTS_FILE}: its comparisons are not those of COMPARISONS, in their order")
 
 REMEDIES = next(c for c in COMPARISONS if c.title == "Remedies for the robots that fail")
-# Each failing robot's remedy row chosen on the development seeds, the one that the report seeds run.
-CHOSEN_REMEDIES = {"fetch": "reach_only_chosen_camera_uniform_actions_3000_steps",
+# Each failing robot's remedy row chosen on the development seeds, the one that the report seeds run (fetch's: the
+# row whose P met its target on every development seed; the lab notebook says what was seen before it was chosen).
+CHOSEN_REMEDIES = {"fetch": "reach_only_chosen_camera_uniform_actions_3000_steps_aligned_axes",
                    "panda_base3": "uniform_actions_worst_states_3000_steps", "panda": "all_remedies_3000_steps"}
 if any(variant not in REMEDIES.variants.get(env, {}) for env, variant in CHOSEN_REMEDIES.items()):
     raise ValueError("CHOSEN_REMEDIES names a row that the remedies comparison does not have")
