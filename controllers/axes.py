@@ -15,7 +15,7 @@ from torch import Tensor, nn
 from data_gen.mujoco_env import MujocoEnv
 from nvae.encoding import encode_frames
 from nvae.errors import UserError
-from nvae.metrics import correlation_matrix, match_axes, sample_columns
+from nvae.metrics import AxisMatch, correlation_matrix, match_axes, sample_columns
 
 # which latent axis drives each action: the model's own, or matched to the actions on the validation
 # episodes' true states or on their actions alone (control_axes)
@@ -189,10 +189,10 @@ def actions_matching(corr: Tensor, frames: int, names: list[str], source: str) -
     return match.perm, match.signs.float(), record
 
 
-def model_axes_agree(corr: Tensor) -> bool:
-    """Whether the Hungarian matching of |r| in ``corr`` ``(D, A)`` of
-    :func:`action_step_correlation` pairs each action a with latent axis a, with a positive r."""
-    match = match_axes(corr)
+def model_axes_agree(match: AxisMatch) -> bool:
+    """Whether ``match``, the Hungarian matching of |r| (:func:`nvae.metrics.match_axes`) of the
+    correlation of :func:`action_step_correlation`, pairs each action a with latent axis a, with
+    a positive r."""
     return bool((match.perm == torch.arange(len(match.perm))).all() and (match.signs > 0).all())
 
 
@@ -211,5 +211,5 @@ def action_agreement(model: nn.Module, names: list[str], validation: Episodes) -
     _, _, record = actions_matching(corr, frames, names, validation.source)
     for a, entry in enumerate(record["per_action"]):
         entry["own_r"] = float(corr[a, a])
-    record["agrees"] = model_axes_agree(corr)
+    record["agrees"] = model_axes_agree(match_axes(corr))
     return record

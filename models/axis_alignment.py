@@ -17,6 +17,8 @@ scores every frame as before, and only which axis is called a changes. The optim
 estimates follow their parameters (the first moments with the signs, the second without).
 """
 
+from functools import partial
+
 import lightning as L
 import torch
 from torch import Tensor, nn
@@ -26,14 +28,6 @@ from nvae.distributions import DiagonalGaussianHead
 from nvae.errors import UserError
 from nvae.metrics import match_axes
 from nvae.networks import ConvDecoder
-
-
-def signed_permutation(corr: Tensor) -> tuple[Tensor, Tensor]:
-    """The latent axis π(a) ``(A,)`` that each action a moves most and the sign s_a ``(A,)`` of
-    that r, by Hungarian matching of |r| in ``corr`` ``(D, A)`` of
-    :func:`controllers.axes.action_step_correlation` (D = A)."""
-    match = match_axes(corr)
-    return match.perm, match.signs
 
 
 def _first_decoder_layer(decoder: nn.Module) -> nn.Linear:
@@ -75,16 +69,14 @@ def realign_latent_axes(model: nn.Module, perm: Tensor, signs: Tensor,
     first = _first_decoder_layer(model.decoder)
     perm, signs, latent_dim = perm.to(head.linear.weight.device), signs.float(), model.latent_dim
     state = optimizer.state if optimizer is not None else {}
+    rows, columns = partial(_rows, latent_dim=latent_dim, perm=perm), partial(_columns, perm=perm)
     with torch.no_grad():
-        for parameter in (head.linear.weight, head.linear.bias):
-            for key, moment in state.get(parameter, {}).items():
-                if key in ("exp_avg", "exp_avg_sq"):
-                    moment.copy_(_rows(moment, latent_dim, perm, signs if key == "exp_avg" else signs.abs()))
-            parameter.copy_(_rows(parameter, latent_dim, perm, signs))
-        for key, moment in state.get(first.weight, {}).items():
-            if key in ("exp_avg", "exp_avg_sq"):
-                moment.copy_(_columns(moment, perm, signs if key == "exp_avg" else signs.abs()))
-        first.weight.copy_(_columns(first.weight, perm, signs))
+        for parameter, renamed in ((head.linear.weight, rows), (head.linear.bias, rows), (first.weight, columns)):
+            moments = state.get(parameter, {})
+            for key, sign in (("exp_avg", signs), ("exp_avg_sq", signs.abs())):  # g moves with x, g² without sign
+                if key in moments:
+                    moments[key].copy_(renamed(moments[key], signs=sign))
+            parameter.copy_(renamed(parameter, signs=signs))
 
 
 class ActionAxesAlignment(L.Callback):
@@ -121,9 +113,10 @@ class ActionAxesAlignment(L.Callback):
         episodes = trainer.datamodule.val_episodes()
         validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
         corr, _ = action_step_correlation(pl_module, validation, self.max_frames, progress=None)
-        realigned = not model_axes_agree(corr)
+        match = match_axes(corr)
+        realigned = not model_axes_agree(match)
         if realigned:
-            perm, signs = signed_permutation(corr)
+            perm, signs = match.perm, match.signs
             realign_latent_axes(pl_module, perm, signs, trainer.optimizers[0] if trainer.optimizers else None)
             names = ", ".join(f"action {a} -> {'' if s > 0 else '-'}x{int(l)}" for a, (l, s) in
                               enumerate(zip(perm.tolist(), signs.tolist())))

@@ -175,7 +175,7 @@ class ActionAxesLogger(L.Callback):
         corr, _ = action_step_correlation(pl_module, validation, self.max_frames, progress=None)
         match = match_axes(corr)
         pl_module.log_dict({"val/action_own_r_min": corr.diagonal().min(),
-                            "val/action_agreement": float(model_axes_agree(corr)),
+                            "val/action_agreement": float(model_axes_agree(match)),
                             "val/action_axes_margin": match.abs_r.sum() - corr.diagonal().sum()})
 
 

@@ -12,6 +12,7 @@ from models import load_checkpoint
 from models.axis_alignment import ActionAxesAlignment, realign_latent_axes
 from nvae.distributions import latent_mean
 from nvae.errors import UserError
+from nvae.metrics import match_axes
 
 
 def test_renamed_axes_encode_to_signed_reordered_means_and_adam_moments_follow():
@@ -71,7 +72,7 @@ def test_the_check_renames_a_latent_laid_out_against_its_actions(tiny_checkpoint
     trainer.validate(model, datamodule=datamodule, verbose=False)
     episodes = datamodule.val_episodes()
     validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "validation")
-    assert callback.checked and model_axes_agree(action_step_correlation(model.eval(), validation)[0])
+    assert callback.checked and model_axes_agree(match_axes(action_step_correlation(model.eval(), validation)[0]))
     assert float(trainer.callback_metrics["val/axes_realigned"]) in (0.0, 1.0)
     weights = model.posterior.linear.weight.clone()
     trainer.validate(model, datamodule=datamodule, verbose=False)
