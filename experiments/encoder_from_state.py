@@ -101,8 +101,8 @@ def markdown(summary: dict) -> str:
         names = run["state_names"]
         lines += [f"### {run['env']}", "",
                   f"{run['actions']} actions, camera {run['camera'] or 'the environment’s own'}, "
-                  f"{run['train_frames']:,} training frames of {run.get('image_size', 64)} px, encoder widths "
-                  f"{run.get('encoder_channels', list(ENCODER_CHANNELS))}, {run['step_ms']} ms per step of "
+                  f"{run['train_frames']:,} training frames of {run['image_size']} px, encoder widths "
+                  f"{run['encoder_channels']}, {run['step_ms']} ms per step of "
                   f"{summary['batch']}.", "",
                   *markdown_table(["step", *(f"\\|r\\| {n} (R² / training R²)" for n in names)],
                                   ([point["step"], *(f"{r:.3f} ({r2:.2f} / {fit:.2f})" for r, r2, fit
@@ -132,10 +132,10 @@ def main(argv: list[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     if args.steps < 1 or args.every < 1 or args.batch < 2:
         parser.error("--steps and --every must be >= 1 and --batch >= 2 (batch normalisation)")
-    stages = max(0, args.image_size.bit_length() - 3)
-    if args.image_size < 8 or args.image_size != 2 ** (stages + 2) or len(args.encoder_channels) < stages:
-        parser.error(f"--image-size must be a power of two >= 8 and --encoder-channels give at least log2(size) - 2 "
-                     f"widths ({stages} for {args.image_size} px), got {args.encoder_channels}")
+    try:  # the encoder's own check of the image size and of one width per stage
+        ConvEncoder(args.image_size, tuple(args.encoder_channels))
+    except ValueError as error:
+        parser.error(f"--image-size {args.image_size} with --encoder-channels {args.encoder_channels}: {error}")
     started, precision = time.perf_counter(), default_precision()
     runs = []
     for env in args.envs:
