@@ -200,9 +200,10 @@ class TrainCLI(LightningCLI):
                                  "evaluated after fit; the training-time check (ControlLogger) keeps its own seed")
         parser.add_argument("--eval_axes", type=Axes, default="model",
                             help="latent axis of each action in the control evaluated after fit: the model's own "
-                                 "(axis i drives action i, the NVAE's), or matched to the actions on the true states "
+                                 "(axis i drives action i, the NVAE's), matched to the actions on the true states "
                                  "(matched) or on the actions alone (actions) of the validation episodes (VAE, VRNN, "
-                                 "E2C; see eval.control)")
+                                 "E2C), or the inverse of the latent's response to the actions on those episodes "
+                                 "(response; see eval.control)")
         parser.add_argument("--decoder_refit_steps", type=int, default=decoder_refit.STEPS,
                             help="steps of the decoder refit on the frozen latents of the best checkpoint after fit "
                                  "(0: no refit, by either method)")

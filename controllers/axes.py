@@ -1,9 +1,13 @@
-"""Which latent axis drives which action, and in which direction.
+"""Which latent axes drive which action, and in which direction: the mixing M ``(A, D)`` of the
+pixel controller's error, e = M (x_goal − x) / w (:class:`controllers.latent.LatentPID`).
 
-The NVAE's diagonal C ties latent axis i to action i (``"model"``). Models without a Newtonian
-latent (VAE, VRNN, E2C) tie no axis to an action; for them the axes are matched to the actions,
-on the true states of validation frames (``"matched"``) or on their images and actions alone
-(``"actions"``), by the Hungarian method on |Pearson r| (:func:`control_axes`).
+The NVAE's diagonal C ties latent axis i to action i (``"model"``: M = 1). Models without a
+Newtonian latent (VAE, VRNN, E2C) tie no axis to an action; for them the axes are matched to the
+actions, on the true states of validation frames (``"matched"``) or on their images and actions
+alone (``"actions"``), by the Hungarian method on |Pearson r|: M then holds one ±1 per row. A
+latent whose axes are a mixture of the actions' directions (rotated, not only reordered) is
+driven through the inverse of its measured response to the actions instead (``"response"``),
+also from the images and actions alone (:func:`control_axes`).
 """
 
 from typing import Literal, NamedTuple, get_args
@@ -17,9 +21,10 @@ from nvae.encoding import encode_frames
 from nvae.errors import UserError
 from nvae.metrics import AxisMatch, correlation_matrix, match_axes, sample_columns
 
-# which latent axis drives each action: the model's own, or matched to the actions on the validation
-# episodes' true states or on their actions alone (control_axes)
-Axes = Literal["model", "matched", "actions"]
+# which latent axes drive each action: the model's own, matched to the actions on the validation
+# episodes' true states or on their actions alone, or the inverse of the latent's response to the
+# actions (control_axes)
+Axes = Literal["model", "matched", "actions", "response"]
 AXES = get_args(Axes)
 # An action drives a state axis of its own where it moves that axis at least this many times as
 # far as any other in one step; every built-in environment clears it by 7x or more (reacher3's
@@ -82,12 +87,27 @@ def driven_state_axes(env: MujocoEnv, num_states: int = 8, seed: int = 0) -> tup
     return axes, np.sign(response[np.arange(len(axes)), axes])
 
 
-def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validation: Episodes | None = None
-                 ) -> tuple[Tensor, Tensor, dict]:
-    """The latent axis and the sign that drive each action, and their record for ``metrics.json``.
+def selection_mixing(axes: Tensor, signs: Tensor, latent_dim: int) -> Tensor:
+    """The mixing ``(A, D)`` that drives action a from latent axis ``axes[a]`` alone, with sign
+    ``signs[a]``: M[a, axes[a]] = signs[a], every other entry 0."""
+    mixing = torch.zeros(len(axes), latent_dim)
+    mixing[torch.arange(len(axes)), torch.as_tensor(axes, dtype=torch.long)] = torch.as_tensor(signs, dtype=torch.float32)
+    return mixing
+
+
+def dominant_axes(mixing: Tensor) -> Tensor:
+    """``(A,)`` long: the latent axis that weighs most in each action's row of ``mixing``, the
+    axis a selection mixing drives it from."""
+    return mixing.abs().argmax(dim=1)
+
+
+def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validation: Episodes | None = None,
+                 width: Tensor | None = None) -> tuple[Tensor, dict]:
+    """The mixing M ``(A, D)`` of the pixel controller's error, e = M (x_goal − x) / w, and its
+    record for ``metrics.json``.
 
     ``"model"``: action a is driven by latent axis a with sign +1 (the NVAE's diagonal C ties
-    them); needs latent_dim = A.
+    them): M = 1; needs latent_dim = A.
 
     ``"matched"``: each action a drives one state axis σ(a) in the direction d_a = ±1
     (:func:`driven_state_axes`, which refuses an environment whose actions do
@@ -105,16 +125,27 @@ def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validati
     on |r(Δμ_ℓ, a)|, and action a is driven by its axis ℓ(a) with sign sign(r(Δμ_ℓ(a), a)): the
     direction in which the action moves that axis. Needs latent_dim ≥ A.
 
+    ``"response"``: from the same images and actions, the latent's response to the actions in
+    widths, G ``(D, A)`` (:func:`action_response`, divided by ``width``, which it needs), is
+    inverted, M = g G⁺, so that the step the actions u = Kp e are predicted to take,
+    G u = Kp g (x_goal − x) / w, points at the goal on every axis at once, whichever mixture of
+    the actions each latent axis follows. g, the geometric mean of G's singular values, keeps the
+    loop gain of the other modes: where G = g P for a signed permutation P, M = Pᵀ, the matching
+    of ``"actions"``. Needs latent_dim ≥ A.
+
     Returns:
-        ``(ℓ (A,) long, signs (A,), record)``: the record has ``mode``, ``uses_true_state`` and
-        ``per_action`` (each action's ``latent_axis`` and ``sign``; matched: also its
-        ``state_axis``, ``direction`` and the matched correlation ``r``; actions: also ``r``), and,
-        matched or actions, the ``source`` and number of ``frames`` matched on and the ``method``.
+        ``(M (A, D), record)``: the record has ``mode``, ``uses_true_state`` and ``per_action``
+        (each action's ``latent_axis``, the dominant one of its row, and ``sign``; matched: also
+        its ``state_axis``, ``direction`` and the matched correlation ``r``; actions: also ``r``;
+        response: also its row of M, ``mixing``), and, matched, actions or response, the
+        ``source`` and number of ``frames`` matched on and the ``method``; response also
+        ``response`` (G, per action, in widths per step) and its ``condition`` number.
 
     Raises:
-        UserError: an unknown ``axes``, a latent_dim that does not fit it, or ``"matched"`` or
-            ``"actions"`` without ``validation`` episodes, or ``"matched"`` with actions that do
-            not drive state axes one-to-one.
+        UserError: an unknown ``axes``, a latent_dim that does not fit it, or ``"matched"``,
+            ``"actions"`` or ``"response"`` without ``validation`` episodes, ``"response"``
+            without ``width`` or with a response of rank < A, or ``"matched"`` with actions that
+            do not drive state axes one-to-one.
     """
     names, latent_dim = list(env.action_names), model.latent_dim
     if axes not in AXES:
@@ -122,17 +153,22 @@ def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validati
     if axes == "model":
         if latent_dim != len(names):
             raise UserError(f"latent axis i drives action i: need latent_dim {latent_dim} == {len(names)} actions "
-                            "(use --axes matched or actions, or --controller oracle)")
+                            "(use --axes matched, actions or response, or --controller oracle)")
         record = {"mode": "model", "uses_true_state": False,
                   "per_action": [{"action": name, "latent_axis": a, "sign": 1.0} for a, name in enumerate(names)]}
-        return torch.arange(latent_dim), torch.ones(latent_dim), record
+        return torch.eye(latent_dim), record
     if latent_dim < len(names):
-        raise UserError(f"--axes {axes} gives each of the {len(names)} actions a latent axis of its own: need "
+        raise UserError(f"--axes {axes} gives each of the {len(names)} actions a latent direction of its own: need "
                         f"latent_dim {latent_dim} >= {len(names)}")
     if validation is None:
         raise UserError(f"--axes {axes} needs the validation episodes of the checkpoint's dataset")
     if axes == "actions":
-        return action_matched_axes(model, names, validation)
+        perm, signs, record = action_matched_axes(model, names, validation)
+        return selection_mixing(perm, signs, latent_dim), record
+    if axes == "response":
+        if width is None:
+            raise UserError("--axes response needs the latent width, to measure the response in widths")
+        return response_mixing(model, names, validation, width)
     state_axes, directions = driven_state_axes(env)
     pixels, states = validation.pixels.flatten(0, 1), validation.state.flatten(0, 1)
     chosen = sample_columns(len(pixels), MATCHING_FRAMES)
@@ -148,24 +184,79 @@ def control_axes(model: nn.Module, env: MujocoEnv, axes: str = "model", validati
                         "validation frames (nvae.metrics.match_axes); each action's sign is the matched r's times "
                         "the direction the action drives its state axis (controllers.axes.driven_state_axes)",
               "per_action": per_action}
-    return match.perm, signs.float(), record
+    return selection_mixing(match.perm, signs.float(), latent_dim), record
 
 
-def action_step_correlation(model: nn.Module, validation: Episodes, max_frames: int = MATCHING_FRAMES,
-                            progress: str | None = "encoding validation episodes") -> tuple[Tensor, int]:
-    """Pearson r between each latent axis's step Δμ_t = μ(I_{t+1}) − μ(I_t) and each action a_t
-    taken in it, over whole validation episodes, evenly spaced (at most ``max_frames`` frames;
-    ``progress``: the progress bar's label, None for none).
+def response_mixing(model: nn.Module, names: list[str], validation: Episodes, width: Tensor) -> tuple[Tensor, dict]:
+    """:func:`control_axes` for ``"response"``: M = g G⁺ of the response G = :func:`action_response`
+    / w, with g the geometric mean of G's singular values."""
+    response, frames = action_response(model, validation)
+    scaled = response / width.to(response)[:, None]  # (D, A), widths per step per unit action
+    singular = torch.linalg.svdvals(scaled)
+    if singular.min() <= singular.max() * torch.finfo(scaled.dtype).eps * max(scaled.shape):
+        raise UserError(f"--axes response: the latent's response to the actions on {validation.source} has rank < "
+                        f"{len(names)} (singular values {singular.tolist()}): some action moves no latent direction "
+                        "of its own")
+    mixing = singular.log().mean().exp() * torch.linalg.pinv(scaled)  # (A, D)
+    dominant = dominant_axes(mixing)
+    per_action = [{"action": name, "latent_axis": int(l), "sign": float(torch.sign(row[l])), "mixing": row.tolist()}
+                  for name, l, row in zip(names, dominant, mixing)]
+    record = {"mode": "response", "uses_true_state": False, "source": validation.source, "frames": frames,
+              "method": "least squares of the step of the latent means, mu(I_t+1) - mu(I_t), on the action taken in it "
+                        "and a constant, on whole validation episodes, in latent widths (controllers.axes."
+                        "action_response); the mixing is g pinv(G), g the geometric mean of G's singular values",
+              "response": scaled.T.tolist(), "condition": float(singular.max() / singular.min()),
+              "per_action": per_action}
+    return mixing.float(), record
+
+
+@torch.no_grad()
+def latent_steps(model: nn.Module, validation: Episodes, max_frames: int = MATCHING_FRAMES,
+                 progress: str | None = "encoding validation episodes") -> tuple[Tensor, Tensor, int]:
+    """The steps of the latent means Δμ_t = μ(I_{t+1}) − μ(I_t) over whole validation episodes,
+    evenly spaced (at most ``max_frames`` frames; ``progress``: the progress bar's label, None for
+    none), and the action a_t taken in each.
 
     Returns:
-        ``(r (D, A), frames encoded)``.
+        ``(Δμ (N T, D), a (N T, A), frames encoded)``.
     """
     count, length = validation.pixels.shape[:2]
     chosen = sample_columns(count, max(1, max_frames // length))  # whole episodes: the steps need both frames
     pixels = validation.pixels[chosen].flatten(0, 1).numpy()
     latents = encode_frames(model, pixels, progress=progress).reshape(len(chosen), length, -1)
-    steps = (latents[:, 1:] - latents[:, :-1]).flatten(0, 1)  # Δμ_t, (N T, D)
-    return correlation_matrix(steps, validation.action[chosen].flatten(0, 1).to(steps)), len(chosen) * length
+    steps = (latents[:, 1:] - latents[:, :-1]).flatten(0, 1)
+    return steps, validation.action[chosen].flatten(0, 1).to(steps), len(chosen) * length
+
+
+def action_response(model: nn.Module, validation: Episodes, max_frames: int = MATCHING_FRAMES) -> tuple[Tensor, int]:
+    """The latent's step per unit action, G ``(D, A)``, by least squares over the steps of
+    :func:`latent_steps`:
+
+        min_{G, c} Σ_t ‖μ(I_{t+1}) − μ(I_t) − G a_t − c‖²,
+
+    the constant c taking up any drift. With actions drawn independently at each step (uniform
+    random actions) G is the mean step an action causes whatever the latent's velocity was.
+
+    Returns:
+        ``(G (D, A) float64, frames encoded)``.
+    """
+    steps, actions, frames = latent_steps(model, validation, max_frames)
+    steps, actions = steps.double(), actions.double()
+    design = torch.cat([actions, torch.ones(len(actions), 1, dtype=actions.dtype)], dim=1)
+    solution = torch.linalg.lstsq(design, steps).solution  # (A + 1, D)
+    return solution[:-1].T, frames
+
+
+def action_step_correlation(model: nn.Module, validation: Episodes, max_frames: int = MATCHING_FRAMES,
+                            progress: str | None = "encoding validation episodes") -> tuple[Tensor, int]:
+    """Pearson r between each latent axis's step Δμ_t = μ(I_{t+1}) − μ(I_t) and each action a_t
+    taken in it (:func:`latent_steps`).
+
+    Returns:
+        ``(r (D, A), frames encoded)``.
+    """
+    steps, actions, frames = latent_steps(model, validation, max_frames, progress)
+    return correlation_matrix(steps, actions), frames
 
 
 def action_matched_axes(model: nn.Module, names: list[str], validation: Episodes) -> tuple[Tensor, Tensor, dict]:

@@ -22,6 +22,7 @@ from tensordict import TensorDict, TensorDictBase
 from torch import Tensor, nn
 from torchrl.envs import EnvBase
 
+from controllers.axes import Episodes, control_axes
 from controllers.latent import PAPER_GAINS, LatentPID, latent_width, latent_width_of_frames
 from controllers.laws import PIDController
 from data_gen.kinematics import end_effector_positions
@@ -216,17 +217,19 @@ def control_task(
 
 def quick_control(
     model: nn.Module, env: MujocoEnv, episodes: int = 4, horizon: int = 30, kp: float = PAPER_GAINS["kp"],
-    tolerance: float = 0.05, seed: int = 0, axes: Tensor | None = None, signs: Tensor | None = None,
+    tolerance: float = 0.05, seed: int = 0, axes: str = "model", validation: Episodes | None = None,
 ) -> dict:
     """P control from pixels over a few random start/goal pairs, no files: the training-time
     check of :class:`models.callbacks.ControlLogger`. Same law, units and success criterion as
-    ``eval.control``; ``axes`` and ``signs`` as in :class:`controllers.latent.LatentPID`.
+    ``eval.control``, on the mixing of :func:`controllers.axes.control_axes` for ``axes`` (and
+    ``validation``, the episodes it matches on).
 
     Returns:
         ``{"success_rate", "final_error_median", "steady_state_error", ...}`` (see :func:`summarise`).
     """
     width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed, width_states=64)
-    policy = LatentPID(model, PIDController(kp, dt=env.dt), width, axes, signs)
+    mixing, _ = control_axes(model, env, axes, validation, width)
+    policy = LatentPID(model, PIDController(kp, dt=env.dt), width, mixing)
     with torch_threads(1):
         states = np.stack([run_episode(model, env, policy, start, goal, horizon)["states"] for start, goal in pairs])
     summary, _ = summarise(env, np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs]), states, tolerance_m)

@@ -7,8 +7,8 @@ frame is encoded, x_t = E[q(x | I_t)], and (:class:`LatentPID`)
     e_t = (x_goal − x_t) / w_x                                   (elementwise, study eq. 2)
 
 Latent axis i drives action axis i (the NVAE's diagonal C ties them); for a model whose latent
-axes are not tied to the actions, :class:`LatentPID` takes the latent axis and sign of each
-action instead (:func:`controllers.axes.control_axes`).
+axes are not tied to the actions, :class:`LatentPID` takes the mixing of latent axes that drives
+each action instead (:func:`controllers.axes.control_axes`).
 
 Gains and their units. Jaques et al. (2021) use Kp = 8, Ki = 2, Kd = 0.5 on raw latents, but
 a latent's scale is arbitrary (it differs between runs of the same model), so raw gains do not
@@ -72,26 +72,25 @@ def latent_width_of_frames(model: nn.Module, frames: np.ndarray | Tensor) -> Ten
 
 
 class LatentPID:
-    """The pixel controller: PID on e_t = (x_goal − x_t) / w_x, x from the encoder, action a on
-    latent axis ``axes[a]`` with sign ``signs[a]``,
+    """The pixel controller: PID on the latent error in widths, x from the encoder, mixed into
+    the actions by ``mixing`` M ``(A, D)``,
 
-        e_{t,a} = signs_a (x_goal − x_t)_{axes_a} / w_{axes_a},
+        e_t = M (x_goal − x_t) / w_x,
 
-    by default latent axis a with sign +1 (the NVAE's). A :class:`controllers.episode.Policy`.
+    by default M = 1, latent axis a driving action a (the NVAE's); a row with one ±1 drives an
+    action from one latent axis with a sign (:func:`controllers.axes.control_axes`). A
+    :class:`controllers.episode.Policy`.
 
     Arguments:
         model: the trained model.
         pid: the PID law on the A-dimensional error.
         width: ``(D,)`` latent widths w_x (:func:`latent_width`).
-        axes: ``(A,)`` latent axis of each action (default: 0 … D−1, which needs D = A).
-        signs: ``(A,)`` ±1 per action (default: +1).
+        mixing: ``(A, D)``, default the identity (which needs D = A).
     """
 
-    def __init__(self, model: nn.Module, pid: PIDController, width: Tensor, axes: Tensor | None = None,
-                 signs: Tensor | None = None):
+    def __init__(self, model: nn.Module, pid: PIDController, width: Tensor, mixing: Tensor | None = None):
         self.model, self.pid, self.width = model, pid, width
-        self.axes = torch.arange(len(width)) if axes is None else torch.as_tensor(axes, dtype=torch.long)
-        self.signs = torch.ones(len(self.axes)) if signs is None else torch.as_tensor(signs, dtype=torch.float32)
+        self.mixing = torch.eye(len(width)) if mixing is None else torch.as_tensor(mixing, dtype=torch.float32)
         self.x_goal: Tensor | None = None
 
     def reset(self, goal: np.ndarray, x_goal: Tensor) -> None:
@@ -99,7 +98,7 @@ class LatentPID:
         self.pid.reset()
 
     def __call__(self, state: Tensor, x_t: Tensor) -> Tensor:
-        return self.pid(self.signs * ((self.x_goal - x_t) / self.width)[..., self.axes])
+        return self.pid(((self.x_goal - x_t) / self.width) @ self.mixing.T)
 
 
 class LatentTracker:

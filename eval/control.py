@@ -1,6 +1,6 @@
 """Closed-loop control from pixels: drive the simulated robot to the state shown in a goal image.
 
-    python -m eval.control CKPT --out DIR [--controller p|pi|pd|pid|oracle] [--axes model|matched|actions]
+    python -m eval.control CKPT --out DIR [--controller p|pi|pd|pid|oracle] [--axes model|matched|actions|response]
         [--episodes 50] [--horizon 100] [--kp 8] [--ki 2] [--kd 0.5] [--u-max 1] [--tolerance 0.05]
         [--seed 0] [--no-oracle] [--oracle-terms p|pi|pd|pid] [--oracle-space auto|task|joint]
         [--device cpu] [--tensorboard RUN_DIR] [--no-gif] [--data.env NAME]
@@ -16,7 +16,9 @@ diagonal C ties them (latent_dim must equal the number of actions). ``--axes mat
 models without a Newtonian latent (VAE, VRNN, E2C): the same law acts on the latent axes matched
 to the actions on the true states of the checkpoint's validation episodes, which the record says
 (``uses_true_state``). ``--axes actions`` matches without the true state, on the validation
-episodes' images and actions alone.
+episodes' images and actions alone. ``--axes response`` drives the actions from every latent axis
+at once, through the inverse of the latent's measured response to the actions on the same images
+and actions, for a latent whose axes are mixtures of the actions' directions.
 
 ``--controller oracle`` (and, unless ``--no-oracle``, an oracle run beside every model run, on
 the same start/goal pairs, under ``"oracle"`` in the JSON) reads the true state instead
@@ -41,7 +43,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from controllers.axes import AXES, Episodes, action_agreement, control_axes
+from controllers.axes import AXES, Episodes, action_agreement, control_axes, dominant_axes
 from controllers.episode import control_task, run_episode, summarise
 from controllers.latent import PAPER_GAINS, LatentPID
 from controllers.laws import PIDController
@@ -140,9 +142,9 @@ def run_control(
         oracle_space: ``"auto"`` (task space for arms, else state space), ``"task"`` or
             ``"joint"`` (PID on the true state error, arms included).
         tensorboard: TensorBoard log directory to add figures and numbers to, or None.
-        axes: which latent axis drives each action, ``"model"``, ``"matched"`` or ``"actions"``
-            (see :func:`controllers.axes.control_axes`; unused by the oracle).
-        validation: the episodes ``"matched"`` and ``"actions"`` match on, the checkpoint's
+        axes: which latent axes drive each action, ``"model"``, ``"matched"``, ``"actions"`` or
+            ``"response"`` (see :func:`controllers.axes.control_axes`; unused by the oracle).
+        validation: the episodes the modes other than ``"model"`` measure on, the checkpoint's
             validation episodes (:func:`eval.common.validation_episodes`); on the model's own axes
             they give the record ``action_agreement``, whether each action moves its own latent
             axis forward (:func:`controllers.axes.action_agreement`).
@@ -161,18 +163,19 @@ def run_control(
                         f"{horizon=}, {u_max=}, {tolerance=}")
     oracle_terms = oracle_terms or (controller if controller in PID_TERMS else "p")
     gains = check_gains(oracle_terms if controller == "oracle" else controller, kp, ki, kd)
-    if controller == "oracle":
-        latent_axes, signs, axes_record = torch.arange(model.latent_dim), torch.ones(model.latent_dim), None
-    else:
-        latent_axes, signs, axes_record = control_axes(model, env, axes, validation)
-    agreement = action_agreement(model, list(env.action_names), validation) \
-        if controller != "oracle" and axes == "model" and validation is not None else None
     if width_from not in WIDTH_SOURCES or (width_from == "frames" and validation is None):
         raise UserError(f"width_from must be one of {', '.join(WIDTH_SOURCES)} ('frames' with validation episodes); "
                         f"got {width_from!r}")
-    writable_dir(out_dir)
     frames = validation.pixels.flatten(0, 1) if width_from == "frames" else None
     width, pairs, tolerance_m = control_task(model, env, episodes, tolerance, seed, width_frames=frames)
+    if controller == "oracle":
+        mixing, axes_record = torch.eye(model.latent_dim), None
+    else:  # a latent or dataset that does not fit the axes fails here, before anything is written
+        mixing, axes_record = control_axes(model, env, axes, validation, width)
+    writable_dir(out_dir)
+    agreement = action_agreement(model, list(env.action_names), validation) \
+        if controller != "oracle" and axes == "model" and validation is not None else None
+    latent_axes = dominant_axes(mixing)
     order = [*latent_axes.tolist(), *(d for d in range(model.latent_dim) if d not in latent_axes.tolist())][:2]
     shown_axes = (order[0], order[-1])  # the latent panel: the axes of the first two actions
 
@@ -199,7 +202,7 @@ def run_control(
         metrics = {"controller": "oracle", "oracle_kind": kind, **metrics}
     else:
         pid = PIDController(**gains, dt=env.dt, u_max=u_max)
-        metrics, figures = evaluate(LatentPID(model, pid, width, latent_axes, signs), controller.upper(), "", gif)
+        metrics, figures = evaluate(LatentPID(model, pid, width, mixing), controller.upper(), "", gif)
         metrics = {"controller": controller, "axes": axes_record, **metrics}
         if agreement is not None:
             metrics["action_agreement"] = agreement
@@ -276,8 +279,9 @@ def main(argv: list[str] | None = None) -> dict:
         help="PID terms from pixels, or 'oracle' (true state) (default: p)")
     add("--axes", choices=AXES, default="model",
         help="latent axis of each action: the model's own (latent axis i drives action i, the NVAE's), 'matched' "
-             "to the actions' state axes on the true states of the validation episodes, or matched to the "
-             "'actions' on the validation episodes' images and actions alone (VAE, VRNN, E2C) (default: model)")
+             "to the actions' state axes on the true states of the validation episodes, matched to the "
+             "'actions' on the validation episodes' images and actions alone (VAE, VRNN, E2C), or the inverse of "
+             "the latent's 'response' to the actions on those images and actions (default: model)")
     add("--episodes", type=positive_int, default=50, help="random start/goal pairs (default: 50)")
     add("--horizon", type=positive_int, default=100, help="control steps per episode (default: 100)")
     add("--kp", type=non_negative_float, default=PAPER_GAINS["kp"],
@@ -331,6 +335,11 @@ def main(argv: list[str] | None = None) -> dict:
         line += "\naxes matched to the actions ({frames} frames of the {source}): ".format(**metrics["axes"])
         line += ", ".join(f"{a['action']} <- {'+' if a['sign'] > 0 else '-'}x{a['latent_axis']} (|r| {abs(a['r']):.3f} "
                           "with its steps)" for a in metrics["axes"]["per_action"])
+    if (metrics.get("axes") or {}).get("mode") == "response":
+        line += ("\nthe inverse of the latent's response to the actions ({frames} frames of the {source}, condition "
+                 "number {condition:.3g}): ").format(**metrics["axes"])
+        line += ", ".join(f"{a['action']} <- " + " ".join(f"{w:+.2f} x{d}" for d, w in enumerate(a["mixing"]))
+                          for a in metrics["axes"]["per_action"])
     if "action_agreement" in metrics:
         line += f"\naction axes: {agreement_text(metrics['action_agreement'])}"
     if "oracle" in metrics:

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from controllers.axes import AXES, Axes, Episodes, action_step_correlation, control_axes, model_axes_agree
+from controllers.axes import AXES, Axes, Episodes, action_step_correlation, model_axes_agree
 from controllers.episode import quick_control
 from data_gen import make_env
 from nvae.distributions import latent_mean
@@ -97,11 +97,12 @@ class ControlLogger(L.Callback):
         kp: P gain, action per latent width.
         tolerance: success radius, fraction of the largest side of the state box.
         seed: seed of the pairs.
-        axes: the latent axis of each action, as in :func:`controllers.axes.control_axes`:
+        axes: the latent axes of each action, as in :func:`controllers.axes.control_axes`:
             ``"model"`` (axis i drives action i, the NVAE's; needs latent size = action size) or
-            ``"matched"`` or ``"actions"`` (matched again at each validation, on the true states
-            or on the actions of the validation episodes, for models without the NVAE's tie of
-            axis to action; need latent size ≥ action size). ``train.py --eval_axes`` sets it.
+            ``"matched"``, ``"actions"`` or ``"response"`` (measured again at each validation, on
+            the true states or on the actions of the validation episodes, for models without the
+            NVAE's tie of axis to action; need latent size ≥ action size). ``train.py
+            --eval_axes`` sets it.
     """
 
     def __init__(self, episodes: int = 4, horizon_seconds: float = 15.0, kp: float = 8.0, tolerance: float = 0.05,
@@ -127,14 +128,13 @@ class ControlLogger(L.Callback):
             return
         was_training = pl_module.training
         pl_module.eval()
-        axes = signs = None
+        validation = None
         if self.axes != "model":
             episodes = datamodule.val_episodes()
             validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
-            axes, signs, _ = control_axes(pl_module, self._env, self.axes, validation)
         horizon = max(1, round(self.horizon_seconds / self._env.dt))
         summary = quick_control(pl_module, self._env, self.episodes, horizon, self.kp, self.tolerance, self.seed,
-                                axes, signs)
+                                self.axes, validation)
         pl_module.train(was_training)
         pl_module.log_dict({"val/control_success": summary["success_rate"],
                             "val/control_final_error": summary["final_error_median"]})

@@ -1,7 +1,8 @@
 """eval.control on the tiny trained checkpoint: the run writes its figures, GIF and metrics and is
 reproducible from its seed; control on matched axes records its matching, on the validation
 episodes read back or recorded again, and on axes matched to the actions pairs each action with
-the latent step it is taken in; the command line sets the paper's gains, clips actions and
+the latent step it is taken in; the response mixing inverts the latent's measured response to the
+actions; the command line sets the paper's gains, clips actions and
 rejects bad options on one line."""
 
 import json
@@ -103,6 +104,41 @@ def test_axes_matched_to_the_actions_pair_each_action_with_the_latent_step_it_is
     control.main([str(tiny_checkpoint), "--out", str(tmp_path / "cli"), "--axes", "actions", "--episodes", "1",
                   "--horizon", "1", "--no-gif", "--no-oracle"])
     assert "axes matched to the actions (14 frames of the validation episodes 6..7 of " in capsys.readouterr().out
+
+
+def test_the_response_mixing_inverts_the_latents_measured_response_to_the_actions(trained, tiny_checkpoint, tmp_path,
+                                                                                 capsys):
+    """Where the actions are a fixed mixture Q of the latent steps, a_t = Q Δμ_t, the measured
+    response is G = Q⁻¹ (in widths: G / w), and the mixing M = g G⁺ makes M G = g 1: the step the
+    actions are predicted to take points along the latent error on every axis at once. An action
+    that never moves leaves the response of rank < A, which is refused; the CLI prints the mixing."""
+    model, env, data_hparams = trained
+    validation = validation_episodes(env, data_hparams)
+    latents = encode_frames(model, validation.pixels.flatten(0, 1).numpy()).reshape(*validation.pixels.shape[:2], -1)
+    steps = (latents[:, 1:] - latents[:, :-1]).double()
+    mixture = torch.tensor([[1.0, 1.0], [-1.0, 2.0]], dtype=torch.float64)
+    made = validation._replace(action=(steps @ mixture.T).float(), state=validation.state * 0)
+    metrics = run_control(model, env, tmp_path / "run", axes="response", validation=made, episodes=1, horizon=1,
+                          gif=False, oracle=False)
+    axes = metrics["axes"]
+    assert axes["mode"] == "response" and axes["uses_true_state"] is False and axes["frames"] == 2 * 7
+    width = torch.tensor(metrics["latent_width"], dtype=torch.float64)
+    response = torch.tensor(axes["response"], dtype=torch.float64).T  # (D, A), widths per step
+    torch.testing.assert_close(response, torch.linalg.inv(mixture) / width[:, None], rtol=1e-4, atol=1e-6)
+    mixing = torch.tensor([a["mixing"] for a in axes["per_action"]], dtype=torch.float64)
+    gain = torch.linalg.svdvals(response).log().mean().exp()
+    torch.testing.assert_close(mixing @ response, gain * torch.eye(2, dtype=torch.float64), rtol=1e-4, atol=1e-5)
+    assert axes["condition"] == pytest.approx(float(torch.linalg.cond(response)), rel=1e-4)
+    still = made._replace(action=made.action * torch.tensor([1.0, 0.0]))
+    with pytest.raises(UserError, match="response to the actions .* has rank < 2"):
+        run_control(model, env, tmp_path / "still", axes="response", validation=still, episodes=1, horizon=1,
+                    gif=False, oracle=False)
+    assert not (tmp_path / "still").exists()
+    capsys.readouterr()
+    control.main([str(tiny_checkpoint), "--out", str(tmp_path / "cli"), "--axes", "response", "--episodes", "1",
+                  "--horizon", "1", "--no-gif", "--no-oracle"])
+    assert "the inverse of the latent's response to the actions (14 frames of the validation episodes 6..7 of " \
+        in capsys.readouterr().out
 
 
 def test_the_action_agreement_says_whether_each_action_moves_its_own_latent_axis_forward(trained, tmp_path):

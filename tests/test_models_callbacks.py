@@ -11,7 +11,7 @@ from PIL import Image
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from data_gen import SequenceDataModule
-from controllers.axes import Episodes, action_agreement, control_axes
+from controllers.axes import Episodes, action_agreement
 from controllers.episode import quick_control
 from models import NVAE, load_checkpoint
 from models.callbacks import ActionAxesLogger, ControlLogger, PredictionLogger, image_grid
@@ -46,9 +46,9 @@ def test_control_logger_on_matched_axes_controls_the_axes_matched_on_the_validat
     that :func:`eval.control.control_axes` matches on the validation episodes of the dataset."""
     trainer, model = validate(tiny_checkpoint, ControlLogger(episodes=2, horizon_seconds=1.5, axes="matched"))
     episodes = trainer.datamodule.val_episodes()
-    axes, signs, _ = control_axes(model, small_pointmass_env, "matched",
-                                  Episodes(episodes["pixels"], episodes["state"], episodes["action"], "validation"))
-    expected = quick_control(model, small_pointmass_env, episodes=2, horizon=3, seed=0, axes=axes, signs=signs)
+    validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "validation")
+    expected = quick_control(model, small_pointmass_env, episodes=2, horizon=3, seed=0, axes="matched",
+                             validation=validation)
     assert float(trainer.callback_metrics["val/control_final_error"]) == pytest.approx(expected["final_error_median"])
     with pytest.raises(ValueError, match="unknown axes 'state'"):
         ControlLogger(axes="state")

@@ -114,6 +114,16 @@ named:
                                                                        --trainer.max_steps, "3000",
                                                                        --model.transition_warmup_steps, "3000",
                                                                        --align_axes.step, "400"]
+    # against the 3000-step row instead, its training unchanged, P control driving the actions through the inverse
+    # of the latent's response to them, measured on the validation episodes' images and actions (--eval_axes
+    # response, controllers.axes.control_axes): a latent whose axes are reordered, reversed or rotated mixtures of
+    # the actions' directions is driven towards its goal on every axis at once
+    reach_only_chosen_camera_uniform_actions_3000_steps_response_mixing: [--config, configs/envs/fetch.yaml, --data.env,
+                                                                          "data_gen.fetch:FetchReachEnv", --data.camera,
+                                                                          chosen, --data.actions, uniform,
+                                                                          --trainer.max_steps, "3000",
+                                                                          --model.transition_warmup_steps, "3000",
+                                                                          --eval_axes, response]
   # The same on the 7-joint Panda, and its flange with a marker that shows joint 7 (its size:
   # experiments.flange_marker), trained with every Panda's settings (configs/envs/base/panda.yaml, its class's base).
   remedies_panda:

@@ -201,12 +201,20 @@ def comparison_rows(comparison: Comparison, env: str, runs: dict[str, dict]) -> 
 
 
 def axes_text(run: dict) -> str:
-    """The latent axis of each action in a run's P control: ``model's``, or the matched one with
-    its sign and |r|, ``fx ← −x1 (|r| 0.99)``, then those matched to the actions where measured
-    (``actions: fx ← −x1 (|r| 0.62)``)."""
+    """The latent axis of each action in a run's P control: ``model's``, the matched one with its
+    sign and |r|, ``fx ← −x1 (|r| 0.99)``, or the response mixing (:func:`response_text`), then
+    those matched to the actions where measured (``actions: fx ← −x1 (|r| 0.62)``)."""
     axes = run.get("control_axes") or {"mode": "model"}
-    text = matching_text(axes) if axes["mode"] == "matched" else "model's"
+    text = {"matched": matching_text, "response": response_text}.get(axes["mode"], lambda _: "model's")(axes)
     return text if "p_actions" not in run else f"{text}; actions: {matching_text(run['p_actions']['axes'])}"
+
+
+def response_text(axes: dict) -> str:
+    """The mixing of a record of :func:`controllers.axes.control_axes` for ``"response"``, each
+    action's row, ``fx ← +0.96 x0 −0.04 x1 (condition 2.1)``."""
+    rows = ", ".join(f"{a['action']} ← " + " ".join(f"{'+' if w >= 0 else '−'}{abs(w):.2f} x{d}"
+                                                   for d, w in enumerate(a["mixing"])) for a in axes["per_action"])
+    return f"the inverse of the response to the actions: {rows} (condition {axes['condition']:.2g})"
 
 
 def matching_text(axes: dict) -> str:

@@ -449,7 +449,10 @@ COMPARISONS = (
         "perspective alone; against a row's best, three times the steps (A, B, C held throughout), which raised "
         "panda_base3's least |r| on every seed (its 2000- and 3000-step rows); and on the Panda, where no single factor moved it, every remedy "
         "at once, with the pair of views that the search's worst-state criterion chooses on the marker arm "
-        "(`--criterion worst`, `results/camera_search_marker_worst/results.md`). "
+        "(`--criterion worst`, `results/camera_search_marker_worst/results.md`); and on fetch, against its "
+        "3000-step row with its training unchanged, P control that drives the actions through the inverse of the "
+        "latent's response to them, measured by least squares on the validation episodes' images and actions "
+        "alone (`--eval_axes response`, `controllers.axes.control_axes`). "
         "The diagnosis behind them, measured before any training: `results/view_diagnosis/results.md`.",
         COMPARISON_VARIANTS["remedies"],
         {"random_walk": "the study's camera, random-walk actions (the claim's run)",
@@ -470,6 +473,12 @@ COMPARISONS = (
                                                                              "3000 steps (A, B, C held throughout), "
                                                                              "the latent's axes renamed at step 400 "
                                                                              "where the actions move other axes",
+         "reach_only_chosen_camera_uniform_actions_3000_steps_response_mixing": "the gripper held closed, the chosen "
+                                                                                "pair of views, uniform random "
+                                                                                "actions, 3000 steps (A, B, C held "
+                                                                                "throughout), P driving the actions "
+                                                                                "through the inverse of the latent's "
+                                                                                "response to them",
          "all_remedies_3000_steps": "every remedy at once: uniform actions, the flange marker, the pair of views of "
                                     "the worst-state criterion, 3000 steps (A, B, C held throughout)",
          "uniform_actions_mirrors_apart": "the camera of the mirror criterion, uniform random actions",
