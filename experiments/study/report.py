@@ -251,8 +251,9 @@ def arguments_text(env: str, variant: str, comparison: Comparison) -> str:
 
 
 def matches_axes(comparison: Comparison) -> bool:
-    """Whether a variant of the comparison controls on matched axes (then its table shows each
-    run's axes)."""
+    """Whether a variant of the comparison controls on other axes than the model's own
+    (``--eval_axes``: matched axes or the response's inverse; then its table shows each run's
+    axes, and the study measures P on the axes matched to the actions beside)."""
     return any(MATCHED[0] in named for variants in comparison.variants.values() for named in variants.values()
                if not isinstance(named, str))
 
