@@ -48,6 +48,12 @@ class Episodes(NamedTuple):
     action: Tensor
     source: str
 
+    @classmethod
+    def of(cls, episodes, source: str) -> "Episodes":
+        """The episodes of a recording's ``{"pixels", "state", "action"}`` (e.g. a DataModule's
+        ``val_episodes()``), from ``source``."""
+        return cls(episodes["pixels"], episodes["state"], episodes["action"], source)
+
 
 def driven_state_axes(env: MujocoEnv, num_states: int = 8, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """The state axis that each action drives, and the direction it drives it in, measured in the
@@ -90,8 +96,9 @@ def driven_state_axes(env: MujocoEnv, num_states: int = 8, seed: int = 0) -> tup
 def selection_mixing(axes: Tensor, signs: Tensor, latent_dim: int) -> Tensor:
     """The mixing ``(A, D)`` that drives action a from latent axis ``axes[a]`` alone, with sign
     ``signs[a]``: M[a, axes[a]] = signs[a], every other entry 0."""
+    axes = torch.as_tensor(axes, dtype=torch.long)
     mixing = torch.zeros(len(axes), latent_dim)
-    mixing[torch.arange(len(axes)), torch.as_tensor(axes, dtype=torch.long)] = torch.as_tensor(signs, dtype=torch.float32)
+    mixing[torch.arange(len(axes)), axes] = torch.as_tensor(signs, dtype=torch.float32)
     return mixing
 
 

@@ -111,7 +111,7 @@ class ActionAxesAlignment(L.Callback):
         if trainer.global_step >= pl_module.hparams.transition_warmup_steps:
             return  # the transition has been learning: the axes are no longer interchangeable
         episodes = trainer.datamodule.val_episodes()
-        validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
+        validation = Episodes.of(episodes, "the validation episodes")
         corr, _ = action_step_correlation(pl_module, validation, self.max_frames, progress=None)
         match = match_axes(corr)
         realigned = not model_axes_agree(match)

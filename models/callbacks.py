@@ -128,10 +128,7 @@ class ControlLogger(L.Callback):
             return
         was_training = pl_module.training
         pl_module.eval()
-        validation = None
-        if self.axes != "model":
-            episodes = datamodule.val_episodes()
-            validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
+        validation = Episodes.of(datamodule.val_episodes(), "the validation episodes") if self.axes != "model" else None
         horizon = max(1, round(self.horizon_seconds / self._env.dt))
         summary = quick_control(pl_module, self._env, self.episodes, horizon, self.kp, self.tolerance, self.seed,
                                 self.axes, validation)
@@ -171,7 +168,7 @@ class ActionAxesLogger(L.Callback):
         episodes = trainer.datamodule.val_episodes()
         if pl_module.latent_dim != episodes["action"].shape[-1]:
             return
-        validation = Episodes(episodes["pixels"], episodes["state"], episodes["action"], "the validation episodes")
+        validation = Episodes.of(episodes, "the validation episodes")
         corr, _ = action_step_correlation(pl_module, validation, self.max_frames, progress=None)
         match = match_axes(corr)
         pl_module.log_dict({"val/action_own_r_min": corr.diagonal().min(),
