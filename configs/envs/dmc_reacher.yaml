@@ -1,9 +1,30 @@
-# dm_control's reacher (data_gen.dmc): shoulder and wrist within ±160°, dt = 0.1 s,
-# far less damped than reacher2 (a full torque drives the shoulder towards 5 rad/s).
+# dm_control's reacher (data_gen.dmc): shoulder and wrist within ±160°, Δt = 0.1 s (the
+# environment's), far less damped than reacher2.
 # Applied by `python train.py fit --data.env dmc:reacher`, before any other --config.
-# Status: UNTESTED. The point-mass settings with a control horizon of 100 steps (10 s); Δt comes
-# from the environment. (Our reacher2 learned only once its Δt went from 0.1 s to 0.5 s:
-# data_gen/reacher.py.)
+# Status: being measured on 3 seeds (python -m experiments.seeds --env dmc:reacher). reacher2's recipe
+# (configs/envs/reacher2.yaml: uniform random actions, the present frame reconstructed, A, B, C
+# held at their initial values for the whole run, an MLP-stem decoder refit on every training
+# frame), with a third of its refit steps and a control horizon of 100 steps (10 s).
+# Why it carries over although the physics differ (simulated, data_gen/dmc.py's MJCF):
+# - a full torque drives a joint towards 5 rad/s, so a step of 0.1 s at that speed turns it by
+#   0.5 rad, 9% of its 320° range (Kp·δ/R = 0.72 at Kp = 8: P converges without overshoot; the
+#   rule of data_gen/reacher.py);
+# - the shoulder keeps 0.52 of its velocity over a step (the wrist 0.05); the prior's default
+#   damping d = 0.5/Δt halves its velocity per step, the shoulder's own decay;
+# - before training (`python -m experiments.view_diagnosis --envs dmc:reacher reacher2`): no far
+#   pair of states looks alike (0.0% below D_ref), the wrist moves 0.47 of the shoulder's
+#   pixels (reacher2's elbow: 0.56), and the random walk piles 19-23% of the frames at each face
+#   of both joints (uniform coverage: 5%), as it did on reacher2, hence uniform actions.
 data:
   env: dmc:reacher
+  actions: uniform
+model:
+  transition_warmup_steps: 1000
+  reconstruction: present
+trainer:
+  max_steps: 1000
+decoder_refit_steps: 10000
+decoder_refit_lr: 3.0e-3
+decoder_refit_stem_hidden: 256
+decoder_refit_frames: 0
 eval_horizon: 100
