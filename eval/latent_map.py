@@ -386,6 +386,26 @@ def run_latent_map(
     return metrics
 
 
+def control_frame_pearson(latent_map_dir: Path, control: dict) -> list[float] | None:
+    """Per-axis |r| (Hungarian-matched, as ``pearson``) of the held-out latent means of
+    ``latent_map_dir/latents.npz`` read in the frame of P control's response mixing: the
+    coordinates u = M (x / w), M ``(A, D)`` the mixing rows of ``control["axes"]["per_action"]``
+    and w ``control["latent_width"]`` (:func:`controllers.axes.response_mixing`; no true state
+    goes into M). Where the latent is a linear mix of the state axes, ``pearson`` falls and this
+    one does not. None unless the control drove the actions through the response
+    (``axes["mode"] == "response"``): every other mode is a signed permutation, whose |r| is
+    ``pearson``'s."""
+    axes = control.get("axes") or {}
+    if axes.get("mode") != "response":
+        return None
+    with np.load(latent_map_dir / "latents.npz") as encoded:
+        states, latents = torch.as_tensor(encoded["states"]), torch.as_tensor(encoded["latents"])
+    mixing = torch.tensor([row["mixing"] for row in axes["per_action"]], dtype=torch.float64)
+    width = torch.tensor(control["latent_width"], dtype=torch.float64)
+    frame = (latents.double() / width) @ mixing.T
+    return match_axes(correlation_matrix(frame, states.double())).abs_r.tolist()
+
+
 def dataset_for_model(path: Path, model: nn.Module, data_hparams: dict) -> tuple[TensorDict, dict, str]:
     """The episodes of the dataset at ``path`` that a latent map of ``model`` may use as held out:
     its validation episodes if the model was trained on it (the DataModule's split), else all.

@@ -7,7 +7,7 @@ import lightning as L
 
 from eval.common import load_model_and_env, training_actions, validation_episodes, validation_episodes_if_any
 from eval.control import agreement_text, run_control
-from eval.latent_map import dataset_held_out, run_latent_map
+from eval.latent_map import control_frame_pearson, dataset_held_out, run_latent_map
 from models.resume import LAST_FILE
 
 
@@ -68,6 +68,9 @@ def report_run(trainer: L.Trainer, control_episodes: int = 50, control_horizon: 
             + ("" if control.get("ee_final_error_median") is None
                else f" (end effector {control['ee_final_error_median'] * 1000:.1f} mm)")
         )
+        frame = control_frame_pearson(out_dir / "latent_map", control)
+        if frame is not None:
+            lines.append(f"latent map        |pearson| in P control's frame {[round(r, 3) for r in frame]}")
         if "action_agreement" in control:
             lines.append(f"action axes       {agreement_text(control['action_agreement'])}")
     print("\n".join(lines), flush=True)

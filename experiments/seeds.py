@@ -46,6 +46,7 @@ from benchmarks.machine import machine
 from data_gen.datamodule import data_dt
 from data_gen.registry import env_settings, file_name
 from eval.common import error_text
+from eval.latent_map import control_frame_pearson
 from eval.protocol import SPLITS, Split, checked_seeds, split
 from eval.tables import markdown_table
 from eval.variants import VARIANTS_FILE, variant_block
@@ -238,6 +239,7 @@ def run_seed(env: str, seed: int, out: Path, name: str, train_args: list[str], c
         "frames_per_step": frames_per_step(run_dir),
         "state_names": latent_map["state_names"],
         "pearson": latent_map["pearson"],
+        "pearson_control_frame": control_frame_pearson(run_dir / "eval" / "latent_map", control),
         "r2": latent_map["r2"],
         "local_smoothness": latent_map["local_smoothness"],
         "reconstruction_gain": latent_map["reconstruction_gain"],

@@ -12,6 +12,7 @@ from data_gen.rendering import render_states
 from eval import latent_map
 from eval.common import heldout_episodes
 from eval.latent_map import (
+    control_frame_pearson,
     decoded_frames,
     grid_states,
     heldout_loss_terms,
@@ -112,6 +113,27 @@ def test_latent_map_cli_end_to_end(trained, tiny_checkpoint, tmp_path, capsys):
     assert saved["transition_prior_kl"] == pytest.approx(expected["transition_prior_kl"])
     assert saved["heldout_terms"] == pytest.approx(expected["heldout_terms"])
     assert list((tmp_path / "tb").glob("events.out.tfevents.*"))
+
+
+def test_the_latent_read_in_the_response_mixings_frame_undoes_a_linear_mix_of_the_state_axes(tmp_path):
+    """A latent x = Q s, a mix of the state axes, has per-axis |r| below 1; its response to
+    actions that each drive one state axis is G = Q, and read in the frame of the mixing
+    M = g (G / w)⁺ the coordinates are u = M (x / w) = g s, whose |r| is 1 on every axis. Every
+    other control mode (a signed permutation of the latent) gives None."""
+    states = np.random.default_rng(0).uniform(-1.0, 1.0, (500, 2))
+    mix = np.array([[1.0, 0.8], [-0.6, 1.0]])
+    latents = states @ mix.T
+    np.savez(tmp_path / "latents.npz", states=states, latents=latents)
+    raw = correlation_matrix(torch.as_tensor(latents), torch.as_tensor(states)).abs()
+    assert raw.max(0).values.max() < 0.9
+    width = np.array([0.5, 2.0])
+    scaled = mix / width[:, None]
+    singular = np.linalg.svd(scaled, compute_uv=False)
+    mixing = np.exp(np.log(singular).mean()) * np.linalg.pinv(scaled)
+    control = {"axes": {"mode": "response", "per_action": [{"mixing": row.tolist()} for row in mixing]},
+               "latent_width": width.tolist()}
+    assert control_frame_pearson(tmp_path, control) == pytest.approx([1.0, 1.0], abs=1e-9)
+    assert control_frame_pearson(tmp_path, {"axes": {"mode": "actions", "per_action": []}}) is None
 
 
 def test_uniform_heldout_states_share_no_draw_with_a_training_episode(small_pointmass_env):

@@ -34,6 +34,7 @@ from experiments.study.report import (
 )
 from experiments.study.runs import (
     add_base_angle_fold,
+    evaluate_control_frame_pearson,
     evaluate_coupling,
     evaluate_observability,
     evaluate_p_on_action_axes,
@@ -132,6 +133,9 @@ def main(argv: list[str] | None = None) -> dict:
         if (env, variant) in action_axes:
             add_evaluation(summary, key, out, "p_actions", "P on the axes matched to the actions",
                            evaluate_p_on_action_axes, f"[{count}/{len(plan)}]")
+        if (summary["runs"][key].get("control_axes") or {}).get("mode") == "response":
+            add_evaluation(summary, key, out, "pearson_control_frame", "|r| in P control's frame",
+                           evaluate_control_frame_pearson, f"[{count}/{len(plan)}]")
         if (env, variant) in action_axes and full_transition(arguments):
             add_evaluation(summary, key, out, "coupling", "the learned A, B, C's coupling", evaluate_coupling,
                            f"[{count}/{len(plan)}]")

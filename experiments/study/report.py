@@ -202,10 +202,14 @@ def comparison_rows(comparison: Comparison, env: str, runs: dict[str, dict]) -> 
 
 def axes_text(run: dict) -> str:
     """The latent axis of each action in a run's P control: ``model's``, the matched one with its
-    sign and |r|, ``fx ← −x1 (|r| 0.99)``, or the response mixing (:func:`response_text`), then
-    those matched to the actions where measured (``actions: fx ← −x1 (|r| 0.62)``)."""
+    sign and |r|, ``fx ← −x1 (|r| 0.99)``, or the response mixing (:func:`response_text`) and the
+    latent map's |r| per axis read in its frame (``pearson_control_frame``), then those matched to
+    the actions where measured (``actions: fx ← −x1 (|r| 0.62)``)."""
     axes = run.get("control_axes") or {"mode": "model"}
     text = {"matched": matching_text, "response": response_text}.get(axes["mode"], lambda _: "model's")(axes)
+    if run.get("pearson_control_frame") is not None:
+        text += "; |r| in its frame " + ", ".join(f"{name} {r:.3f}" for name, r in
+                                                  zip(run["state_names"], run["pearson_control_frame"]))
     return text if "p_actions" not in run else f"{text}; actions: {matching_text(run['p_actions']['axes'])}"
 
 

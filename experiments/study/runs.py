@@ -17,6 +17,7 @@ from controllers.latent import PAPER_GAINS
 from data_gen.registry import env_class
 from eval.common import load_model_and_env, validation_episodes
 from eval.control import run_control
+from eval.latent_map import control_frame_pearson
 from eval.observability import run_observability
 from experiments.seeds import FIGURES, MAP_FIGURE, copy_figures, figure_prefix, final_errors, run_seed
 from experiments.study.plan import (
@@ -71,6 +72,15 @@ def evaluate_p_on_action_axes(run: dict, out: Path) -> dict:
     metrics = control_again(out / run["run_dir"], run["env"], P_ACTIONS_EVAL, "p", "actions", oracle=False)
     return {**run, "p_actions": {**control_numbers(metrics), "axes": metrics["axes"],
                                  "seconds": round(time.perf_counter() - start, 1)}}
+
+
+def evaluate_control_frame_pearson(run: dict, out: Path) -> dict:
+    """The run with ``pearson_control_frame``: the |r| per axis of its latent map read in the frame
+    of its P evaluation's response mixing (:func:`eval.latent_map.control_frame_pearson`), from its
+    ``eval/latent_map`` and ``eval/control``."""
+    eval_dir = out / run["run_dir"] / "eval"
+    control = json.loads((eval_dir / "control" / "metrics.json").read_text())
+    return {**run, "pearson_control_frame": control_frame_pearson(eval_dir / "latent_map", control)}
 
 
 def held_out_encoding(run_dir: Path) -> dict[str, torch.Tensor]:
