@@ -43,8 +43,9 @@ class NVAE(LatentModel):
             ``lr`` by default: once released, A, B and C adapt to the latent the warm-up laid out
             instead of shrinking C (and with it the latent) within a few dozen steps, which
             re-lays the latent.
-        initial_damping: −B at initialisation, 1/s; None (the default) means 0.5/Δt, a prior whose
-            velocity halves per step at any Δt (see :class:`nvae.transition.NewtonianTransition`).
+        initial_damping: −B at initialisation, 1/s, for every latent axis or one per axis; None
+            (the default) means 0.5/Δt, a prior whose velocity halves per step at any Δt (see
+            :class:`nvae.transition.NewtonianTransition`).
         **kwargs: the shared options of :class:`models.base.LatentModel` (posterior, β
             schedule, learning rates, networks).
     """
@@ -59,7 +60,7 @@ class NVAE(LatentModel):
         transition_layers: int = 3,
         transition_warmup_steps: int = 200,
         transition_lr: float | None = 1e-4,
-        initial_damping: float | None = None,
+        initial_damping: float | list[float] | None = None,
         **kwargs,
     ):
         if reconstruction not in ("future", "present"):

@@ -1,5 +1,6 @@
 """Latent transition models: the Newtonian prior p(x_{t+1} | x_t, u_t; v_t)."""
 
+from collections.abc import Sequence
 from typing import Literal, NamedTuple
 
 import torch
@@ -44,7 +45,7 @@ class NewtonianTransition(nn.Module):
     ``mode="fixed"``: A = 0, B = 0, C = 1, the paper's fixed-ABC ablation (a double integrator).
     ``mode="full"``: [A, B, C] = f_ψ(x_t, v_t, u_t) as full, unconstrained D × D, D × D and D × A
     matrices, the paper's "Full-NVAE" ablation; it starts at A = 0, B = −I, C = I (padded or cut
-    where D ≠ A; B = −d I) and has no sign constraints.
+    where D ≠ A; B = −diag(d)) and has no sign constraints.
     ``acceleration_bias=True`` adds a learned constant g to the acceleration,
     v_{t+1} = v_t + Δt (A x_t + B v_t + C u_t + g), so that a constant force (gravity) has a
     latent term of its own ("latent gravity"); it starts at zero.
@@ -57,8 +58,10 @@ class NewtonianTransition(nn.Module):
         hidden, layers: width and depth of f_ψ (paper: 3 × 32).
         mode: ``"diagonal"``, ``"fixed"`` or ``"full"``.
         acceleration_bias: learn the constant acceleration g.
-        initial_damping: d, −B at initialisation (1/s); None: :data:`DAMPING_PER_STEP` / Δt.
-            Unused in mode ``fixed``.
+        initial_damping: d, −B at initialisation (1/s): one value for every axis, or one per
+            latent axis (B = −diag(d), for axes whose velocities decay at different rates,
+            ``experiments.step_dynamics``); None: :data:`DAMPING_PER_STEP` / Δt. Unused in mode
+            ``fixed``.
     """
 
     def __init__(
@@ -71,11 +74,15 @@ class NewtonianTransition(nn.Module):
         layers: int = 3,
         mode: TransitionMode = "diagonal",
         acceleration_bias: bool = False,
-        initial_damping: float | None = None,
+        initial_damping: float | Sequence[float] | None = None,
     ):
         super().__init__()
         initial_damping = DAMPING_PER_STEP / dt if initial_damping is None else initial_damping
-        if not initial_damping > 0:
+        damping = torch.as_tensor(initial_damping, dtype=torch.float32)
+        damping = damping.expand(latent_dim).clone() if damping.dim() == 0 else damping
+        if damping.shape != (latent_dim,):
+            raise ValueError(f"initial_damping needs one value or {latent_dim}, got {initial_damping}")
+        if not bool((damping > 0).all()):
             raise ValueError(f"initial_damping must be > 0, got {initial_damping}")
         if mode not in ("diagonal", "fixed", "full"):
             raise ValueError(f"unknown transition mode {mode!r}; choose 'diagonal', 'fixed' or 'full'")
@@ -83,6 +90,7 @@ class NewtonianTransition(nn.Module):
             raise ValueError(f"a diagonal C needs latent_dim == action_dim, got {latent_dim} and {action_dim}")
         self.dt, self.std, self.mode, self.initial_damping = dt, std, mode, initial_damping
         self.latent_dim, self.action_dim = latent_dim, action_dim
+        self.register_buffer("damping", damping, persistent=False)  # d per axis, rebuilt from the hyper-parameters
         outputs = {"diagonal": 3 * latent_dim, "full": latent_dim * (2 * latent_dim + action_dim)}
         if mode in outputs:
             self.f = mlp(2 * latent_dim + action_dim, outputs[mode], hidden, layers)
@@ -103,10 +111,10 @@ class NewtonianTransition(nn.Module):
             D, U, lead = self.latent_dim, self.action_dim, out.shape[:-1]
             a, b, c = out.split([D * D, D * D, D * U], dim=-1)
             eye = torch.eye(D, max(D, U), dtype=out.dtype, device=out.device)
-            B = b.reshape(*lead, D, D) - self.initial_damping * eye[:, :D]
+            B = b.reshape(*lead, D, D) - torch.diag(self.damping).to(out.dtype)
             return Coefficients(a.reshape(*lead, D, D), B, c.reshape(*lead, D, U) + eye[:, :U])
         a, log_neg_b, log_c = out.chunk(3, dim=-1)
-        return Coefficients(a, -self.initial_damping * log_neg_b.exp(), log_c.exp())
+        return Coefficients(a, -self.damping.to(out.dtype) * log_neg_b.exp(), log_c.exp())
 
     def acceleration(self, x_t: Tensor, v_t: Tensor, u_t: Tensor) -> Tensor:
         """a_t = A x_t + B v_t + C u_t (+ g), ``(..., D)``."""

@@ -118,3 +118,19 @@ def test_acceleration_bias_is_a_constant_latent_force(mode):
     _, v_biased = biased(x, v, u)
     torch.testing.assert_close(v_biased, v_plain + 0.5 * torch.tensor([0.0, -0.1]))
     assert plain.acceleration_bias is None
+
+
+@pytest.mark.parametrize("mode", ["diagonal", "full"])
+def test_a_damping_per_axis_decays_each_axis_at_its_own_rate(mode):
+    """B = −diag(d): without an action, axis a keeps 1 − Δt d_a of its velocity per step; one
+    value per axis of the wrong count, or one that is not positive, is refused."""
+    dt = 0.1
+    transition = NewtonianTransition(2, 2, dt, mode=mode, initial_damping=[4.0, 9.0])
+    v = torch.randn(6, 2)
+    _, v_next = transition(torch.randn(6, 2), v, torch.zeros(6, 2))
+    torch.testing.assert_close(v_next, v * torch.tensor([0.6, 0.1]))
+    assert "damping" not in transition.state_dict()  # rebuilt from the hyper-parameters, not stored
+    with pytest.raises(ValueError, match="one value or 2"):
+        NewtonianTransition(2, 2, dt, initial_damping=[4.0, 9.0, 1.0])
+    with pytest.raises(ValueError, match="must be > 0"):
+        NewtonianTransition(2, 2, dt, initial_damping=[4.0, -1.0])

@@ -11,10 +11,13 @@
 #   rule of data_gen/reacher.py);
 # - the shoulder keeps 0.52 of its velocity over a step (the wrist 0.05); the prior's default
 #   damping d = 0.5/Δt halves its velocity per step, the shoulder's own decay;
-# - before training (`python -m experiments.view_diagnosis --envs dmc:reacher reacher2`): no far
-#   pair of states looks alike (0.0% below D_ref), the wrist moves 0.47 of the shoulder's
-#   pixels (reacher2's elbow: 0.56), and the random walk piles 19-23% of the frames at each face
-#   of both joints (uniform coverage: 5%), as it did on reacher2, hence uniform actions.
+# - before training (results/view_diagnosis/dmc_reacher/results.md, `python -m
+#   experiments.view_diagnosis --envs dmc:reacher reacher2 --out results/view_diagnosis/dmc_reacher`):
+#   no far pair of states looks alike, the wrist moves about half the shoulder's pixels, as
+#   reacher2's elbow does, and with uniform actions the frames at each face of the joint box are
+#   near a uniform draw's share; the random walk, as on reacher2, piles them at the faces
+#   (results/state_coverage/dmc_reacher/results.md, `python -m experiments.state_coverage --envs
+#   dmc:reacher --out results/state_coverage/dmc_reacher`).
 data:
   env: dmc:reacher
   actions: uniform

@@ -173,6 +173,11 @@ seeds:
     drawing-decoder: [--model.drawing_frames, "128", --decoder_refit_steps, "0"]
     # the decoder refit solved in closed form on every training frame, in place of 30000 Adam steps
     solved-refit: [--decoder_refit_method, solve]
+  "dmc:reacher":
+    # the prior's damping per latent axis, d_a = (1 − ρ_a)/Δt, matched to the share ρ_a of its last step
+    # that each joint keeps (results/step_dynamics/results.md, python -m experiments.step_dynamics): the
+    # default 0.5/Δt keeps half on both, the shoulder's share and not the wrist's
+    per-axis-damping: [--model.initial_damping, "[4.6, 8.7]"]
 
 # The training steps of benchmarks.step_variants, each timed against the first (the fp32 default) in its bare
 # training loop, which applies --trainer.precision and --model.* arguments; experiments.pointmass_variants trains
