@@ -46,6 +46,9 @@ class NVAE(LatentModel):
         initial_damping: −B at initialisation, 1/s, for every latent axis or one per axis; None
             (the default) means 0.5/Δt, a prior whose velocity halves per step at any Δt (see
             :class:`nvae.transition.NewtonianTransition`).
+        initial_gain: C at initialisation (1 by default); the prior's latent step per unit action
+            from rest is Δt² C, so (0.5 s / Δt)² gives a robot of step Δt the per-step prior of one
+            of 0.5 s (see :class:`nvae.transition.NewtonianTransition`).
         **kwargs: the shared options of :class:`models.base.LatentModel` (posterior, β
             schedule, learning rates, networks).
     """
@@ -61,6 +64,7 @@ class NVAE(LatentModel):
         transition_warmup_steps: int = 200,
         transition_lr: float | None = 1e-4,
         initial_damping: float | list[float] | None = None,
+        initial_gain: float = 1.0,
         **kwargs,
     ):
         if reconstruction not in ("future", "present"):
@@ -68,7 +72,7 @@ class NVAE(LatentModel):
         super().__init__(**kwargs)
         self.transition = NewtonianTransition(
             self.latent_dim, self.action_dim, self.dt, transition_std, transition_hidden, transition_layers, transition,
-            acceleration_bias, initial_damping,
+            acceleration_bias, initial_damping, initial_gain,
         )
 
     def module_learning_rates(self) -> dict[str, float | None]:

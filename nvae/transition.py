@@ -36,16 +36,16 @@ class NewtonianTransition(nn.Module):
         v_{t+1} = v_t + Δt (A x_t + B v_t + C u_t),
         p(x_{t+1} | x_t, u_t; v_t) = N(x_t + Δt v_{t+1}, σ² I).
 
-    ``mode="diagonal"``: [A, log(−B / d), log C] = f_ψ(x_t, v_t, u_t), an MLP, so B < 0 (damping)
-    and C > 0 (each action pushes its own latent axis forward). The output layer starts at zero,
-    so training starts from the damped double integrator A = 0, B = −d, C = 1, with d the
-    ``initial_damping``. By default d = 0.5/Δt: the prior's velocity then decays by 1 − Δt d = 0.5
+    ``mode="diagonal"``: [A, log(−B / d), log(C / c₀)] = f_ψ(x_t, v_t, u_t), an MLP, so B < 0
+    (damping) and C > 0 (each action pushes its own latent axis forward). The output layer starts
+    at zero, so training starts from the damped double integrator A = 0, B = −d, C = c₀, with d
+    the ``initial_damping`` and c₀ the ``initial_gain`` (1 by default). By default d = 0.5/Δt: the prior's velocity then decays by 1 − Δt d = 0.5
     per step whatever the robot's Δt (d = 1/Δt would make the velocity follow the action within
     one step, v_{t+1} = Δt C u_t, the motion of a damping-dominated robot).
     ``mode="fixed"``: A = 0, B = 0, C = 1, the paper's fixed-ABC ablation (a double integrator).
     ``mode="full"``: [A, B, C] = f_ψ(x_t, v_t, u_t) as full, unconstrained D × D, D × D and D × A
-    matrices, the paper's "Full-NVAE" ablation; it starts at A = 0, B = −I, C = I (padded or cut
-    where D ≠ A; B = −diag(d)) and has no sign constraints.
+    matrices, the paper's "Full-NVAE" ablation; it starts at A = 0, B = −diag(d), C = c₀ I (padded
+    or cut where D ≠ A) and has no sign constraints.
     ``acceleration_bias=True`` adds a learned constant g to the acceleration,
     v_{t+1} = v_t + Δt (A x_t + B v_t + C u_t + g), so that a constant force (gravity) has a
     latent term of its own ("latent gravity"); it starts at zero.
@@ -62,6 +62,11 @@ class NewtonianTransition(nn.Module):
             latent axis (B = −diag(d), for axes whose velocities decay at different rates,
             ``experiments.step_dynamics``); None: :data:`DAMPING_PER_STEP` / Δt. Unused in mode
             ``fixed``.
+        initial_gain: C at initialisation, c₀ (C = c₀ in mode ``diagonal``, c₀ I in mode
+            ``full``). The prior moves a latent axis by Δt² C per unit action from rest, so at a
+            given σ the latent's scale in units of σ goes with Δt² c₀: c₀ = (Δt_ref / Δt)² gives
+            a robot of step Δt the per-step prior of one of step Δt_ref (with d = 0.5/Δt, both
+            keep half their velocity per step). Unused in mode ``fixed``.
     """
 
     def __init__(
@@ -75,6 +80,7 @@ class NewtonianTransition(nn.Module):
         mode: TransitionMode = "diagonal",
         acceleration_bias: bool = False,
         initial_damping: float | Sequence[float] | None = None,
+        initial_gain: float = 1.0,
     ):
         super().__init__()
         initial_damping = DAMPING_PER_STEP / dt if initial_damping is None else initial_damping
@@ -84,11 +90,14 @@ class NewtonianTransition(nn.Module):
             raise ValueError(f"initial_damping needs one value or {latent_dim}, got {initial_damping}")
         if not bool((damping > 0).all()):
             raise ValueError(f"initial_damping must be > 0, got {initial_damping}")
+        if not initial_gain > 0:
+            raise ValueError(f"initial_gain must be > 0, got {initial_gain}")
         if mode not in ("diagonal", "fixed", "full"):
             raise ValueError(f"unknown transition mode {mode!r}; choose 'diagonal', 'fixed' or 'full'")
         if mode != "full" and latent_dim != action_dim:
             raise ValueError(f"a diagonal C needs latent_dim == action_dim, got {latent_dim} and {action_dim}")
-        self.dt, self.std, self.mode, self.initial_damping = dt, std, mode, initial_damping
+        self.dt, self.std, self.mode = dt, std, mode
+        self.initial_damping, self.initial_gain = initial_damping, initial_gain
         self.latent_dim, self.action_dim = latent_dim, action_dim
         self.register_buffer("damping", damping, persistent=False)  # d per axis, rebuilt from the hyper-parameters
         outputs = {"diagonal": 3 * latent_dim, "full": latent_dim * (2 * latent_dim + action_dim)}
@@ -112,9 +121,9 @@ class NewtonianTransition(nn.Module):
             a, b, c = out.split([D * D, D * D, D * U], dim=-1)
             eye = torch.eye(D, max(D, U), dtype=out.dtype, device=out.device)
             B = b.reshape(*lead, D, D) - torch.diag(self.damping).to(out.dtype)
-            return Coefficients(a.reshape(*lead, D, D), B, c.reshape(*lead, D, U) + eye[:, :U])
+            return Coefficients(a.reshape(*lead, D, D), B, c.reshape(*lead, D, U) + self.initial_gain * eye[:, :U])
         a, log_neg_b, log_c = out.chunk(3, dim=-1)
-        return Coefficients(a, -self.damping.to(out.dtype) * log_neg_b.exp(), log_c.exp())
+        return Coefficients(a, -self.damping.to(out.dtype) * log_neg_b.exp(), self.initial_gain * log_c.exp())
 
     def acceleration(self, x_t: Tensor, v_t: Tensor, u_t: Tensor) -> Tensor:
         """a_t = A x_t + B v_t + C u_t (+ g), ``(..., D)``."""

@@ -134,3 +134,19 @@ def test_a_damping_per_axis_decays_each_axis_at_its_own_rate(mode):
         NewtonianTransition(2, 2, dt, initial_damping=[4.0, 9.0, 1.0])
     with pytest.raises(ValueError, match="must be > 0"):
         NewtonianTransition(2, 2, dt, initial_damping=[4.0, -1.0])
+
+
+@pytest.mark.parametrize("mode", ["diagonal", "full"])
+def test_an_initial_gain_scales_the_priors_step_per_action(mode):
+    """C = c₀ at initialisation: from rest, one unit of action moves the prior's mean by Δt² c₀,
+    so c₀ = (0.5 / 0.1)² at Δt = 0.1 s gives the per-step prior of Δt = 0.5 s (d = 0.5/Δt on
+    both); a gain that is not positive is refused."""
+    x, u = torch.randn(6, 2), torch.randn(6, 2)
+    fast = NewtonianTransition(2, 2, 0.1, mode=mode, initial_gain=25.0)
+    slow = NewtonianTransition(2, 2, 0.5, mode=mode)
+    step_fast, _ = fast(x, torch.zeros(6, 2), u)
+    step_slow, _ = slow(x, torch.zeros(6, 2), u)
+    torch.testing.assert_close(step_fast.mean, step_slow.mean)
+    torch.testing.assert_close(step_fast.mean - x, 0.1**2 * 25.0 * u)
+    with pytest.raises(ValueError, match="initial_gain"):
+        NewtonianTransition(2, 2, 0.1, initial_gain=0.0)

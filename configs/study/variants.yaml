@@ -178,6 +178,10 @@ seeds:
     # that each joint keeps (results/step_dynamics/results.md, python -m experiments.step_dynamics): the
     # default 0.5/Δt keeps half on both, the shoulder's share and not the wrist's
     per-axis-damping: [--model.initial_damping, "[4.6, 8.7]"]
+    # reacher2's prior per step at the environment's 0.1 s: the latent's step per unit action from rest is
+    # Δt² C, 0.01 here against reacher2's 0.25 at the same σ, so C starts at (0.5 / 0.1)² = 25 (with the default
+    # d = 0.5/Δt both keep half the velocity per step)
+    per-step-prior-of-0.5s: [--model.initial_gain, "25"]
 
 # The training steps of benchmarks.step_variants, each timed against the first (the fp32 default) in its bare
 # training loop, which applies --trainer.precision and --model.* arguments; experiments.pointmass_variants trains
