@@ -182,6 +182,9 @@ seeds:
     # Δt² C, 0.01 here against reacher2's 0.25 at the same σ, so C starts at (0.5 / 0.1)² = 25 (with the default
     # d = 0.5/Δt both keep half the velocity per step)
     per-step-prior-of-0.5s: [--model.initial_gain, "25"]
+    # the same with three times the steps, A, B, C held throughout (as fetch's 3000-step rows)
+    per-step-prior-of-0.5s-3000-steps: [--model.initial_gain, "25", --trainer.max_steps, "3000",
+                                        --model.transition_warmup_steps, "3000"]
 
 # The training steps of benchmarks.step_variants, each timed against the first (the fp32 default) in its bare
 # training loop, which applies --trainer.precision and --model.* arguments; experiments.pointmass_variants trains
