@@ -102,18 +102,38 @@ def figure(summary: dict, path: Path) -> None:
     save_figure(fig, path)
 
 
+def episode_arguments(parser: argparse.ArgumentParser, argv: list[str] | None, out: Path,
+                      least_steps: int = 1) -> argparse.Namespace:
+    """``parser``'s arguments with ``--episodes``, ``--steps`` and ``--seed`` of the episodes a
+    diagnosis records as the datasets do, and ``--out`` (default ``out``), parsed from ``argv``;
+    fewer than 1 episode or ``least_steps`` steps is a usage error (this module's and
+    :mod:`experiments.step_dynamics`'s)."""
+    parser.add_argument("--episodes", type=int, default=200)
+    parser.add_argument("--steps", type=int, default=30, help="actions per episode (the datamodule's default)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=Path, default=out)
+    args = parser.parse_args(argv)
+    if args.episodes < 1 or args.steps < least_steps:
+        parser.error(f"--episodes must be at least 1 and --steps at least {least_steps}")
+    return args
+
+
+def episodes_summary(module: str, argv: list[str] | None, started: float, args: argparse.Namespace,
+                     runs: list[dict]) -> dict:
+    """The summary a diagnosis of :func:`episode_arguments` writes: the machine, the command
+    line (``python -m MODULE`` and ``argv``, else the process's arguments), the minutes since
+    ``started`` (a ``time.perf_counter()``), the episodes and steps, and the ``runs``."""
+    command = f"python -m {module} " + " ".join(sys.argv[1:] if argv is None else argv)
+    return {"machine": machine(), "command": command.strip(), "minutes": round((time.perf_counter() - started) / 60, 1),
+            "episodes": args.episodes, "steps": args.steps, "runs": runs}
+
+
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--envs", nargs="+", default=["pointmass", "reacher2", "reacher3", "fetch", "panda_base3", "panda"],
                         metavar="NAME", help=f"environments: {NAME_FORMS}")
     parser.add_argument("--actions", nargs="+", default=list(ACTION_SCHEMES), choices=ACTION_SCHEMES)
-    parser.add_argument("--episodes", type=int, default=200)
-    parser.add_argument("--steps", type=int, default=30, help="actions per episode (the datamodule's default)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "state_coverage")
-    args = parser.parse_args(argv)
-    if args.episodes < 1 or args.steps < 1:
-        parser.error("--episodes and --steps must be at least 1")
+    args = episode_arguments(parser, argv, ROOT / "results" / "state_coverage")
     started = time.perf_counter()
     runs = []
     try:
@@ -123,9 +143,7 @@ def main(argv: list[str] | None = None) -> dict:
                 runs.append({"env": env, "actions": actions, "axes": coverage(scaled, names)})
     except UnknownEnvError as error:
         parser.error(str(error))
-    command = "python -m experiments.state_coverage " + " ".join(sys.argv[1:] if argv is None else argv)
-    summary = {"machine": machine(), "command": command.strip(), "minutes": round((time.perf_counter() - started) / 60, 1),
-               "episodes": args.episodes, "steps": args.steps, "runs": runs}
+    summary = episodes_summary("experiments.state_coverage", argv, started, args, runs)
     write_results(args.out, "results", summary, markdown(summary).splitlines())
     figure(summary, args.out / "coverage.png")
     return summary

@@ -27,22 +27,23 @@ Writes ``OUT/results.json`` and ``OUT/results.md`` with the machine and the time
 """
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from benchmarks.machine import machine, write_results
+from benchmarks.machine import write_results
 from data_gen.policies import ACTION_SCHEMES, sample_actions
 from data_gen.recording import episode_rng
 from data_gen.registry import NAME_FORMS, UnknownEnvError, env_settings, make_env
 from eval.tables import markdown_table
+from experiments.state_coverage import episode_arguments, episodes_summary
 from nvae.transition import DAMPING_PER_STEP
 
 ROOT = Path(__file__).resolve().parents[1]
 INSIDE = 0.05  # the share of an axis's range at each limit whose steps are left out of its fit
 LEAST_DAMPING_PER_STEP = 0.05  # Δt·d at the least: the prior's damping stays positive
+ENVS = ("pointmass", "reacher2", "reacher3", "double_reacher", "fetch", "panda_base3", "panda", "dmc:reacher")
 
 
 def simulated_states(env, actions: str, episodes: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -120,25 +121,16 @@ def markdown(summary: dict) -> list[str]:
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--envs", nargs="+", default=["pointmass", "reacher2", "reacher3", "double_reacher", "fetch", "panda_base3", "panda", "dmc:reacher"],
-                        metavar="NAME", help=f"environments: {NAME_FORMS}")
+    parser.add_argument("--envs", nargs="+", default=list(ENVS), metavar="NAME", help=f"environments: {NAME_FORMS}")
     parser.add_argument("--actions", default=None, choices=ACTION_SCHEMES,
                         help="action scheme (default: each environment's data.actions, else random_walk)")
-    parser.add_argument("--episodes", type=int, default=200)
-    parser.add_argument("--steps", type=int, default=30, help="actions per episode (the datamodule's default)")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "step_dynamics")
-    args = parser.parse_args(argv)
-    if args.episodes < 1 or args.steps < 3:
-        parser.error("--episodes must be at least 1 and --steps at least 3")
+    args = episode_arguments(parser, argv, ROOT / "results" / "step_dynamics", least_steps=3)
     started = time.perf_counter()
     try:
         runs = [diagnose(env, args.actions, args.episodes, args.steps, args.seed) for env in args.envs]
     except UnknownEnvError as error:
         parser.error(str(error))
-    command = "python -m experiments.step_dynamics " + " ".join(sys.argv[1:] if argv is None else argv)
-    summary = {"machine": machine(), "command": command.strip(), "minutes": round((time.perf_counter() - started) / 60, 1),
-               "episodes": args.episodes, "steps": args.steps, "runs": runs}
+    summary = episodes_summary("experiments.step_dynamics", argv, started, args, runs)
     write_results(args.out, "results", summary, markdown(summary))
     return summary
 

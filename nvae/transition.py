@@ -39,9 +39,10 @@ class NewtonianTransition(nn.Module):
     ``mode="diagonal"``: [A, log(−B / d), log(C / c₀)] = f_ψ(x_t, v_t, u_t), an MLP, so B < 0
     (damping) and C > 0 (each action pushes its own latent axis forward). The output layer starts
     at zero, so training starts from the damped double integrator A = 0, B = −d, C = c₀, with d
-    the ``initial_damping`` and c₀ the ``initial_gain`` (1 by default). By default d = 0.5/Δt: the prior's velocity then decays by 1 − Δt d = 0.5
-    per step whatever the robot's Δt (d = 1/Δt would make the velocity follow the action within
-    one step, v_{t+1} = Δt C u_t, the motion of a damping-dominated robot).
+    the ``initial_damping`` and c₀ the ``initial_gain`` (1 by default). By default d = 0.5/Δt:
+    the prior's velocity then decays by 1 − Δt d = 0.5 per step whatever the robot's Δt (d = 1/Δt
+    would make the velocity follow the action within one step, v_{t+1} = Δt C u_t, the motion of
+    a damping-dominated robot).
     ``mode="fixed"``: A = 0, B = 0, C = 1, the paper's fixed-ABC ablation (a double integrator).
     ``mode="full"``: [A, B, C] = f_ψ(x_t, v_t, u_t) as full, unconstrained D × D, D × D and D × A
     matrices, the paper's "Full-NVAE" ablation; it starts at A = 0, B = −diag(d), C = c₀ I (padded
