@@ -106,6 +106,7 @@ def diagnose(env_name: str, actions: str | None, episodes: int, steps: int, seed
 
 
 def markdown(summary: dict) -> list[str]:
+    """The lines of ``results.md``: where and how it was measured, then one row per axis."""
     return [f"Measured on {summary['machine']} in {summary['minutes']:.1f} min: `{summary['command']}`.", "",
             f"{summary['episodes']} episodes of {summary['steps']} actions per environment, states only. ρ: the "
             "share of its last step that an axis keeps, fitted with the actions' terms (the module docstring of "

@@ -1,7 +1,9 @@
 # dm_control's reacher (data_gen.dmc): shoulder and wrist within ±160°, Δt = 0.1 s (the
 # environment's), far less damped than reacher2.
 # Applied by `python train.py fit --data.env dmc:reacher`, before any other --config.
-# Status: being measured on 3 seeds (python -m experiments.seeds --env dmc:reacher). reacher2's recipe
+# Status: MEASURED, 3 seeds, NOT P-controllable (results/dmc_reacher_seeds/results.md, python -m
+# experiments.seeds --env dmc:reacher): the latent loses the wrist; the variants tried against it
+# are in the same table and in docs/own_robot.md. reacher2's recipe
 # (configs/envs/reacher2.yaml: uniform random actions, the present frame reconstructed, A, B, C
 # held at their initial values for the whole run, an MLP-stem decoder refit on every training
 # frame), with a third of its refit steps and a control horizon of 100 steps (10 s).
