@@ -4,7 +4,7 @@
 # Status: MEASURED, 3 seeds, NOT P-controllable (results/dmc_reacher_seeds/results.md, python -m
 # experiments.seeds --env dmc:reacher): the latent loses the wrist; the variants tried against it
 # are in the same table and in docs/own_robot.md (reacher2's prior per step, --model.initial_gain
-# 25, with 3000 steps, controlled the one seed it has run on; to be run on the others before it
+# 25, with 3000 steps, controlled the two seeds it has run on; to be run on the others before it
 # replaces these settings). reacher2's recipe
 # (configs/envs/reacher2.yaml: uniform random actions, the present frame reconstructed, A, B, C
 # held at their initial values for the whole run, an MLP-stem decoder refit on every training
