@@ -53,6 +53,16 @@ def episode_rng(seed: int, episode: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, episode]))
 
 
+def episode_start(env: MujocoEnv, seed: int, episode: int, steps: int,
+                  actions: str = "random_walk") -> tuple[np.ndarray, np.ndarray]:
+    """The initial state ``(S,)`` and the ``steps`` actions ``(T, A)`` of episode ``episode`` of a
+    dataset with seed ``seed``, drawn in that order from :func:`episode_rng`: what
+    :func:`record_episode` runs, for a caller that simulates the same episode without rendering."""
+    rng = episode_rng(seed, episode)
+    init_state = env.sample_state(rng)
+    return init_state, sample_actions(actions, rng, steps, len(env.action_names))
+
+
 def record_episode(
     env: MujocoEnv, seed: int, episode: int, steps: int, actions: str = "random_walk"
 ) -> dict[str, np.ndarray]:
@@ -72,9 +82,7 @@ def record_episode(
         dict with ``pixels`` uint8 (T+1, H, W, 3), ``state`` float32 (T+1, S) and ``action``
         float32 (T, A).
     """
-    rng = episode_rng(seed, episode)
-    init_state = env.sample_state(rng)
-    action_sequence = sample_actions(actions, rng, steps, len(env.action_names))
+    init_state, action_sequence = episode_start(env, seed, episode, steps, actions)
     size = env.image_size
     pixels = np.empty((steps + 1, size, size, 3), dtype=np.uint8)
     states = np.empty((steps + 1, len(env.state_names)), dtype=np.float32)

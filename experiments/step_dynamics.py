@@ -33,11 +33,12 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.machine import write_results
-from data_gen.policies import ACTION_SCHEMES, sample_actions
-from data_gen.recording import episode_rng
-from data_gen.registry import NAME_FORMS, UnknownEnvError, env_settings, make_env
+from data_gen.policies import ACTION_SCHEMES
+from data_gen.recording import episode_start
+from data_gen.registry import NAME_FORMS, UnknownEnvError, make_env
 from eval.tables import markdown_table
 from experiments.state_coverage import episode_arguments, episodes_summary
+from experiments.view_diagnosis import dataset_scheme
 from nvae.transition import DAMPING_PER_STEP
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,14 +49,13 @@ ENVS = ("pointmass", "reacher2", "reacher3", "double_reacher", "fetch", "panda_b
 
 def simulated_states(env, actions: str, episodes: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """States ``(episodes, steps + 1, S)`` and actions ``(episodes, steps, A)`` of episodes
-    simulated as :func:`data_gen.recording.record_episode` records them (the same initial states
-    and actions for the same seed), without rendering."""
+    simulated as :func:`data_gen.recording.record_episode` records them (their
+    :func:`data_gen.recording.episode_start`), without rendering."""
     states = np.empty((episodes, steps + 1, len(env.state_names)))
     taken = np.empty((episodes, steps, len(env.action_names)))
     for episode in range(episodes):
-        rng = episode_rng(seed, episode)
-        env.place(env.sample_state(rng))
-        taken[episode] = sample_actions(actions, rng, steps, len(env.action_names))
+        start, taken[episode] = episode_start(env, seed, episode, steps, actions)
+        env.place(start)
         states[episode, 0] = env.current_state()
         for t, action in enumerate(taken[episode], start=1):
             env.advance(action)
@@ -95,7 +95,7 @@ def diagnose(env_name: str, actions: str | None, episodes: int, steps: int, seed
     the environment's settings, ``data.actions``, else the random walk)."""
     env = make_env(env_name, image_size=16)
     try:
-        scheme = actions or ((env_settings(env_name) or {}).get("data", {}).get("actions", "random_walk"))
+        scheme = actions or dataset_scheme(env_name)[0]
         states, taken = simulated_states(env, scheme, episodes, steps, seed)
         fits = step_fit(states, taken, np.asarray(env.state_low, float), np.asarray(env.state_high, float))
         dt = env.dt

@@ -97,8 +97,7 @@ class NewtonianTransition(nn.Module):
             raise ValueError(f"unknown transition mode {mode!r}; choose 'diagonal', 'fixed' or 'full'")
         if mode != "full" and latent_dim != action_dim:
             raise ValueError(f"a diagonal C needs latent_dim == action_dim, got {latent_dim} and {action_dim}")
-        self.dt, self.std, self.mode = dt, std, mode
-        self.initial_damping, self.initial_gain = initial_damping, initial_gain
+        self.dt, self.std, self.mode, self.initial_gain = dt, std, mode, initial_gain
         self.latent_dim, self.action_dim = latent_dim, action_dim
         self.register_buffer("damping", damping, persistent=False)  # d per axis, rebuilt from the hyper-parameters
         outputs = {"diagonal": 3 * latent_dim, "full": latent_dim * (2 * latent_dim + action_dim)}

@@ -22,7 +22,7 @@ def test_each_measure_is_its_definition():
     found = transition_fit.transition_fit(model, batch["pixels"], batch["action"])
     with torch.no_grad():
         q = model.encode(batch["pixels"])
-    x, dt, d = latent_mean(q), model.dt, model.transition.initial_damping
+    x, dt, d = latent_mean(q), model.dt, model.transition.damping
     v_t = (x[:, 1:-1] - x[:, :-2]) / dt
     predicted = x[:, 1:-1] + dt * (v_t + dt * (-d * v_t + batch["action"][:, 1:]))
     residual = (x[:, 2:] - predicted).pow(2).mean((0, 1)).sqrt()
