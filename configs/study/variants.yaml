@@ -185,6 +185,8 @@ seeds:
     # the same with three times the steps, A, B, C held throughout (as fetch's 3000-step rows)
     per-step-prior-of-0.5s-3000-steps: [--model.initial_gain, "25", --trainer.max_steps, "3000",
                                         --model.transition_warmup_steps, "3000"]
+    # the steps alone: three times the steps with A, B, C held throughout, C at the default 1
+    3000-steps: [--trainer.max_steps, "3000", --model.transition_warmup_steps, "3000"]
 
 # The training steps of benchmarks.step_variants, each timed against the first (the fp32 default) in its bare
 # training loop, which applies --trainer.precision and --model.* arguments; experiments.pointmass_variants trains
