@@ -209,6 +209,8 @@ class TrainCLI(LightningCLI):
                                  "(0: no refit, by either method)")
         parser.add_argument("--decoder_refit_lr", type=float, default=decoder_refit.LR,
                             help="initial Adam learning rate of the decoder refit (annealed to 0 along a half cosine)")
+        parser.add_argument("--decoder_refit_batch", type=int, default=decoder_refit.BATCH_SIZE,
+                            help="frames of each Adam step of the decoder refit")
         parser.add_argument("--decoder_refit_stem_hidden", type=int, default=decoder_refit.STEM_HIDDEN,
                             help="hidden width of the refit decoder's stem (0: a linear stem)")
         parser.add_argument("--decoder_refit_frames", type=int, default=decoder_refit.FRAMES,
@@ -271,8 +273,8 @@ class TrainCLI(LightningCLI):
         if config.decoder_refit_steps > 0 and best:
             record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,
                                              device=self.trainer.strategy.root_device, precision=self.trainer.precision,
-                                             lr=config.decoder_refit_lr, stem_hidden=config.decoder_refit_stem_hidden,
-                                             frames=config.decoder_refit_frames, method=config.decoder_refit_method,
+                                             lr=config.decoder_refit_lr, batch_size=config.decoder_refit_batch,
+                                             stem_hidden=config.decoder_refit_stem_hidden, frames=config.decoder_refit_frames, method=config.decoder_refit_method,
                                              features=config.decoder_refit_features)
             # a record written before "kept" existed always kept the refit decoder
             refit_gain = record.get("val_reconstruction_gain_refit", record["val_reconstruction_gain_after"])
@@ -302,6 +304,8 @@ def check_refit_arguments(config) -> None:
     that is not positive, a negative stem width, a negative number of frames or no features."""
     if config.decoder_refit_lr <= 0:
         raise UserError(f"--decoder_refit_lr must be positive, got {config.decoder_refit_lr}")
+    if config.decoder_refit_batch < 1:
+        raise UserError(f"--decoder_refit_batch must be >= 1, got {config.decoder_refit_batch}")
     if config.decoder_refit_stem_hidden < 0:
         raise UserError(f"--decoder_refit_stem_hidden must be >= 0, got {config.decoder_refit_stem_hidden}")
     if config.decoder_refit_frames < 0:

@@ -201,14 +201,15 @@ def solve_decoder(model: LatentModel, train_pixels: Tensor, features: int = FEAT
 
 def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = FRAMES, seed: int = 0,
               device: str | torch.device = "cpu", precision: str = "32-true", *, lr: float = LR,
-              stem_hidden: int = STEM_HIDDEN, method: str = "descend", features: int = FEATURES) -> dict:
+              batch_size: int = BATCH_SIZE, stem_hidden: int = STEM_HIDDEN, method: str = "descend",
+              features: int = FEATURES) -> dict:
     """:func:`refit_checkpoint` on ``frames`` random frames of the training episodes of a set-up
     :class:`data_gen.datamodule.SequenceDataModule` (0: all of them), scored on
     :func:`validation_frames`."""
     train = datamodule.train_episodes()["pixels"].flatten(0, 1)
     chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames or None]
-    return refit_checkpoint(path, train[chosen], validation_frames(datamodule), steps, lr=lr, stem_hidden=stem_hidden,
-                            seed=seed, device=device, precision=precision, method=method, features=features)
+    return refit_checkpoint(path, train[chosen], validation_frames(datamodule), steps, lr=lr, batch_size=batch_size,
+                            stem_hidden=stem_hidden, seed=seed, device=device, precision=precision, method=method, features=features)
 
 
 def validation_frames(datamodule, count: int = 1000) -> Tensor:

@@ -130,6 +130,7 @@ def test_train_fast_dev_run_every_config(config, data_root):
         (["--data.image_size", "24"], ["image_size must be a power of two", "24"]),
         (["--trainer.strategy", "nope"], ["invalid arguments", "nope"]),
         (["--decoder_refit_lr", "0"], ["--decoder_refit_lr must be positive", "0"]),
+        (["--decoder_refit_batch", "0"], ["--decoder_refit_batch must be >= 1", "0"]),
         (["--decoder_refit_stem_hidden", "-1"], ["--decoder_refit_stem_hidden must be >= 0", "-1"]),
         (["--decoder_refit_frames", "-5"], ["--decoder_refit_frames must be >= 0", "-5"]),
         (["--transition_refit_lr", "-1"], ["--transition_refit_lr must be positive", "-1"]),
