@@ -18,6 +18,7 @@ from nvae.networks import ENCODER_CHANNELS, FOURIER_BANDS, ConvDecoder, ConvEnco
 
 # Per-step weight of the newest batch in the drawing decoder's running standardisation of its input.
 DRAWING_STANDARDISATION_MOMENTUM = 0.05
+DRAWING_OPTIMISER_KEY = "drawing_optimiser"  # the drawing decoder's Adam state in a checkpoint
 
 
 class LatentModel(L.LightningModule):
@@ -62,8 +63,10 @@ class LatentModel(L.LightningModule):
         bn_frames: training frames on which the encoder's batch-norm statistics are re-estimated
             before each validation (:meth:`on_validation_epoch_start`); 0 keeps the running
             averages of training.
-        drawing_frames: frames of each training batch that the drawing decoder fits (see
-            :meth:`drawing_loss`); 0 (the default) trains none.
+        drawing_frames: frames of each training batch that each step of the drawing decoder fits
+            (see :meth:`drawing_step`); 0 (the default) trains none.
+        drawing_updates: Adam steps of the drawing decoder per training step, each on its own
+            ``drawing_frames`` random frames of the batch.
         drawing_lr: the drawing decoder's initial Adam learning rate, annealed to 0 along a half
             cosine over the trainer's ``max_steps``.
         drawing_stem_hidden: width of the hidden layers of the drawing decoder's stem; 0 for a
@@ -96,6 +99,7 @@ class LatentModel(L.LightningModule):
         drawing_frames: int = 0,
         drawing_lr: float = 3e-3,
         drawing_stem_hidden: int = 256,
+        drawing_updates: int = 1,
     ):
         super().__init__()
         self.save_hyperparameters()
@@ -113,8 +117,12 @@ class LatentModel(L.LightningModule):
         if drawing_frames < 0 or drawing_frames == 1:
             raise ValueError(f"drawing_frames must be 0 (none) or >= 2 (its standardisation takes a std), "
                              f"got {drawing_frames}")
+        if drawing_updates < 1:
+            raise ValueError(f"drawing_updates must be >= 1, got {drawing_updates}")
         self.drawing_decoder = (ConvDecoder(self.latent_dim, image_size, decoder_channels, FOURIER_BANDS,
                                             drawing_stem_hidden) if drawing_frames else None)
+        self._drawing_optimiser: torch.optim.Optimizer | None = None
+        self._drawing_optimiser_state: dict | None = None  # a resumed run's, loaded when the optimiser is made
 
     def posterior_context_dim(self) -> int:
         """Features besides the image's that the posterior head reads (the VRNN's recurrent
@@ -171,21 +179,28 @@ class LatentModel(L.LightningModule):
         self.log(f"{stage}_loss", loss.detach(), batch_size=batch_size, prog_bar=True, logger=False)
         return loss
 
-    def drawing_loss(self, pixels: Tensor) -> Tensor:
-        """The drawing decoder's loss on ``drawing_frames`` random frames of a batch's uint8
-        ``pixels`` ``(B, T+1, H, W, 3)``: a decoder that learns to draw from the model's latent
-        alongside training, as :mod:`models.decoder_refit` does afterwards,
+    def drawing_step(self, pixels: Tensor) -> Tensor:
+        """Train the drawing decoder on a batch's uint8 ``pixels`` ``(B, T+1, H, W, 3)``: a
+        decoder that learns to draw from the model's latent alongside training, as
+        :mod:`models.decoder_refit` does afterwards. It takes ``drawing_updates`` Adam steps of its
+        own optimiser (:meth:`drawing_optimiser`), each on ``drawing_frames`` random frames of the
+        batch, on
 
             −log p(I | x̄(I)) = ‖dec_ψ(x̄(I)) − I‖² / (2σ²) + const,   x̄(I) = E[q(x | I)],
 
         with x̄ encoded without gradient by the encoder in evaluation mode (its batch-norm running
-        statistics, as every evaluation encodes), so the term trains the drawing decoder alone and
+        statistics, as every evaluation encodes), so it trains the drawing decoder alone and
         leaves the latent to the model's own loss. The decoder reads the
         :class:`nvae.networks.FourierFeatures` of x̄ standardised by a running mean and std of
-        the batches' x̄ (momentum :data:`DRAWING_STANDARDISATION_MOMENTUM`, the first batch's
-        own), which follow the latent as it moves and shrinks."""
+        the steps' x̄ (momentum :data:`DRAWING_STANDARDISATION_MOMENTUM` per training step, the
+        first step's own), which follow the latent as it moves and shrinks.
+
+        Returns:
+            The mean loss of its steps, detached.
+        """
         frames = pixels.flatten(0, 1)
-        frames = frames[torch.randint(len(frames), (self.hparams.drawing_frames,), device=frames.device)]
+        count, updates = self.hparams.drawing_frames, self.hparams.drawing_updates
+        frames = frames[torch.randint(len(frames), (count * updates,), device=frames.device)]
         modules = (self.encoder, self.posterior)
         modes = [module.training for module in modules]
         with torch.no_grad():
@@ -198,16 +213,34 @@ class LatentModel(L.LightningModule):
             momentum = 1.0 if self.global_step == 0 else DRAWING_STANDARDISATION_MOMENTUM
             encoding.loc.lerp_(x.mean(0), momentum)
             encoding.scale.lerp_(x.std(0).clamp_min(torch.finfo(x.dtype).eps), momentum)
-        images = pixels_to_tensor(frames)
-        return -gaussian_image_log_likelihood(images, self.drawing_decoder(x), self.hparams.likelihood_std).mean()
+        optimiser = self.drawing_optimiser()
+        losses = []
+        for chunk, latents in zip(frames.split(count), x.split(count)):
+            loss = -gaussian_image_log_likelihood(pixels_to_tensor(chunk), self.drawing_decoder(latents),
+                                                  self.hparams.likelihood_std).mean()
+            check_finite_loss(loss, {"drawing_reconstruction": loss}, self.global_step)
+            optimiser.zero_grad(set_to_none=True)
+            loss.backward()
+            optimiser.step()
+            losses.append(loss.detach())
+        return torch.stack(losses).mean()
+
+    def drawing_optimiser(self) -> torch.optim.Optimizer:
+        """The drawing decoder's own Adam, at ``drawing_lr``, made at its first use (once the
+        model is on its device) with a resumed run's state where the checkpoint holds one. It is
+        apart from the model's optimiser, which cannot step more than once per training step."""
+        if self._drawing_optimiser is None:
+            self._drawing_optimiser = torch.optim.Adam(self.drawing_decoder.parameters(), lr=self.hparams.drawing_lr)
+            if self._drawing_optimiser_state is not None:
+                self._drawing_optimiser.load_state_dict(self._drawing_optimiser_state)
+                self._drawing_optimiser_state = None
+        return self._drawing_optimiser
 
     def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
         loss = self._shared_step(batch, "train")
         if self.drawing_decoder is not None:
-            drawing = self.drawing_loss(batch["pixels"])
-            check_finite_loss(drawing, {"drawing_reconstruction": drawing}, self.global_step)
-            self.log("train/drawing_reconstruction", drawing.detach(), batch_size=self.hparams.drawing_frames)
-            loss = loss + drawing
+            self.log("train/drawing_reconstruction", self.drawing_step(batch["pixels"]),
+                     batch_size=self.hparams.drawing_frames)
         self.log_dict({f"weight/{k}": float(v) for k, v in self.loss_weights().items()})
         if self.global_step % 50 == 0:
             with torch.no_grad():
@@ -249,22 +282,24 @@ class LatentModel(L.LightningModule):
                 f"{where} has {meta['image_size']} px images but the model takes {self.image_size} px; "
                 "regenerate the dataset or delete it, or pass the matching --data.image_size"
             )
+        if self.drawing_decoder is not None and self.trainer.world_size > 1:
+            raise UserError("the drawing decoder (--model.drawing_frames) trains in one process only; with several, "
+                            "leave it out and refit the decoder after fit (--decoder_refit_steps)")
         action_dim = self.hparams.get("action_dim")
         if action_dim is not None and len(meta["action_names"]) != action_dim:
             raise UserError(f"{where} has {len(meta['action_names'])} action dimensions but the model takes {action_dim}")
 
     def module_learning_rates(self) -> dict[str, float | None]:
         """Learning rates of named submodules that do not train at ``lr`` (None: at ``lr``): the
-        decoder at ``decoder_lr``, and the drawing decoder, if any, at ``drawing_lr``."""
-        rates = {"decoder": self.hparams.decoder_lr}
-        if self.drawing_decoder is not None:
-            rates["drawing_decoder"] = self.hparams.drawing_lr
-        return rates
+        decoder at ``decoder_lr``."""
+        return {"decoder": self.hparams.decoder_lr}
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         """Adam, each submodule of :meth:`module_learning_rates` at its own rate (its parameter
-        group named after it), the rest at ``lr``."""
-        groups, claimed = [], set()
+        group named after it), the rest at ``lr``; the drawing decoder has its own
+        (:meth:`drawing_optimiser`)."""
+        groups = []
+        claimed = {id(p) for p in self.drawing_decoder.parameters()} if self.drawing_decoder is not None else set()
         for name, lr in self.module_learning_rates().items():
             params = list(self.get_submodule(name).parameters())
             claimed |= {id(p) for p in params}
@@ -279,10 +314,14 @@ class LatentModel(L.LightningModule):
         if self.drawing_decoder is None or steps is None or steps <= 0:
             return
         fraction = min(self.global_step / steps, 1.0)
-        for optimizer in self.trainer.optimizers:
-            for group in optimizer.param_groups:
-                if group.get("name") == "drawing_decoder":
-                    group["lr"] = self.hparams.drawing_lr * 0.5 * (1.0 + math.cos(math.pi * fraction))
+        for group in self.drawing_optimiser().param_groups:
+            group["lr"] = self.hparams.drawing_lr * 0.5 * (1.0 + math.cos(math.pi * fraction))
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         checkpoint["model_class"] = f"{type(self).__module__}:{type(self).__qualname__}"
+        if self._drawing_optimiser is not None:
+            checkpoint[DRAWING_OPTIMISER_KEY] = self._drawing_optimiser.state_dict()
+
+    def on_load_checkpoint(self, checkpoint: dict) -> None:
+        """Keep a resumed run's drawing-decoder optimiser state for :meth:`drawing_optimiser`."""
+        self._drawing_optimiser_state = checkpoint.get(DRAWING_OPTIMISER_KEY)

@@ -183,7 +183,7 @@ class PredictionLogger(L.Callback):
     ``windows`` held-out windows) and an image grid of the first of those windows, from the same
     pass of the model: rows are the target frames I_{t+1}, the one-step predictions decoded from
     the transition prior, and the posterior reconstructions, then, where the model trains a
-    drawing decoder (:meth:`models.base.LatentModel.drawing_loss`), its drawing of the targets
+    drawing decoder (:meth:`models.base.LatentModel.drawing_step`), its drawing of the targets
     from their latent means.
 
     Arguments:

@@ -32,7 +32,7 @@ upwards; the evaluation's latent map scores other held-out frames (states render
 for a dataset without a simulator, frames of the same validation episodes.
 
 The same choice settles the drawing decoder, which learns the same map alongside training
-(``--model.drawing_frames``, :meth:`models.base.LatentModel.drawing_loss`) at no separate stage:
+(``--model.drawing_frames``, :meth:`models.base.LatentModel.drawing_step`) at no separate stage:
 :func:`keep_drawing_decoder` makes it the checkpoint's decoder where it scores higher, and a
 refit after it then has to beat it.
 """
@@ -47,6 +47,7 @@ from torch import Tensor
 from tqdm import tqdm
 
 from models import LatentModel, load_checkpoint
+from models.base import DRAWING_OPTIMISER_KEY
 from nvae.elbo import gaussian_image_log_likelihood
 from nvae.encoding import encode_frames
 from nvae.images import pixels_to_tensor
@@ -279,7 +280,7 @@ def refit_checkpoint(path: str | Path, train_pixels: Tensor, val_pixels: Tensor,
 
 def keep_drawing_decoder(path: str | Path, val_pixels: Tensor) -> dict | None:
     """Make the drawing decoder of the checkpoint at ``path`` (the one trained alongside the model,
-    :meth:`models.base.LatentModel.drawing_loss`) its decoder if its reconstruction gain on
+    :meth:`models.base.LatentModel.drawing_step`) its decoder if its reconstruction gain on
     ``val_pixels`` is higher than the trained decoder's, and drop it from the checkpoint either
     way (``drawing_frames`` becomes 0), written back atomically with a record under
     ``"drawing_decoder"``: ``kept`` (``"drawing"`` or ``"trained"``) and the validation gains
@@ -311,7 +312,9 @@ def keep_drawing_decoder(path: str | Path, val_pixels: Tensor) -> dict | None:
         hparams["decoder_features"] = 0  # the drawing decoder is convolutional
     hparams["drawing_frames"] = 0
     checkpoint["state_dict"] = state
-    checkpoint.pop("optimizer_states", None)  # its groups held the dropped decoder's parameters
+    checkpoint.pop(DRAWING_OPTIMISER_KEY, None)
+    # the model's optimiser held the drawing decoder's parameters in checkpoints written before it had its own
+    checkpoint.pop("optimizer_states", None)
     record = {"kept": kept, "val_reconstruction_gain_trained": trained, "val_reconstruction_gain_drawing": drawing,
               "val_reconstruction_gain_after": drawing if kept == "drawing" else trained}
     checkpoint[DRAWING_RECORD_KEY] = record

@@ -112,35 +112,65 @@ def test_validation_re_estimates_the_batch_norm_statistics_on_training_frames(tm
 
 
 def test_the_drawing_decoder_learns_alone_from_standardised_latent_means():
-    """The drawing term reaches the drawing decoder's parameters and no other; its input is
-    standardised by the first batch's latent means and std; its Adam group is named and starts at
-    drawing_lr; the encoder's batch-norm statistics are not moved by it."""
+    """A drawing step moves the drawing decoder's parameters and no other, in drawing_updates Adam
+    steps of its own optimiser at drawing_lr, which the model's optimiser leaves out; its input is
+    standardised by the first step's latent means and std; the encoder's batch-norm statistics
+    are not moved by it."""
     batch = tiny_batch()
     torch.manual_seed(0)
-    model = NVAE(**TINY_MODEL, drawing_frames=6, drawing_lr=2e-3, drawing_stem_hidden=8)
+    model = NVAE(**TINY_MODEL, drawing_frames=6, drawing_lr=2e-3, drawing_stem_hidden=8, drawing_updates=3)
     model.train()
     norm = model.encoder.head[2]
     running = norm.running_mean.clone()
+    before = {name: param.detach().clone() for name, param in model.named_parameters()}
     torch.manual_seed(5)
-    loss = model.drawing_loss(batch["pixels"])
+    loss = model.drawing_step(batch["pixels"])
+    assert loss.ndim == 0 and torch.isfinite(loss) and not loss.requires_grad
     torch.testing.assert_close(norm.running_mean, running, rtol=0, atol=0)
     assert model.encoder.training and model.posterior.training
-    loss.backward()
     for name, param in model.named_parameters():
-        assert (param.grad is not None) == name.startswith("drawing_decoder."), name
+        assert (not torch.equal(param, before[name])) == name.startswith("drawing_decoder."), name
+    optimiser = model.drawing_optimiser()
+    assert optimiser.param_groups[0]["lr"] == 2e-3
+    assert {int(state["step"]) for state in optimiser.state.values()} == {3}
     model.eval()
     frames = batch["pixels"].flatten(0, 1)
     torch.manual_seed(5)
     with torch.no_grad():
-        x = latent_mean(model.encode(frames[torch.randint(len(frames), (6,))]))
+        x = latent_mean(model.encode(frames[torch.randint(len(frames), (18,))]))
     encoding = model.drawing_decoder.encoding
     torch.testing.assert_close(encoding.loc, x.mean(0))
     torch.testing.assert_close(encoding.scale, x.std(0))
-    (group,) = [g for g in model.configure_optimizers().param_groups if g.get("name") == "drawing_decoder"]
-    assert group["lr"] == 2e-3 and len(group["params"]) == len(list(model.drawing_decoder.parameters()))
+    drawing = {id(p) for p in model.drawing_decoder.parameters()}
+    assert not any(id(p) in drawing for group in model.configure_optimizers().param_groups for p in group["params"])
+
+
+def test_a_resumed_run_keeps_the_drawing_decoders_optimiser_state():
+    """The drawing decoder's Adam state travels in the checkpoint and is loaded into the optimiser
+    that the resumed model makes."""
+    batch = tiny_batch()
+    torch.manual_seed(0)
+    model = NVAE(**TINY_MODEL, drawing_frames=4, drawing_stem_hidden=8, drawing_updates=2)
+    model.train()
+    model.drawing_step(batch["pixels"])
+    checkpoint = {}
+    model.on_save_checkpoint(checkpoint)
+    resumed = NVAE(**TINY_MODEL, drawing_frames=4, drawing_stem_hidden=8, drawing_updates=2)
+    resumed.on_load_checkpoint(checkpoint)
+    state = resumed.drawing_optimiser().state_dict()
+    saved = model.drawing_optimiser().state_dict()
+    assert len(state["state"]) == len(saved["state"]) > 0
+    for index, moments in saved["state"].items():
+        torch.testing.assert_close(state["state"][index]["exp_avg"], moments["exp_avg"])
+        assert int(state["state"][index]["step"]) == 2
 
 
 @pytest.mark.parametrize("frames", [-1, 1])
 def test_a_drawing_decoder_needs_at_least_two_frames(frames):
     with pytest.raises(ValueError, match="drawing_frames"):
         NVAE(**TINY_MODEL, drawing_frames=frames)
+
+
+def test_a_drawing_decoder_takes_at_least_one_step():
+    with pytest.raises(ValueError, match="drawing_updates"):
+        NVAE(**TINY_MODEL, drawing_frames=4, drawing_updates=0)

@@ -179,11 +179,13 @@ def test_the_better_of_the_trained_and_the_drawing_decoder_is_kept_and_the_other
     either checkpoint loads and decodes with the gain recorded."""
     from conftest import tiny_train_args
 
+    from models.base import DRAWING_OPTIMISER_KEY
     from models.decoder_refit import DRAWING_RECORD_KEY, keep_drawing_decoder
     from models.resume import LAST_FILE
     from train import main
 
-    cli = main([*tiny_train_args(tmp_path), "--model.drawing_frames", "8", "--decoder_refit_steps", "0"])
+    cli = main([*tiny_train_args(tmp_path), "--model.drawing_frames", "8", "--model.drawing_updates", "2",
+                "--decoder_refit_steps", "0"])
     folder = Path(cli.trainer.log_dir) / "checkpoints"
     best = torch.load(next(folder.glob("best-*.ckpt")), weights_only=True)
     record = best[DRAWING_RECORD_KEY]
@@ -193,6 +195,9 @@ def test_the_better_of_the_trained_and_the_drawing_decoder_is_kept_and_the_other
     assert not any(name.startswith("drawing_decoder.") for name in best["state_dict"])
     last = torch.load(folder / LAST_FILE, weights_only=True)
     assert last["hyper_parameters"]["drawing_frames"] == 8 and DRAWING_RECORD_KEY not in last
+    steps = {int(state["step"]) for state in last[DRAWING_OPTIMISER_KEY]["state"].values()}
+    assert steps == {2 * last["global_step"]}  # drawing_updates Adam steps per training step
+    assert DRAWING_OPTIMISER_KEY not in best
 
     frames = _frames(folder / LAST_FILE)[:64]
     for spoiled, kept in (("drawing_decoder.", "trained"), ("decoder.", "drawing")):

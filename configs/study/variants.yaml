@@ -156,7 +156,7 @@ seeds:
   pointmass:
     600-steps: [--trainer.max_steps, "600", --model.kl_end_step, "500", --decoder_refit_steps, "5000"]
     # a decoder that learns to draw alongside training, on 128 frames of each batch, in place of the refit
-    # after it (models.base.LatentModel.drawing_loss)
+    # after it (models.base.LatentModel.drawing_step)
     drawing-decoder: [--model.drawing_frames, "128", --decoder_refit_steps, "0"]
     # the decoder refit solved in closed form (a random-feature decoder by ridge regression,
     # models.decoder_refit.solve_decoder) in place of Adam steps
