@@ -1,14 +1,20 @@
 # dm_control's reacher (data_gen.dmc): shoulder and wrist within ±160°, Δt = 0.1 s (the
 # environment's), far less damped than reacher2.
 # Applied by `python train.py fit --data.env dmc:reacher`, before any other --config.
-# Status: MEASURED, 3 seeds, NOT P-controllable (results/dmc_reacher_seeds/results.md, python -m
-# experiments.seeds --env dmc:reacher): the latent loses the wrist; the variants tried against it
-# are in the same table and in docs/own_robot.md (reacher2's prior per step, --model.initial_gain
-# 25, with 3000 steps, controlled the two seeds it has run on; to be run on the others before it
-# replaces these settings). reacher2's recipe
+# Status: MEASURED, 3 development seeds (results/dmc_reacher_seeds/results.md, variant
+# per-step-prior-of-0.5s-3000-steps, these settings; python -m experiments.seeds --env dmc:reacher),
+# report seeds in results/dmc_reacher_seeds_report/results.md. reacher2's recipe
 # (configs/envs/reacher2.yaml: uniform random actions, the present frame reconstructed, A, B, C
 # held at their initial values for the whole run, an MLP-stem decoder refit on every training
-# frame), with a third of its refit steps and a control horizon of 100 steps (10 s).
+# frame), with a third of its refit steps, a control horizon of 100 steps (10 s), and two changes
+# that the latent needs to find the wrist, each measured against its absence in the same table:
+# - C starts at (0.5 / 0.1)² = 25 (--model.initial_gain): the prior's latent step per unit action
+#   from rest is Δt² C, a 25th of reacher2's at 0.1 s with C = 1; with C = 1 the latent finds the
+#   shoulder and loses the wrist (variants c1-1000-steps and 3000-steps);
+# - 3000 steps, A, B, C held throughout: at 1000 steps with C = 25 the wrist is found in part and
+#   P reaches a minority of the goals (variant per-step-prior-of-0.5s).
+# A damping per axis matched to each joint's measured share of its last step changed nothing
+# (variant per-axis-damping).
 # Why it carries over although the physics differ (simulated, data_gen/dmc.py's MJCF):
 # - a full torque drives a joint towards 5 rad/s, so a step of 0.1 s at that speed turns it by
 #   0.5 rad, 9% of its 320° range (Kp·δ/R = 0.72 at Kp = 8: P converges without overshoot; the
@@ -26,10 +32,11 @@ data:
   env: dmc:reacher
   actions: uniform
 model:
-  transition_warmup_steps: 1000
+  initial_gain: 25.0
+  transition_warmup_steps: 3000
   reconstruction: present
 trainer:
-  max_steps: 1000
+  max_steps: 3000
 decoder_refit_steps: 10000
 decoder_refit_lr: 3.0e-3
 decoder_refit_stem_hidden: 256

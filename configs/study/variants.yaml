@@ -174,19 +174,25 @@ seeds:
     # the decoder refit solved in closed form on every training frame, in place of 30000 Adam steps
     solved-refit: [--decoder_refit_method, solve]
   "dmc:reacher":
+    # each variant names every setting it changes from configs/envs/dmc_reacher.yaml (C0 = 25, 3000 steps,
+    # A, B, C held throughout)
+    # the settings before: C at the default 1 and 1000 steps, the transition held for all of them
+    c1-1000-steps: [--model.initial_gain, "1", --trainer.max_steps, "1000", --model.transition_warmup_steps, "1000"]
     # the prior's damping per latent axis, d_a = (1 − ρ_a)/Δt, matched to the share ρ_a of its last step
     # that each joint keeps (results/step_dynamics/results.md, python -m experiments.step_dynamics): the
-    # default 0.5/Δt keeps half on both, the shoulder's share and not the wrist's
-    per-axis-damping: [--model.initial_damping, "[4.6, 8.7]"]
+    # default 0.5/Δt keeps half on both, the shoulder's share and not the wrist's; otherwise c1-1000-steps
+    per-axis-damping: [--model.initial_damping, "[4.6, 8.7]", --model.initial_gain, "1", --trainer.max_steps, "1000",
+                       --model.transition_warmup_steps, "1000"]
     # reacher2's prior per step at the environment's 0.1 s: the latent's step per unit action from rest is
     # Δt² C, 0.01 here against reacher2's 0.25 at the same σ, so C starts at (0.5 / 0.1)² = 25 (with the default
-    # d = 0.5/Δt both keep half the velocity per step)
-    per-step-prior-of-0.5s: [--model.initial_gain, "25"]
-    # the same with three times the steps, A, B, C held throughout (as fetch's 3000-step rows)
+    # d = 0.5/Δt both keep half the velocity per step); 1000 steps
+    per-step-prior-of-0.5s: [--model.initial_gain, "25", --trainer.max_steps, "1000",
+                             --model.transition_warmup_steps, "1000"]
+    # the same with three times the steps, A, B, C held throughout (as fetch's 3000-step rows): the settings
     per-step-prior-of-0.5s-3000-steps: [--model.initial_gain, "25", --trainer.max_steps, "3000",
                                         --model.transition_warmup_steps, "3000"]
     # the steps alone: three times the steps with A, B, C held throughout, C at the default 1
-    3000-steps: [--trainer.max_steps, "3000", --model.transition_warmup_steps, "3000"]
+    3000-steps: [--model.initial_gain, "1", --trainer.max_steps, "3000", --model.transition_warmup_steps, "3000"]
 
 # The training steps of benchmarks.step_variants, each timed against the first (the fp32 default) in its bare
 # training loop, which applies --trainer.precision and --model.* arguments; experiments.pointmass_variants trains
