@@ -171,6 +171,11 @@ seeds:
     # a decoder that learns to draw alongside training (with the refit's MLP stem and learning rate), in place of
     # the refit after it
     drawing-decoder: [--model.drawing_frames, "128", --decoder_refit_steps, "0"]
+    # the same with 24 Adam steps of 12 frames per training step (24,000 steps in all): on the frozen latents of a
+    # finished seed-0 run a decoder at the refit's learning rate drew better at 20,000 steps of 12 frames than at
+    # 10,000 of 36 or 30,000 of 6 in about the same time (python -m experiments.decoder_from_state --latents)
+    drawing-decoder-24-steps-of-12: [--model.drawing_frames, "12", --model.drawing_updates, "24",
+                                     --decoder_refit_steps, "0"]
     # the decoder refit solved in closed form on every training frame, in place of 30000 Adam steps
     solved-refit: [--decoder_refit_method, solve]
   "dmc:reacher":
