@@ -180,11 +180,11 @@ class LatentModel(L.LightningModule):
         return loss
 
     def drawing_step(self, pixels: Tensor) -> Tensor:
-        """Train the drawing decoder on a batch's uint8 ``pixels`` ``(B, T+1, H, W, 3)``: a
-        decoder that learns to draw from the model's latent alongside training, as
+        """Train the drawing decoder on uint8 frames ``pixels`` ``(..., H, W, 3)``: a decoder
+        that learns to draw from the model's latent alongside training, as
         :mod:`models.decoder_refit` does afterwards. It takes ``drawing_updates`` Adam steps of its
-        own optimiser (:meth:`drawing_optimiser`), each on ``drawing_frames`` random frames of the
-        batch, on
+        own optimiser (:meth:`drawing_optimiser`), each on ``drawing_frames`` random frames of
+        ``pixels`` (:meth:`drawing_pixels` gives the training step's), on
 
             −log p(I | x̄(I)) = ‖dec_ψ(x̄(I)) − I‖² / (2σ²) + const,   x̄(I) = E[q(x | I)],
 
@@ -198,7 +198,7 @@ class LatentModel(L.LightningModule):
         Returns:
             The mean loss of its steps, detached.
         """
-        frames = pixels.flatten(0, 1)
+        frames = pixels.reshape(-1, *pixels.shape[-3:])
         count, updates = self.hparams.drawing_frames, self.hparams.drawing_updates
         frames = frames[torch.randint(len(frames), (count * updates,), device=frames.device)]
         modules = (self.encoder, self.posterior)
@@ -225,6 +225,19 @@ class LatentModel(L.LightningModule):
             losses.append(loss.detach())
         return torch.stack(losses).mean()
 
+    def drawing_pixels(self, batch: dict[str, Tensor]) -> Tensor:
+        """The frames the drawing decoder's steps of a training step choose from: every frame of
+        the training episodes where the trainer's datamodule holds them (memory-mapped), else the
+        batch's. A batch holds a few dozen poses in windows of consecutive frames, too few for
+        many steps in a row on the same batch."""
+        datamodule = getattr(self._trainer, "datamodule", None) if self._trainer is not None else None
+        if hasattr(datamodule, "train_episodes"):
+            episodes = datamodule.train_episodes()["pixels"]
+            count = self.hparams.drawing_frames * self.hparams.drawing_updates
+            index = torch.randint(episodes.shape[0] * episodes.shape[1], (count,))
+            return episodes[index // episodes.shape[1], index % episodes.shape[1]].to(batch["pixels"].device)
+        return batch["pixels"]
+
     def drawing_optimiser(self) -> torch.optim.Optimizer:
         """The drawing decoder's own Adam, at ``drawing_lr``, made at its first use (once the
         model is on its device) with a resumed run's state where the checkpoint holds one. It is
@@ -239,7 +252,7 @@ class LatentModel(L.LightningModule):
     def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
         loss = self._shared_step(batch, "train")
         if self.drawing_decoder is not None:
-            self.log("train/drawing_reconstruction", self.drawing_step(batch["pixels"]),
+            self.log("train/drawing_reconstruction", self.drawing_step(self.drawing_pixels(batch)),
                      batch_size=self.hparams.drawing_frames)
         self.log_dict({f"weight/{k}": float(v) for k, v in self.loss_weights().items()})
         if self.global_step % 50 == 0:

@@ -165,6 +165,32 @@ def test_a_resumed_run_keeps_the_drawing_decoders_optimiser_state():
         assert int(state["state"][index]["step"]) == 2
 
 
+def test_the_drawing_decoder_draws_its_frames_from_the_whole_training_set(tmp_path):
+    """In a trainer the drawing decoder's steps choose among every frame of the training
+    episodes, not among the batch's; outside one, among the batch's."""
+    from types import SimpleNamespace
+
+    from data_gen import SequenceDataModule
+
+    datamodule = SequenceDataModule(episodes=8, steps=6, image_size=16, seq_len=4, batch_size=4, val_fraction=0.25,
+                                    root=str(tmp_path), workers=1)
+    datamodule.prepare_data()
+    datamodule.setup()
+    model = NVAE(image_size=16, encoder_channels=(8, 16), decoder_channels=(16, 8), feature_dim=32, drawing_frames=4,
+                 drawing_updates=5)
+    batch = next(iter(datamodule.train_dataloader()))
+    assert model.drawing_pixels(batch) is batch["pixels"]
+    model._trainer = SimpleNamespace(datamodule=datamodule)
+    torch.manual_seed(0)
+    pixels = model.drawing_pixels(batch)
+    assert pixels.shape == (20, 16, 16, 3) and pixels.dtype == torch.uint8
+    training = datamodule.train_episodes()["pixels"].flatten(0, 1)
+    seen = {frame.numpy().tobytes() for frame in training}
+    assert all(frame.numpy().tobytes() in seen for frame in pixels)
+    in_batch = {frame.numpy().tobytes() for frame in batch["pixels"].flatten(0, 1)}
+    assert any(frame.numpy().tobytes() not in in_batch for frame in pixels)
+
+
 @pytest.mark.parametrize("frames", [-1, 1])
 def test_a_drawing_decoder_needs_at_least_two_frames(frames):
     with pytest.raises(ValueError, match="drawing_frames"):
