@@ -66,7 +66,7 @@ class LatentModel(L.LightningModule):
         drawing_frames: frames of each training batch that each step of the drawing decoder fits
             (see :meth:`drawing_step`); 0 (the default) trains none.
         drawing_updates: Adam steps of the drawing decoder per training step, each on its own
-            ``drawing_frames`` random frames of the batch.
+            ``drawing_frames`` random training frames (:meth:`drawing_pixels`).
         drawing_lr: the drawing decoder's initial Adam learning rate, annealed to 0 along a half
             cosine over the trainer's ``max_steps``.
         drawing_stem_hidden: width of the hidden layers of the drawing decoder's stem; 0 for a
