@@ -274,8 +274,8 @@ class TrainCLI(LightningCLI):
             record = decoder_refit.refit_run(best, self.trainer.datamodule, config.decoder_refit_steps, seed=seed,
                                              device=self.trainer.strategy.root_device, precision=self.trainer.precision,
                                              lr=config.decoder_refit_lr, batch_size=config.decoder_refit_batch,
-                                             stem_hidden=config.decoder_refit_stem_hidden, frames=config.decoder_refit_frames, method=config.decoder_refit_method,
-                                             features=config.decoder_refit_features)
+                                             stem_hidden=config.decoder_refit_stem_hidden, frames=config.decoder_refit_frames,
+                                             method=config.decoder_refit_method, features=config.decoder_refit_features)
             # a record written before "kept" existed always kept the refit decoder
             refit_gain = record.get("val_reconstruction_gain_refit", record["val_reconstruction_gain_after"])
             fitted = (f"solved ({record['features']} features of width {record['bandwidth']:.3g})"
@@ -301,7 +301,8 @@ def took(record: dict) -> str:
 
 def check_refit_arguments(config) -> None:
     """Reject a decoder or transition refit that would fail only after training: a learning rate
-    that is not positive, a negative stem width, a negative number of frames or no features."""
+    that is not positive, a batch of no frames, a negative stem width, a negative number of frames or
+    no features."""
     if config.decoder_refit_lr <= 0:
         raise UserError(f"--decoder_refit_lr must be positive, got {config.decoder_refit_lr}")
     if config.decoder_refit_batch < 1:

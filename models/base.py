@@ -179,12 +179,12 @@ class LatentModel(L.LightningModule):
         self.log(f"{stage}_loss", loss.detach(), batch_size=batch_size, prog_bar=True, logger=False)
         return loss
 
-    def drawing_step(self, pixels: Tensor) -> Tensor:
-        """Train the drawing decoder on uint8 frames ``pixels`` ``(..., H, W, 3)``: a decoder
-        that learns to draw from the model's latent alongside training, as
-        :mod:`models.decoder_refit` does afterwards. It takes ``drawing_updates`` Adam steps of its
-        own optimiser (:meth:`drawing_optimiser`), each on ``drawing_frames`` random frames of
-        ``pixels`` (:meth:`drawing_pixels` gives the training step's), on
+    def drawing_step(self, frames: Tensor) -> Tensor:
+        """Train the drawing decoder on uint8 ``frames`` ``(drawing_updates · drawing_frames, H, W,
+        3)`` (:meth:`drawing_pixels` draws a training step's): a decoder that learns to draw from
+        the model's latent alongside training, as :mod:`models.decoder_refit` does afterwards. It
+        takes ``drawing_updates`` Adam steps of its own optimiser (:meth:`drawing_optimiser`), each
+        on the next ``drawing_frames`` of ``frames``, on
 
             −log p(I | x̄(I)) = ‖dec_ψ(x̄(I)) − I‖² / (2σ²) + const,   x̄(I) = E[q(x | I)],
 
@@ -198,9 +198,7 @@ class LatentModel(L.LightningModule):
         Returns:
             The mean loss of its steps, detached.
         """
-        frames = pixels.reshape(-1, *pixels.shape[-3:])
-        count, updates = self.hparams.drawing_frames, self.hparams.drawing_updates
-        frames = frames[torch.randint(len(frames), (count * updates,), device=frames.device)]
+        count = self.hparams.drawing_frames
         modules = (self.encoder, self.posterior)
         modes = [module.training for module in modules]
         with torch.no_grad():
@@ -226,17 +224,19 @@ class LatentModel(L.LightningModule):
         return torch.stack(losses).mean()
 
     def drawing_pixels(self, batch: dict[str, Tensor]) -> Tensor:
-        """The frames the drawing decoder's steps of a training step choose from: every frame of
-        the training episodes where the trainer's datamodule holds them (memory-mapped), else the
-        batch's. A batch holds a few dozen poses in windows of consecutive frames, too few for
-        many steps in a row on the same batch."""
-        datamodule = getattr(self._trainer, "datamodule", None) if self._trainer is not None else None
+        """The ``drawing_updates · drawing_frames`` random frames, uint8 ``(N, H, W, 3)``, that the
+        drawing decoder's steps of a training step fit: drawn from every frame of the training
+        episodes where the trainer's datamodule holds them (memory-mapped), else from the batch's.
+        A batch holds a few dozen poses in windows of consecutive frames, too few for many steps
+        in a row on the same batch."""
+        count = self.hparams.drawing_frames * self.hparams.drawing_updates
+        datamodule = getattr(self._trainer, "datamodule", None)
         if hasattr(datamodule, "train_episodes"):
             episodes = datamodule.train_episodes()["pixels"]
-            count = self.hparams.drawing_frames * self.hparams.drawing_updates
             index = torch.randint(episodes.shape[0] * episodes.shape[1], (count,))
             return episodes[index // episodes.shape[1], index % episodes.shape[1]].to(batch["pixels"].device)
-        return batch["pixels"]
+        frames = batch["pixels"].flatten(0, 1)
+        return frames[torch.randint(len(frames), (count,), device=frames.device)]
 
     def drawing_optimiser(self) -> torch.optim.Optimizer:
         """The drawing decoder's own Adam, at ``drawing_lr``, made at its first use (once the

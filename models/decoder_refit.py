@@ -210,7 +210,8 @@ def refit_run(path: str | Path, datamodule, steps: int = STEPS, frames: int = FR
     train = datamodule.train_episodes()["pixels"].flatten(0, 1)
     chosen = torch.randperm(len(train), generator=torch.Generator().manual_seed(seed))[:frames or None]
     return refit_checkpoint(path, train[chosen], validation_frames(datamodule), steps, lr=lr, batch_size=batch_size,
-                            stem_hidden=stem_hidden, seed=seed, device=device, precision=precision, method=method, features=features)
+                            stem_hidden=stem_hidden, seed=seed, device=device, precision=precision, method=method,
+                            features=features)
 
 
 def validation_frames(datamodule, count: int = 1000) -> Tensor:

@@ -124,7 +124,7 @@ def test_the_drawing_decoder_learns_alone_from_standardised_latent_means():
     running = norm.running_mean.clone()
     before = {name: param.detach().clone() for name, param in model.named_parameters()}
     torch.manual_seed(5)
-    loss = model.drawing_step(batch["pixels"])
+    loss = model.drawing_step(model.drawing_pixels(batch))
     assert loss.ndim == 0 and torch.isfinite(loss) and not loss.requires_grad
     torch.testing.assert_close(norm.running_mean, running, rtol=0, atol=0)
     assert model.encoder.training and model.posterior.training
@@ -152,7 +152,7 @@ def test_a_resumed_run_keeps_the_drawing_decoders_optimiser_state():
     torch.manual_seed(0)
     model = NVAE(**TINY_MODEL, drawing_frames=4, drawing_stem_hidden=8, drawing_updates=2)
     model.train()
-    model.drawing_step(batch["pixels"])
+    model.drawing_step(model.drawing_pixels(batch))
     checkpoint = {}
     model.on_save_checkpoint(checkpoint)
     resumed = NVAE(**TINY_MODEL, drawing_frames=4, drawing_stem_hidden=8, drawing_updates=2)
@@ -166,8 +166,9 @@ def test_a_resumed_run_keeps_the_drawing_decoders_optimiser_state():
 
 
 def test_the_drawing_decoder_draws_its_frames_from_the_whole_training_set(tmp_path):
-    """In a trainer the drawing decoder's steps choose among every frame of the training
-    episodes, not among the batch's; outside one, among the batch's."""
+    """In a trainer the drawing decoder's steps fit drawing_updates · drawing_frames frames drawn
+    from every frame of the training episodes, not from the batch's; outside one, from the
+    batch's."""
     from types import SimpleNamespace
 
     from data_gen import SequenceDataModule
@@ -179,7 +180,9 @@ def test_the_drawing_decoder_draws_its_frames_from_the_whole_training_set(tmp_pa
     model = NVAE(image_size=16, encoder_channels=(8, 16), decoder_channels=(16, 8), feature_dim=32, drawing_frames=4,
                  drawing_updates=5)
     batch = next(iter(datamodule.train_dataloader()))
-    assert model.drawing_pixels(batch) is batch["pixels"]
+    in_batch = {frame.numpy().tobytes() for frame in batch["pixels"].flatten(0, 1)}
+    alone = model.drawing_pixels(batch)
+    assert alone.shape == (20, 16, 16, 3) and all(frame.numpy().tobytes() in in_batch for frame in alone)
     model._trainer = SimpleNamespace(datamodule=datamodule)
     torch.manual_seed(0)
     pixels = model.drawing_pixels(batch)
@@ -187,7 +190,6 @@ def test_the_drawing_decoder_draws_its_frames_from_the_whole_training_set(tmp_pa
     training = datamodule.train_episodes()["pixels"].flatten(0, 1)
     seen = {frame.numpy().tobytes() for frame in training}
     assert all(frame.numpy().tobytes() in seen for frame in pixels)
-    in_batch = {frame.numpy().tobytes() for frame in batch["pixels"].flatten(0, 1)}
     assert any(frame.numpy().tobytes() not in in_batch for frame in pixels)
 
 
