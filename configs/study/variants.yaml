@@ -162,6 +162,9 @@ seeds:
     # models.decoder_refit.solve_decoder) in place of Adam steps
     solved-refit: [--decoder_refit_method, solve]
   reacher2:
+    # the recipe without the transition refit after fit (models.transition_refit), A, B, C left at their held
+    # initial values: the recipe's rows before that stage existed
+    no-transition-refit: [--transition_refit_steps, "0"]
     # the random walk in place of uniform actions, with the linear-stem refit it was measured with
     random-walk: [--data.actions, random_walk, --decoder_refit_steps, "10000", --decoder_refit_lr, "1e-2",
                   --decoder_refit_stem_hidden, "0", --decoder_refit_frames, "10000"]
