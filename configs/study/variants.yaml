@@ -181,6 +181,10 @@ seeds:
                                      --decoder_refit_steps, "0"]
     # the decoder refit solved in closed form on every training frame, in place of 30000 Adam steps
     solved-refit: [--decoder_refit_method, solve]
+    # the refit's 30000 Adam steps on 12 frames each in place of 36: on frozen latents a step of 12 frames took
+    # about half the time of one of 36 (results/decoder_from_state/reacher2_latent_budget), and the steps, not
+    # the frames, set the gain there, so that a run may fit in 10 min in fp32
+    refit-30000-steps-of-12: [--decoder_refit_batch, "12"]
   "dmc:reacher":
     # each variant names every setting it changes from configs/envs/dmc_reacher.yaml (C0 = 25, 3000 steps,
     # A, B, C held throughout)
