@@ -18,9 +18,12 @@ from pathlib import Path
 
 import torch
 
+from models.precision import cpu_bf16_units
+
 
 def machine() -> str:
-    """A one-line description of this machine."""
+    """A one-line description of this machine: cores, CPU model and its native bf16 arithmetic
+    (:func:`models.precision.cpu_bf16_units`), torch version and threads."""
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -29,7 +32,8 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return f"{os.cpu_count()} CPU cores ({cpu}), torch {torch.__version__}, {torch.get_num_threads()} threads"
+    return (f"{os.cpu_count()} CPU cores ({cpu}, {cpu_bf16_units() or 'no bf16 arithmetic'}), torch {torch.__version__}, "
+            f"{torch.get_num_threads()} threads")
 
 
 def cpu_jiffies() -> tuple[int, int] | None:

@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 
 import pytest
+import torch
 
 from benchmarks import machine
 from benchmarks.machine import StealMeter, Timing, write_results
@@ -22,6 +23,17 @@ def test_steal_meter_reads_a_share_of_cpu_time(monkeypatch):
     with StealMeter() as unreadable:
         pass
     assert unreadable.share is None and unreadable.stolen is None
+
+
+@pytest.mark.parametrize("amx, avx512_bf16, named", [(True, True, "AMX"), (False, True, "AVX-512 BF16"),
+                                                     (False, False, "no bf16 arithmetic")])
+def test_the_machine_line_names_the_cpus_bf16_arithmetic(monkeypatch, amx, avx512_bf16, named):
+    """Two CPUs of one model name (AMD EPYC with and without AVX-512 BF16) train at different
+    speeds, so the line every table quotes says which bf16 units the CPU has."""
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: amx, raising=False)
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: avx512_bf16, raising=False)
+    cpu = machine.machine().split("(", 1)[1].split(")", 1)[0]
+    assert cpu.endswith(f", {named}")
 
 
 def test_rate_without_steal_gives_back_each_process_its_share():
