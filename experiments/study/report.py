@@ -165,6 +165,7 @@ def run_row(run: dict, machine_mark: str) -> list[str]:
         f"{minutes:.1f} min ({run['wall_seconds'] / 60:.1f} in train.py){machine_mark}",
         run["finished"], str(run["optimizer_steps"]), ", ".join(f"{p:.3f}" for p in run["pearson"]),
         f"{run['r2']:.3f}", f"{run['local_smoothness']:.3f}", f"{run['reconstruction_gain']:.3f}",
+        formatted(run.get("prediction_gain"), "ratio", ""),
         *(f"{c['success_rate']:.0%}, {error_text(c['final_error_median'], unit)}, "
           f"{error_text(c['steady_state_error'], unit)}" for c in (run, pi)),
         f"{oracle['kind']}: {oracle['success_rate']:.0%}, {error_text(oracle['final_error_median'], unit)}",
@@ -426,10 +427,13 @@ def markdown(summary: dict) -> str:
         "",
         "P, PI and oracle: success, median final error and steady-state error (mean error over the last 10% of the "
         "horizon) on the same start/goal pairs; the oracle drives the true state (resolved motion rate control on "
-        f"the arms, PI on the state elsewhere). {WIDTH_DISCLOSURE}",
+        f"the arms, PI on the state elsewhere). Reconstruction and prediction gain: the latent map's held-out "
+        "frames decoded from their latent means, and frames decoded from the transition's one-step prediction, "
+        "each against the mean frame (eval.latent_map; n/a for a model without a transition). "
+        f"{WIDTH_DISCLOSURE}",
         "",
         *markdown_table(["environment", "variant", "seed", "Δt", "wall time", "finished", "steps", "\\|r\\| per axis",
-                         "affine R²", "smoothness", "reconstruction gain", "P", "PI", "oracle", "figures"],
+                         "affine R²", "smoothness", "reconstruction gain", "prediction gain", "P", "PI", "oracle", "figures"],
                         (run_row(r, marks[ran_on(r)]) for r in ordered)),
         "",
     ]
