@@ -20,7 +20,9 @@
 # learn 10000 frames by heart; a linear stem at 1e-2 diverges when run longer and the MLP stem
 # collapses at 1e-2, so it runs at 3e-3 (variants linear-stem-refit, mlp-stem-10k-frames).
 # Why the transition is held: released at step 200 (variant learned-abc, in the lab notebook's
-# future-frame runs), C falls and the latent shrinks, and P control degrades.
+# future-frame runs), C falls and the latent shrinks, and P control degrades. A, B, C are instead fitted
+# after training, on the frozen latent (train.py's transition refit, on by default; its prediction gains
+# against the held ones: variant no-transition-refit of results/reacher2_seeds).
 data:
   env: reacher2
   actions: uniform
