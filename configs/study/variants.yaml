@@ -186,11 +186,9 @@ seeds:
     # the frames, set the gain there, so that a run may fit in 10 min in fp32
     refit-30000-steps-of-12: [--decoder_refit_batch, "12"]
   panda_planar2:
-    # reacher2's refit decoder (an MLP stem of 256 at 3e-3) in place of the linear stem at 1e-2 of
-    # configs/envs/base/panda.yaml, at the same 10000 steps on 10000 frames: the linear stem at 1e-2 diverges on
-    # some seeds (on reacher2 when run longer; the study's panda_planar2 seed 0 ended at a reconstruction gain
-    # of -0.38), and the MLP stem is stable at 3e-3
-    mlp-stem-refit: [--decoder_refit_lr, "3e-3", --decoder_refit_stem_hidden, "256"]
+    # the Pandas' refit decoder before configs/envs/base/panda.yaml took reacher2's (an MLP stem of 256 at
+    # 3e-3): the code's linear stem at 1e-2, at the same 10000 steps on 10000 frames
+    linear-stem-refit: [--decoder_refit_lr, "1e-2", --decoder_refit_stem_hidden, "0"]
   "dmc:reacher":
     # each variant names every setting it changes from configs/envs/dmc_reacher.yaml (C0 = 25, 3000 steps,
     # A, B, C held throughout)

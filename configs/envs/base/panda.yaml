@@ -6,5 +6,10 @@ model:
   transition_warmup_steps: 1000
 trainer:
   max_steps: 1000
+# The refit decoder has reacher2's MLP stem of 256 at 3e-3: the code's linear stem at 1e-2 diverged or
+# drew less than the trained decoder on panda_planar2's development seeds, where the MLP stem drew the arm
+# on each, in the same time (variant linear-stem-refit of results/panda_planar2_seeds).
 decoder_refit_steps: 10000
+decoder_refit_lr: 3.0e-3
+decoder_refit_stem_hidden: 256
 eval_horizon: 50
